@@ -1,0 +1,46 @@
+# Two commands matter: `make demo` and `make test`. Both set up what they need
+# (venv from pinned wheels, colcon build) and are quick when already set up.
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+PYTHON ?= python3.11
+VENV := .venv
+VENV_STAMP := $(VENV)/.installed
+BUILD_STAMP := install/.built
+OUT ?= results
+# Sources whose change needs a new colcon build (python code is symlinked).
+BUILD_INPUTS := $(wildcard src/*/package.xml src/*/setup.py src/*/setup.cfg) colcon.meta \
+                $(shell find config -name '*.yaml' 2>/dev/null)
+ENV := source $(VENV)/bin/activate && source install/setup.bash &&
+
+.PHONY: all venv build demo test test-unit test-graph clean distclean
+all: build
+
+venv: $(VENV_STAMP)
+$(VENV_STAMP): requirements.txt constraints.txt
+	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found (set PYTHON=...)" >&2; exit 1; }
+	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.txt -c constraints.txt
+	touch $@
+
+build: $(BUILD_STAMP)
+$(BUILD_STAMP): $(VENV_STAMP) $(BUILD_INPUTS)
+	source $(VENV)/bin/activate && colcon build --symlink-install --event-handlers console_cohesion- summary-
+	touch $@
+
+demo: build
+	$(ENV) python -m uav_fuzzy_sim.run --scenario all --out $(OUT)
+	@cat $(OUT)/summary.md
+
+# colcon test over both packages, then the top-level test/ (scenario claims).
+test: build
+	rm -rf build/*/pytest_cache
+	$(ENV) colcon test --event-handlers console_direct+ --return-code-on-test-failure \
+	    --pytest-args -q -p no:cacheprovider
+	$(ENV) colcon test-result --all
+	$(ENV) python -m pytest -q -p no:cacheprovider test
+
+clean:
+	rm -rf build install log $(OUT)
+
+distclean: clean
+	rm -rf $(VENV)

@@ -1,0 +1,38 @@
+"""ament_python package: the pure navigation core (no ROS imports in the core modules)."""
+import os
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "uav_fuzzy_nav"
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def config_files():
+    """Install the workspace's top-level config/ into share/<pkg>/config (see README)."""
+    out = []
+    root = os.path.relpath(os.path.join(HERE, "..", "..", "config"), HERE)
+    for sub in sorted({os.path.dirname(p) for p in glob(os.path.join(root, "**", "*.yaml"), recursive=True)}):
+        rel = os.path.relpath(sub, root)
+        dest = os.path.normpath(os.path.join("share", PACKAGE, "config", rel))
+        out.append((dest, sorted(glob(os.path.join(sub, "*.yaml")))))
+    return out
+
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+    ] + config_files(),
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="uav_fuzzy_nav maintainers",
+    maintainer_email="maintainers@uav-fuzzy-nav.org",
+    description="Cascaded fuzzy reactive navigation core (Chak and Varatharajoo 2014).",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={"console_scripts": ["fis = uav_fuzzy_nav.fis:main"]},
+)

@@ -1,0 +1,1 @@
+"""Cascaded fuzzy reactive navigation core."""

@@ -1,0 +1,265 @@
+"""Collision kinematics, conflict detection and resolution geometry (paper sections 2.3-2.5).
+
+Every function works on numpy arrays with any leading shape (obstacles, intruders,
+encounters); vectors have a trailing axis of 2 (x east, y north; ENU, REP 103).
+Angles are radians here, positive anticlockwise; headings are measured from +x.
+
+Sign convention for the resolution direction (eq. 11). The paper measures angles
+clockwise (aviation); in ENU the same geometry reads
+
+* ``cw``  : theta_m = theta_s - theta_d, the relative velocity is rotated clockwise off the
+  sightline, the intruder passes on the UAV's left, the UAV deviates to the right;
+* ``acw`` : theta_m = theta_s + theta_d, rotated anticlockwise, the UAV deviates to the left.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+_EPS = 1e-9
+CW, ACW = -1, +1  # sign of the rotation of v_r off the sightline; also the sign of the turn
+
+
+def wrap_angle(a: np.ndarray | float) -> np.ndarray:
+    """Wrap angles to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def heading_vector(psi: np.ndarray | float) -> np.ndarray:
+    """Unit tangent t = (cos psi, sin psi), shape (..., 2)."""
+    psi = np.asarray(psi, dtype=float)
+    return np.stack([np.cos(psi), np.sin(psi)], axis=-1)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
+
+
+def range_vector(p_u: np.ndarray, p_a: np.ndarray) -> np.ndarray:
+    """Sightline range vector r = r_a - r_u (eq. 1), from the UAV to the obstacle."""
+    return np.asarray(p_a, dtype=float) - np.asarray(p_u, dtype=float)
+
+
+def sightline_rates(r: np.ndarray, v_u: np.ndarray, v_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Range rate and sightline rate from eq. 2: r_dot t_s + r theta_s_dot n_s = v_a t_a - v_u t_u.
+
+    Returns
+    -------
+    r_dot : ndarray
+        d|r|/dt, m/s (negative while closing).
+    theta_s_dot : ndarray
+        Sightline turn rate, rad/s (0 where r = 0).
+    """
+    rel = np.asarray(v_a, dtype=float) - np.asarray(v_u, dtype=float)
+    rng = np.linalg.norm(r, axis=-1)
+    safe = np.maximum(rng, _EPS)
+    t_s = r / safe[..., None]
+    r_dot = _dot(rel, t_s)
+    theta_s_dot = np.where(rng > _EPS, _cross(t_s, rel) / safe, 0.0)
+    return r_dot, theta_s_dot
+
+
+def relative_velocity(v_u: np.ndarray, v_a: np.ndarray) -> np.ndarray:
+    """Relative velocity of the UAV with respect to the obstacle, v_r = v_u - v_a (eq. 3)."""
+    return np.asarray(v_u, dtype=float) - np.asarray(v_a, dtype=float)
+
+
+def speed_ratio(v_u: np.ndarray, v_a: np.ndarray) -> np.ndarray:
+    """gamma = v_u / v_a = s_u / s_a (eq. 5); +inf for a static obstacle (v_a = 0)."""
+    v_u, v_a = np.asarray(v_u, dtype=float), np.asarray(v_a, dtype=float)
+    with np.errstate(divide="ignore"):
+        return np.where(v_a > _EPS, v_u / np.maximum(v_a, _EPS), np.inf)
+
+
+def law_of_cosines_ratio(cos_angle: np.ndarray, gamma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Roots x of x^2 + 2 cos(angle) x - (gamma^2 - 1) = 0 (eq. 6 and eq. 13).
+
+    Returns the two roots (larger first) and whether each is a positive real number,
+    i.e. a feasible side ratio r/s_a (eq. 6) or d_r/s_a (eq. 13). For gamma = inf
+    (static obstacle) the ratio is infinite and feasible.
+    """
+    c = np.asarray(cos_angle, dtype=float)
+    g = np.asarray(gamma, dtype=float)
+    finite = np.isfinite(g)
+    gf = np.where(finite, g, 1.0)
+    disc = c * c + gf * gf - 1.0
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    hi, lo = -c + sq, -c - sq
+    real = disc >= 0.0
+    ok_hi = (real & (hi > _EPS)) | ~finite
+    ok_lo = real & (lo > _EPS) & finite
+    return np.where(finite, hi, np.inf), np.where(finite, lo, np.inf), ok_hi, ok_lo
+
+
+def collision_heading(r: np.ndarray, v_a: np.ndarray, speed_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """UAV heading that closes the intercept triangle AIU: matching condition (eq. 4) with the
+    kinematic condition (eq. 6).
+
+    t_u = (1/gamma) ((r/s_a) t_s + t_a), where r/s_a solves eq. 6 with theta_as the angle
+    between t_a and t_s. Returns the heading (rad) and whether an intercept exists. For a
+    static obstacle the collision heading is the sightline itself.
+    """
+    r = np.asarray(r, dtype=float)
+    v_a = np.asarray(v_a, dtype=float)
+    rng = np.maximum(np.linalg.norm(r, axis=-1), _EPS)
+    t_s = r / rng[..., None]
+    va = np.linalg.norm(v_a, axis=-1)
+    t_a = v_a / np.maximum(va, _EPS)[..., None]
+    gamma = speed_ratio(speed_u, va)
+    x_hi, _, ok_hi, _ = law_of_cosines_ratio(_dot(t_a, t_s), gamma)
+    static = ~np.isfinite(gamma)
+    g = np.where(static, 1.0, gamma)
+    x = np.where(static, 0.0, x_hi)
+    t_u = np.where(static[..., None], t_s, (x[..., None] * t_s + t_a) / g[..., None])
+    return np.arctan2(t_u[..., 1], t_u[..., 0]), ok_hi
+
+
+@dataclass(frozen=True)
+class ConflictMetrics:
+    """Conflict metrics of section 2.4 for N obstacles (arrays of shape (...,))."""
+
+    range_m: np.ndarray       # |r|
+    bearing_rad: np.ndarray   # sightline angle theta_s, world frame
+    theta_rad: np.ndarray     # angle from the sightline to v_r (signed)
+    d_c_m: np.ndarray         # closest distance of approach, eq. 7 (>= 0)
+    d_p_m: np.ndarray         # distance to the closest point of approach along v_r, eq. 8
+    tau_s: np.ndarray         # time to closest point of approach, eq. 9 (inf if v_r = 0)
+    conflict: np.ndarray      # eq. 10
+    v_r: np.ndarray           # relative velocity (..., 2), eq. 3
+
+
+def sightline_angle(r: np.ndarray, v_r: np.ndarray) -> np.ndarray:
+    """theta: signed angle from the sightline r to the relative velocity v_r (0 if v_r = 0)."""
+    return np.arctan2(_cross(r, v_r), _dot(r, v_r))
+
+
+def closest_approach_distance(range_m: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """d_c = r sin(theta) (eq. 7), taken as a magnitude."""
+    return np.abs(range_m * np.sin(theta))
+
+
+def closest_approach_along(range_m: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """d_p = r cos(theta) (eq. 8): positive while approaching, negative when diverging."""
+    return range_m * np.cos(theta)
+
+
+def time_to_closest_approach(d_p: np.ndarray, v_r_norm: np.ndarray) -> np.ndarray:
+    """tau = d_p / |v_r| (eq. 9); +inf where the relative velocity is zero."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(v_r_norm > _EPS, d_p / np.maximum(v_r_norm, _EPS), np.inf)
+
+
+def in_conflict(d_c: np.ndarray, tau: np.ndarray, d_m: float, lookahead_s: float) -> np.ndarray:
+    """Conflict test of eq. 10: d_c < d_m and tau in [0, T)."""
+    return (d_c < d_m) & (tau >= 0.0) & (tau < lookahead_s)
+
+
+def conflict_metrics(p_u: np.ndarray, v_u: np.ndarray, p_a: np.ndarray, v_a: np.ndarray,
+                     d_m: float, lookahead_s: float) -> ConflictMetrics:
+    """Eq. 1-10 for every obstacle at once.
+
+    Parameters
+    ----------
+    p_u, v_u : ndarray (..., 2)
+        UAV position (m) and velocity (m/s), broadcast against the obstacles.
+    p_a, v_a : ndarray (..., 2)
+        Obstacle positions and velocities (zero for static points).
+    d_m : float
+        Minimum separation used by the conflict test, m.
+    lookahead_s : float
+        Look-ahead time T, s.
+
+    Zero relative velocity gives theta = 0, d_c = r, d_p = r cos 0 = r but tau = inf, so it is
+    never a conflict by eq. 10 (a loss of separation is reported separately by callers).
+    """
+    r = range_vector(p_u, p_a)
+    v_r = relative_velocity(v_u, v_a)
+    rng = np.linalg.norm(r, axis=-1)
+    theta = sightline_angle(r, v_r)
+    d_c = closest_approach_distance(rng, theta)
+    d_p = closest_approach_along(rng, theta)
+    tau = time_to_closest_approach(d_p, np.linalg.norm(v_r, axis=-1))
+    return ConflictMetrics(
+        range_m=rng, bearing_rad=np.arctan2(r[..., 1], r[..., 0]), theta_rad=theta,
+        d_c_m=d_c, d_p_m=d_p, tau_s=tau, conflict=in_conflict(d_c, tau, d_m, lookahead_s), v_r=v_r,
+    )
+
+
+def resolution_angle(theta_s: np.ndarray, range_m: np.ndarray, d_m: float, direction: int) -> np.ndarray:
+    """Required direction of the relative velocity, theta_m = theta_s -/+ theta_d (eq. 11, ENU).
+
+    theta_d = asin(d_m / r) is the half-angle of the cone of the d_m circle seen from the
+    UAV (90 deg once inside it). ``direction`` is CW (-1) or ACW (+1).
+    """
+    theta_d = np.arcsin(np.clip(d_m / np.maximum(range_m, _EPS), 0.0, 1.0))
+    return theta_s + direction * theta_d
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """Resolution geometry of section 2.5 for N obstacles."""
+
+    heading_cw_rad: np.ndarray
+    heading_acw_rad: np.ndarray
+    feasible_cw: np.ndarray
+    feasible_acw: np.ndarray
+    direction: np.ndarray  # chosen: CW (-1), ACW (+1), or 0 when neither is feasible
+    heading_rad: np.ndarray  # heading of the chosen solution (current heading if none)
+
+
+def resolution_heading(theta_m: np.ndarray, v_a: np.ndarray, speed_u: np.ndarray,
+                       psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """UAV heading that puts v_r along theta_m: matching condition eq. 12 with kinematic
+    condition eq. 13, t_u = (1/gamma) ((d_r/s_a) t_m + t_a).
+
+    For gamma < 1 eq. 13 may have two positive roots; the heading nearer ``psi`` is taken.
+    For a static obstacle (v_a = 0) t_u = t_m. Returns (heading, feasible).
+    """
+    v_a = np.asarray(v_a, dtype=float)
+    va = np.linalg.norm(v_a, axis=-1)
+    t_a = v_a / np.maximum(va, _EPS)[..., None]
+    t_m = heading_vector(theta_m)
+    gamma = speed_ratio(speed_u, va)
+    x_hi, x_lo, ok_hi, ok_lo = law_of_cosines_ratio(_dot(t_a, t_m), gamma)
+    static = ~np.isfinite(gamma)
+    g = np.where(static, 1.0, gamma)[..., None]
+
+    def heading(x: np.ndarray) -> np.ndarray:
+        t_u = np.where(static[..., None], t_m, (np.where(static, 0.0, x)[..., None] * t_m + t_a) / g)
+        return np.arctan2(t_u[..., 1], t_u[..., 0])
+
+    h_hi, h_lo = heading(x_hi), heading(x_lo)
+    use_lo = ok_lo & (~ok_hi | (np.abs(wrap_angle(h_lo - psi)) < np.abs(wrap_angle(h_hi - psi))))
+    return np.where(use_lo, h_lo, h_hi), ok_hi | ok_lo
+
+
+def resolve(metrics: ConflictMetrics, v_a: np.ndarray, speed_u: np.ndarray, psi: np.ndarray,
+            d_m: float) -> Resolution:
+    """Both resolution solutions (eq. 11-13), their feasibility, and the chosen direction.
+
+    Rule: of the feasible solutions, take the one needing the smaller heading change from
+    the current heading ``psi``; ties go to ``cw``. With v_u < v_a only the solution that
+    passes behind the intruder is feasible; with v_u > v_a both are, and the smaller turn wins.
+    """
+    out = {}
+    for name, sign in (("cw", CW), ("acw", ACW)):
+        theta_m = resolution_angle(metrics.bearing_rad, metrics.range_m, d_m, sign)
+        out[name] = resolution_heading(theta_m, v_a, speed_u, psi)
+    (h_cw, f_cw), (h_acw, f_acw) = out["cw"], out["acw"]
+    turn_cw = np.abs(wrap_angle(h_cw - psi))
+    turn_acw = np.abs(wrap_angle(h_acw - psi))
+    pick_cw = f_cw & (~f_acw | (turn_cw <= turn_acw))
+    pick_acw = f_acw & ~pick_cw
+    direction = np.where(pick_cw, CW, np.where(pick_acw, ACW, 0))
+    heading = np.where(pick_cw, h_cw, np.where(pick_acw, h_acw, psi))
+    return Resolution(h_cw, h_acw, f_cw, f_acw, direction, heading)
+
+
+def direction_name(direction: int) -> str:
+    """'cw', 'acw' or 'none'."""
+    return {CW: "cw", ACW: "acw"}.get(int(direction), "none")

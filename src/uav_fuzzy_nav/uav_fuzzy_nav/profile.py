@@ -1,0 +1,92 @@
+"""Vehicle, sensing and guidance settings: one frozen object per profile (config/profiles/*.yaml).
+
+Units are in the names; angles are degrees in the files (as the paper's Table 3) and
+exposed in radians through properties for the core.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .configio import ConfigError, bounded, from_mapping, load_yaml, resolve
+
+
+@dataclass(frozen=True)
+class VehicleLimits:
+    """Point-mass UAV of Table 3: limits and first-order lags."""
+
+    v_min_m_s: float = field(default=1.0, metadata=bounded(0.0, doc="Table 3 min ground speed"))
+    v_max_m_s: float = field(default=2.0, metadata=bounded(0.0, lo_open=True, doc="Table 3 max ground speed"))
+    a_max_m_s2: float = field(default=0.6, metadata=bounded(0.0, lo_open=True))
+    omega_max_deg_s: float = field(default=5.0, metadata=bounded(0.0, 720.0, lo_open=True))
+    tau_v_s: float = field(default=3.0, metadata=bounded(0.0, lo_open=True, doc="speed lag"))
+    tau_theta_s: float = field(default=0.3, metadata=bounded(0.0, lo_open=True, doc="turn-rate lag"))
+    dt_s: float = field(default=0.05, metadata=bounded(0.0, 1.0, lo_open=True, doc="Table 3 sampling"))
+
+    def __post_init__(self) -> None:
+        if self.v_min_m_s > self.v_max_m_s:
+            raise ValueError(f"v_min_m_s ({self.v_min_m_s}) must be <= v_max_m_s ({self.v_max_m_s})")
+
+    @property
+    def omega_max_rad_s(self) -> float:
+        return math.radians(self.omega_max_deg_s)
+
+
+@dataclass(frozen=True)
+class SensingConfig:
+    """Obstacle sensor of section 2.2 / Table 3: 270 deg field of regard, range r_s."""
+
+    range_m: float = field(default=10.0, metadata=bounded(0.0, lo_open=True, doc="Table 3 r_s"))
+    field_of_regard_deg: float = field(default=270.0, metadata=bounded(0.0, 360.0, lo_open=True))
+    beams: int = field(default=271, metadata=bounded(3, 100000))
+
+    @property
+    def half_for_rad(self) -> float:
+        return math.radians(self.field_of_regard_deg) / 2.0
+
+
+@dataclass(frozen=True)
+class GuidanceConfig:
+    """Switching, detection and mission settings of the cascade (our choices; README)."""
+
+    r_a_m: float = field(default=1.7, metadata=bounded(0.0, lo_open=True, doc="Table 3 minimum separation"))
+    safety_boundary_m: float = field(default=5.0, metadata=bounded(0.0, lo_open=True, doc="compromising distance: U_F engages inside it"))
+    eta_band_m: float = field(default=1.0, metadata=bounded(0.0, doc="eta ramps 0 -> 1 over this band outside the boundary"))
+    d_m_m: float = field(default=3.0, metadata=bounded(0.0, lo_open=True, doc="eq. 10 minimum separation for intruders"))
+    lookahead_s: float = field(default=10.0, metadata=bounded(0.0, lo_open=True, doc="eq. 10 look-ahead T"))
+    intruder_radius_m: float = field(default=0.0, metadata=bounded(0.0, doc="subtracted from intruder range for d_o"))
+    track_angle_deg: float = field(default=90.0, metadata=bounded(0.0, 180.0, doc="OAFLC -> PTFLC hand-over angle"))
+    waypoint_radius_m: float = field(default=1.0, metadata=bounded(0.0, lo_open=True, doc="waypoint reached within"))
+    abort_radius_m: float = field(default=2.5, metadata=bounded(0.0, doc="waypoint aborted if an obstacle point is this close to it"))
+    heading_gain_1_s: float = field(default=1.5, metadata=bounded(0.0, lo_open=True, doc="U_I heading-error gain"))
+    speed_gain_1_s: float = field(default=1.0, metadata=bounded(0.0, lo_open=True, doc="U_I speed-error gain"))
+    cruise_speed_m_s: float = field(default=2.0, metadata=bounded(0.0, lo_open=True))
+    approach_slowdown_m: float = field(default=4.0, metadata=bounded(0.0, doc="U_I slows to v_min over this distance to the final waypoint"))
+
+
+@dataclass(frozen=True)
+class Profile:
+    """Everything a run needs besides the fuzzy systems and the scenario."""
+
+    name: str
+    description: str = ""
+    vehicle: VehicleLimits = field(default_factory=VehicleLimits)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
+
+    def __post_init__(self) -> None:
+        if self.guidance.safety_boundary_m > self.sensing.range_m:
+            raise ValueError(
+                f"guidance.safety_boundary_m ({self.guidance.safety_boundary_m}) must be <= "
+                f"sensing.range_m ({self.sensing.range_m})"
+            )
+
+
+def load_profile(name_or_path: str) -> Profile:
+    """Load ``config/profiles/<name>.yaml`` (or a path), validated; errors name file and key."""
+    path = resolve("profiles", name_or_path)
+    return from_mapping(Profile, load_yaml(path), Path(path).name)
+
+
+__all__ = ["VehicleLimits", "SensingConfig", "GuidanceConfig", "Profile", "load_profile", "ConfigError"]

@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>uav_fuzzy_sim</name>
+  <version>0.1.0</version>
+  <description>Point-mass UAV simulation, scenarios and fast-time runner for uav_fuzzy_nav.</description>
+  <maintainer email="maintainers@uav-fuzzy-nav.org">uav_fuzzy_nav maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>uav_fuzzy_nav</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

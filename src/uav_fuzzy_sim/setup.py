@@ -1,0 +1,22 @@
+"""ament_python package: point-mass simulation, scenarios and the fast-time runner."""
+from setuptools import find_packages, setup
+
+PACKAGE = "uav_fuzzy_sim"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="uav_fuzzy_nav maintainers",
+    maintainer_email="maintainers@uav-fuzzy-nav.org",
+    description="Point-mass UAV simulation and scenarios for uav_fuzzy_nav.",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={"console_scripts": ["run = uav_fuzzy_sim.run:main"]},
+)

@@ -1,0 +1,1 @@
+"""Simulation, scenarios and fast-time runner."""
