@@ -96,13 +96,14 @@ def law_of_cosines_ratio(cos_angle: np.ndarray, gamma: np.ndarray) -> tuple[np.n
     return np.where(finite, hi, np.inf), np.where(finite, lo, np.inf), ok_hi, ok_lo
 
 
-def collision_heading(r: np.ndarray, v_a: np.ndarray, speed_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def collision_heading(r: np.ndarray, v_a: np.ndarray, speed_u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """UAV heading that closes the intercept triangle AIU: matching condition (eq. 4) with the
     kinematic condition (eq. 6).
 
     t_u = (1/gamma) ((r/s_a) t_s + t_a), where r/s_a solves eq. 6 with theta_as the angle
-    between t_a and t_s. Returns the heading (rad) and whether an intercept exists. For a
-    static obstacle the collision heading is the sightline itself.
+    between t_a and t_s. Returns the heading (rad), the UAV's distance to the intercept point
+    I, s_u = gamma s_a = gamma r / (r/s_a) (m), and whether an intercept exists. For a static
+    obstacle the collision heading is the sightline itself and s_u = r.
     """
     r = np.asarray(r, dtype=float)
     v_a = np.asarray(v_a, dtype=float)
@@ -116,7 +117,10 @@ def collision_heading(r: np.ndarray, v_a: np.ndarray, speed_u: np.ndarray) -> tu
     g = np.where(static, 1.0, gamma)
     x = np.where(static, 0.0, x_hi)
     t_u = np.where(static[..., None], t_s, (x[..., None] * t_s + t_a) / g[..., None])
-    return np.arctan2(t_u[..., 1], t_u[..., 0]), ok_hi
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_u = np.where(static, rng, g * rng / np.where(x > _EPS, x, np.nan))
+    s_u = np.where(ok_hi & np.isfinite(s_u), s_u, np.inf)
+    return np.arctan2(t_u[..., 1], t_u[..., 0]), s_u, ok_hi
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,15 @@
+name: s4_local_minimum
+description: A concave cluster of obstacles opening toward the UAV with the waypoint behind it (a local minimum).
+paper: "Section 4, scenario 4 (Fig. 18b): the UAV is caught in a local minimum; it breaks through the cluster without collision, but the minimum separation is not kept."
+profile: agile
+duration_s: 200
+start: {x_m: 0.0, y_m: 0.0, psi_deg: 0.0, v_m_s: 2.0}
+waypoints: [[40.0, 0.0]]
+obstacles:
+  - {name: square_back, shape: square, center: [22.0, 0.0], size_m: 4.0}
+  - {name: square_upper, shape: square, center: [18.0, 5.0], size_m: 3.0}
+  - {name: square_lower, shape: square, center: [18.0, -5.0], size_m: 3.0}
+expected:
+  goal_reached: true
+  collided: false
+  notes: The paper reports that the minimum separation is violated here; we report what happens and assert only no collision.

@@ -1,0 +1,151 @@
+"""Sensing model and the detection stage: field of regard, scan -> obstacle points, intruders in
+view, conflict metrics and resolution per object, and the most critical object.
+
+Batched: B vehicles/encounters, K scan beams, N intruders. A scan mirrors
+``sensor_msgs/LaserScan``: beam angles are relative to the UAV heading (``base_link``),
+ranges are metres with ``inf`` for no return within range.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import conflict as cf
+from .profile import GuidanceConfig, SensingConfig
+
+
+def scan_angles(sensing: SensingConfig) -> np.ndarray:
+    """Beam angles relative to the heading, evenly over the field of regard: (K,)."""
+    return np.linspace(-sensing.half_for_rad, sensing.half_for_rad, sensing.beams)
+
+
+def in_field_of_regard(rel_bearing_rad: np.ndarray, range_m: np.ndarray, sensing: SensingConfig) -> np.ndarray:
+    """True where an object is inside the 270 deg field of regard and the sensing range r_s."""
+    return (np.abs(cf.wrap_angle(rel_bearing_rad)) <= sensing.half_for_rad + 1e-12) & (range_m <= sensing.range_m)
+
+
+def scan_points(position: np.ndarray, psi: np.ndarray, angles: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+    """World-frame points of the beams (B, K, 2); NaN where a beam has no return."""
+    a = psi[:, None] + angles[None, :]
+    r = np.where(np.isfinite(ranges), ranges, np.nan)
+    return position[:, None, :] + r[..., None] * np.stack([np.cos(a), np.sin(a)], axis=-1)
+
+
+def clusters(ranges: np.ndarray, angles: np.ndarray, jump_m: float = 0.5) -> list[tuple[int, int, int]]:
+    """Split one scan (K,) into obstacles: runs of adjacent returns without a range jump.
+
+    Returns (first beam, last beam, nearest beam) per obstacle, in beam order. Used for
+    reporting obstacles one by one; guidance needs only the critical point.
+    """
+    hit = np.isfinite(ranges)
+    out: list[tuple[int, int, int]] = []
+    start = None
+    for k in range(len(ranges) + 1):
+        cont = k < len(ranges) and hit[k]
+        if cont and start is not None:
+            step = abs(angles[k] - angles[k - 1])
+            if abs(ranges[k] - ranges[k - 1]) > jump_m + ranges[k - 1] * step * 3.0:
+                cont = False
+                seg = slice(start, k)
+                out.append((start, k - 1, start + int(np.argmin(ranges[seg]))))
+                start = k
+                continue
+        if cont and start is None:
+            start = k
+        elif not cont and start is not None:
+            seg = slice(start, k)
+            out.append((start, k - 1, start + int(np.argmin(ranges[seg]))))
+            start = None
+    return out
+
+
+@dataclass(frozen=True)
+class Detection:
+    """Output of the detection + resolution stages for B vehicles (all arrays)."""
+
+    static_range_m: np.ndarray        # (B,) range of the critical static point (inf if none)
+    static_bearing_rad: np.ndarray    # (B,) its bearing relative to the heading
+    static_side: np.ndarray           # (B,) cf.CW / cf.ACW: shorter way around its obstacle
+    intruder_valid: np.ndarray        # (B, N) inside field of regard and range
+    intruder_metrics: cf.ConflictMetrics  # arrays (B, N)
+    intruder_resolution: cf.Resolution    # arrays (B, N)
+    intruder_rel_bearing_rad: np.ndarray  # (B, N)
+    intercept_rel_bearing_rad: np.ndarray  # (B, N) collision heading (eq. 4-6) minus heading
+    intercept_distance_m: np.ndarray       # (B, N) s_u, UAV distance to the intercept point I (inf if none)
+
+
+def critical_static_point(ranges: np.ndarray, angles: np.ndarray,
+                          ahead_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The most critical static point of each scan (B, K) -> (range, bearing, beam index) per row.
+
+    Rule: the nearest return ahead of the beam (|bearing| <= ``ahead_rad``, normally 90 deg);
+    only if there is none, the nearest return behind the beam. An obstacle being left
+    behind therefore never masks one ahead.
+    """
+    ahead = np.abs(angles) <= ahead_rad
+    r_ahead = np.where(ahead[None, :], ranges, np.inf)
+    r_behind = np.where(~ahead[None, :], ranges, np.inf)
+    k_a = np.argmin(r_ahead, axis=1)
+    k_b = np.argmin(r_behind, axis=1)
+    rows = np.arange(len(ranges))
+    use_a = np.isfinite(r_ahead[rows, k_a])
+    k = np.where(use_a, k_a, k_b)
+    rng = ranges[rows, k]
+    return rng, np.where(np.isfinite(rng), angles[k], 0.0), k
+
+
+def free_side(ranges: np.ndarray, angles: np.ndarray, k_crit: np.ndarray, prefer: np.ndarray,
+              jump_m: float = 0.5) -> np.ndarray:
+    """Resolution direction for a static obstacle: the shorter way around it.
+
+    The obstacle is the run of adjacent returns (no range jump above ``jump_m`` plus three
+    beam spacings of arc) that contains the critical beam ``k_crit``. Passing it on the left
+    (acw, turn left) needs a heading change of about its left edge angle; passing on the right
+    (cw) about minus its right edge angle; the smaller wins. Exact ties go to ``prefer``
+    (the side of the waypoint). Returns (B,) of cf.CW / cf.ACW.
+    """
+    hit = np.isfinite(ranges)
+    step = np.abs(np.diff(angles))
+    r_prev, r_next = ranges[:, :-1], ranges[:, 1:]
+    with np.errstate(invalid="ignore"):
+        jump = np.abs(r_next - r_prev) > jump_m + np.where(np.isfinite(r_prev), r_prev, 0.0) * step * 3.0
+    brk = np.concatenate([np.ones((len(ranges), 1), bool), (hit[:, 1:] != hit[:, :-1]) | jump], axis=1)
+    run = np.cumsum(brk, axis=1)
+    rows = np.arange(len(ranges))
+    same = (run == run[rows, k_crit][:, None]) & hit
+    left = np.where(same, angles[None, :], -np.inf).max(axis=1)
+    right = np.where(same, angles[None, :], np.inf).min(axis=1)
+    go_left = left < -right
+    tie = np.isclose(left, -right)
+    return np.where(tie, prefer, np.where(go_left, cf.ACW, cf.CW))
+
+
+def detect(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray, ranges: np.ndarray,
+           angles: np.ndarray, intruder_p: np.ndarray, intruder_v: np.ndarray,
+           sensing: SensingConfig, guidance: GuidanceConfig,
+           waypoint_bearing_rad: np.ndarray | None = None) -> Detection:
+    """Detection (eq. 1-10) and resolution geometry (eq. 11-13) for everything in view.
+
+    Parameters
+    ----------
+    position, velocity : ndarray (B, 2)
+    psi : ndarray (B,)
+    ranges : ndarray (B, K) scan ranges (inf = no return); ``angles`` (K,) relative beams
+    intruder_p, intruder_v : ndarray (B, N, 2) intruder states (all intruders; those outside
+        the field of regard or range are masked out here)
+    waypoint_bearing_rad : ndarray (B,), optional
+        Bearing of the active waypoint relative to the heading (tie-break of ``free_side``).
+    """
+    s_range, s_bearing, k_crit = critical_static_point(ranges, angles, np.radians(guidance.track_angle_deg))
+    prefer = np.where((waypoint_bearing_rad if waypoint_bearing_rad is not None else np.ones(len(psi))) >= 0,
+                      cf.ACW, cf.CW)
+    side = free_side(ranges, angles, k_crit, prefer)
+    speed = np.linalg.norm(velocity, axis=-1)
+    metrics = cf.conflict_metrics(position[:, None, :], velocity[:, None, :], intruder_p, intruder_v,
+                                  guidance.d_m_m, guidance.lookahead_s)
+    rel = cf.wrap_angle(metrics.bearing_rad - psi[:, None])
+    valid = in_field_of_regard(rel, metrics.range_m, sensing)
+    res = cf.resolve(metrics, intruder_v, speed[:, None], psi[:, None], guidance.d_m_m)
+    psi_i, s_u, _ = cf.collision_heading(intruder_p - position[:, None, :], intruder_v, speed[:, None])
+    return Detection(s_range, s_bearing, side, valid, metrics, res, rel, cf.wrap_angle(psi_i - psi[:, None]), s_u)

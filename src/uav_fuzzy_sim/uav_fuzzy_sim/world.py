@@ -1,0 +1,139 @@
+"""Static obstacles (polygons, circles) and straight-flying intruders; ray casting and separation.
+
+All geometry is vectorized: ray casting over (vehicles, beams, edges), separation over
+(vehicles, obstacles). Coordinates are ENU metres in the ``map`` frame.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+_EPS = 1e-12
+
+
+@dataclass(frozen=True)
+class Polygon:
+    """A closed polygon (vertices in order, either orientation)."""
+
+    name: str
+    vertices: np.ndarray  # (V, 2)
+
+    @property
+    def edges(self) -> np.ndarray:
+        """(V, 2, 2): segment start and end."""
+        return np.stack([self.vertices, np.roll(self.vertices, -1, axis=0)], axis=1)
+
+
+@dataclass(frozen=True)
+class Circle:
+    name: str
+    center: np.ndarray  # (2,)
+    radius_m: float
+
+
+@dataclass(frozen=True)
+class Intruder:
+    """A non-cooperative aircraft flying straight at constant speed (section 2.2)."""
+
+    name: str
+    p0: np.ndarray  # (2,) position at t = 0, m
+    velocity: np.ndarray  # (2,) m/s
+    radius_m: float = 0.5  # collision radius (a collision is separation below it)
+
+    def position(self, t_s: float | np.ndarray) -> np.ndarray:
+        return self.p0 + np.multiply.outer(np.asarray(t_s, dtype=float), self.velocity)
+
+
+@dataclass(frozen=True)
+class World:
+    """The static obstacle field and the intruders of one scenario."""
+
+    polygons: tuple[Polygon, ...] = ()
+    circles: tuple[Circle, ...] = ()
+    intruders: tuple[Intruder, ...] = ()
+    _edges: np.ndarray = field(init=False, repr=False, compare=False)
+    _edge_owner: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        edges = [p.edges for p in self.polygons]
+        owners = [np.full(len(p.vertices), i) for i, p in enumerate(self.polygons)]
+        object.__setattr__(self, "_edges", np.concatenate(edges) if edges else np.zeros((0, 2, 2)))
+        object.__setattr__(self, "_edge_owner", np.concatenate(owners) if owners else np.zeros(0, int))
+
+    @property
+    def obstacle_names(self) -> list[str]:
+        return [p.name for p in self.polygons] + [c.name for c in self.circles]
+
+    def intruder_states(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities of all intruders at time t: (K, 2), (K, 2)."""
+        if not self.intruders:
+            return np.zeros((0, 2)), np.zeros((0, 2))
+        pos = np.stack([i.position(t_s) for i in self.intruders])
+        vel = np.stack([i.velocity for i in self.intruders])
+        return pos, vel
+
+    def cast(self, origin: np.ndarray, angles_rad: np.ndarray, range_max_m: float) -> np.ndarray:
+        """Range of each ray to the nearest static obstacle; inf where nothing within range.
+
+        Parameters
+        ----------
+        origin : ndarray (B, 2)
+        angles_rad : ndarray (B, K)
+            World-frame ray directions.
+        """
+        origin = np.atleast_2d(np.asarray(origin, dtype=float))
+        d = np.stack([np.cos(angles_rad), np.sin(angles_rad)], axis=-1)  # (B, K, 2)
+        best = np.full(angles_rad.shape, np.inf)
+        if len(self._edges):
+            p = self._edges[:, 0]  # (E, 2)
+            e = self._edges[:, 1] - p
+            op = p[None, :, :] - origin[:, None, :]  # (B, E, 2)
+            denom = d[:, :, None, 0] * e[None, None, :, 1] - d[:, :, None, 1] * e[None, None, :, 0]
+            t_num = op[:, None, :, 0] * e[None, None, :, 1] - op[:, None, :, 1] * e[None, None, :, 0]
+            u_num = op[:, None, :, 0] * d[:, :, None, 1] - op[:, None, :, 1] * d[:, :, None, 0]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = t_num / denom
+                u = u_num / denom
+            ok = (np.abs(denom) > _EPS) & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
+            best = np.minimum(best, np.where(ok, t, np.inf).min(axis=-1))
+        for c in self.circles:
+            oc = origin[:, None, :] - c.center  # (B, 1, 2)
+            b = (d * oc).sum(-1)
+            cc = (oc * oc).sum(-1) - c.radius_m ** 2
+            disc = b * b - cc
+            root = np.sqrt(np.maximum(disc, 0.0))
+            t = np.where(cc <= 0.0, 0.0, -b - root)
+            ok = (disc >= 0.0) & (t >= 0.0)
+            best = np.minimum(best, np.where(ok, t, np.inf))
+        return np.where(best <= range_max_m, best, np.inf)
+
+    def static_separation(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance from each point (B, 2) to each obstacle's boundary, (B, O).
+
+        Negative inside an obstacle. Polygons first, then circles (``obstacle_names`` order).
+        """
+        points = np.atleast_2d(np.asarray(points, dtype=float))
+        cols = []
+        if self.polygons:
+            p = self._edges[:, 0]
+            e = self._edges[:, 1] - p
+            w = points[:, None, :] - p[None]  # (B, E, 2)
+            s = np.clip((w * e).sum(-1) / np.maximum((e * e).sum(-1), _EPS), 0.0, 1.0)
+            dist = np.linalg.norm(w - s[..., None] * e, axis=-1)  # (B, E)
+            # crossing-number inside test, per edge, summed per polygon
+            y0, y1 = self._edges[:, 0, 1], self._edges[:, 1, 1]
+            x0, x1 = self._edges[:, 0, 0], self._edges[:, 1, 0]
+            py, px = points[:, None, 1], points[:, None, 0]
+            straddle = (y0 > py) != (y1 > py)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xint = x0 + (py - y0) * (x1 - x0) / (y1 - y0)
+            crosses = straddle & (px < xint)
+            for i in range(len(self.polygons)):
+                mask = self._edge_owner == i
+                d_i = dist[:, mask].min(axis=1)
+                inside = crosses[:, mask].sum(axis=1) % 2 == 1
+                cols.append(np.where(inside, -d_i, d_i))
+        for c in self.circles:
+            cols.append(np.linalg.norm(points - c.center, axis=-1) - c.radius_m)
+        return np.stack(cols, axis=1) if cols else np.zeros((len(points), 0))
