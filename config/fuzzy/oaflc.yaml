@@ -7,13 +7,15 @@ description: Obstacle distance and obstacle angle -> linear velocity and turn ra
 inputs:
   d_o:
     # Distance from the UAV to the nearest point of the obstacle, m. 0..10 m = sensing range
-    # r_s (Table 3). very_close is full below r_a = 1.7 m (minimum separation).
+    # r_s (Table 3). very_close is full up to 2.5 m = r_a (1.7 m) + 0.8 m margin: the OAFLC
+    # circles an obstacle where its turn rate balances v / R, which lands between close
+    # and very_close; this placement keeps that equilibrium outside r_a (README).
     universe: [0.0, 10.0]
     terms:
-      very_close: {shape: trapezoid, params: [0.0, 0.0, 1.7, 3.0]}
-      close:      {shape: triangle,  params: [1.7, 3.0, 5.0]}
-      medium:     {shape: triangle,  params: [3.0, 5.0, 7.5]}
-      far:        {shape: trapezoid, params: [5.0, 7.5, 10.0, 10.0]}
+      very_close: {shape: trapezoid, params: [0.0, 0.0, 2.5, 4.0]}
+      close:      {shape: triangle,  params: [2.5, 4.0, 6.0]}
+      medium:     {shape: triangle,  params: [4.0, 6.0, 8.0]}
+      far:        {shape: trapezoid, params: [6.0, 8.0, 10.0, 10.0]}
   theta_o1:
     # Angle from the UAV heading to the sightline of the obstacle, deg; +-135 deg is the
     # edge of the 270 deg field of regard. There is no zero term (Table 1): NS and PS

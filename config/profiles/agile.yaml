@@ -16,10 +16,11 @@ sensing:
   beams: 271
 guidance:
   r_a_m: 1.7
-  safety_boundary_m: 5.0
+  safety_boundary_m: 8.0
   eta_band_m: 1.0
   d_m_m: 3.0
   lookahead_s: 10.0
+  side_hold_deg: 45.0
   track_angle_deg: 90.0
   waypoint_radius_m: 1.0
   abort_radius_m: 2.5

@@ -21,6 +21,7 @@ guidance:
   eta_band_m: 1.0
   d_m_m: 3.0
   lookahead_s: 15.0
+  side_hold_deg: 45.0
   track_angle_deg: 90.0
   waypoint_radius_m: 1.0
   abort_radius_m: 2.5

@@ -192,11 +192,11 @@ class CascadeController:
         # for this engagement, first chosen as the shorter way around (perception.free_side),
         # and the obstacle is presented at |theta_o1| = tie on the side opposite to it. Outside
         # the tie zone the measured side is used and becomes the latched one.
-        decisive = np.abs(th_s_deg) >= g.tie_break_angle_deg
+        decisive = np.abs(th_s_deg) >= max(g.tie_break_angle_deg, g.side_hold_deg)
         measured = np.where(th_s_deg > 0, cf.CW, cf.ACW)  # obstacle on the left -> pass it turning right
         s_dir = np.where(state.static_direction != 0, state.static_direction, det.static_side)
         s_dir = np.where(use_static, np.where(decisive, measured, s_dir), 0)
-        th_static = np.where(decisive, th_s_deg, -s_dir * g.tie_break_angle_deg)
+        th_static = np.where(decisive, th_s_deg, -s_dir * np.maximum(np.abs(th_s_deg), g.tie_break_angle_deg))
         d_o = np.where(use_int, np.minimum(d_virtual, self.profile.sensing.range_m),
                        np.where(use_static, d_s, self.profile.sensing.range_m))
         th_o1 = np.where(use_int, th_virtual, np.where(use_static, th_static, 90.0))
