@@ -1,7 +1,7 @@
 # Two commands matter: `make demo` and `make test`. Both set up what they need
 # (venv from pinned wheels, colcon build) and are quick when already set up.
 SHELL := /bin/bash
-.SHELLFLAGS := -eu -o pipefail -c
+.SHELLFLAGS := -e -o pipefail -c  # no -u: colcon's setup.bash reads unset variables
 PYTHON ?= python3.11
 VENV := .venv
 VENV_STAMP := $(VENV)/.installed

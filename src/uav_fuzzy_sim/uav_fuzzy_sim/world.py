@@ -95,7 +95,8 @@ class World:
             with np.errstate(divide="ignore", invalid="ignore"):
                 t = t_num / denom
                 u = u_num / denom
-            ok = (np.abs(denom) > _EPS) & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
+            # a small tolerance on u so that a ray through a vertex cannot slip between its edges
+            ok = (np.abs(denom) > _EPS) & (t >= 0.0) & (u >= -1e-9) & (u <= 1.0 + 1e-9)
             best = np.minimum(best, np.where(ok, t, np.inf).min(axis=-1))
         for c in self.circles:
             oc = origin[:, None, :] - c.center  # (B, 1, 2)

@@ -1,0 +1,151 @@
+"""The Mamdani engine against scikit-fuzzy (the reference) and its documented edge semantics."""
+import numpy as np
+import pytest
+import skfuzzy.control as ctrl
+
+from uav_fuzzy_nav.fuzzy import FuzzySystem, load_definition
+from uav_fuzzy_nav.fuzzy.definition import definition_from_mapping
+
+N_RANDOM = 10_000
+
+
+def skfuzzy_system(defn, input_step=0.01):
+    """scikit-fuzzy ControlSystem built from the same definition (inputs sampled finely)."""
+    variables = {}
+    for var in defn.inputs:
+        n = int(round((var.universe[1] - var.universe[0]) / input_step)) + 1
+        u = np.linspace(*var.universe, n)
+        ant = ctrl.Antecedent(u, var.name)
+        for term, mf in var.terms:
+            ant[term] = mf(u)
+        variables[var.name] = ant
+    for var in defn.outputs:
+        u = np.linspace(*var.universe, defn.resolution)
+        con = ctrl.Consequent(u, var.name, defuzzify_method="centroid")
+        for term, mf in var.terms:
+            con[term] = mf(u)
+        variables[var.name] = con
+    rules = []
+    for rule in defn.rules:
+        (i1, t1), (i2, t2) = rule.antecedents
+        rules.append(ctrl.Rule(variables[i1][t1] & variables[i2][t2],
+                               [variables[o][t] for o, t in rule.consequents]))
+    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+
+
+def random_inputs(defn, n, seed):
+    rng = np.random.default_rng(seed)
+    x = {v.name: rng.uniform(*v.universe, n) for v in defn.inputs}
+    # cover the universe edges and the exact term breakpoints too
+    for v in defn.inputs:
+        pts = sorted({p for _, mf in v.terms for p in mf.params if v.universe[0] <= p <= v.universe[1]}
+                     | set(v.universe))
+        x[v.name][: len(pts)] = pts
+    return x
+
+
+@pytest.mark.parametrize("name", ["oaflc", "ptflc"])
+def test_agrees_with_skfuzzy_on_10000_random_inputs(name):
+    defn = load_definition(name)
+    x = random_inputs(defn, N_RANDOM, seed=7)
+    ours = FuzzySystem(defn)(**x)
+    sim = skfuzzy_system(defn)
+    for k, v in x.items():
+        sim.input[k] = v
+    sim.compute()
+    for out in defn.outputs:
+        err = np.abs(ours[out.name] - sim.output[out.name]) / out.span
+        assert err.max() <= 1e-3, (name, out.name, err.max(), {k: v[err.argmax()] for k, v in x.items()})
+
+
+SHAPES_SYSTEM = {
+    "name": "shapes",
+    "inputs": {
+        "a": {"universe": [0.0, 10.0], "terms": {
+            "lo": {"shape": "sigmoid", "params": [3.0, -2.0]},
+            "mid": {"shape": "gbell", "params": [2.0, 2.0, 5.0]},
+            "hi": {"shape": "gaussian", "params": [8.0, 1.5]}}},
+        "b": {"universe": [-1.0, 1.0], "terms": {
+            "neg": {"shape": "trapezoid", "params": [-1.0, -1.0, -0.5, 0.2]},
+            "pos": {"shape": "triangle", "params": [-0.2, 1.0, 1.0]}}},
+    },
+    "outputs": {
+        "y": {"universe": [0.0, 1.0], "default": 0.5, "terms": {
+            "small": {"shape": "gaussian", "params": [0.2, 0.1]},
+            "big": {"shape": "gbell", "params": [0.15, 3.0, 0.8]}}},
+    },
+    "rules": {"rows": "a", "columns": "b", "outputs": ["y"], "column_terms": ["neg", "pos"],
+              "table": {"lo": ["small", "big"], "mid": ["big", "small"], "hi": ["small", "small"]}},
+    "resolution": 1001,
+}
+
+
+def test_all_five_shapes_agree_with_skfuzzy():
+    defn = definition_from_mapping(SHAPES_SYSTEM, "shapes")
+    x = random_inputs(defn, 3000, seed=3)
+    ours = FuzzySystem(defn)(**x)
+    sim = skfuzzy_system(defn, input_step=0.001)
+    for k, v in x.items():
+        sim.input[k] = v
+    sim.compute()
+    assert np.abs(ours["y"] - sim.output["y"]).max() <= 1e-3
+
+
+def test_scalar_and_array_give_the_same_numbers():
+    fis = FuzzySystem.load("oaflc")
+    d = np.array([0.5, 3.3, 7.0, 9.9])
+    th = np.array([-120.0, -5.0, 20.0, 100.0])
+    arr = fis(d_o=d, theta_o1=th)
+    for i in range(len(d)):
+        one = fis(d_o=float(d[i]), theta_o1=float(th[i]))
+        assert isinstance(one["v"], float)
+        assert one["v"] == pytest.approx(arr["v"][i], abs=1e-12)
+        assert one["omega"] == pytest.approx(arr["omega"][i], abs=1e-12)
+    grid = fis(d_o=np.full((2, 3), 4.0), theta_o1=np.zeros((2, 3)))
+    assert grid["omega"].shape == (2, 3)
+
+
+def test_inputs_outside_the_universe_are_clipped():
+    fis = FuzzySystem.load("ptflc")
+    assert fis(theta_w=500.0, theta_o2=-30.0) == fis(theta_w=180.0, theta_o2=0.0)
+
+
+def test_non_finite_input_is_refused_with_its_name():
+    fis = FuzzySystem.load("oaflc")
+    with pytest.raises(ValueError, match="theta_o1"):
+        fis(d_o=1.0, theta_o1=float("nan"))
+    with pytest.raises(TypeError, match="missing"):
+        fis(d_o=1.0)
+
+
+def test_no_rule_fired_returns_the_documented_default():
+    data = {**SHAPES_SYSTEM, "inputs": {
+        "a": {"universe": [0.0, 10.0], "terms": {"lo": {"shape": "triangle", "params": [0, 1, 2]},
+                                                  "mid": {"shape": "triangle", "params": [2, 3, 4]},
+                                                  "hi": {"shape": "triangle", "params": [4, 5, 6]}}},
+        "b": SHAPES_SYSTEM["inputs"]["b"]}}
+    fis = FuzzySystem(definition_from_mapping(data, "gap"))
+    assert fis(a=8.0, b=0.0)["y"] == 0.5  # a = 8 is in no term: nothing fires
+    assert fis(a=1.0, b=-1.0)["y"] != 0.5
+
+
+@pytest.mark.parametrize("name,limits", [("oaflc", {"v": (1.0, 2.0), "omega": (-5.0, 5.0)}),
+                                         ("ptflc", {"v": (1.0, 2.0), "omega": (-5.0, 5.0)})])
+def test_extreme_outputs_are_reachable(name, limits):
+    """A single extreme term alone defuzzifies exactly to the Table 3 limit (universes extended)."""
+    fis = FuzzySystem.load(name)
+    for out, (lo, hi) in limits.items():
+        var = fis.definition.variable(out)
+        grid = np.linspace(*var.universe, fis.definition.resolution)
+        from uav_fuzzy_nav.fuzzy import centroid
+        first = centroid(grid, var.terms[0][1](grid)[None], 0.0)[0]
+        last = centroid(grid, var.terms[-1][1](grid)[None], 0.0)[0]
+        # exact up to the sampling of the output grid (breakpoints need not be grid points)
+        assert first == pytest.approx(lo, abs=1e-5) and last == pytest.approx(hi, abs=1e-5)
+
+
+def test_oaflc_reaches_full_turn_and_minimum_speed_close_ahead():
+    fis = FuzzySystem.load("oaflc")
+    out = fis(d_o=1.0, theta_o1=-15.0)  # very close, slightly right: very_slow PB only
+    assert out["v"] == pytest.approx(1.0, abs=1e-5)
+    assert out["omega"] == pytest.approx(5.0, abs=1e-5)

@@ -1,0 +1,67 @@
+"""Field of regard, critical point rule, free side, and waypoint sequencing with abort."""
+import numpy as np
+import pytest
+
+from uav_fuzzy_nav import conflict as cf
+from uav_fuzzy_nav import mission as ms
+from uav_fuzzy_nav.perception import (critical_static_point, free_side, in_field_of_regard, scan_angles,
+                                      scan_points)
+from uav_fuzzy_nav.profile import SensingConfig
+
+SENS = SensingConfig()
+
+
+def test_field_of_regard_is_270_deg_and_range_limited():
+    rel = np.radians([0.0, 134.0, -134.0, 136.0, -150.0, 180.0])
+    rng = np.array([9.9, 5.0, 5.0, 5.0, 5.0, 5.0])
+    assert in_field_of_regard(rel, rng, SENS).tolist() == [True, True, True, False, False, False]
+    assert not in_field_of_regard(np.array(0.0), np.array(10.1), SENS)
+    a = scan_angles(SENS)
+    assert len(a) == 271 and a[0] == pytest.approx(-np.radians(135)) and a[-1] == pytest.approx(np.radians(135))
+
+
+def test_critical_point_prefers_the_nearest_return_ahead_of_the_beam():
+    angles = np.radians(np.array([-120.0, -30.0, 0.0, 30.0, 120.0]))
+    ranges = np.array([[1.0, 6.0, np.inf, 4.0, np.inf],     # behind-beam return nearer, but one is ahead
+                       [2.0, np.inf, np.inf, np.inf, 3.0],  # nothing ahead: nearest behind
+                       [np.inf] * 5])
+    rng, brg, _ = critical_static_point(ranges, angles, np.radians(90.0))
+    assert rng[0] == 4.0 and brg[0] == pytest.approx(np.radians(30))
+    assert rng[1] == 2.0 and brg[1] == pytest.approx(np.radians(-120))
+    assert np.isinf(rng[2])
+
+
+def test_free_side_is_the_shorter_way_around():
+    angles = np.radians(np.arange(-40.0, 41.0, 5.0))
+    ranges = np.full((2, len(angles)), np.inf)
+    ranges[0, 4:15] = 5.0   # obstacle from -20 to +30 deg: right edge is nearer -> pass right (cw)
+    ranges[1, 2:13] = 5.0   # from -30 to +20 deg: pass left (acw)
+    k = np.array([8, 8])
+    side = free_side(ranges, angles, k, prefer=np.array([cf.ACW, cf.ACW]))
+    assert side.tolist() == [cf.CW, cf.ACW]
+    sym = np.full((1, len(angles)), np.inf)
+    sym[0, 4:13] = 5.0  # symmetric: tie goes to the waypoint side
+    assert free_side(sym, angles, np.array([8]), np.array([cf.CW]))[0] == cf.CW
+
+
+def test_scan_points_are_world_frame():
+    pts = scan_points(np.array([[1.0, 2.0]]), np.array([np.pi / 2]), np.array([0.0, -np.pi / 2]),
+                      np.array([[3.0, np.inf]]))
+    assert pts[0, 0] == pytest.approx([1.0, 5.0])
+    assert np.isnan(pts[0, 1]).all()
+
+
+def test_mission_reaches_and_aborts_in_order():
+    m = ms.MissionState.start(np.array([[10.0, 0.0], [20.0, 0.0], [30.0, 0.0]]), batch=2)
+    no_obstacles = np.full((2, 3, 2), np.nan)
+    m, reached, aborted = ms.advance(m, np.array([[9.5, 0.0], [0.0, 0.0]]), no_obstacles, 1.0, 2.5)
+    assert reached.tolist() == [True, False] and m.active.tolist() == [1, 0]
+    # an obstacle point 1 m from WP2 aborts it for vehicle 0
+    pts = no_obstacles.copy()
+    pts[0, 0] = [20.0, 1.0]
+    m, reached, aborted = ms.advance(m, np.array([[12.0, 0.0], [0.0, 0.0]]), pts, 1.0, 2.5)
+    assert aborted.tolist() == [True, False] and m.status[0].tolist() == [ms.REACHED, ms.ABORTED, ms.PENDING]
+    m, _, _ = ms.advance(m, np.array([[30.0, 0.5], [0.0, 0.0]]), no_obstacles, 1.0, 2.5)
+    assert m.done.tolist() == [True, False]
+    with pytest.raises(ValueError):
+        ms.MissionState.start(np.zeros((0, 2)))

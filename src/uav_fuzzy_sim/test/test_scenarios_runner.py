@@ -1,0 +1,94 @@
+"""Scenario files, the batched closed loop, and the fast-time runner's CLI and outputs."""
+import copy
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from uav_fuzzy_nav.configio import ConfigError, load_yaml, resolve
+from uav_fuzzy_nav.guidance import CascadeController
+from uav_fuzzy_sim.dynamics import UAVState
+from uav_fuzzy_sim.loop import closed_loop_step, start_state
+from uav_fuzzy_sim.scenario import load_scenario, scenario_from_mapping, scenario_names
+
+NAMES = ["s1_straight", "s2_zigzag", "s3_aligned_hazard", "s4_local_minimum",
+         "s5_slow_uav_intruder", "s6_fast_uav_intruder"]
+
+
+def test_the_six_paper_scenarios_load_with_expected_outcomes():
+    assert scenario_names() == NAMES
+    for name in NAMES:
+        sc = load_scenario(name)
+        assert sc.name == name and sc.expected and sc.paper.startswith("Section 4")
+        assert sc.profile.name == "agile"
+
+
+def test_scenario_errors_name_the_key():
+    base = load_yaml(resolve("scenarios", "s1_straight"))
+    cases = [(lambda d: d.pop("waypoints"), "waypoints: missing required key"),
+             (lambda d: d["obstacles"][0].update(shape="hexagon"), r"obstacles\[0\].shape"),
+             (lambda d: d["obstacles"][0].update(size_m=-1), r"obstacles\[0\].size_m: must be > 0"),
+             (lambda d: d.update(profile="nope"), "no profiles named 'nope'"),
+             (lambda d: d.update(profile_overrides={"vehicle": {"omega_max_deg_s": 0}}), "omega_max_deg_s"),
+             (lambda d: d["start"].update(psi=1), r"start: unknown key 'psi'"),
+             (lambda d: d.update(waypoints=[[1, "a"]]), r"waypoints\[0\]")]
+    for mutate, message in cases:
+        d = copy.deepcopy(base)
+        mutate(d)
+        with pytest.raises(ConfigError, match=message):
+            scenario_from_mapping(d, "s1.yaml")
+
+
+def test_batched_closed_loop_equals_one_at_a_time():
+    """Eight vehicles advanced together for 300 steps equal the same eight advanced alone."""
+    sc = load_scenario("s3_aligned_hazard")
+    ctrl = CascadeController.from_config(sc.profile)
+    rng = np.random.default_rng(4)
+    b = 8
+    uav = UAVState.make(rng.uniform(-2, 8, b), rng.uniform(-6, 6, b), rng.uniform(-0.5, 0.5, b), rng.uniform(1, 2, b))
+    batch = start_state(uav, sc.waypoints, 0)
+    singles = [start_state(uav.take(i), sc.waypoints, 0) for i in range(b)]
+    for _ in range(300):
+        batch, _ = closed_loop_step(batch, sc.world, ctrl)
+        singles = [closed_loop_step(s, sc.world, ctrl)[0] for s in singles]
+    for i, s in enumerate(singles):
+        assert s.uav.x_m[0] == batch.uav.x_m[i] and s.uav.y_m[0] == batch.uav.y_m[i]
+        assert s.uav.psi_rad[0] == batch.uav.psi_rad[i] and s.mission.active[0] == batch.mission.active[i]
+    assert len({round(float(x), 6) for x in batch.uav.x_m}) == b  # they did not all do the same thing
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.run", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_runner_writes_metrics_plot_and_summary_and_is_deterministic(tmp_path):
+    for out in (tmp_path / "a", tmp_path / "b"):
+        proc = run_cli("--scenario", "s5_slow_uav_intruder", "--out", str(out))
+        assert proc.returncode == 0, proc.stderr
+    m = json.loads((tmp_path / "a" / "s5_slow_uav_intruder" / "metrics.json").read_text())
+    keys = {"scenario", "runner", "profile", "sim_time_s", "steps", "wall_time_s", "waypoints_total",
+            "waypoints_reached", "waypoints_aborted", "goal_reached", "min_separation_m",
+            "separation_violations", "collided", "path_length_m", "resolutions", "mode_switches"}
+    assert keys <= set(m) and m["runner"] == "in_process"
+    assert all(set(r) == {"t", "obstacle", "direction"} and r["direction"] in ("cw", "acw") for r in m["resolutions"])
+    assert all(set(s) == {"t", "from", "to"} for s in m["mode_switches"])
+    m2 = json.loads((tmp_path / "b" / "s5_slow_uav_intruder" / "metrics.json").read_text())
+    m.pop("wall_time_s"), m2.pop("wall_time_s")
+    assert m == m2
+    png = (tmp_path / "a" / "s5_slow_uav_intruder" / "trajectory.png").read_bytes()
+    assert png[:4] == b"\x89PNG"
+    assert "s5_slow_uav_intruder" in (tmp_path / "a" / "summary.md").read_text()
+
+
+def test_runner_bad_scenario_or_profile_exits_2(tmp_path):
+    proc = run_cli("--scenario", "nope", "--out", str(tmp_path))
+    assert proc.returncode == 2 and "no scenarios named 'nope'" in proc.stderr
+    proc = run_cli("--scenario", "s1_straight", "--profile", "nope", "--out", str(tmp_path))
+    assert proc.returncode == 2 and "no profiles named 'nope'" in proc.stderr
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nprofile: agile\nduration_s: -3\nstart: {}\nwaypoints: [[1, 1]]\n")
+    proc = run_cli("--scenario", str(bad), "--out", str(tmp_path))
+    assert proc.returncode == 2 and "duration_s: must be > 0" in proc.stderr
