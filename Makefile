@@ -27,9 +27,12 @@ $(BUILD_STAMP): $(VENV_STAMP) $(BUILD_INPUTS)
 	source $(VENV)/bin/activate && colcon build --symlink-install --event-handlers console_cohesion- summary-
 	touch $@
 
+# The six paper scenarios with their own profile (agile), then all six again under the
+# `paper` profile (Table 3 as written, 5 deg/s) for comparison.
 demo: build
 	$(ENV) python -m uav_fuzzy_sim.run --scenario all --out $(OUT)
-	@cat $(OUT)/summary.md
+	$(ENV) python -m uav_fuzzy_sim.run --scenario all --profile paper --out $(OUT)/paper_profile
+	@echo; cat $(OUT)/summary.md; echo; cat $(OUT)/paper_profile/summary.md
 
 # colcon test over both packages, then the top-level test/ (scenario claims).
 test: build

@@ -22,6 +22,7 @@ guidance:
   lookahead_s: 10.0
   side_hold_deg: 45.0
   track_angle_deg: 90.0
+  track_hysteresis_deg: 10.0
   waypoint_radius_m: 1.0
   abort_radius_m: 2.5
   heading_gain_1_s: 1.5

@@ -204,7 +204,10 @@ class CascadeController:
         wp_delta = waypoint - position
         th_w = np.degrees(cf.wrap_angle(np.arctan2(wp_delta[..., 1], wp_delta[..., 0]) - psi))
         v_pt, w_pt = self._fuzzy("ptflc", self.ptflc(theta_w=th_w, theta_o2=np.abs(th_s_deg)))
-        behind = np.abs(th_s_deg) > g.track_angle_deg
+        # Hand-over OAFLC -> PTFLC once the obstacle passes the beam (section 3.2); back to the
+        # OAFLC only when it comes track_hysteresis_deg ahead of the beam again (no chatter).
+        threshold = np.where(state.mode == TRACK, g.track_angle_deg - g.track_hysteresis_deg, g.track_angle_deg)
+        behind = np.abs(th_s_deg) > threshold
         track = use_static & behind
         # The resolution geometry (eq. 12-13) holds the UAV speed fixed (gamma = v_u / v_a):
         # while resolving an intruder the speed is held and only the OAFLC turn is used.

@@ -59,6 +59,7 @@ class GuidanceConfig:
     tie_break_angle_deg: float = field(default=15.0, metadata=bounded(0.0, 90.0, doc="|theta_o1| floor once a side is chosen (core of NS/PS)"))
     side_hold_deg: float = field(default=45.0, metadata=bounded(0.0, 180.0, doc="latched side held while the obstacle is within this angle of the nose"))
     track_angle_deg: float = field(default=90.0, metadata=bounded(0.0, 180.0, doc="OAFLC -> PTFLC hand-over angle"))
+    track_hysteresis_deg: float = field(default=10.0, metadata=bounded(0.0, 45.0, doc="TRACK -> AVOID only below track_angle - this"))
     waypoint_radius_m: float = field(default=1.0, metadata=bounded(0.0, lo_open=True, doc="waypoint reached within"))
     abort_radius_m: float = field(default=2.5, metadata=bounded(0.0, doc="waypoint aborted if an obstacle point is this close to it"))
     heading_gain_1_s: float = field(default=1.5, metadata=bounded(0.0, lo_open=True, doc="U_I heading-error gain"))

@@ -208,7 +208,8 @@ def main(argv: list[str] | None = None) -> int:
               f"collided={metrics['collided']} -> {d}")
     out.mkdir(parents=True, exist_ok=True)
     table = summary_table(all_metrics)
-    (out / "summary.md").write_text("# Scenario summary (in-process runner)\n\n" + table)
+    profiles = sorted({m["profile"] for m in all_metrics})
+    (out / "summary.md").write_text(f"# Scenario summary (in-process runner, profile {', '.join(profiles)})\n\n" + table)
     return 0
 
 
