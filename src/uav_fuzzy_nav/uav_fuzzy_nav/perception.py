@@ -32,34 +32,6 @@ def scan_points(position: np.ndarray, psi: np.ndarray, angles: np.ndarray, range
     return position[:, None, :] + r[..., None] * np.stack([np.cos(a), np.sin(a)], axis=-1)
 
 
-def clusters(ranges: np.ndarray, angles: np.ndarray, jump_m: float = 0.5) -> list[tuple[int, int, int]]:
-    """Split one scan (K,) into obstacles: runs of adjacent returns without a range jump.
-
-    Returns (first beam, last beam, nearest beam) per obstacle, in beam order. Used for
-    reporting obstacles one by one; guidance needs only the critical point.
-    """
-    hit = np.isfinite(ranges)
-    out: list[tuple[int, int, int]] = []
-    start = None
-    for k in range(len(ranges) + 1):
-        cont = k < len(ranges) and hit[k]
-        if cont and start is not None:
-            step = abs(angles[k] - angles[k - 1])
-            if abs(ranges[k] - ranges[k - 1]) > jump_m + ranges[k - 1] * step * 3.0:
-                cont = False
-                seg = slice(start, k)
-                out.append((start, k - 1, start + int(np.argmin(ranges[seg]))))
-                start = k
-                continue
-        if cont and start is None:
-            start = k
-        elif not cont and start is not None:
-            seg = slice(start, k)
-            out.append((start, k - 1, start + int(np.argmin(ranges[seg]))))
-            start = None
-    return out
-
-
 @dataclass(frozen=True)
 class Detection:
     """Output of the detection + resolution stages for B vehicles (all arrays)."""
