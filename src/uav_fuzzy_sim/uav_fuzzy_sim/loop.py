@@ -49,7 +49,9 @@ def sense(world: World, uav: UAVState, profile: Profile) -> tuple[np.ndarray, np
     """Scan ranges (B, K) over the field of regard and the beam angles (K,)."""
     rel = scan_angles(profile.sensing)
     ranges = world.cast(uav.position, uav.psi_rad[:, None] + rel[None, :], profile.sensing.range_m)
-    return ranges, rel
+    # Ranges are float32 on the wire (sensor_msgs/LaserScan): quantize here too, so that the
+    # in-process loop and the ROS graph see the same numbers.
+    return ranges.astype(np.float32).astype(np.float64), rel
 
 
 def closed_loop_step(state: LoopState, world: World, controller: CascadeController,
