@@ -5,7 +5,7 @@ import pytest
 from uav_fuzzy_nav import conflict as cf
 from uav_fuzzy_nav import mission as ms
 from uav_fuzzy_nav.perception import (critical_static_point, free_side, in_field_of_regard, scan_angles,
-                                      scan_points)
+                                      scan_points, static_objects)
 from uav_fuzzy_nav.profile import SensingConfig
 
 SENS = SensingConfig()
@@ -37,11 +37,19 @@ def test_free_side_is_the_shorter_way_around():
     ranges[0, 4:15] = 5.0   # obstacle from -20 to +30 deg: right edge is nearer -> pass right (cw)
     ranges[1, 2:13] = 5.0   # from -30 to +20 deg: pass left (acw)
     k = np.array([8, 8])
-    side = free_side(ranges, angles, k, prefer=np.array([cf.ACW, cf.ACW]))
+    side = free_side(ranges, angles, k)
     assert side.tolist() == [cf.CW, cf.ACW]
     sym = np.full((1, len(angles)), np.inf)
-    sym[0, 4:13] = 5.0  # symmetric: tie goes to the waypoint side
-    assert free_side(sym, angles, np.array([8]), np.array([cf.CW]))[0] == cf.CW
+    sym[0, 4:13] = 5.0  # symmetric: a tie (0), which the guidance breaks toward the waypoint
+    assert free_side(sym, angles, np.array([8]))[0] == 0
+
+
+def test_static_objects_are_the_nearest_beam_of_each_run():
+    angles = np.radians(np.arange(-40.0, 41.0, 5.0))
+    ranges = np.full((1, len(angles)), np.inf)
+    ranges[0, 1:4] = [5.0, 4.0, 5.0]
+    ranges[0, 10:13] = [3.0, 3.1, 8.0]  # a range jump splits the second run
+    assert static_objects(ranges, angles)[0].tolist() == [2, 10, 12]
 
 
 def test_scan_points_are_world_frame():

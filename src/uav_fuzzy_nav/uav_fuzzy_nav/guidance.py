@@ -194,15 +194,16 @@ class CascadeController:
         # the tie zone the measured side is used and becomes the latched one.
         decisive = np.abs(th_s_deg) >= max(g.tie_break_angle_deg, g.side_hold_deg)
         measured = np.where(th_s_deg > 0, cf.CW, cf.ACW)  # obstacle on the left -> pass it turning right
-        s_dir = np.where(state.static_direction != 0, state.static_direction, det.static_side)
+        wp_delta = waypoint - position
+        th_w = np.degrees(cf.wrap_angle(np.arctan2(wp_delta[..., 1], wp_delta[..., 0]) - psi))
+        side = np.where(det.static_side != 0, det.static_side, np.where(th_w >= 0, cf.ACW, cf.CW))  # tie: waypoint side
+        s_dir = np.where(state.static_direction != 0, state.static_direction, side)
         s_dir = np.where(use_static, np.where(decisive, measured, s_dir), 0)
         th_static = np.where(decisive, th_s_deg, -s_dir * np.maximum(np.abs(th_s_deg), g.tie_break_angle_deg))
         d_o = np.where(use_int, np.minimum(d_virtual, self.profile.sensing.range_m),
                        np.where(use_static, d_s, self.profile.sensing.range_m))
         th_o1 = np.where(use_int, th_virtual, np.where(use_static, th_static, 90.0))
         v_oa, w_oa = self._fuzzy("oaflc", self.oaflc(d_o=np.maximum(d_o, 0.0), theta_o1=th_o1))
-        wp_delta = waypoint - position
-        th_w = np.degrees(cf.wrap_angle(np.arctan2(wp_delta[..., 1], wp_delta[..., 0]) - psi))
         v_pt, w_pt = self._fuzzy("ptflc", self.ptflc(theta_w=th_w, theta_o2=np.abs(th_s_deg)))
         # Hand-over OAFLC -> PTFLC once the obstacle passes the beam (section 3.2); back to the
         # OAFLC only when it comes track_hysteresis_deg ahead of the beam again (no chatter).

@@ -38,7 +38,7 @@ class Detection:
 
     static_range_m: np.ndarray        # (B,) range of the critical static point (inf if none)
     static_bearing_rad: np.ndarray    # (B,) its bearing relative to the heading
-    static_side: np.ndarray           # (B,) cf.CW / cf.ACW: shorter way around its obstacle
+    static_side: np.ndarray           # (B,) cf.CW / cf.ACW: shorter way around its obstacle (0: tie)
     intruder_valid: np.ndarray        # (B, N) inside field of regard and range
     intruder_metrics: cf.ConflictMetrics  # arrays (B, N)
     intruder_resolution: cf.Resolution    # arrays (B, N)
@@ -67,36 +67,53 @@ def critical_static_point(ranges: np.ndarray, angles: np.ndarray,
     return rng, np.where(np.isfinite(rng), angles[k], 0.0), k
 
 
-def free_side(ranges: np.ndarray, angles: np.ndarray, k_crit: np.ndarray, prefer: np.ndarray,
-              jump_m: float = 0.5) -> np.ndarray:
-    """Resolution direction for a static obstacle: the shorter way around it.
-
-    The obstacle is the run of adjacent returns (no range jump above ``jump_m`` plus three
-    beam spacings of arc) that contains the critical beam ``k_crit``. Passing it on the left
-    (acw, turn left) needs a heading change of about its left edge angle; passing on the right
-    (cw) about minus its right edge angle; the smaller wins. Exact ties go to ``prefer``
-    (the side of the waypoint). Returns (B,) of cf.CW / cf.ACW.
-    """
+def scan_runs(ranges: np.ndarray, angles: np.ndarray, jump_m: float = 0.5) -> np.ndarray:
+    """Label each beam (B, K) with its obstacle: runs of adjacent returns without a range jump
+    above ``jump_m`` plus three beam spacings of arc. 0 = no return; runs are numbered from 1."""
     hit = np.isfinite(ranges)
     step = np.abs(np.diff(angles))
     r_prev, r_next = ranges[:, :-1], ranges[:, 1:]
     with np.errstate(invalid="ignore"):
         jump = np.abs(r_next - r_prev) > jump_m + np.where(np.isfinite(r_prev), r_prev, 0.0) * step * 3.0
     brk = np.concatenate([np.ones((len(ranges), 1), bool), (hit[:, 1:] != hit[:, :-1]) | jump], axis=1)
-    run = np.cumsum(brk, axis=1)
+    return np.where(hit, np.cumsum(brk & hit, axis=1), 0)
+
+
+def free_side(ranges: np.ndarray, angles: np.ndarray, k_crit: np.ndarray) -> np.ndarray:
+    """Resolution direction for a static obstacle: the shorter way around it.
+
+    The obstacle is the run of returns (``scan_runs``) that contains the critical beam
+    ``k_crit``. Passing it on the left (acw, turn left) needs a heading change of about its
+    left edge angle; on the right (cw) about minus its right edge angle; the smaller wins.
+    Returns (B,) of cf.CW / cf.ACW, and 0 for an exact tie (the guidance then takes the side
+    of the waypoint) or no return.
+    """
+    runs = scan_runs(ranges, angles)
     rows = np.arange(len(ranges))
-    same = (run == run[rows, k_crit][:, None]) & hit
+    same = (runs == runs[rows, k_crit][:, None]) & (runs > 0)
     left = np.where(same, angles[None, :], -np.inf).max(axis=1)
     right = np.where(same, angles[None, :], np.inf).min(axis=1)
-    go_left = left < -right
-    tie = np.isclose(left, -right)
-    return np.where(tie, prefer, np.where(go_left, cf.ACW, cf.CW))
+    any_hit = same.any(axis=1)
+    tie = np.isclose(left, -right) | ~any_hit
+    return np.where(tie, 0, np.where(left < -right, cf.ACW, cf.CW))
+
+
+def static_objects(ranges: np.ndarray, angles: np.ndarray) -> list[np.ndarray]:
+    """Nearest beam of each obstacle (scan run) per row: a list of index arrays, in beam order."""
+    runs = scan_runs(ranges, angles)
+    out = []
+    for b in range(len(ranges)):
+        idx = []
+        for label in range(1, int(runs[b].max(initial=0)) + 1):
+            beams = np.flatnonzero(runs[b] == label)
+            idx.append(beams[np.argmin(ranges[b, beams])])
+        out.append(np.array(idx, dtype=int))
+    return out
 
 
 def detect(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray, ranges: np.ndarray,
            angles: np.ndarray, intruder_p: np.ndarray, intruder_v: np.ndarray,
-           sensing: SensingConfig, guidance: GuidanceConfig,
-           waypoint_bearing_rad: np.ndarray | None = None) -> Detection:
+           sensing: SensingConfig, guidance: GuidanceConfig) -> Detection:
     """Detection (eq. 1-10) and resolution geometry (eq. 11-13) for everything in view.
 
     Parameters
@@ -106,13 +123,9 @@ def detect(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray, ranges: 
     ranges : ndarray (B, K) scan ranges (inf = no return); ``angles`` (K,) relative beams
     intruder_p, intruder_v : ndarray (B, N, 2) intruder states (all intruders; those outside
         the field of regard or range are masked out here)
-    waypoint_bearing_rad : ndarray (B,), optional
-        Bearing of the active waypoint relative to the heading (tie-break of ``free_side``).
     """
     s_range, s_bearing, k_crit = critical_static_point(ranges, angles, np.radians(guidance.track_angle_deg))
-    prefer = np.where((waypoint_bearing_rad if waypoint_bearing_rad is not None else np.ones(len(psi))) >= 0,
-                      cf.ACW, cf.CW)
-    side = free_side(ranges, angles, k_crit, prefer)
+    side = free_side(ranges, angles, k_crit)
     speed = np.linalg.norm(velocity, axis=-1)
     metrics = cf.conflict_metrics(position[:, None, :], velocity[:, None, :], intruder_p, intruder_v,
                                   guidance.d_m_m, guidance.lookahead_s)

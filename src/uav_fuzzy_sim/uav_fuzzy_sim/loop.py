@@ -10,7 +10,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from uav_fuzzy_nav import mission as ms
-from uav_fuzzy_nav.conflict import wrap_angle
 from uav_fuzzy_nav.guidance import CascadeController, Command, GuidanceState
 from uav_fuzzy_nav.perception import Detection, detect, scan_angles, scan_points
 from uav_fuzzy_nav.profile import Profile
@@ -71,10 +70,8 @@ def closed_loop_step(state: LoopState, world: World, controller: CascadeControll
     points = scan_points(position, uav.psi_rad, rel, ranges)
     mission, reached, aborted = ms.advance(state.mission, position, points,
                                            profile.guidance.waypoint_radius_m, profile.guidance.abort_radius_m)
-    wp_delta = mission.active_waypoint() - position
-    wp_bearing = wrap_angle(np.arctan2(wp_delta[:, 1], wp_delta[:, 0]) - uav.psi_rad)
     det = detect(position, velocity, uav.psi_rad, ranges, rel, intruder_p, intruder_v,
-                 profile.sensing, profile.guidance, wp_bearing)
+                 profile.sensing, profile.guidance)
     cmd, gstate = controller.step(det, position, uav.psi_rad, uav.v_m_s, uav.omega_rad_s,
                                   mission.active_waypoint(), mission.is_final(), state.guidance)
     done = mission.done
