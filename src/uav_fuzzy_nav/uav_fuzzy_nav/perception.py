@@ -134,3 +134,25 @@ def detect(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray, ranges: 
     res = cf.resolve(metrics, intruder_v, speed[:, None], psi[:, None], guidance.d_m_m)
     psi_i, s_u, _ = cf.collision_heading(intruder_p - position[:, None, :], intruder_v, speed[:, None])
     return Detection(s_range, s_bearing, side, valid, metrics, res, rel, cf.wrap_angle(psi_i - psi[:, None]), s_u)
+
+
+@dataclass(frozen=True)
+class StaticView:
+    """Conflict metrics (eq. 7-10) and resolution (eq. 11-13, v_a = 0) of chosen scan beams (one vehicle)."""
+
+    beams: np.ndarray          # (M,) beam indices
+    points: np.ndarray         # (M, 2) world points
+    rel_bearing_rad: np.ndarray
+    metrics: cf.ConflictMetrics
+    resolution: cf.Resolution
+
+
+def describe_static(position: np.ndarray, velocity: np.ndarray, psi: float, ranges: np.ndarray,
+                    angles: np.ndarray, beams: np.ndarray, guidance: GuidanceConfig) -> StaticView:
+    """Metrics of the static points at ``beams`` of one scan (K,), for reporting them one by one."""
+    beams = np.asarray(beams, dtype=int)
+    pts = scan_points(position[None], np.array([psi]), angles[beams], ranges[None, beams])[0]
+    zeros = np.zeros_like(pts)
+    m = cf.conflict_metrics(position[None], velocity[None], pts, zeros, guidance.d_m_m, guidance.lookahead_s)
+    res = cf.resolve(m, zeros, np.full(len(beams), np.linalg.norm(velocity)), np.full(len(beams), psi), guidance.d_m_m)
+    return StaticView(beams, pts, angles[beams], m, res)

@@ -93,3 +93,10 @@ def load_profile(name_or_path: str) -> Profile:
 
 
 __all__ = ["VehicleLimits", "SensingConfig", "GuidanceConfig", "Profile", "load_profile", "ConfigError"]
+
+
+def profile_to_mapping(profile: Profile) -> dict:
+    """The profile as a plain mapping (the file format), e.g. to hand an effective profile to nodes."""
+    from dataclasses import asdict
+
+    return asdict(profile)

@@ -13,8 +13,6 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Circle as CirclePatch, Polygon as PolygonPatch  # noqa: E402
 
-from uav_fuzzy_nav.guidance import MODE_NAMES  # noqa: E402
-
 MODE_COLOURS = {"CRUISE": "tab:blue", "AVOID": "tab:red", "TRACK": "tab:green", "FAILSAFE": "black"}
 
 
@@ -40,7 +38,7 @@ def plot_trajectory(scenario, trace, metrics: dict[str, Any], path: str | Path) 
                    linestyles=":", linewidths=0.8)
     if len(trace.xy) > 1:
         seg = np.stack([trace.xy[:-1], trace.xy[1:]], axis=1)
-        colours = [MODE_COLOURS[MODE_NAMES[m]] for m in trace.mode[:-1]]
+        colours = [MODE_COLOURS.get(m, "tab:blue") for m in trace.mode[:-1]]
         ax.add_collection(LineCollection(seg, colors=colours, linewidths=2.0, zorder=4))
     for i, name in enumerate(i.name for i in world.intruders):
         tr = trace.intruder_xy[:, i]

@@ -10,7 +10,6 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,22 +22,8 @@ from uav_fuzzy_nav import mission as ms
 
 from .dynamics import UAVState
 from .loop import closed_loop_step, start_state
+from .metrics import StepRow, Trace, build_metrics
 from .scenario import Scenario, load_scenario, scenario_names
-
-
-@dataclass
-class Trace:
-    """Per-step arrays of one run (B = 1)."""
-
-    t: np.ndarray
-    xy: np.ndarray
-    psi: np.ndarray
-    v: np.ndarray
-    mode: np.ndarray
-    cmd_v: np.ndarray
-    cmd_omega: np.ndarray
-    separation: np.ndarray  # (T,) min over everything
-    intruder_xy: np.ndarray  # (T, N, 2)
 
 
 def run_scenario(scenario: Scenario, controller: CascadeController | None = None,
@@ -51,94 +36,41 @@ def run_scenario(scenario: Scenario, controller: CascadeController | None = None
     s = scenario.start
     uav = UAVState.make(s.x_m, s.y_m, np.radians(s.psi_deg), s.v_m_s)
     state = start_state(uav, scenario.waypoints, len(world.intruders))
-    names = world.obstacle_names
-    int_names = [i.name for i in world.intruders]
     int_radius = np.array([i.radius_m for i in world.intruders])
-    r_a = prof.guidance.r_a_m
-    dt = prof.vehicle.dt_s
-    n_max = int(round(scenario.duration_s / dt))
-    rows: dict[str, list] = {k: [] for k in ("t", "xy", "psi", "v", "mode", "cmd_v", "cmd_omega", "sep", "ixy")}
-    resolutions: list[dict[str, Any]] = []
-    switches: list[dict[str, Any]] = []
-    events: list[dict[str, Any]] = []
-    prev_mode = "CRUISE"
-    prev_kind, prev_dir_int = 0, np.zeros(len(int_names), dtype=int)
-    collided = False
-    violations, below = 0, False
-    n = 0
-    for n in range(n_max):
-        t = n * dt
+    rows: list[StepRow] = []
+    for n in range(int(round(scenario.duration_s / prof.vehicle.dt_s))):
+        t = n * prof.vehicle.dt_s
         pos = state.uav.position
-        static_sep = world.static_separation(pos)[0]
         ip, _ = world.intruder_states(t)
-        int_sep = np.linalg.norm(ip - pos[0], axis=-1) if len(ip) else np.zeros(0)
-        sep = float(min(np.min(static_sep, initial=np.inf), np.min(int_sep, initial=np.inf)))
-        if not below and sep < r_a:
-            violations += 1
-        below = sep < r_a
-        if (static_sep <= 0).any() or (int_sep < int_radius).any():
-            collided = True
+        collided = bool((world.static_separation(pos)[0] <= 0).any()
+                        or (len(ip) and (np.linalg.norm(ip - pos[0], axis=-1) < int_radius).any()))
         state_new, rec = closed_loop_step(state, world, controller)
-        cmd = rec.command
-        mode = MODE_NAMES[int(cmd.mode[0])]
-        if mode != prev_mode:
-            switches.append({"t": round(t, 3), "from": prev_mode, "to": mode})
-        kind = int(cmd.critical_kind[0])
-        if kind == STATIC and prev_kind != STATIC:
-            rng = float(rec.detection.static_range_m[0])
-            brg = float(state.uav.psi_rad[0] + rec.detection.static_bearing_rad[0])
-            point = pos + rng * np.array([[np.cos(brg), np.sin(brg)]])
-            obstacle = names[int(np.argmin(world.static_separation(point)[0]))] if names else "?"
-            resolutions.append({"t": round(t, 3), "obstacle": obstacle,
-                                "direction": direction_name(int(cmd.direction[0]))})
-        dir_int = state_new.guidance.direction[0]
-        for i in np.flatnonzero((dir_int != 0) & (prev_dir_int == 0)):
-            resolutions.append({"t": round(t, 3), "obstacle": int_names[i], "direction": direction_name(int(dir_int[i]))})
-        prev_mode, prev_kind, prev_dir_int = mode, kind, dir_int.copy()
-        for i in np.flatnonzero(rec.reached):
-            events.append({"t": round(t, 3), "event": "waypoint_reached", "index": int(state.mission.active[i])})
-        for i in np.flatnonzero(rec.aborted):
-            events.append({"t": round(t, 3), "event": "waypoint_aborted", "index": int(state.mission.active[i])})
-        rows["t"].append(t)
-        rows["xy"].append(pos[0])
-        rows["psi"].append(state.uav.psi_rad[0])
-        rows["v"].append(state.uav.v_m_s[0])
-        rows["mode"].append(int(cmd.mode[0]))
-        rows["cmd_v"].append(cmd.v_m_s[0])
-        rows["cmd_omega"].append(cmd.omega_rad_s[0])
-        rows["sep"].append(sep)
-        rows["ixy"].append(ip)
+        rows.append(step_row(t, state, rec, state_new.mission))
         state = state_new
         if collided or state.mission.done[0]:
             break
-    xy = np.array(rows["xy"])
-    trace = Trace(np.array(rows["t"]), xy, np.array(rows["psi"]), np.array(rows["v"]), np.array(rows["mode"]),
-                  np.array(rows["cmd_v"]), np.array(rows["cmd_omega"]), np.array(rows["sep"]),
-                  np.array(rows["ixy"]).reshape(len(xy), len(int_names), 2))
-    status = state.mission.status[0]
-    metrics = {
-        "scenario": scenario.name,
-        "runner": "in_process",
-        "profile": prof.name,
-        "seed": seed,
-        "sim_time_s": round(float((n + 1) * dt), 3),
-        "steps": n + 1,
-        "wall_time_s": round(time.perf_counter() - wall0, 4),
-        "waypoints_total": int(len(status)),
-        "waypoints_reached": int((status == ms.REACHED).sum()),
-        "waypoints_aborted": int((status == ms.ABORTED).sum()),
-        "aborted_waypoints": [int(i) for i in np.flatnonzero(status == ms.ABORTED)],
-        "goal_reached": bool(state.mission.done[0] and status[-1] == ms.REACHED),
-        "min_separation_m": round(float(trace.separation.min()), 4),
-        "separation_violations": violations,
-        "collided": collided,
-        "path_length_m": round(float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()), 3),
-        "resolutions": resolutions,
-        "mode_switches": switches,
-        "events": events,
-        "expected": scenario.expected,
-    }
-    return metrics, trace
+    return build_metrics(scenario, rows, "in_process", time.perf_counter() - wall0, seed)
+
+
+def step_row(t: float, state, rec, mission_after) -> StepRow:
+    """The StepRow of vehicle 0 for one closed-loop step."""
+    cmd, det = rec.command, rec.detection
+    kind = int(cmd.critical_kind[0])
+    pos, psi = state.uav.position[0], float(state.uav.psi_rad[0])
+    if kind == STATIC:
+        rng, brg = float(det.static_range_m[0]), psi + float(det.static_bearing_rad[0])
+        critical, point = "static", (pos[0] + rng * np.cos(brg), pos[1] + rng * np.sin(brg))
+    elif kind == INTRUDER:
+        critical, point = f"intruder:{int(cmd.critical_index[0])}", None
+    else:
+        critical, point = "none", None
+    status = mission_after.status[0]
+    return StepRow(t=t, x=float(pos[0]), y=float(pos[1]), psi=psi, v=float(state.uav.v_m_s[0]),
+                   mode=MODE_NAMES[int(cmd.mode[0])], critical=critical, critical_xy=point,
+                   direction=direction_name(int(cmd.direction[0])), cmd_v=float(cmd.v_m_s[0]),
+                   cmd_omega=float(cmd.omega_rad_s[0]),
+                   reached=tuple(int(i) for i in np.flatnonzero(status == ms.REACHED)),
+                   aborted=tuple(int(i) for i in np.flatnonzero(status == ms.ABORTED)))
 
 
 def check_expected(metrics: dict[str, Any]) -> list[str]:

@@ -1,0 +1,219 @@
+"""``fuzzy_controller``: odometry + conflicts + scan + mission -> ``cmd_vel`` and the navigation mode.
+
+Adapter only: messages -> ``Detection`` / mission -> ``mission.advance`` and
+``CascadeController.step`` (the same calls, in the same order, as the in-process loop) ->
+Twist (or TwistStamped). Publishes ``nav_mode`` (std_msgs/String, latched, on change, each switch
+logged with its reason) and ``nav_status`` (diagnostic_msgs/DiagnosticStatus, every step:
+mode, eta, critical object, direction, waypoint progress).
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from sensor_msgs.msg import LaserScan, PointCloud2
+from std_msgs.msg import String
+
+from . import conflict as cf
+from . import mission as ms
+from .guidance import INTRUDER, MODE_NAMES, STATIC, CascadeController, GuidanceState
+from .perception import scan_angles, scan_points
+from .profile import load_profile
+from .ros import convert, qos
+from .ros.detection_wire import detection_from_rows
+from .ros.params import ParamSpec, declare, on_set
+from .ros.spin import run
+
+PARAMS = [
+    ParamSpec("profile", "agile", "vehicle/sensing/guidance profile (config/profiles)", read_only=True),
+    ParamSpec("oaflc", "oaflc", "obstacle-avoidance FLC definition (config/fuzzy)", read_only=True),
+    ParamSpec("ptflc", "ptflc", "path-tracking FLC definition (config/fuzzy)", read_only=True),
+    ParamSpec("cmd_vel_stamped", False, "publish geometry_msgs/TwistStamped instead of Twist", read_only=True),
+    ParamSpec("sync_inputs", ["scan"], "inputs that must carry the odometry stamp besides conflicts",
+              choices=("scan",)),
+    ParamSpec("sync_timeout_s", 0.25, "wall time to wait for sync_inputs before computing anyway (s)", 0.0, 10.0),
+]
+
+
+class FuzzyController(Node):
+    def __init__(self, **kwargs):
+        super().__init__("fuzzy_controller", **kwargs)
+        self._values = declare(self, PARAMS)
+        self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
+        profile = load_profile(self._values["profile"])
+        self.core = CascadeController.from_config(profile, self._values["oaflc"], self._values["ptflc"])
+        self.angles = scan_angles(profile.sensing)
+        self.rejected = 0
+        self.mission: ms.MissionState | None = None
+        self.gstate = GuidanceState.start(1, 0)
+        self.latched: dict[int, int] = {}  # intruder id -> latched resolution direction
+        self.mode = "WAITING"
+        self._odom: dict[int, Odometry] = {}
+        self._scan: dict[int, np.ndarray] = {}
+        self._conflicts: dict[int, tuple[np.ndarray, float]] = {}
+        self._done_ns = -1
+        stamped = self._values["cmd_vel_stamped"]
+        self.pub_cmd = self.create_publisher(TwistStamped if stamped else Twist, "cmd_vel", qos.STREAM)
+        self.pub_mode = self.create_publisher(String, "nav_mode", qos.LATCHED)
+        self.pub_status = self.create_publisher(DiagnosticStatus, "nav_status", qos.STREAM)
+        self.create_subscription(Odometry, "odom", self._on_odom, qos.STREAM)
+        self.create_subscription(PointCloud2, "conflicts", self._on_conflicts, qos.STREAM)
+        self.create_subscription(LaserScan, "scan", self._on_scan, qos.STREAM)
+        self.create_subscription(Path, "mission", self._on_mission, qos.LATCHED)
+        self.create_timer(0.02, self._on_timer)
+        self._set_mode("WAITING", "no mission yet")
+
+    def _update(self, updates: dict) -> None:
+        self._values = {**self._values, **updates}
+
+    def _reject(self, what: str, exc: Exception) -> None:
+        self.rejected += 1
+        self.get_logger().warn(f"rejected {what}: {exc} ({self.rejected} so far)", throttle_duration_sec=2.0)
+
+    def _set_mode(self, mode: str, reason: str) -> None:
+        if mode != self.mode:
+            self.get_logger().info(f"mode {self.mode} -> {mode}: {reason}")
+            self.mode = mode
+            self.pub_mode.publish(String(data=mode))
+
+    # --- inputs ---------------------------------------------------------------------------
+    def _on_mission(self, msg: Path) -> None:
+        try:
+            wps = convert.waypoints_from_path(msg)
+        except convert.MessageError as exc:
+            return self._reject("mission", exc)
+        self.mission = ms.MissionState.start(wps, 1)
+        self.get_logger().info(f"mission of {len(wps)} waypoints")
+        self._try()
+
+    def _on_odom(self, msg: Odometry) -> None:
+        try:
+            convert.odometry_state(msg)
+        except convert.MessageError as exc:
+            return self._reject("odom", exc)
+        ns = convert.stamp_to_ns(msg.header.stamp)
+        self._odom = {k: v for k, v in self._odom.items() if k >= ns - 2_000_000_000}
+        self._odom[ns] = msg
+        self._try()
+
+    def _on_scan(self, msg: LaserScan) -> None:
+        try:
+            self._scan = {convert.stamp_to_ns(msg.header.stamp): convert.scan_ranges(msg, self.angles)}
+        except convert.MessageError as exc:
+            return self._reject("scan", exc)
+        self._try()
+
+    def _on_conflicts(self, msg: PointCloud2) -> None:
+        try:
+            rows = convert.conflicts_from_cloud(msg)
+        except convert.MessageError as exc:
+            return self._reject("conflicts", exc)
+        self._conflicts = {convert.stamp_to_ns(msg.header.stamp): (rows, time.monotonic())}
+        self._try()
+
+    def _on_timer(self) -> None:
+        for ns, (_, t0) in self._conflicts.items():
+            if ns != self._done_ns and time.monotonic() - t0 >= self._values["sync_timeout_s"]:
+                self._compute(ns, force=True)
+
+    def _try(self) -> None:
+        for ns in self._conflicts:
+            if ns != self._done_ns:
+                self._compute(ns, force=False)
+
+    # --- one control step -------------------------------------------------------------------
+    def _compute(self, ns: int, force: bool) -> None:
+        try:
+            self._compute_step(ns, force)
+        except Exception as exc:  # noqa: BLE001 - a bug must not take the node down: hold safely
+            self._done_ns = ns
+            self.get_logger().error(f"control step failed: {exc!r}; holding v_min, straight", throttle_duration_sec=2.0)
+            if ns in self._odom:
+                self._publish_cmd(self._odom[ns].header.stamp, self.core.profile.vehicle.v_min_m_s, 0.0)
+            self._set_mode("FAILSAFE", f"internal error: {exc!r}")
+
+    def _compute_step(self, ns: int, force: bool) -> None:
+        if ns not in self._odom or self.mission is None:
+            return
+        if not force and "scan" in self._values["sync_inputs"] and ns not in self._scan:
+            return
+        self._done_ns = ns
+        odom = self._odom[ns]
+        rows, _ = self._conflicts[ns]
+        x, y, psi, v, omega = convert.odometry_state(odom)
+        pos = np.array([[x, y]])
+        det, ids = detection_from_rows(rows, psi)
+        ranges = self._scan.get(ns, np.full(len(self.angles), np.inf))[None]
+        points = scan_points(pos, np.array([psi]), self.angles, ranges)
+        g = self.core.profile.guidance
+        self.mission, reached, aborted = ms.advance(self.mission, pos, points, g.waypoint_radius_m, g.abort_radius_m)
+        for flag, word in ((reached, "reached"), (aborted, "aborted (inside an obstacle's safety boundary)")):
+            if flag[0]:
+                self.get_logger().info(f"waypoint {int(self.mission.active[0]) - 1} {word}")
+        state = dataclasses.replace(self.gstate, direction=np.array([[self.latched.get(int(i), 0) for i in ids]], dtype=int))
+        lim = self.core.profile.vehicle
+        if self.mission.done[0]:
+            v_c, w_c, mode, reason = lim.v_min_m_s, 0.0, "DONE", "last waypoint handled"
+            eta, kind, crit, direction = 1.0, 0, -1, 0
+        else:
+            cmd, self.gstate = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
+                                              self.mission.active_waypoint(), self.mission.is_final(), state)
+            self.latched = {int(i): int(d) for i, d in zip(ids, self.gstate.direction[0]) if d != 0}
+            v_c, w_c = float(cmd.v_m_s[0]), float(cmd.omega_rad_s[0])
+            mode = MODE_NAMES[int(cmd.mode[0])]
+            eta, kind = float(cmd.eta[0]), int(cmd.critical_kind[0])
+            crit, direction = int(cmd.critical_index[0]), int(cmd.direction[0])
+            reason = self._reason(mode, kind, crit, det, ids, direction)
+        if not (np.isfinite(v_c) and np.isfinite(w_c)):  # never publish a non-finite command
+            v_c, w_c = lim.v_min_m_s, 0.0
+        v_c = float(np.clip(v_c, lim.v_min_m_s, lim.v_max_m_s))
+        w_c = float(np.clip(w_c, -lim.omega_max_rad_s, lim.omega_max_rad_s))
+        self._publish_cmd(odom.header.stamp, v_c, w_c)
+        self._set_mode(mode, reason)
+        self._publish_status(odom.header.stamp, mode, eta, kind, crit, ids, direction)
+
+    def _reason(self, mode, kind, crit, det, ids, direction) -> str:
+        if kind == STATIC:
+            return (f"static obstacle at {det.static_range_m[0]:.2f} m, bearing "
+                    f"{np.degrees(det.static_bearing_rad[0]):.0f} deg, passing {cf.direction_name(direction)}")
+        if kind == INTRUDER:
+            return (f"intruder {int(ids[crit])} in conflict (d_c {det.intruder_metrics.d_c_m[0, crit]:.2f} m, "
+                    f"tau {det.intruder_metrics.tau_s[0, crit]:.1f} s), resolving {cf.direction_name(direction)}")
+        return "no obstacle inside the safety boundary and no conflict"
+
+    def _publish_cmd(self, stamp, v_c: float, w_c: float) -> None:
+        if self._values["cmd_vel_stamped"]:
+            msg = TwistStamped()
+            msg.header.stamp, msg.header.frame_id = stamp, "base_link"
+            msg.twist.linear.x, msg.twist.angular.z = v_c, w_c
+        else:
+            msg = Twist()
+            msg.linear.x, msg.angular.z = v_c, w_c
+        self.pub_cmd.publish(msg)
+
+    def _publish_status(self, stamp, mode, eta, kind, crit, ids, direction) -> None:
+        m = self.mission
+        obj = "static" if kind == STATIC else (f"intruder:{int(ids[crit])}" if kind == INTRUDER else "none")
+        values = {
+            "stamp_ns": str(convert.stamp_to_ns(stamp)), "mode": mode, "eta": f"{eta:.6f}", "critical": obj,
+            "direction": cf.direction_name(direction), "active_waypoint": str(int(m.active[0])),
+            "reached": ",".join(str(i) for i in np.flatnonzero(m.status[0] == ms.REACHED)),
+            "aborted": ",".join(str(i) for i in np.flatnonzero(m.status[0] == ms.ABORTED)),
+            "rejected_messages": str(self.rejected),
+        }
+        self.pub_status.publish(DiagnosticStatus(level=DiagnosticStatus.OK, name="fuzzy_controller", message=mode,
+                                                 hardware_id="uav", values=[KeyValue(key=k, value=v)
+                                                                            for k, v in values.items()]))
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(FuzzyController, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

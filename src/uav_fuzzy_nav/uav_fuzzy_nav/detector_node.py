@@ -1,0 +1,200 @@
+"""``conflict_detector``: odometry + scan + intruders -> conflict metrics and resolution geometry.
+
+Adapter only: messages -> core arrays -> ``perception.detect`` / ``describe_static`` -> the
+``conflicts`` point cloud (README "Topics"). Computes once per own-ship stamp, when the inputs
+named in ``sync_inputs`` with that stamp have arrived (deterministic in lockstep), or after
+``sync_timeout_s`` with what it has.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import LaserScan, PointCloud2
+from visualization_msgs.msg import Marker, MarkerArray
+
+from .perception import critical_static_point, describe_static, detect, scan_angles, static_objects
+from .profile import Profile, load_profile
+from .ros import convert, qos
+from .ros.detection_wire import intruder_rows, static_rows
+from .ros.params import ParamSpec, declare, on_set
+from .ros.spin import run
+
+PARAMS = [
+    ParamSpec("profile", "agile", "vehicle/sensing/guidance profile (config/profiles)", read_only=True),
+    ParamSpec("d_m_m", 3.0, "minimum separation of the conflict test, eq. 10 (m)", 0.1, 50.0),
+    ParamSpec("lookahead_s", 10.0, "look-ahead time T of eq. 10 (s)", 0.1, 120.0),
+    ParamSpec("sync_inputs", ["scan", "intruders"], "inputs that must carry the odometry stamp before computing",
+              choices=("scan", "intruders")),
+    ParamSpec("sync_timeout_s", 0.25, "wall time to wait for sync_inputs before computing anyway (s)", 0.0, 10.0),
+    ParamSpec("intruder_timeout_s", 1.0, "an intruder not heard of for this long is dropped (s, node clock)", 0.05, 60.0),
+    ParamSpec("publish_markers", True, "publish conflict_markers for RViz / Foxglove"),
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class DetectorConfig:
+    profile: Profile
+    sync_inputs: tuple[str, ...]
+    sync_timeout_s: float
+    intruder_timeout_s: float
+    publish_markers: bool
+
+
+def make_config(values: dict) -> DetectorConfig:
+    prof = load_profile(values["profile"])
+    g = dataclasses.replace(prof.guidance, d_m_m=values["d_m_m"], lookahead_s=values["lookahead_s"])
+    return DetectorConfig(dataclasses.replace(prof, guidance=g), tuple(values["sync_inputs"]),
+                          values["sync_timeout_s"], values["intruder_timeout_s"], values["publish_markers"])
+
+
+class ConflictDetector(Node):
+    def __init__(self, **kwargs):
+        super().__init__("conflict_detector", **kwargs)
+        self._values = declare(self, PARAMS)
+        self.config = make_config(self._values)
+        self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
+        self.angles = scan_angles(self.config.profile.sensing)
+        self.rejected = 0
+        self._odom = None  # (stamp_ns, Odometry, wall time received)
+        self._scan = {}  # stamp_ns -> ranges
+        self._intruder_stamp = -1
+        self._tracks = {}  # id -> (row x y vx vy radius id, received node-clock ns)
+        self._done_ns = -1
+        self.pub = self.create_publisher(PointCloud2, "conflicts", qos.STREAM)
+        self.pub_markers = self.create_publisher(MarkerArray, "conflict_markers", qos.DISPLAY)
+        self.create_subscription(Odometry, "odom", self._on_odom, qos.STREAM)
+        self.create_subscription(LaserScan, "scan", self._on_scan, qos.STREAM)
+        self.create_subscription(PointCloud2, "intruders", self._on_intruders, qos.STREAM)
+        self.create_timer(0.02, self._on_timer)
+
+    def _update(self, updates: dict) -> None:
+        values = {**self._values, **updates}
+        self.config = make_config(values)
+        self._values = values
+
+    def _reject(self, what: str, exc: Exception) -> None:
+        self.rejected += 1
+        self.get_logger().warn(f"rejected {what}: {exc} ({self.rejected} so far)", throttle_duration_sec=2.0)
+
+    def _on_odom(self, msg: Odometry) -> None:
+        try:
+            convert.odometry_state(msg)
+        except convert.MessageError as exc:
+            return self._reject("odom", exc)
+        self._odom = (convert.stamp_to_ns(msg.header.stamp), msg, time.monotonic())
+        self._try()
+
+    def _on_scan(self, msg: LaserScan) -> None:
+        try:
+            ranges = convert.scan_ranges(msg, self.angles)
+        except convert.MessageError as exc:
+            return self._reject("scan", exc)
+        self._scan = {convert.stamp_to_ns(msg.header.stamp): ranges}
+        self._try()
+
+    def _on_intruders(self, msg: PointCloud2) -> None:
+        try:
+            rows = convert.intruders_from_cloud(msg)
+        except convert.MessageError as exc:
+            return self._reject("intruders", exc)
+        ok = np.isfinite(rows).all(axis=1) & (rows[:, 4] >= 0)
+        if not ok.all():
+            self._reject("intruders", ValueError(f"{int((~ok).sum())} rows with non-finite values"))
+        now = self.get_clock().now().nanoseconds
+        for row in rows[ok]:
+            self._tracks[int(row[5])] = (row, now)
+        self._intruder_stamp = max(self._intruder_stamp, convert.stamp_to_ns(msg.header.stamp))
+        self._try()
+
+    def _on_timer(self) -> None:
+        if self._odom is not None and self._odom[0] != self._done_ns:
+            if time.monotonic() - self._odom[2] >= self.config.sync_timeout_s:
+                self._compute(force=True)
+
+    def _try(self) -> None:
+        if self._odom is not None and self._odom[0] != self._done_ns:
+            self._compute(force=False)
+
+    def _compute(self, force: bool) -> None:
+        try:
+            self._compute_step(force)
+        except Exception as exc:  # noqa: BLE001 - a bug must not take the node down
+            self._done_ns = self._odom[0]
+            self.get_logger().error(f"detection failed: {exc!r}", throttle_duration_sec=2.0)
+
+    def _compute_step(self, force: bool) -> None:
+        stamp_ns, odom, _ = self._odom
+        cfg = self.config
+        have_scan = stamp_ns in self._scan
+        if not force:
+            if "scan" in cfg.sync_inputs and not have_scan:
+                return
+            if "intruders" in cfg.sync_inputs and self._intruder_stamp < stamp_ns:
+                return
+        self._done_ns = stamp_ns
+        x, y, psi, v, _ = convert.odometry_state(odom)
+        pos = np.array([x, y])
+        vel = np.array([v * np.cos(psi), v * np.sin(psi)])
+        ranges = self._scan[stamp_ns] if have_scan else np.full(len(self.angles), np.inf)
+        now = self.get_clock().now().nanoseconds
+        timeout = cfg.intruder_timeout_s * 1e9
+        self._tracks = {k: t for k, t in self._tracks.items() if now - t[1] <= timeout}
+        ids = np.array(sorted(self._tracks), dtype=float)
+        tr = np.array([self._tracks[int(i)][0] for i in ids]).reshape(-1, 6)
+        det = detect(pos[None], vel[None], np.array([psi]), ranges[None], self.angles,
+                     tr[None, :, 0:2], tr[None, :, 2:4], cfg.profile.sensing, cfg.profile.guidance)
+        # static rows: the critical point first, then the nearest point of every obstacle
+        _, _, k_crit = critical_static_point(ranges[None], self.angles, np.radians(cfg.profile.guidance.track_angle_deg))
+        beams = static_objects(ranges[None], self.angles)[0]
+        rows = []
+        if np.isfinite(det.static_range_m[0]):
+            crit_view = describe_static(pos, vel, psi, ranges, self.angles, k_crit, cfg.profile.guidance)
+            rows.append(static_rows(crit_view, 0, int(det.static_side[0])))
+        if len(beams):
+            rows.append(static_rows(describe_static(pos, vel, psi, ranges, self.angles, beams, cfg.profile.guidance),
+                                    None, 0))
+        rows.append(intruder_rows(det, ids, tr[:, 0:2], tr[:, 2:4]))
+        table = np.concatenate(rows)
+        self.pub.publish(convert.conflict_cloud(odom.header.stamp, table))
+        if cfg.publish_markers:
+            self.pub_markers.publish(self._markers(odom.header.stamp, pos, psi, table))
+
+    def _markers(self, stamp, pos, psi, table) -> MarkerArray:
+        from .ros.detection_wire import F
+        arr = MarkerArray()
+        fov = Marker(ns="field_of_regard", id=0, type=Marker.LINE_STRIP, action=Marker.ADD)
+        fov.header.stamp, fov.header.frame_id = stamp, "map"
+        fov.scale.x, fov.color.g, fov.color.a = 0.05, 0.8, 0.6
+        fov.pose.orientation.w = 1.0
+        r = self.config.profile.sensing.range_m
+        from geometry_msgs.msg import Point
+        pts = [Point(x=float(pos[0]), y=float(pos[1]))]
+        for a in np.linspace(-self.config.profile.sensing.half_for_rad, self.config.profile.sensing.half_for_rad, 28):
+            pts.append(Point(x=float(pos[0] + r * np.cos(psi + a)), y=float(pos[1] + r * np.sin(psi + a))))
+        pts.append(Point(x=float(pos[0]), y=float(pos[1])))
+        fov.points = pts
+        arr.markers.append(fov)
+        obj = Marker(ns="objects", id=1, type=Marker.SPHERE_LIST, action=Marker.ADD)
+        obj.header = fov.header
+        obj.scale.x = obj.scale.y = obj.scale.z = 0.3
+        obj.pose.orientation.w = 1.0
+        obj.color.r, obj.color.a = 1.0, 0.9
+        from std_msgs.msg import ColorRGBA
+        for row in table:
+            obj.points.append(Point(x=float(row[F["x"]]), y=float(row[F["y"]])))
+            hot = row[F["conflict"]] != 0
+            obj.colors.append(ColorRGBA(r=1.0, g=0.0 if hot else 0.7, b=0.0, a=0.9))
+        arr.markers.append(obj)
+        return arr
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(ConflictDetector, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,86 @@
+"""The conflicts stream: a ``Detection`` (one vehicle) <-> rows of ``convert.CONFLICT_FIELDS``.
+
+Rows, in order: the critical static point (kind 0, critical 1) if any; the nearest point of
+every obstacle in the scan (kind 0, critical 0); every intruder inside the field of regard
+and range (kind 1), in the order of the intruder list. The controller rebuilds exactly the
+arrays the in-process loop hands to the guidance.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import conflict as cf
+from ..perception import Detection, StaticView
+from .convert import CONFLICT_FIELDS
+
+F = {name: i for i, name in enumerate(CONFLICT_FIELDS)}
+STATIC, INTRUDER = 0.0, 1.0
+
+
+def _rows(n: int) -> np.ndarray:
+    return np.zeros((n, len(CONFLICT_FIELDS)))
+
+
+def static_rows(view: StaticView, critical_index: int | None, side: int) -> np.ndarray:
+    """Rows for the static points of ``view``; ``critical_index`` (into view) gets critical=1 and ``side``."""
+    rows = _rows(len(view.beams))
+    m, res = view.metrics, view.resolution
+    rows[:, F["kind"]] = STATIC
+    rows[:, F["id"]] = view.beams
+    rows[:, F["x"]], rows[:, F["y"]] = view.points[:, 0], view.points[:, 1]
+    rows[:, F["range"]] = m.range_m
+    rows[:, F["bearing"]] = view.rel_bearing_rad
+    rows[:, F["d_c"]], rows[:, F["d_p"]], rows[:, F["tau"]] = m.d_c_m, m.d_p_m, m.tau_s
+    rows[:, F["conflict"]] = m.conflict
+    rows[:, F["heading"]] = res.heading_rad
+    rows[:, F["intercept_bearing"]] = view.rel_bearing_rad
+    rows[:, F["intercept_distance"]] = m.range_m
+    if critical_index is not None:
+        rows[critical_index, F["critical"]] = 1.0
+        rows[critical_index, F["direction"]] = side
+    return rows
+
+
+def intruder_rows(det: Detection, ids: np.ndarray, positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+    """Rows for the intruders of vehicle 0 that are inside the field of regard and range."""
+    keep = np.flatnonzero(det.intruder_valid[0])
+    rows = _rows(len(keep))
+    m, res = det.intruder_metrics, det.intruder_resolution
+    rows[:, F["kind"]] = INTRUDER
+    rows[:, F["id"]] = ids[keep]
+    rows[:, F["x"]], rows[:, F["y"]] = positions[keep, 0], positions[keep, 1]
+    rows[:, F["vx"]], rows[:, F["vy"]] = velocities[keep, 0], velocities[keep, 1]
+    rows[:, F["range"]] = m.range_m[0, keep]
+    rows[:, F["bearing"]] = det.intruder_rel_bearing_rad[0, keep]
+    rows[:, F["d_c"]], rows[:, F["d_p"]], rows[:, F["tau"]] = m.d_c_m[0, keep], m.d_p_m[0, keep], m.tau_s[0, keep]
+    rows[:, F["conflict"]] = m.conflict[0, keep]
+    rows[:, F["direction"]] = res.direction[0, keep]
+    rows[:, F["heading"]] = res.heading_rad[0, keep]
+    rows[:, F["intercept_bearing"]] = det.intercept_rel_bearing_rad[0, keep]
+    rows[:, F["intercept_distance"]] = det.intercept_distance_m[0, keep]
+    return rows
+
+
+def detection_from_rows(rows: np.ndarray, psi: float) -> tuple[Detection, np.ndarray]:
+    """Rebuild the Detection (B = 1) the guidance needs, and the intruder ids in row order."""
+    rows = np.asarray(rows, dtype=float).reshape(-1, len(CONFLICT_FIELDS))
+    crit = rows[(rows[:, F["kind"]] == STATIC) & (rows[:, F["critical"]] == 1.0)]
+    if len(crit):
+        s_range, s_bearing, s_side = crit[0, F["range"]], crit[0, F["bearing"]], int(crit[0, F["direction"]])
+    else:
+        s_range, s_bearing, s_side = np.inf, 0.0, 0
+    it = rows[rows[:, F["kind"]] == INTRUDER]
+    col = lambda name: it[:, F[name]][None, :]  # noqa: E731
+    n = len(it)
+    metrics = cf.ConflictMetrics(
+        range_m=col("range"), bearing_rad=col("bearing") + psi, theta_rad=np.arctan2(col("d_c"), col("d_p")),
+        d_c_m=col("d_c"), d_p_m=col("d_p"), tau_s=col("tau"), conflict=col("conflict") != 0.0,
+        v_r=np.zeros((1, n, 2)),
+    )
+    direction = col("direction").astype(int)
+    res = cf.Resolution(heading_cw_rad=col("heading"), heading_acw_rad=col("heading"),
+                        feasible_cw=direction == cf.CW, feasible_acw=direction == cf.ACW,
+                        direction=direction, heading_rad=col("heading"))
+    det = Detection(np.array([s_range]), np.array([s_bearing]), np.array([s_side]), np.ones((1, n), bool),
+                    metrics, res, col("bearing"), col("intercept_bearing"), col("intercept_distance"))
+    return det, it[:, F["id"]].astype(int)

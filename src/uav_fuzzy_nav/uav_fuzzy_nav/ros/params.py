@@ -1,0 +1,90 @@
+"""Parameter declarations from one spec list: descriptors with description, range, read-only,
+and choices; a bad value at start raises ``ParameterError`` naming the parameter; a bad
+update at run time is refused with a reason by the set-parameters callback."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+
+
+class ParameterError(ValueError):
+    """A node parameter is invalid (message names it)."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    name: str
+    default: Any
+    description: str
+    lo: float | None = None
+    hi: float | None = None
+    read_only: bool = False
+    choices: tuple[str, ...] = ()
+
+    def descriptor(self) -> ParameterDescriptor:
+        d = ParameterDescriptor(name=self.name, description=self.description, read_only=self.read_only)
+        if self.choices:
+            d.additional_constraints = "one of: " + ", ".join(self.choices)
+        if isinstance(self.default, bool):
+            return d
+        if isinstance(self.default, float) and self.lo is not None:
+            d.floating_point_range = [FloatingPointRange(from_value=float(self.lo), to_value=float(self.hi), step=0.0)]
+        elif isinstance(self.default, int) and self.lo is not None:
+            d.integer_range = [IntegerRange(from_value=int(self.lo), to_value=int(self.hi), step=1)]
+        return d
+
+    def check(self, value: Any) -> str | None:
+        """Reason the value is refused, or None."""
+        if self.choices:
+            values = value if isinstance(value, (list, tuple)) else [value]
+            bad = [v for v in values if v not in self.choices]
+            if bad:
+                return f"{self.name}: {bad[0]!r} is not one of {', '.join(self.choices)}"
+        if self.lo is not None and not isinstance(value, bool) and isinstance(value, (int, float)):
+            if not self.lo <= value <= self.hi:
+                return f"{self.name}: {value} is outside [{self.lo}, {self.hi}]"
+        return None
+
+
+def declare(node: Node, specs: list[ParamSpec]) -> dict[str, Any]:
+    """Declare every parameter (values from --params-file or -p override) and return their values."""
+    values = {}
+    for spec in specs:
+        try:
+            value = node.declare_parameter(spec.name, spec.default, spec.descriptor()).value
+        except ParameterException as exc:  # wrong type or out of range in the params file
+            raise ParameterError(f"parameter {spec.name}: {exc}") from exc
+        if isinstance(spec.default, str) and not isinstance(value, str):
+            raise ParameterError(f"parameter {spec.name}: must be a string, got {value!r}")
+        reason = spec.check(value)
+        if reason:
+            raise ParameterError(f"parameter {reason}")
+        values[spec.name] = value
+    return values
+
+
+def on_set(specs: list[ParamSpec], apply: Callable[[dict[str, Any]], None]) -> Callable:
+    """A set-parameters callback that refuses bad updates with a reason and applies good ones."""
+    by_name = {s.name: s for s in specs}
+
+    def callback(params) -> SetParametersResult:
+        updates = {}
+        for p in params:
+            spec = by_name.get(p.name)
+            if spec is None:
+                continue  # use_sim_time and other rclpy parameters
+            reason = spec.check(p.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            updates[p.name] = p.value
+        try:
+            apply(updates)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    return callback

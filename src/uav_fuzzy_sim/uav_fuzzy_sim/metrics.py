@@ -1,0 +1,125 @@
+"""metrics.json from per-step rows, the same for the in-process runner and the ROS graph recorder.
+
+A row is what one control step saw and decided: the state the command was computed from, the
+mode, the critical object, the resolution direction, the command and the waypoint statuses.
+Separation, collisions, resolutions, mode switches and waypoint events are derived here.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .scenario import Scenario
+
+
+@dataclass
+class StepRow:
+    t: float
+    x: float
+    y: float
+    psi: float
+    v: float
+    mode: str
+    critical: str            # "none", "static" or "intruder:<id>"
+    critical_xy: tuple[float, float] | None
+    direction: str           # "cw", "acw" or "none"
+    cmd_v: float
+    cmd_omega: float
+    reached: tuple[int, ...] = ()
+    aborted: tuple[int, ...] = ()
+
+
+@dataclass
+class Trace:
+    """Arrays for plotting (T steps)."""
+
+    t: np.ndarray
+    xy: np.ndarray
+    psi: np.ndarray
+    v: np.ndarray
+    mode: list[str]
+    cmd_v: np.ndarray
+    cmd_omega: np.ndarray
+    separation: np.ndarray
+    intruder_xy: np.ndarray  # (T, N, 2)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def separation(scenario: Scenario, t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Min separation per step, static-collision and intruder-collision masks per step."""
+    w = scenario.world
+    static = w.static_separation(xy) if (w.polygons or w.circles) else np.full((len(xy), 0), np.inf)
+    if w.intruders:
+        ip = np.stack([i.position(t) for i in w.intruders], axis=1)  # (T, N, 2)
+        d_i = np.linalg.norm(ip - xy[:, None, :], axis=-1)
+        radius = np.array([i.radius_m for i in w.intruders])
+    else:
+        ip, d_i, radius = np.zeros((len(xy), 0, 2)), np.full((len(xy), 0), np.inf), np.zeros(0)
+    sep = np.minimum(static.min(axis=1, initial=np.inf), d_i.min(axis=1, initial=np.inf))
+    return sep, (static <= 0).any(axis=1), (d_i < radius).any(axis=1), ip
+
+
+def build_metrics(scenario: Scenario, rows: list[StepRow], runner: str, wall_time_s: float,
+                  seed: int = 0) -> tuple[dict[str, Any], Trace]:
+    """metrics.json content and the plotting trace from the step rows of one run."""
+    prof = scenario.profile
+    t = np.array([r.t for r in rows])
+    xy = np.array([[r.x, r.y] for r in rows]).reshape(-1, 2)
+    sep, hit_static, hit_intruder, ip = separation(scenario, t, xy)
+    collided_steps = np.flatnonzero(hit_static | hit_intruder)
+    below = sep < prof.guidance.r_a_m
+    violations = int(np.sum(below[1:] & ~below[:-1]) + (below[0] if len(below) else 0))
+    names = scenario.world.obstacle_names
+    int_names = {str(i): it.name for i, it in enumerate(scenario.world.intruders)}
+    resolutions, switches, events = [], [], []
+    prev_mode, prev_key = "CRUISE", ("none", "none")
+    prev_reached, prev_aborted = set(), set()
+    for r in rows:
+        if r.mode != prev_mode and r.mode not in ("DONE",):
+            switches.append({"t": round(r.t, 3), "from": prev_mode, "to": r.mode})
+        key = (r.critical, r.direction)
+        if r.critical != "none" and key != prev_key and (r.critical != prev_key[0] or r.critical.startswith("intruder")):
+            if r.critical == "static" and r.critical_xy is not None:
+                sep_pt = scenario.world.static_separation(np.array([r.critical_xy]))[0]
+                obstacle = names[int(np.argmin(sep_pt))] if names else "?"
+            else:
+                obstacle = int_names.get(r.critical.split(":", 1)[-1], r.critical)
+            resolutions.append({"t": round(r.t, 3), "obstacle": obstacle, "direction": r.direction})
+        for i in sorted(set(r.reached) - prev_reached):
+            events.append({"t": round(r.t, 3), "event": "waypoint_reached", "index": i})
+        for i in sorted(set(r.aborted) - prev_aborted):
+            events.append({"t": round(r.t, 3), "event": "waypoint_aborted", "index": i})
+        prev_mode, prev_key = (r.mode if r.mode != "DONE" else prev_mode), (key if r.critical != "none" else ("none", "none"))
+        prev_reached, prev_aborted = set(r.reached), set(r.aborted)
+    last = rows[-1] if rows else None
+    total = len(scenario.waypoints)
+    reached = sorted(last.reached) if last else []
+    aborted = sorted(last.aborted) if last else []
+    dt = prof.vehicle.dt_s
+    metrics = {
+        "scenario": scenario.name,
+        "runner": runner,
+        "profile": prof.name,
+        "seed": seed,
+        "sim_time_s": round(len(rows) * dt, 3),
+        "steps": len(rows),
+        "wall_time_s": round(wall_time_s, 4),
+        "waypoints_total": total,
+        "waypoints_reached": len(reached),
+        "waypoints_aborted": len(aborted),
+        "aborted_waypoints": aborted,
+        "goal_reached": bool((total - 1) in reached and len(reached) + len(aborted) == total),
+        "min_separation_m": round(float(sep.min()) if len(sep) else float("inf"), 4),
+        "separation_violations": violations,
+        "collided": bool(len(collided_steps)),
+        "path_length_m": round(float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()), 3),
+        "resolutions": resolutions,
+        "mode_switches": switches,
+        "events": events,
+        "expected": scenario.expected,
+    }
+    trace = Trace(t, xy, np.array([r.psi for r in rows]), np.array([r.v for r in rows]), [r.mode for r in rows],
+                  np.array([r.cmd_v for r in rows]), np.array([r.cmd_omega for r in rows]), sep, ip)
+    return metrics, trace

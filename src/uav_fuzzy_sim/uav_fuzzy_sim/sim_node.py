@@ -1,0 +1,167 @@
+"""``uav_sim``: the scenario's world and the point-mass UAV behind standard topics.
+
+Adapter only: ``loop.sense`` and ``dynamics.step`` from the core; publishes /clock, odom,
+scan, intruders (PointCloud2), mission (Path, latched) and world_markers (latched); subscribes
+to cmd_vel. Clock modes: ``lockstep`` (the next step once the command for the last state has
+arrived, or after ``lockstep_timeout_s``) and ``realtime`` (one step per dt of wall time).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from geometry_msgs.msg import Point, Twist, TwistStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import LaserScan, PointCloud2
+from visualization_msgs.msg import Marker, MarkerArray
+
+from uav_fuzzy_nav.ros import convert, qos
+from uav_fuzzy_nav.ros.params import ParamSpec, declare, on_set
+from uav_fuzzy_nav.ros.spin import run
+
+from .dynamics import UAVState, clamp_command, step
+from .loop import sense
+from .scenario import load_scenario
+
+PARAMS = [
+    ParamSpec("scenario", "s1_straight", "scenario name in config/scenarios or a YAML path", read_only=True),
+    ParamSpec("profile", "", "override the scenario's profile ('' = the scenario's)", read_only=True),
+    ParamSpec("clock_mode", "lockstep", "lockstep or realtime", read_only=True, choices=("lockstep", "realtime")),
+    ParamSpec("lockstep_timeout_s", 2.0, "lockstep: step anyway if no command arrives within this wall time (s)",
+              0.001, 60.0),
+    ParamSpec("wait_for_subscribers", 2, "odom subscribers to wait for before the first step", 0, 100),
+    ParamSpec("start_delay_s", 0.5, "wall time between graph connected and the first step (s)", 0.0, 60.0),
+    ParamSpec("cmd_vel_stamped", False, "subscribe to geometry_msgs/TwistStamped instead of Twist", read_only=True),
+]
+
+
+class UavSim(Node):
+    def __init__(self, **kwargs):
+        super().__init__("uav_sim", **kwargs)
+        self._values = declare(self, PARAMS)
+        self.add_on_set_parameters_callback(on_set(PARAMS, lambda u: self._values.update(u)))
+        self.scenario = load_scenario(self._values["scenario"], self._values["profile"] or None)
+        self.profile = self.scenario.profile
+        self.dt = self.profile.vehicle.dt_s
+        self.n_max = int(round(self.scenario.duration_s / self.dt))
+        s = self.scenario.start
+        self.uav = UAVState.make(s.x_m, s.y_m, np.radians(s.psi_deg), s.v_m_s)
+        self.cmd = (float(s.v_m_s), 0.0)
+        self.k = 0
+        self.waiting_since: float | None = None
+        self.started = False
+        self.finished = False
+        self.timeouts = 0
+        self.rejected = 0
+        self._connected_at: float | None = None
+        w = self.scenario.world
+        self.ids = np.arange(len(w.intruders), dtype=float)
+        self.radii = np.array([i.radius_m for i in w.intruders])
+        self.pub_clock = self.create_publisher(Clock, "/clock", qos.CLOCK)
+        self.pub_odom = self.create_publisher(Odometry, "odom", qos.STREAM)
+        self.pub_scan = self.create_publisher(LaserScan, "scan", qos.STREAM)
+        self.pub_intruders = self.create_publisher(PointCloud2, "intruders", qos.STREAM)
+        self.pub_mission = self.create_publisher(Path, "mission", qos.LATCHED)
+        self.pub_world = self.create_publisher(MarkerArray, "world_markers", qos.LATCHED)
+        stamped = self._values["cmd_vel_stamped"]
+        self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", self._on_cmd, qos.STREAM)
+        self.pub_mission.publish(convert.path(convert.ns_to_stamp(0), self.scenario.waypoints))
+        self.pub_world.publish(self._world_markers())
+        if self._values["clock_mode"] == "lockstep":
+            self.create_timer(0.01, self._lockstep_timer)
+        else:
+            self.create_timer(self.dt, self._realtime_timer)
+        self.get_logger().info(f"scenario {self.scenario.name}, profile {self.profile.name}, "
+                               f"{self._values['clock_mode']}, {self.n_max} steps")
+
+    # --- commands -----------------------------------------------------------------------------
+    def _on_cmd(self, msg) -> None:
+        t = msg.twist if isinstance(msg, TwistStamped) else msg
+        v, w = t.linear.x, t.angular.z
+        if not (np.isfinite(v) and np.isfinite(w)):
+            self.rejected += 1
+            self.get_logger().warn(f"rejected non-finite cmd_vel ({self.rejected} so far)", throttle_duration_sec=2.0)
+            return
+        self.cmd = (float(v), float(w))
+        if self._values["clock_mode"] == "lockstep" and self.waiting_since is not None:
+            self._advance()
+
+    # --- clocking ------------------------------------------------------------------------------
+    def _ready(self) -> bool:
+        if self.started:
+            return True
+        need = self._values["wait_for_subscribers"]
+        if self.pub_odom.get_subscription_count() >= need and (need == 0 or self.count_publishers("cmd_vel") >= 1):
+            if self._connected_at is None:
+                self._connected_at = time.monotonic()
+            if time.monotonic() - self._connected_at >= self._values["start_delay_s"]:
+                self.started = True
+                self.get_logger().info("graph connected: starting")
+                self._publish_state()
+        return self.started
+
+    def _lockstep_timer(self) -> None:
+        if not self._ready() or self.finished:
+            return
+        if self.waiting_since is not None and time.monotonic() - self.waiting_since > self._values["lockstep_timeout_s"]:
+            self.timeouts += 1
+            self.get_logger().warn(f"no command for step {self.k} within the timeout; stepping with the last one "
+                                   f"({self.timeouts} timeouts)", throttle_duration_sec=2.0)
+            self._advance()
+
+    def _realtime_timer(self) -> None:
+        if not self._ready() or self.finished:
+            return
+        self._advance()
+
+    def _advance(self) -> None:
+        self.waiting_since = None
+        v_c, w_c = clamp_command(np.array([self.cmd[0]]), np.array([self.cmd[1]]), self.profile.vehicle)
+        self.uav = step(self.uav, v_c, w_c, self.profile.vehicle)
+        self.k += 1
+        if self.k >= self.n_max:
+            self.finished = True
+            self.get_logger().info(f"scenario duration reached at step {self.k}")
+        self._publish_state()
+
+    def _publish_state(self) -> None:
+        ns = int(round(self.k * self.dt * 1e9))
+        stamp = convert.ns_to_stamp(ns)
+        self.pub_clock.publish(Clock(clock=stamp))
+        p, v = self.scenario.world.intruder_states(self.k * self.dt)
+        self.pub_intruders.publish(convert.intruder_cloud(stamp, p, v, self.radii, self.ids))
+        ranges, rel = sense(self.scenario.world, self.uav, self.profile)
+        self.pub_scan.publish(convert.laser_scan(stamp, rel, ranges[0], self.profile.sensing.range_m))
+        u = self.uav
+        self.pub_odom.publish(convert.odometry(stamp, u.x_m[0], u.y_m[0], u.psi_rad[0], u.v_m_s[0], u.omega_rad_s[0]))
+        if not self.finished:
+            self.waiting_since = time.monotonic()
+
+    def _world_markers(self) -> MarkerArray:
+        arr = MarkerArray()
+        w = self.scenario.world
+        for i, poly in enumerate(w.polygons):
+            m = Marker(ns="obstacles", id=i, type=Marker.LINE_STRIP, action=Marker.ADD)
+            m.header.frame_id = "map"
+            m.pose.orientation.w, m.scale.x, m.color.a = 1.0, 0.1, 1.0
+            m.points = [Point(x=float(x), y=float(y)) for x, y in np.vstack([poly.vertices, poly.vertices[:1]])]
+            arr.markers.append(m)
+        for j, c in enumerate(w.circles):
+            m = Marker(ns="obstacles", id=len(w.polygons) + j, type=Marker.CYLINDER, action=Marker.ADD)
+            m.header.frame_id = "map"
+            m.pose.position.x, m.pose.position.y = float(c.center[0]), float(c.center[1])
+            m.pose.orientation.w = 1.0
+            m.scale.x = m.scale.y = 2 * c.radius_m
+            m.scale.z, m.color.a = 0.5, 1.0
+            arr.markers.append(m)
+        return arr
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(UavSim, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
