@@ -13,6 +13,7 @@ def config_files():
     out = []
     root = os.path.relpath(os.path.join(HERE, "..", "..", "config"), HERE)
     for sub in sorted({os.path.dirname(p) for p in glob(os.path.join(root, "**", "*.yaml"), recursive=True)}):
+        # one data_files entry per config sub-folder (fuzzy, profiles, scenarios, params)
         rel = os.path.relpath(sub, root)
         dest = os.path.normpath(os.path.join("share", PACKAGE, "config", rel))
         out.append((dest, sorted(glob(os.path.join(sub, "*.yaml")))))
@@ -34,5 +35,9 @@ setup(
     description="Cascaded fuzzy reactive navigation core (Chak and Varatharajoo 2014).",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={"console_scripts": ["fis = uav_fuzzy_nav.fis:main"]},
+    entry_points={"console_scripts": [
+        "fis = uav_fuzzy_nav.fis:main",
+        "conflict_detector = uav_fuzzy_nav.detector_node:main",
+        "fuzzy_controller = uav_fuzzy_nav.controller_node:main",
+    ]},
 )

@@ -18,5 +18,9 @@ setup(
     description="Point-mass UAV simulation and scenarios for uav_fuzzy_nav.",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={"console_scripts": ["run = uav_fuzzy_sim.run:main"]},
+    entry_points={"console_scripts": [
+        "run = uav_fuzzy_sim.run:main",
+        "uav_sim = uav_fuzzy_sim.sim_node:main",
+        "bringup = uav_fuzzy_sim.bringup:main",
+    ]},
 )

@@ -173,9 +173,11 @@ class FuzzyController(Node):
             v_c, w_c = lim.v_min_m_s, 0.0
         v_c = float(np.clip(v_c, lim.v_min_m_s, lim.v_max_m_s))
         w_c = float(np.clip(w_c, -lim.omega_max_rad_s, lim.omega_max_rad_s))
-        self._publish_cmd(odom.header.stamp, v_c, w_c)
+        point = (x + det.static_range_m[0] * np.cos(psi + det.static_bearing_rad[0]),
+                 y + det.static_range_m[0] * np.sin(psi + det.static_bearing_rad[0])) if kind == STATIC else None
+        self._publish_status(odom.header.stamp, mode, eta, kind, crit, ids, direction, v_c, w_c, point)
         self._set_mode(mode, reason)
-        self._publish_status(odom.header.stamp, mode, eta, kind, crit, ids, direction)
+        self._publish_cmd(odom.header.stamp, v_c, w_c)
 
     def _reason(self, mode, kind, crit, det, ids, direction) -> str:
         if kind == STATIC:
@@ -196,7 +198,7 @@ class FuzzyController(Node):
             msg.linear.x, msg.angular.z = v_c, w_c
         self.pub_cmd.publish(msg)
 
-    def _publish_status(self, stamp, mode, eta, kind, crit, ids, direction) -> None:
+    def _publish_status(self, stamp, mode, eta, kind, crit, ids, direction, v_c, w_c, point) -> None:
         m = self.mission
         obj = "static" if kind == STATIC else (f"intruder:{int(ids[crit])}" if kind == INTRUDER else "none")
         values = {
@@ -205,6 +207,8 @@ class FuzzyController(Node):
             "reached": ",".join(str(i) for i in np.flatnonzero(m.status[0] == ms.REACHED)),
             "aborted": ",".join(str(i) for i in np.flatnonzero(m.status[0] == ms.ABORTED)),
             "rejected_messages": str(self.rejected),
+            "cmd_v": repr(v_c), "cmd_omega": repr(w_c),
+            "critical_x": repr(float(point[0])) if point else "", "critical_y": repr(float(point[1])) if point else "",
         }
         self.pub_status.publish(DiagnosticStatus(level=DiagnosticStatus.OK, name="fuzzy_controller", message=mode,
                                                  hardware_id="uav", values=[KeyValue(key=k, value=v)

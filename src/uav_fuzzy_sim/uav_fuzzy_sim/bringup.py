@@ -1,0 +1,250 @@
+"""``python -m uav_fuzzy_sim.bringup``: bring the node graph up, record a run, bring it down.
+
+Starts ``uav_sim``, ``conflict_detector`` and ``fuzzy_controller`` as separate processes (params
+files from config/params, the scenario's effective profile, namespace, remappings), records
+what it observes on the topics, and writes ``metrics.json`` (``runner: ros_graph``),
+``trajectory.png`` and ``summary.md`` like the in-process runner. Watches the children: when a
+node dies the run stops and the exit code is 1 with the node named. Ctrl-C / SIGTERM stop
+every child; no process is left behind. Discovery is limited to this host
+(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless ``--network`` is given.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from uav_fuzzy_nav.configio import ConfigError, config_dir
+from uav_fuzzy_nav.profile import profile_to_mapping
+
+from .metrics import StepRow, build_metrics
+from .run import summary_table
+from .scenario import Scenario, load_scenario, scenario_names
+
+NODES = (("uav_sim", "uav_fuzzy_sim.sim_node", "uav_sim.yaml"),
+         ("conflict_detector", "uav_fuzzy_nav.detector_node", "conflict_detector.yaml"),
+         ("fuzzy_controller", "uav_fuzzy_nav.controller_node", "fuzzy_controller.yaml"))
+
+
+class NodeDied(RuntimeError):
+    def __init__(self, name: str, code: int):
+        super().__init__(f"node {name} exited with code {code}")
+        self.name, self.code = name, code
+
+
+class Graph:
+    """The three node processes of one run."""
+
+    def __init__(self, scenario: str, profile_path: Path, clock: str, namespace: str, log_dir: Path,
+                 extra: dict[str, list[str]] | None = None, only: tuple[str, ...] | None = None):
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.logs = []
+        params = config_dir() / "params"
+        for name, module, params_file in NODES:
+            if only is not None and name not in only:
+                continue
+            cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params / params_file),
+                   "-p", f"profile:={profile_path}"]
+            if namespace:
+                cmd += ["-r", f"__ns:=/{namespace.strip('/')}"]
+            if name == "uav_sim":
+                cmd += ["-p", f"scenario:={scenario}", "-p", f"clock_mode:={clock}", "-p", "wait_for_subscribers:=3"]
+            cmd += (extra or {}).get(name, [])
+            log = open(log_dir / f"{name}.log", "w")  # noqa: SIM115 - closed in stop()
+            self.logs.append(log)
+            self.procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def dead(self) -> NodeDied | None:
+        for name, p in self.procs.items():
+            code = p.poll()
+            if code is not None:
+                return NodeDied(name, code)
+        return None
+
+    def stop(self, grace_s: float = 5.0) -> dict[str, int]:
+        """SIGINT, then SIGTERM, then SIGKILL to whole process groups; returns exit codes."""
+        for sig, wait in ((signal.SIGINT, grace_s), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+            alive = [p for p in self.procs.values() if p.poll() is None]
+            if not alive:
+                break
+            for p in alive:
+                try:
+                    os.killpg(p.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + wait
+            for p in alive:
+                try:
+                    p.wait(timeout=max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        for log in self.logs:
+            log.close()
+        return {name: p.returncode for name, p in self.procs.items()}
+
+
+def make_recorder(namespace: str):
+    """A node recording odom and nav_status by stamp, and the mode."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from nav_msgs.msg import Odometry
+    from rclpy.node import Node
+    from std_msgs.msg import String
+
+    from uav_fuzzy_nav.ros import convert, qos
+
+    class Recorder(Node):
+        def __init__(self):
+            super().__init__("bringup_recorder", namespace=namespace or "")
+            self.odom: dict[int, tuple[float, float, float, float]] = {}
+            self.status: dict[int, dict[str, str]] = {}
+            self.mode = ""
+            self.create_subscription(Odometry, "odom", self._on_odom, qos.STREAM)
+            self.create_subscription(DiagnosticStatus, "nav_status", self._on_status, qos.STREAM)
+            self.create_subscription(String, "nav_mode", self._on_mode, qos.LATCHED)
+
+        def _on_odom(self, msg):
+            try:
+                x, y, psi, v, _ = convert.odometry_state(msg)
+            except convert.MessageError:
+                return
+            self.odom[convert.stamp_to_ns(msg.header.stamp)] = (x, y, psi, v)
+
+        def _on_status(self, msg):
+            values = {kv.key: kv.value for kv in msg.values}
+            if "stamp_ns" in values:
+                self.status[int(values["stamp_ns"])] = values
+
+        def _on_mode(self, msg):
+            self.mode = msg.data
+
+    return Recorder()
+
+
+def rows_from_records(odom: dict, status: dict) -> list[StepRow]:
+    rows = []
+    for ns in sorted(set(odom) & set(status)):
+        x, y, psi, v = odom[ns]
+        s = status[ns]
+        ints = lambda key: tuple(int(i) for i in s.get(key, "").split(",") if i)  # noqa: E731
+        point = (float(s["critical_x"]), float(s["critical_y"])) if s.get("critical_x") else None
+        rows.append(StepRow(t=ns / 1e9, x=x, y=y, psi=psi, v=v, mode=s["mode"], critical=s["critical"],
+                            critical_xy=point, direction=s["direction"], cmd_v=float(s["cmd_v"]),
+                            cmd_omega=float(s["cmd_omega"]), reached=ints("reached"), aborted=ints("aborted")))
+    return rows
+
+
+def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, namespace: str,
+              timeout_s: float, rclpy_mod) -> dict:
+    """One scenario through the graph; returns its metrics (and writes its files)."""
+    wall0 = time.perf_counter()
+    d = out / scenario.name
+    (d / "logs").mkdir(parents=True, exist_ok=True)
+    profile_path = d / "profile.yaml"
+    profile_path.write_text(yaml.safe_dump(profile_to_mapping(scenario.profile), sort_keys=False))
+    recorder = make_recorder(namespace)
+    graph = Graph(scenario_ref, profile_path.resolve(), clock, namespace, d / "logs")
+    dt = scenario.profile.vehicle.dt_s
+    last_ns = int(round((round(scenario.duration_s / dt) - 1) * dt * 1e9))
+    try:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            rclpy_mod.spin_once(recorder, timeout_sec=0.02)
+            died = graph.dead()
+            if died:
+                raise died
+            if recorder.mode == "DONE" and recorder.status:
+                break
+            if recorder.status and max(recorder.status) >= last_ns:
+                break
+            if recorder.odom:
+                ns = max(recorder.odom)
+                x, y = recorder.odom[ns][:2]
+                sep = scenario.world.static_separation(np.array([[x, y]]))[0]
+                ip, _ = scenario.world.intruder_states(ns / 1e9)
+                radius = np.array([i.radius_m for i in scenario.world.intruders])
+                if (sep <= 0).any() or (len(ip) and (np.linalg.norm(ip - [x, y], axis=1) < radius).any()):
+                    if ns in recorder.status:
+                        break
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"{scenario.name}: no end within {timeout_s:.0f} s of wall time")
+        # let the last messages in
+        end = time.monotonic() + 0.2
+        while time.monotonic() < end:
+            rclpy_mod.spin_once(recorder, timeout_sec=0.02)
+    finally:
+        codes = graph.stop()
+        recorder.destroy_node()
+    rows = rows_from_records(recorder.odom, recorder.status)
+    # The in-process loop ends on the step after a collision or when the mission is done.
+    cut = len(rows)
+    for i, r in enumerate(rows):
+        if r.mode == "DONE":
+            cut = i + 1
+            break
+    metrics, trace = build_metrics(scenario, rows[:cut], "ros_graph", time.perf_counter() - wall0)
+    metrics["clock"] = clock
+    metrics["node_exit_codes"] = codes
+    (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    from .plots import plot_trajectory
+    plot_trajectory(scenario, trace, metrics, d / "trajectory.png")
+    return metrics
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m uav_fuzzy_sim.bringup", description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", required=True, help="scenario name, a YAML path, or 'all'")
+    parser.add_argument("--clock", choices=["lockstep", "realtime"], default="lockstep")
+    parser.add_argument("--out", default="results")
+    parser.add_argument("--namespace", default="", help="ROS namespace of the graph (default: none)")
+    parser.add_argument("--network", action="store_true", help="allow DDS discovery beyond this host")
+    parser.add_argument("--timeout-s", type=float, default=600.0, help="wall-time limit per scenario")
+    args = parser.parse_args(argv)
+    try:
+        refs = scenario_names() if args.scenario == "all" else [args.scenario]
+        scenarios = [(load_scenario(r), r) for r in refs]
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if not args.network:
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    import rclpy
+
+    def on_signal(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_signal)
+    rclpy.init(args=[], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    out = Path(args.out)
+    all_metrics = []
+    try:
+        for sc, ref in scenarios:
+            m = run_graph(sc, ref, args.clock, out, args.namespace, args.timeout_s, rclpy)
+            all_metrics.append(m)
+            print(f"{sc.name}: goal={m['goal_reached']} min_sep={m['min_separation_m']:.2f} m "
+                  f"collided={m['collided']} steps={m['steps']} wall={m['wall_time_s']:.1f} s -> {out / sc.name}")
+    except NodeDied as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except TimeoutError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted: graph stopped", file=sys.stderr)
+        return 130
+    finally:
+        rclpy.try_shutdown()
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.md").write_text(f"# Scenario summary (ROS graph, {args.clock})\n\n" + summary_table(all_metrics))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
