@@ -27,11 +27,12 @@ $(BUILD_STAMP): $(VENV_STAMP) $(BUILD_INPUTS)
 	source $(VENV)/bin/activate && colcon build --symlink-install --event-handlers console_cohesion- summary-
 	touch $@
 
-# The six paper scenarios with their own profile (agile), then all six again under the
-# `paper` profile (Table 3 as written, 5 deg/s) for comparison.
+# The six paper scenarios through the ROS graph (three node processes, lockstep) into
+# results/, then all six in-process under the `paper` profile (Table 3 as written, 5 deg/s).
+DEMO_DOMAIN ?= $(or $(ROS_DOMAIN_ID),42)
 demo: build
-	$(ENV) python -m uav_fuzzy_sim.run --scenario all --out $(OUT)
-	$(ENV) python -m uav_fuzzy_sim.run --scenario all --profile paper --out $(OUT)/paper_profile
+	$(ENV) ROS_DOMAIN_ID=$(DEMO_DOMAIN) python -m uav_fuzzy_sim.bringup --scenario all --clock lockstep --out $(OUT)
+	$(ENV) python -m uav_fuzzy_sim.run --scenario all --profile paper --out $(OUT)/paper_profile --no-plot
 	@echo; cat $(OUT)/summary.md; echo; cat $(OUT)/paper_profile/summary.md
 
 # colcon test over both packages, then the top-level test/ (scenario claims).

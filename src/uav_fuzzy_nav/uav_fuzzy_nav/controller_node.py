@@ -34,8 +34,8 @@ PARAMS = [
     ParamSpec("oaflc", "oaflc", "obstacle-avoidance FLC definition (config/fuzzy)", read_only=True),
     ParamSpec("ptflc", "ptflc", "path-tracking FLC definition (config/fuzzy)", read_only=True),
     ParamSpec("cmd_vel_stamped", False, "publish geometry_msgs/TwistStamped instead of Twist", read_only=True),
-    ParamSpec("sync_inputs", ["scan"], "inputs that must carry the odometry stamp besides conflicts",
-              choices=("scan",)),
+    ParamSpec("sync_inputs", ["scan"], "inputs that must carry the odometry stamp besides conflicts "
+              "([none]: no scan expected)", choices=("scan", "none")),
     ParamSpec("sync_timeout_s", 0.25, "wall time to wait for sync_inputs before computing anyway (s)", 0.0, 10.0),
 ]
 

@@ -27,8 +27,9 @@ PARAMS = [
     ParamSpec("profile", "agile", "vehicle/sensing/guidance profile (config/profiles)", read_only=True),
     ParamSpec("d_m_m", 3.0, "minimum separation of the conflict test, eq. 10 (m)", 0.1, 50.0),
     ParamSpec("lookahead_s", 10.0, "look-ahead time T of eq. 10 (s)", 0.1, 120.0),
-    ParamSpec("sync_inputs", ["scan", "intruders"], "inputs that must carry the odometry stamp before computing",
-              choices=("scan", "intruders")),
+    ParamSpec("sync_inputs", ["scan", "intruders"], "inputs that must carry the odometry stamp before computing "
+              "([none]: compute on odometry alone, e.g. a foreign vehicle without scan)",
+              choices=("scan", "intruders", "none")),
     ParamSpec("sync_timeout_s", 0.25, "wall time to wait for sync_inputs before computing anyway (s)", 0.0, 10.0),
     ParamSpec("intruder_timeout_s", 1.0, "an intruder not heard of for this long is dropped (s, node clock)", 0.05, 60.0),
     ParamSpec("publish_markers", True, "publish conflict_markers for RViz / Foxglove"),

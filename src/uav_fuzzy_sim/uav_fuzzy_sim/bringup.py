@@ -25,7 +25,7 @@ import yaml
 from uav_fuzzy_nav.configio import ConfigError, config_dir
 from uav_fuzzy_nav.profile import profile_to_mapping
 
-from .metrics import StepRow, build_metrics
+from .metrics import StepRow, build_metrics, write_trajectory_csv
 from .run import summary_table
 from .scenario import Scenario, load_scenario, scenario_names
 
@@ -193,6 +193,7 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     metrics["clock"] = clock
     metrics["node_exit_codes"] = codes
     (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    write_trajectory_csv(trace, d / "trajectory.csv")
     from .plots import plot_trajectory
     plot_trajectory(scenario, trace, metrics, d / "trajectory.png")
     return metrics

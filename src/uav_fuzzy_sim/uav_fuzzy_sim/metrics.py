@@ -123,3 +123,12 @@ def build_metrics(scenario: Scenario, rows: list[StepRow], runner: str, wall_tim
     trace = Trace(t, xy, np.array([r.psi for r in rows]), np.array([r.v for r in rows]), [r.mode for r in rows],
                   np.array([r.cmd_v for r in rows]), np.array([r.cmd_omega for r in rows]), sep, ip)
     return metrics, trace
+
+
+def write_trajectory_csv(trace: Trace, path) -> None:
+    """One line per control step: t_s, x_m, y_m, psi_rad, v_m_s, mode, cmd_v_m_s, cmd_omega_rad_s (full precision)."""
+    with open(path, "w", encoding="utf-8") as f:
+        f.write("t_s,x_m,y_m,psi_rad,v_m_s,mode,cmd_v_m_s,cmd_omega_rad_s\n")
+        for i in range(len(trace.t)):
+            f.write(f"{trace.t[i]!r},{trace.xy[i, 0]!r},{trace.xy[i, 1]!r},{trace.psi[i]!r},{trace.v[i]!r},"
+                    f"{trace.mode[i]},{trace.cmd_v[i]!r},{trace.cmd_omega[i]!r}\n")

@@ -1,6 +1,6 @@
 """In-process fast-time runner (no ROS): ``python -m uav_fuzzy_sim.run --scenario NAME|all --out DIR``.
 
-Writes ``DIR/<scenario>/metrics.json``, ``DIR/<scenario>/trajectory.png`` and
+Writes ``DIR/<scenario>/metrics.json``, ``trajectory.csv``, ``trajectory.png`` and
 ``DIR/summary.md``. The loop is deterministic: the same scenario, profile and seed give
 the same result (the seed is recorded; nothing in the present models draws from it).
 """
@@ -22,7 +22,7 @@ from uav_fuzzy_nav import mission as ms
 
 from .dynamics import UAVState
 from .loop import closed_loop_step, start_state
-from .metrics import StepRow, Trace, build_metrics
+from .metrics import StepRow, Trace, build_metrics, write_trajectory_csv
 from .scenario import Scenario, load_scenario, scenario_names
 
 
@@ -132,6 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         d = out / sc.name
         d.mkdir(parents=True, exist_ok=True)
         (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        write_trajectory_csv(trace, d / "trajectory.csv")
         if not args.no_plot:
             from .plots import plot_trajectory
             plot_trajectory(sc, trace, metrics, d / "trajectory.png")

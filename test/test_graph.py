@@ -1,0 +1,290 @@
+"""The node graph as processes over DDS, in the shape of launch_testing (plain pytest + rclpy).
+
+Every session uses its own ROS_DOMAIN_ID with LOCALHOST discovery; fixtures start the node
+processes, wait until the graph is connected, and on teardown check the exit codes and that
+no process is left. Tests subscribe to the real topics and assert with deadlines.
+"""
+import csv
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+DOMAIN = 100 + os.getpid() % 100
+os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import Twist  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import PointCloud2  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from uav_fuzzy_nav.profile import load_profile, profile_to_mapping  # noqa: E402
+from uav_fuzzy_nav.ros import convert, qos  # noqa: E402
+from uav_fuzzy_sim.bringup import Graph  # noqa: E402
+from uav_fuzzy_sim.scenario import load_scenario  # noqa: E402
+
+R_A = 1.7
+AGILE = load_profile("agile").vehicle
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+class Probe:
+    """A test-owned node that records what the graph publishes."""
+
+    def __init__(self, name="probe"):
+        self.node = rclpy.create_node(name)
+        self.odom, self.cmd, self.modes, self.status = [], [], [], []
+        self.clock_ns = None
+        n = self.node
+        n.create_subscription(Odometry, "odom", lambda m: self.odom.append(
+            (convert.stamp_to_ns(m.header.stamp), *convert.odometry_state(m))), qos.STREAM)
+        n.create_subscription(Twist, "cmd_vel", lambda m: self.cmd.append((m.linear.x, m.angular.z)), qos.STREAM)
+        n.create_subscription(String, "nav_mode", lambda m: self.modes.append(m.data), qos.LATCHED)
+        n.create_subscription(DiagnosticStatus, "nav_status", lambda m: self.status.append(
+            {kv.key: kv.value for kv in m.values}), qos.STREAM)
+        n.create_subscription(Clock, "/clock", self._on_clock, qos.CLOCK)
+        self.on_clock = None
+
+    def _on_clock(self, msg):
+        self.clock_ns = convert.stamp_to_ns(msg.clock)
+        if self.on_clock:
+            self.on_clock(self.clock_ns)
+
+    def spin_until(self, predicate, timeout_s, what):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            rclpy.spin_once(self.node, timeout_sec=0.02)
+            if predicate():
+                return
+        raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+@pytest.fixture(scope="module")
+def ros():
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+def start_graph(tmp: Path, scenario_ref: str, **kw) -> Graph:
+    sc = load_scenario(scenario_ref)
+    prof = tmp / "profile.yaml"
+    prof.write_text(yaml.safe_dump(profile_to_mapping(sc.profile), sort_keys=False))
+    (tmp / "logs").mkdir(exist_ok=True)
+    return Graph(scenario_ref, prof, "lockstep", "", tmp / "logs", **kw)
+
+
+def stop_and_check(graph: Graph) -> None:
+    pids = [p.pid for p in graph.procs.values()]
+    codes = graph.stop()
+    assert all(code == 0 for code in codes.values()), codes
+    assert not any(alive(pid) for pid in pids)
+
+
+@pytest.fixture(scope="module")
+def s5_run(ros, tmp_path_factory):
+    """Scenario 5 through the whole graph, recorded by a probe until the mission is done."""
+    tmp = tmp_path_factory.mktemp("s5")
+    probe = Probe("probe_s5")
+    graph = start_graph(tmp, "s5_slow_uav_intruder")  # the sim waits for 3 odom subscribers: we are one
+    try:
+        probe.spin_until(lambda: probe.odom, 30.0, "the first odometry")
+        probe.spin_until(lambda: "DONE" in probe.modes or graph.dead(), 90.0, "the mission to complete")
+        assert graph.dead() is None, graph.dead()
+        topics = dict(probe.node.get_topic_names_and_types())
+    finally:
+        stop_and_check(graph)
+        probe.node.destroy_node()
+    return probe, topics
+
+
+def test_every_topic_exists_with_its_documented_type(s5_run):
+    _, topics = s5_run
+    expected = {
+        "/odom": "nav_msgs/msg/Odometry", "/scan": "sensor_msgs/msg/LaserScan",
+        "/intruders": "sensor_msgs/msg/PointCloud2", "/conflicts": "sensor_msgs/msg/PointCloud2",
+        "/cmd_vel": "geometry_msgs/msg/Twist", "/nav_mode": "std_msgs/msg/String",
+        "/nav_status": "diagnostic_msgs/msg/DiagnosticStatus", "/mission": "nav_msgs/msg/Path",
+        "/clock": "rosgraph_msgs/msg/Clock", "/world_markers": "visualization_msgs/msg/MarkerArray",
+        "/conflict_markers": "visualization_msgs/msg/MarkerArray",
+    }
+    for name, typ in expected.items():
+        assert typ in topics.get(name, []), (name, topics.get(name))
+
+
+def test_every_cmd_vel_is_finite_and_within_table_3_limits(s5_run):
+    probe, _ = s5_run
+    cmd = np.array(probe.cmd)
+    assert len(cmd) > 500
+    assert np.isfinite(cmd).all()
+    assert (cmd[:, 0] >= AGILE.v_min_m_s).all() and (cmd[:, 0] <= AGILE.v_max_m_s).all()
+    assert (np.abs(cmd[:, 1]) <= AGILE.omega_max_rad_s + 1e-12).all()
+
+
+def test_scenario_5_switches_modes_and_resolves_anticlockwise(s5_run):
+    probe, _ = s5_run
+    assert "AVOID" in probe.modes and "CRUISE" in probe.modes and probe.modes[-1] == "DONE"
+    engaged = [s for s in probe.status if s["critical"].startswith("intruder")]
+    assert engaged and {s["direction"] for s in engaged} == {"acw"}
+
+
+def test_an_injected_intruder_on_a_collision_course_is_avoided(ros, tmp_path):
+    """A foreign node publishes its own intruder into a running graph (no intruders in the scenario)."""
+    scenario = tmp_path / "straight.yaml"
+    scenario.write_text(yaml.safe_dump({
+        "name": "t_straight", "profile": "agile", "duration_s": 40.0,
+        "start": {"x_m": 0.0, "y_m": 0.0, "psi_deg": 90.0, "v_m_s": 2.0}, "waypoints": [[0.0, 50.0]]}))
+    probe = Probe("probe_inject")
+    pub = probe.node.create_publisher(PointCloud2, "intruders", qos.STREAM)
+    p0, vel = np.array([0.3, 40.0]), np.array([0.0, -1.5])  # head-on, meeting about t = 11 s
+
+    def publish(ns):
+        p = p0 + vel * ns / 1e9
+        pub.publish(convert.intruder_cloud(convert.ns_to_stamp(ns), p[None], vel[None], np.array([0.5]),
+                                           np.array([1000.0])))
+    probe.on_clock = publish
+    graph = start_graph(tmp_path, str(scenario))
+    try:
+        probe.spin_until(lambda: "DONE" in probe.modes or graph.dead(), 90.0, "the mission to complete")
+        assert graph.dead() is None
+    finally:
+        stop_and_check(graph)
+        probe.node.destroy_node()
+    odom = np.array(probe.odom)
+    intruder = p0 + np.outer(odom[:, 0] / 1e9, vel)
+    sep = np.linalg.norm(odom[:, 1:3] - intruder, axis=1)
+    assert sep.min() > R_A, sep.min()
+    assert any(s["critical"] == "intruder:1000" for s in probe.status)
+    assert odom[-1, 2] > 45.0  # and it got to its waypoint
+
+
+def test_a_foreign_vehicle_replaces_the_sim_and_is_steered(ros, tmp_path):
+    """Detector and controller only; a test node publishes odometry and the mission, flies the commands."""
+    probe = Probe("probe_vehicle")
+    odom_pub = probe.node.create_publisher(Odometry, "odom", qos.STREAM)
+    mission_pub = probe.node.create_publisher(convert.Path, "mission", qos.LATCHED)
+    mission_pub.publish(convert.path(convert.ns_to_stamp(0), np.array([[20.0, 20.0]])))
+    prof = tmp_path / "profile.yaml"
+    prof.write_text(yaml.safe_dump(profile_to_mapping(load_profile("agile"))))
+    (tmp_path / "logs").mkdir()
+    no_sync = ["-p", "sync_inputs:=[none]"]
+    graph = Graph("unused", prof, "lockstep", "", tmp_path / "logs", only=("conflict_detector", "fuzzy_controller"),
+                  extra={"conflict_detector": no_sync, "fuzzy_controller": no_sync})
+    state = {"x": 0.0, "y": 0.0, "psi": 0.0, "v": 1.5, "k": 0}
+    try:
+        probe.spin_until(lambda: probe.node.count_subscribers("odom") >= 2, 30.0, "detector and controller")
+        deadline = time.monotonic() + 30.0
+        next_pub = time.monotonic()
+        while time.monotonic() < deadline and len(probe.cmd) < 60:
+            if time.monotonic() >= next_pub:  # a real-time vehicle at 20 Hz flying the latest command
+                next_pub += 0.05
+                if probe.cmd:
+                    v, w = probe.cmd[-1]
+                    state["psi"] += w * 0.05
+                    state["x"] += v * math.cos(state["psi"]) * 0.05
+                    state["y"] += v * math.sin(state["psi"]) * 0.05
+                    state["v"] = v
+                state["k"] += 1
+                odom_pub.publish(convert.odometry(convert.ns_to_stamp(state["k"] * 50_000_000), state["x"],
+                                                  state["y"], state["psi"], state["v"], 0.0))
+            rclpy.spin_once(probe.node, timeout_sec=0.01)
+        assert graph.dead() is None
+    finally:
+        stop_and_check(graph)
+        probe.node.destroy_node()
+    cmd = np.array(probe.cmd)
+    assert len(cmd) >= 50 and np.isfinite(cmd).all()
+    assert (cmd[:, 0] >= AGILE.v_min_m_s).all() and (np.abs(cmd[:, 1]) <= AGILE.omega_max_rad_s + 1e-12).all()
+    assert (cmd[:20, 1] > 0).all()  # waypoint to the north-east: it turns left toward it
+    assert math.hypot(20 - state["x"], 20 - state["y"]) < math.hypot(20, 20) - 2.0
+
+
+def bringup(*args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "uav_fuzzy_sim.bringup", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+def children(pid: int) -> list[int]:
+    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    return [int(p) for p in out.split()]
+
+
+def test_killing_a_node_makes_bringup_exit_nonzero_and_name_it(ros, tmp_path):
+    proc = bringup("--scenario", "s2_zigzag", "--out", str(tmp_path))
+    deadline = time.monotonic() + 30
+    kids = []
+    while time.monotonic() < deadline and len(kids) < 3:
+        time.sleep(0.2)
+        kids = children(proc.pid)
+    assert len(kids) == 3, kids
+    time.sleep(2.0)
+    target = [k for k in kids if "detector_node" in Path(f"/proc/{k}/cmdline").read_text()]
+    assert target
+    os.kill(target[0], signal.SIGKILL)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert "conflict_detector" in err
+    assert not any(alive(k) for k in kids)
+
+
+def test_sigterm_stops_bringup_and_leaves_no_process(ros, tmp_path):
+    proc = bringup("--scenario", "s2_zigzag", "--out", str(tmp_path))
+    deadline = time.monotonic() + 30
+    kids = []
+    while time.monotonic() < deadline and len(kids) < 3:
+        time.sleep(0.2)
+        kids = children(proc.pid)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=60)
+    assert proc.returncode != 0
+    assert kids and not any(alive(k) for k in kids)
+
+
+def read_csv(path):
+    with open(path) as f:
+        return [row for row in csv.DictReader(f)]
+
+
+def test_lockstep_graph_reproduces_the_in_process_trajectory(ros, tmp_path):
+    """Parity: scenario 6 through the graph equals the in-process runner within 1e-6 m.
+
+    Not zero in principle: the heading crosses the wire as a quaternion (atan2 of its
+    components rounds differently from the in-process float), everything else is float64
+    or float32 on both sides (scan ranges are quantized to float32 in both).
+    """
+    proc = bringup("--scenario", "s6_fast_uav_intruder", "--out", str(tmp_path / "graph"))
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    inproc = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.run", "--scenario", "s6_fast_uav_intruder",
+                             "--out", str(tmp_path / "inproc"), "--no-plot"], capture_output=True, text=True)
+    assert inproc.returncode == 0, inproc.stderr
+    g = read_csv(tmp_path / "graph" / "s6_fast_uav_intruder" / "trajectory.csv")
+    i = read_csv(tmp_path / "inproc" / "s6_fast_uav_intruder" / "trajectory.csv")
+    assert len(g) == len(i) > 400
+    dev = max(math.hypot(float(a["x_m"]) - float(b["x_m"]), float(a["y_m"]) - float(b["y_m"])) for a, b in zip(g, i))
+    assert dev <= 1e-6, dev
+    mg = json.loads((tmp_path / "graph" / "s6_fast_uav_intruder" / "metrics.json").read_text())
+    mi = json.loads((tmp_path / "inproc" / "s6_fast_uav_intruder" / "metrics.json").read_text())
+    assert mg["runner"] == "ros_graph" and mi["runner"] == "in_process"
+    for key in ("steps", "min_separation_m", "resolutions", "waypoints_reached", "collided"):
+        assert mg[key] == mi[key], key
