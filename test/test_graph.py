@@ -162,8 +162,12 @@ def test_an_injected_intruder_on_a_collision_course_is_avoided(ros, tmp_path):
         pub.publish(convert.intruder_cloud(convert.ns_to_stamp(ns), p[None], vel[None], np.array([0.5]),
                                            np.array([1000.0])))
     probe.on_clock = publish
-    graph = start_graph(tmp_path, str(scenario))
+    # The sim waits for its own subscribers; our publisher must be matched to the detector too
+    # before the first step, or the encounter (about 1 s of wall time in lockstep) can be missed.
+    graph = start_graph(tmp_path, str(scenario), extra={"uav_sim": ["-p", "start_delay_s:=2.0"]})
     try:
+        probe.spin_until(lambda: pub.get_subscription_count() >= 1, 30.0, "the detector to match our intruders")
+        assert probe.clock_ns is None or probe.clock_ns == 0, "the sim started before our publisher was matched"
         probe.spin_until(lambda: "DONE" in probe.modes or graph.dead(), 90.0, "the mission to complete")
         assert graph.dead() is None
     finally:

@@ -62,7 +62,7 @@ class ConflictDetector(Node):
         self.rejected = 0
         self._odom = None  # (stamp_ns, Odometry, wall time received)
         self._scan = {}  # stamp_ns -> ranges
-        self._intruder_stamp = -1
+        self._intruder_stamps: list[int] = []  # recent stamps of intruder messages (sync on equality)
         self._tracks = {}  # id -> (row x y vx vy radius id, received node-clock ns)
         self._done_ns = -1
         self.pub = self.create_publisher(PointCloud2, "conflicts", qos.STREAM)
@@ -108,7 +108,7 @@ class ConflictDetector(Node):
         now = self.get_clock().now().nanoseconds
         for row in rows[ok]:
             self._tracks[int(row[5])] = (row, now)
-        self._intruder_stamp = max(self._intruder_stamp, convert.stamp_to_ns(msg.header.stamp))
+        self._intruder_stamps = (self._intruder_stamps + [convert.stamp_to_ns(msg.header.stamp)])[-64:]
         self._try()
 
     def _on_timer(self) -> None:
@@ -134,7 +134,7 @@ class ConflictDetector(Node):
         if not force:
             if "scan" in cfg.sync_inputs and not have_scan:
                 return
-            if "intruders" in cfg.sync_inputs and self._intruder_stamp < stamp_ns:
+            if "intruders" in cfg.sync_inputs and stamp_ns not in self._intruder_stamps:
                 return
         self._done_ns = stamp_ns
         x, y, psi, v, _ = convert.odometry_state(odom)

@@ -23,6 +23,10 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     except (ParameterError, ConfigError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except RuntimeError:
+        # rclpy can raise from a take() that races the shutdown of a SIGINT; that is a clean stop.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
