@@ -292,3 +292,12 @@ def test_lockstep_graph_reproduces_the_in_process_trajectory(ros, tmp_path):
     assert mg["runner"] == "ros_graph" and mi["runner"] == "in_process"
     for key in ("steps", "min_separation_m", "resolutions", "waypoints_reached", "collided"):
         assert mg[key] == mi[key], key
+
+
+def test_bringup_in_a_namespace(ros, tmp_path):
+    proc = bringup("--scenario", "s6_fast_uav_intruder", "--namespace", "uav7", "--out", str(tmp_path))
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    m = json.loads((tmp_path / "s6_fast_uav_intruder" / "metrics.json").read_text())
+    assert m["goal_reached"] and m["min_separation_m"] > R_A and m["runner"] == "ros_graph"
+    assert set(m["node_exit_codes"].values()) == {0}

@@ -11,15 +11,17 @@ import dataclasses
 import time
 
 import numpy as np
+from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
+from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .perception import critical_static_point, describe_static, detect, scan_angles, static_objects
 from .profile import Profile, load_profile
 from .ros import convert, qos
-from .ros.detection_wire import intruder_rows, static_rows
+from .ros.detection_wire import F, intruder_rows, static_rows
 from .ros.params import ParamSpec, declare, on_set
 from .ros.spin import run
 
@@ -162,17 +164,17 @@ class ConflictDetector(Node):
         table = np.concatenate(rows)
         self.pub.publish(convert.conflict_cloud(odom.header.stamp, table))
         if cfg.publish_markers:
-            self.pub_markers.publish(self._markers(odom.header.stamp, pos, psi, table))
+            self.pub_markers.publish(self._markers(odom.header.stamp, pos, vel, psi, table))
 
-    def _markers(self, stamp, pos, psi, table) -> MarkerArray:
-        from .ros.detection_wire import F
+    def _markers(self, stamp, pos, vel, psi, table) -> MarkerArray:
+        """Field of regard (line), objects (spheres, red in conflict), CPA points (cubes: where the
+        UAV will be at the closest point of approach of each object approaching within T)."""
         arr = MarkerArray()
         fov = Marker(ns="field_of_regard", id=0, type=Marker.LINE_STRIP, action=Marker.ADD)
         fov.header.stamp, fov.header.frame_id = stamp, "map"
         fov.scale.x, fov.color.g, fov.color.a = 0.05, 0.8, 0.6
         fov.pose.orientation.w = 1.0
         r = self.config.profile.sensing.range_m
-        from geometry_msgs.msg import Point
         pts = [Point(x=float(pos[0]), y=float(pos[1]))]
         for a in np.linspace(-self.config.profile.sensing.half_for_rad, self.config.profile.sensing.half_for_rad, 28):
             pts.append(Point(x=float(pos[0] + r * np.cos(psi + a)), y=float(pos[1] + r * np.sin(psi + a))))
@@ -184,12 +186,22 @@ class ConflictDetector(Node):
         obj.scale.x = obj.scale.y = obj.scale.z = 0.3
         obj.pose.orientation.w = 1.0
         obj.color.r, obj.color.a = 1.0, 0.9
-        from std_msgs.msg import ColorRGBA
         for row in table:
             obj.points.append(Point(x=float(row[F["x"]]), y=float(row[F["y"]])))
             hot = row[F["conflict"]] != 0
             obj.colors.append(ColorRGBA(r=1.0, g=0.0 if hot else 0.7, b=0.0, a=0.9))
         arr.markers.append(obj)
+        cpa = Marker(ns="cpa_points", id=2, type=Marker.CUBE_LIST, action=Marker.ADD)
+        cpa.header = fov.header
+        cpa.scale.x = cpa.scale.y = cpa.scale.z = 0.2
+        cpa.pose.orientation.w = 1.0
+        cpa.color.b, cpa.color.a = 1.0, 0.9
+        for row in table:
+            tau = row[F["tau"]]
+            if 0.0 <= tau < self.config.profile.guidance.lookahead_s:
+                p = pos + vel * tau
+                cpa.points.append(Point(x=float(p[0]), y=float(p[1])))
+        arr.markers.append(cpa)
         return arr
 
 
