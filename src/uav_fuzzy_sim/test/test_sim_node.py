@@ -1,0 +1,56 @@
+"""The uav_sim node in-process: what it publishes for a state, and how it takes commands."""
+import os
+
+os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+import rclpy  # noqa: E402
+from geometry_msgs.msg import Twist  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from uav_fuzzy_nav.perception import scan_angles  # noqa: E402
+from uav_fuzzy_nav.ros import convert  # noqa: E402
+from uav_fuzzy_sim.sim_node import UavSim  # noqa: E402
+
+
+@pytest.fixture
+def sim():
+    rclpy.init()
+    node = UavSim(parameter_overrides=[Parameter("scenario", value="s6_fast_uav_intruder")])
+    sent = {}
+    for name in ("pub_clock", "pub_odom", "pub_scan", "pub_intruders"):
+        getattr(node, name).publish = lambda m, name=name: sent.setdefault(name, []).append(m)
+    yield node, sent
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def test_state_is_published_as_standard_messages(sim):
+    node, sent = sim
+    node._publish_state()
+    odom = sent["pub_odom"][-1]
+    assert odom.header.frame_id == "map" and odom.child_frame_id == "base_link"
+    x, y, psi, v, _ = convert.odometry_state(odom)
+    assert (x, y, v) == (0.0, 0.0, 2.0) and psi == pytest.approx(np.pi / 2)
+    scan = sent["pub_scan"][-1]
+    assert scan.header.frame_id == "base_link" and len(scan.ranges) == 271 and scan.range_max == 10.0
+    assert convert.scan_ranges(scan, scan_angles(node.profile.sensing)).shape == (271,)
+    rows = convert.intruders_from_cloud(sent["pub_intruders"][-1])
+    assert rows.tolist() == [[-10.5, 14.0, 1.5, 0.0, 0.5, 0.0]]
+    assert convert.stamp_to_ns(sent["pub_clock"][-1].clock) == 0
+
+
+def test_lockstep_steps_on_a_command_and_rejects_non_finite_ones(sim):
+    node, sent = sim
+    node._publish_state()  # state 0, now waiting for its command
+    cmd = Twist()
+    cmd.linear.x, cmd.angular.z = float("nan"), 0.0
+    node._on_cmd(cmd)
+    assert node.k == 0 and node.rejected == 1
+    cmd.linear.x, cmd.angular.z = 5.0, 9.0  # out of limits: clipped by the dynamics
+    node._on_cmd(cmd)
+    assert node.k == 1 and convert.stamp_to_ns(sent["pub_odom"][-1].header.stamp) == 50_000_000
+    _, _, _, v, w = convert.odometry_state(sent["pub_odom"][-1])
+    assert v <= node.profile.vehicle.v_max_m_s and abs(w) <= node.profile.vehicle.omega_max_rad_s
