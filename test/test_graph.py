@@ -232,7 +232,8 @@ def children(pid: int) -> list[int]:
     return [int(p) for p in out.split()]
 
 
-def test_killing_a_node_makes_bringup_exit_nonzero_and_name_it(ros, tmp_path):
+def bringup_running(tmp_path):
+    """A bringup of scenario 2 (long enough) with its three node processes started."""
     proc = bringup("--scenario", "s2_zigzag", "--out", str(tmp_path))
     deadline = time.monotonic() + 30
     kids = []
@@ -241,6 +242,11 @@ def test_killing_a_node_makes_bringup_exit_nonzero_and_name_it(ros, tmp_path):
         kids = children(proc.pid)
     assert len(kids) == 3, kids
     time.sleep(2.0)
+    return proc, kids
+
+
+def test_killing_a_node_makes_bringup_exit_nonzero_and_name_it(ros, tmp_path):
+    proc, kids = bringup_running(tmp_path)
     target = [k for k in kids if "detector_node" in Path(f"/proc/{k}/cmdline").read_text()]
     assert target
     os.kill(target[0], signal.SIGKILL)
@@ -251,13 +257,7 @@ def test_killing_a_node_makes_bringup_exit_nonzero_and_name_it(ros, tmp_path):
 
 
 def test_sigterm_stops_bringup_and_leaves_no_process(ros, tmp_path):
-    proc = bringup("--scenario", "s2_zigzag", "--out", str(tmp_path))
-    deadline = time.monotonic() + 30
-    kids = []
-    while time.monotonic() < deadline and len(kids) < 3:
-        time.sleep(0.2)
-        kids = children(proc.pid)
-    time.sleep(1.0)
+    proc, kids = bringup_running(tmp_path)
     proc.send_signal(signal.SIGTERM)
     proc.communicate(timeout=60)
     assert proc.returncode != 0

@@ -169,40 +169,28 @@ class ConflictDetector(Node):
     def _markers(self, stamp, pos, vel, psi, table) -> MarkerArray:
         """Field of regard (line), objects (spheres, red in conflict), CPA points (cubes: where the
         UAV will be at the closest point of approach of each object approaching within T)."""
-        arr = MarkerArray()
-        fov = Marker(ns="field_of_regard", id=0, type=Marker.LINE_STRIP, action=Marker.ADD)
-        fov.header.stamp, fov.header.frame_id = stamp, "map"
-        fov.scale.x, fov.color.g, fov.color.a = 0.05, 0.8, 0.6
-        fov.pose.orientation.w = 1.0
-        r = self.config.profile.sensing.range_m
-        pts = [Point(x=float(pos[0]), y=float(pos[1]))]
-        for a in np.linspace(-self.config.profile.sensing.half_for_rad, self.config.profile.sensing.half_for_rad, 28):
-            pts.append(Point(x=float(pos[0] + r * np.cos(psi + a)), y=float(pos[1] + r * np.sin(psi + a))))
-        pts.append(Point(x=float(pos[0]), y=float(pos[1])))
-        fov.points = pts
-        arr.markers.append(fov)
-        obj = Marker(ns="objects", id=1, type=Marker.SPHERE_LIST, action=Marker.ADD)
-        obj.header = fov.header
-        obj.scale.x = obj.scale.y = obj.scale.z = 0.3
-        obj.pose.orientation.w = 1.0
-        obj.color.r, obj.color.a = 1.0, 0.9
-        for row in table:
-            obj.points.append(Point(x=float(row[F["x"]]), y=float(row[F["y"]])))
-            hot = row[F["conflict"]] != 0
-            obj.colors.append(ColorRGBA(r=1.0, g=0.0 if hot else 0.7, b=0.0, a=0.9))
-        arr.markers.append(obj)
-        cpa = Marker(ns="cpa_points", id=2, type=Marker.CUBE_LIST, action=Marker.ADD)
-        cpa.header = fov.header
-        cpa.scale.x = cpa.scale.y = cpa.scale.z = 0.2
-        cpa.pose.orientation.w = 1.0
-        cpa.color.b, cpa.color.a = 1.0, 0.9
-        for row in table:
-            tau = row[F["tau"]]
-            if 0.0 <= tau < self.config.profile.guidance.lookahead_s:
-                p = pos + vel * tau
-                cpa.points.append(Point(x=float(p[0]), y=float(p[1])))
-        arr.markers.append(cpa)
-        return arr
+        sens, lookahead = self.config.profile.sensing, self.config.profile.guidance.lookahead_s
+        arc = np.linspace(-sens.half_for_rad, sens.half_for_rad, 28)
+        outline = [pos] + [pos + sens.range_m * np.array([np.cos(psi + a), np.sin(psi + a)]) for a in arc] + [pos]
+        taus = table[:, F["tau"]]
+        cpa = [pos + vel * tau for tau in taus if 0.0 <= tau < lookahead]
+        objects = _marker(stamp, "objects", 1, Marker.SPHERE_LIST, 0.3, table[:, [F["x"], F["y"]]], (1.0, 0.7, 0.0))
+        objects.colors = [ColorRGBA(r=1.0, g=0.0 if c else 0.7, b=0.0, a=0.9) for c in table[:, F["conflict"]]]
+        return MarkerArray(markers=[
+            _marker(stamp, "field_of_regard", 0, Marker.LINE_STRIP, 0.05, outline, (0.0, 0.8, 0.0)),
+            objects,
+            _marker(stamp, "cpa_points", 2, Marker.CUBE_LIST, 0.2, cpa, (0.0, 0.0, 1.0)),
+        ])
+
+
+def _marker(stamp, ns: str, mid: int, kind: int, scale: float, points, rgb) -> Marker:
+    m = Marker(ns=ns, id=mid, type=kind, action=Marker.ADD)
+    m.header.stamp, m.header.frame_id = stamp, "map"
+    m.pose.orientation.w = 1.0
+    m.scale.x = m.scale.y = m.scale.z = scale
+    m.color = ColorRGBA(r=rgb[0], g=rgb[1], b=rgb[2], a=0.9)
+    m.points = [Point(x=float(p[0]), y=float(p[1])) for p in points]
+    return m
 
 
 def main(args: list[str] | None = None) -> int:
