@@ -55,14 +55,22 @@ class Probe:
         self.odom, self.cmd, self.modes, self.status = [], [], [], []
         self.clock_ns = None
         n = self.node
-        n.create_subscription(Odometry, "odom", lambda m: self.odom.append(
-            (convert.stamp_to_ns(m.header.stamp), *convert.odometry_state(m))), qos.STREAM)
-        n.create_subscription(Twist, "cmd_vel", lambda m: self.cmd.append((m.linear.x, m.angular.z)), qos.STREAM)
-        n.create_subscription(String, "nav_mode", lambda m: self.modes.append(m.data), qos.LATCHED)
-        n.create_subscription(DiagnosticStatus, "nav_status", lambda m: self.status.append(
-            {kv.key: kv.value for kv in m.values}), qos.STREAM)
+        self.subs = [
+            n.create_subscription(Twist, "cmd_vel", lambda m: self.cmd.append((m.linear.x, m.angular.z)), qos.STREAM),
+            n.create_subscription(String, "nav_mode", lambda m: self.modes.append(m.data), qos.LATCHED),
+            n.create_subscription(DiagnosticStatus, "nav_status", lambda m: self.status.append(
+                {kv.key: kv.value for kv in m.values}), qos.STREAM),
+        ]
         n.create_subscription(Clock, "/clock", self._on_clock, qos.CLOCK)
         self.on_clock = None
+        self.odom_sub = None
+
+    def arm(self):
+        """Subscribe to odom (the sim waits for that) once our other subscriptions are matched."""
+        if self.odom_sub is None and all(s.get_publisher_count() >= 1 for s in self.subs):
+            self.odom_sub = self.node.create_subscription(Odometry, "odom", lambda m: self.odom.append(
+                (convert.stamp_to_ns(m.header.stamp), *convert.odometry_state(m))), qos.STREAM)
+        return self.odom_sub is not None
 
     def _on_clock(self, msg):
         self.clock_ns = convert.stamp_to_ns(msg.clock)
@@ -107,6 +115,7 @@ def s5_run(ros, tmp_path_factory):
     probe = Probe("probe_s5")
     graph = start_graph(tmp, "s5_slow_uav_intruder")  # the sim waits for 3 odom subscribers: we are one
     try:
+        probe.spin_until(probe.arm, 30.0, "the graph's publishers")
         probe.spin_until(lambda: probe.odom, 30.0, "the first odometry")
         probe.spin_until(lambda: "DONE" in probe.modes or graph.dead(), 90.0, "the mission to complete")
         assert graph.dead() is None, graph.dead()
@@ -167,6 +176,7 @@ def test_an_injected_intruder_on_a_collision_course_is_avoided(ros, tmp_path):
     graph = start_graph(tmp_path, str(scenario), extra={"uav_sim": ["-p", "start_delay_s:=2.0"]})
     try:
         probe.spin_until(lambda: pub.get_subscription_count() >= 1, 30.0, "the detector to match our intruders")
+        probe.spin_until(probe.arm, 30.0, "the graph's publishers")
         assert probe.clock_ns is None or probe.clock_ns == 0, "the sim started before our publisher was matched"
         probe.spin_until(lambda: "DONE" in probe.modes or graph.dead(), 90.0, "the mission to complete")
         assert graph.dead() is None

@@ -106,9 +106,16 @@ def make_recorder(namespace: str):
             self.odom: dict[int, tuple[float, float, float, float]] = {}
             self.status: dict[int, dict[str, str]] = {}
             self.mode = ""
-            self.create_subscription(Odometry, "odom", self._on_odom, qos.STREAM)
-            self.create_subscription(DiagnosticStatus, "nav_status", self._on_status, qos.STREAM)
+            self.status_sub = self.create_subscription(DiagnosticStatus, "nav_status", self._on_status, qos.STREAM)
             self.create_subscription(String, "nav_mode", self._on_mode, qos.LATCHED)
+            self.odom_sub = None
+
+        def arm(self) -> bool:
+            """Subscribe to odom (which the sim counts before its first step) only once nav_status
+            is matched to the controller, so that no step's status can be missed."""
+            if self.odom_sub is None and self.status_sub.get_publisher_count() >= 1:
+                self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, qos.STREAM)
+            return self.odom_sub is not None
 
         def _on_odom(self, msg):
             try:
@@ -157,6 +164,7 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
         deadline = time.monotonic() + timeout_s
         while True:
             rclpy_mod.spin_once(recorder, timeout_sec=0.02)
+            recorder.arm()
             died = graph.dead()
             if died:
                 raise died
