@@ -12,7 +12,7 @@ BUILD_INPUTS := $(wildcard src/*/package.xml src/*/setup.py src/*/setup.cfg) col
                 $(shell find config -name '*.yaml' 2>/dev/null)
 ENV := source $(VENV)/bin/activate && source install/setup.bash &&
 
-.PHONY: all venv build demo test test-unit test-graph clean distclean
+.PHONY: all venv build demo test bench clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -42,6 +42,10 @@ test: build
 	    --pytest-args -q -p no:cacheprovider
 	$(ENV) colcon test-result --all
 	$(ENV) python -m pytest -q -p no:cacheprovider test
+
+# Performance figures with same-run references and ratios -> results/bench.json (issue 4).
+bench: build
+	$(ENV) python bench/run_bench.py --out $(OUT)/bench.json
 
 clean:
 	rm -rf build install log $(OUT)
