@@ -82,13 +82,15 @@ def row_batch(name, s):
         sim.compute()
     ref_skf = median_time(skf, max(1, s["repeats"] // 2), 1) / n_ref
     eng = fuzzylite_engine(fis.definition)
+    n_fll = min(n, s["fuzzylite_batch_n"])
+    xf = {k: v[:n_fll] for k, v in x.items()}
 
     def fll():
-        for k, v in x.items():
+        for k, v in xf.items():
             eng.input_variable(k).value = v
         eng.process()
-    ref_fll = median_time(fll, s["repeats"], 1) / n
-    return {"row": 2, "what": f"{name} batch of {n} (skfuzzy on {n_ref})", "value_us": ours * 1e6,
+    ref_fll = median_time(fll, max(1, s["repeats"] // 2), 1) / n_fll
+    return {"row": 2, "what": f"{name} batch of {n} (skfuzzy on {n_ref}, fuzzylite on {n_fll})", "value_us": ours * 1e6,
             "references_us": {"skfuzzy_arrays": ref_skf * 1e6, "pyfuzzylite_vectorized": ref_fll * 1e6},
             "ratios": {"skfuzzy/ours": ref_skf / ours, "pyfuzzylite/ours": ref_fll / ours},
             "target": "<= 0.2 us per inference, >= 100x pyfuzzylite vectorized"}
@@ -127,9 +129,9 @@ def row_detector(s):
 
 
 SIZES = {
-    "full": {"repeats": 5, "scalar_n": 300, "batch_n": 100_000, "skfuzzy_batch_n": 2_000, "accuracy_n": 10_000,
+    "full": {"repeats": 5, "scalar_n": 300, "batch_n": 100_000, "skfuzzy_batch_n": 2_000, "fuzzylite_batch_n": 10_000, "accuracy_n": 10_000,
              "intruders": [1, 10, 100, 1000, 10000], "detector_number": 20},
-    "smoke": {"repeats": 1, "scalar_n": 4, "batch_n": 200, "skfuzzy_batch_n": 50, "accuracy_n": 100,
+    "smoke": {"repeats": 1, "scalar_n": 4, "batch_n": 200, "skfuzzy_batch_n": 50, "fuzzylite_batch_n": 100, "accuracy_n": 100,
               "intruders": [1, 10], "detector_number": 2},
 }
 
@@ -153,19 +155,19 @@ def main(argv=None) -> int:
               "not_implemented": {str(k): v for k, v in missing.items()}}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(report, indent=2) + "\n")
-    print(f"{'row':>3}  {'what':58} {'value':>14}  references (same run) and ratios")
+    print(f"{'row':>3}  {'what':72} {'value':>14}  references (same run) and ratios")
     for r in rows:
         if r["row"] in (1, 2):
             refs = ", ".join(f"{k} {v:.1f} us" for k, v in r["references_us"].items())
             ratios = ", ".join(f"{k} {v:.1f}x" for k, v in r["ratios"].items())
-            print(f"{r['row']:>3}  {r['what']:58} {r['value_us']:11.2f} us  {refs}; {ratios}  [target {r['target']}]")
+            print(f"{r['row']:>3}  {r['what']:72} {r['value_us']:11.2f} us  {refs}; {ratios}  [target {r['target']}]")
         elif r["row"] == 3:
-            print(f"{r['row']:>3}  {r['what']:58} {r['value']:14.2e}  vs skfuzzy  [target {r['target']}]")
+            print(f"{r['row']:>3}  {r['what']:72} {r['value']:14.2e}  vs skfuzzy  [target {r['target']}]")
         else:
             pts = "; ".join(f"{p['intruders']}: {p['ms']:.3f} ms ({p['ratio_to_first']:.1f}x)" for p in r["points"])
-            print(f"{r['row']:>3}  {r['what']:58}  {pts}  [target {r['target']}]")
+            print(f"{r['row']:>3}  {r['what']:72}  {pts}  [target {r['target']}]")
     for k, v in missing.items():
-        print(f"{k:>3}  {v:58} not implemented yet")
+        print(f"{k:>3}  {v:72} not implemented yet")
     print(f"written {args.out}")
     return 0
 
