@@ -25,7 +25,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import Twist  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
+from nav_msgs.msg import Odometry, Path as PathMsg  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
@@ -195,7 +195,7 @@ def test_a_foreign_vehicle_replaces_the_sim_and_is_steered(ros, tmp_path):
     """Detector and controller only; a test node publishes odometry and the mission, flies the commands."""
     probe = Probe("probe_vehicle")
     odom_pub = probe.node.create_publisher(Odometry, "odom", qos.STREAM)
-    mission_pub = probe.node.create_publisher(convert.Path, "mission", qos.LATCHED)
+    mission_pub = probe.node.create_publisher(PathMsg, "mission", qos.LATCHED)
     mission_pub.publish(convert.path(convert.ns_to_stamp(0), np.array([[20.0, 20.0]])))
     prof = tmp_path / "profile.yaml"
     prof.write_text(yaml.safe_dump(profile_to_mapping(load_profile("agile"))))

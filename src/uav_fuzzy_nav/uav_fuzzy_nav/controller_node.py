@@ -23,7 +23,7 @@ from . import conflict as cf
 from . import mission as ms
 from .guidance import INTRUDER, MODE_NAMES, STATIC, CascadeController, GuidanceState
 from .perception import scan_angles, scan_points
-from .profile import load_profile
+from .profile import Profile, load_profile
 from .ros import convert, qos
 from .ros.detection_wire import detection_from_rows
 from .ros.params import ParamSpec, declare, on_set
@@ -40,13 +40,31 @@ PARAMS = [
 ]
 
 
+@dataclasses.dataclass(frozen=True)
+class ControllerConfig:
+    """Everything the node hands to the core or uses itself, from its parameters."""
+
+    profile: Profile
+    oaflc: str
+    ptflc: str
+    cmd_vel_stamped: bool
+    sync_inputs: tuple[str, ...]
+    sync_timeout_s: float
+
+
+def make_config(values: dict) -> ControllerConfig:
+    return ControllerConfig(load_profile(values["profile"]), values["oaflc"], values["ptflc"],
+                            values["cmd_vel_stamped"], tuple(values["sync_inputs"]), values["sync_timeout_s"])
+
+
 class FuzzyController(Node):
     def __init__(self, **kwargs):
         super().__init__("fuzzy_controller", **kwargs)
         self._values = declare(self, PARAMS)
+        self.config = make_config(self._values)
         self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
-        profile = load_profile(self._values["profile"])
-        self.core = CascadeController.from_config(profile, self._values["oaflc"], self._values["ptflc"])
+        profile = self.config.profile
+        self.core = CascadeController.from_config(profile, self.config.oaflc, self.config.ptflc)
         self.angles = scan_angles(profile.sensing)
         self.rejected = 0
         self.mission: ms.MissionState | None = None
@@ -57,7 +75,7 @@ class FuzzyController(Node):
         self._scan: dict[int, np.ndarray] = {}
         self._conflicts: dict[int, tuple[np.ndarray, float]] = {}
         self._done_ns = -1
-        stamped = self._values["cmd_vel_stamped"]
+        stamped = self.config.cmd_vel_stamped
         self.pub_cmd = self.create_publisher(TwistStamped if stamped else Twist, "cmd_vel", qos.STREAM)
         self.pub_mode = self.create_publisher(String, "nav_mode", qos.LATCHED)
         self.pub_status = self.create_publisher(DiagnosticStatus, "nav_status", qos.STREAM)
@@ -69,7 +87,10 @@ class FuzzyController(Node):
         self._set_mode("WAITING", "no mission yet")
 
     def _update(self, updates: dict) -> None:
-        self._values = {**self._values, **updates}
+        values = {**self._values, **updates}
+        self.config = dataclasses.replace(self.config, sync_inputs=tuple(values["sync_inputs"]),
+                                          sync_timeout_s=values["sync_timeout_s"])
+        self._values = values
 
     def _reject(self, what: str, exc: Exception) -> None:
         self.rejected += 1
@@ -118,7 +139,7 @@ class FuzzyController(Node):
 
     def _on_timer(self) -> None:
         for ns, (_, t0) in self._conflicts.items():
-            if ns != self._done_ns and time.monotonic() - t0 >= self._values["sync_timeout_s"]:
+            if ns != self._done_ns and time.monotonic() - t0 >= self.config.sync_timeout_s:
                 self._compute(ns, force=True)
 
     def _try(self) -> None:
@@ -140,7 +161,7 @@ class FuzzyController(Node):
     def _compute_step(self, ns: int, force: bool) -> None:
         if ns not in self._odom or self.mission is None:
             return
-        if not force and "scan" in self._values["sync_inputs"] and ns not in self._scan:
+        if not force and "scan" in self.config.sync_inputs and ns not in self._scan:
             return
         self._done_ns = ns
         odom = self._odom[ns]
@@ -189,7 +210,7 @@ class FuzzyController(Node):
         return "no obstacle inside the safety boundary and no conflict"
 
     def _publish_cmd(self, stamp, v_c: float, w_c: float) -> None:
-        if self._values["cmd_vel_stamped"]:
+        if self.config.cmd_vel_stamped:
             msg = TwistStamped()
             msg.header.stamp, msg.header.frame_id = stamp, "base_link"
             msg.twist.linear.x, msg.twist.angular.z = v_c, w_c

@@ -7,6 +7,7 @@ arrived, or after ``lockstep_timeout_s``) and ``realtime`` (one step per dt of w
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -23,7 +24,7 @@ from uav_fuzzy_nav.ros.spin import run
 
 from .dynamics import UAVState, clamp_command, step
 from .loop import sense
-from .scenario import load_scenario
+from .scenario import Scenario, load_scenario
 
 PARAMS = [
     ParamSpec("scenario", "s1_straight", "scenario name in config/scenarios or a YAML path", read_only=True),
@@ -37,12 +38,30 @@ PARAMS = [
 ]
 
 
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """The sim node's parameters, gathered once (and replaced on a valid update)."""
+
+    scenario: Scenario
+    clock_mode: str
+    lockstep_timeout_s: float
+    wait_for_subscribers: int
+    start_delay_s: float
+    cmd_vel_stamped: bool
+
+
+def make_config(values: dict) -> SimConfig:
+    return SimConfig(load_scenario(values["scenario"], values["profile"] or None), values["clock_mode"],
+                     values["lockstep_timeout_s"], values["wait_for_subscribers"], values["start_delay_s"],
+                     values["cmd_vel_stamped"])
+
+
 class UavSim(Node):
     def __init__(self, **kwargs):
         super().__init__("uav_sim", **kwargs)
-        self._values = declare(self, PARAMS)
-        self.add_on_set_parameters_callback(on_set(PARAMS, lambda u: self._values.update(u)))
-        self.scenario = load_scenario(self._values["scenario"], self._values["profile"] or None)
+        self.config = make_config(declare(self, PARAMS))
+        self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
+        self.scenario = self.config.scenario
         self.profile = self.scenario.profile
         self.dt = self.profile.vehicle.dt_s
         self.n_max = int(round(self.scenario.duration_s / self.dt))
@@ -65,16 +84,20 @@ class UavSim(Node):
         self.pub_intruders = self.create_publisher(PointCloud2, "intruders", qos.STREAM)
         self.pub_mission = self.create_publisher(Path, "mission", qos.LATCHED)
         self.pub_world = self.create_publisher(MarkerArray, "world_markers", qos.LATCHED)
-        stamped = self._values["cmd_vel_stamped"]
+        stamped = self.config.cmd_vel_stamped
         self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", self._on_cmd, qos.STREAM)
         self.pub_mission.publish(convert.path(convert.ns_to_stamp(0), self.scenario.waypoints))
         self.pub_world.publish(self._world_markers())
-        if self._values["clock_mode"] == "lockstep":
+        if self.config.clock_mode == "lockstep":
             self.create_timer(0.01, self._lockstep_timer)
         else:
             self.create_timer(self.dt, self._realtime_timer)
         self.get_logger().info(f"scenario {self.scenario.name}, profile {self.profile.name}, "
-                               f"{self._values['clock_mode']}, {self.n_max} steps")
+                               f"{self.config.clock_mode}, {self.n_max} steps")
+
+    def _update(self, updates: dict) -> None:
+        keep = ("lockstep_timeout_s", "wait_for_subscribers", "start_delay_s")
+        self.config = dataclasses.replace(self.config, **{k: v for k, v in updates.items() if k in keep})
 
     # --- commands -----------------------------------------------------------------------------
     def _on_cmd(self, msg) -> None:
@@ -85,18 +108,18 @@ class UavSim(Node):
             self.get_logger().warn(f"rejected non-finite cmd_vel ({self.rejected} so far)", throttle_duration_sec=2.0)
             return
         self.cmd = (float(v), float(w))
-        if self._values["clock_mode"] == "lockstep" and self.waiting_since is not None:
+        if self.config.clock_mode == "lockstep" and self.waiting_since is not None:
             self._advance()
 
     # --- clocking ------------------------------------------------------------------------------
     def _ready(self) -> bool:
         if self.started:
             return True
-        need = self._values["wait_for_subscribers"]
+        need = self.config.wait_for_subscribers
         if self.pub_odom.get_subscription_count() >= need and (need == 0 or self.count_publishers("cmd_vel") >= 1):
             if self._connected_at is None:
                 self._connected_at = time.monotonic()
-            if time.monotonic() - self._connected_at >= self._values["start_delay_s"]:
+            if time.monotonic() - self._connected_at >= self.config.start_delay_s:
                 self.started = True
                 self.get_logger().info("graph connected: starting")
                 self._publish_state()
@@ -105,7 +128,7 @@ class UavSim(Node):
     def _lockstep_timer(self) -> None:
         if not self._ready() or self.finished:
             return
-        if self.waiting_since is not None and time.monotonic() - self.waiting_since > self._values["lockstep_timeout_s"]:
+        if self.waiting_since is not None and time.monotonic() - self.waiting_since > self.config.lockstep_timeout_s:
             self.timeouts += 1
             self.get_logger().warn(f"no command for step {self.k} within the timeout; stepping with the last one "
                                    f"({self.timeouts} timeouts)", throttle_duration_sec=2.0)
