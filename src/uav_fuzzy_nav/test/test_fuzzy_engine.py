@@ -149,3 +149,21 @@ def test_oaflc_reaches_full_turn_and_minimum_speed_close_ahead():
     out = fis(d_o=1.0, theta_o1=-15.0)  # very close, slightly right: very_slow PB only
     assert out["v"] == pytest.approx(1.0, abs=1e-5)
     assert out["omega"] == pytest.approx(5.0, abs=1e-5)
+
+
+@pytest.mark.parametrize("name", ["oaflc", "ptflc"])
+def test_compiled_path_equals_the_numpy_path(name):
+    """The numba kernel (default for triangle/trapezoid inputs) and the numpy path agree to rounding."""
+    fis = FuzzySystem.load(name)
+    assert fis._compiled is not None
+    x = random_inputs(fis.definition, 5000, seed=11)
+    fast = fis(**x)
+    compiled, fis._compiled = fis._compiled, None
+    try:
+        slow = fis(**x)
+        one_slow = fis(**{k: float(v[3]) for k, v in x.items()})
+    finally:
+        fis._compiled = compiled
+    for out in fis.definition.output_names:
+        assert np.abs(fast[out] - slow[out]).max() <= 1e-12
+        assert fis(**{k: float(v[3]) for k, v in x.items()})[out] == pytest.approx(one_slow[out], abs=1e-12)
