@@ -2,8 +2,9 @@
 measured in the same run and the ratio; written to results/bench.json.
 
 Implemented rows (issue 4 numbering): 1 scalar inference, 2 batch inference, 3 accuracy,
-8 detector cost against the number of intruders. Rows 4-7 and 9 are not implemented yet and
-are listed as such. ``--smoke`` runs every implemented row with tiny sizes (used by make test).
+4 in-process closed loop, 5 batched Monte Carlo, 8 detector cost against the number of
+intruders. Rows 6, 7 and 9 (ROS graph speed, latency, memory) are not implemented yet and are
+listed as such. ``--smoke`` runs every implemented row with tiny sizes (used by make test).
 """
 from __future__ import annotations
 
@@ -21,8 +22,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from references import fuzzylite_engine, skfuzzy_simulation  # noqa: E402
 
 from uav_fuzzy_nav.fuzzy import FuzzySystem  # noqa: E402
+from uav_fuzzy_nav.guidance import CascadeController  # noqa: E402
 from uav_fuzzy_nav.perception import detect, scan_angles  # noqa: E402
 from uav_fuzzy_nav.profile import load_profile  # noqa: E402
+from uav_fuzzy_sim.dynamics import UAVState  # noqa: E402
+from uav_fuzzy_sim.loop import closed_loop_step, start_state  # noqa: E402
+from uav_fuzzy_sim.scenario import load_scenario, scenario_names  # noqa: E402
+from uav_fuzzy_sim.world import Circle, World  # noqa: E402
 
 
 def median_time(fn, repeats: int, number: int) -> float:
@@ -128,11 +134,110 @@ def row_detector(s):
             "target": "1,000 intruders <= 5 ms; growth no worse than linear"}
 
 
+class SkfuzzyStage:
+    """scikit-fuzzy ControlSystemSimulation as the fuzzy stage of the loop (one scalar call per row)."""
+
+    def __init__(self, fis: FuzzySystem):
+        self.definition = fis.definition
+        self.sim = skfuzzy_simulation(fis.definition)
+
+    def __call__(self, **inputs):
+        arrays = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in inputs.items()}
+        n = len(next(iter(arrays.values())))
+        out = {o: np.empty(n) for o in self.definition.output_names}
+        for i in range(n):
+            for k, v in arrays.items():
+                lo, hi = self.definition.variable(k).universe
+                self.sim.input[k] = float(np.clip(v[i], lo, hi))
+            self.sim.compute()
+            for o in out:
+                out[o][i] = self.sim.output[o]
+        return out
+
+
+def loop_time(scenario, controller, steps):
+    s0 = scenario.start
+    state = start_state(UAVState.make(s0.x_m, s0.y_m, np.radians(s0.psi_deg), s0.v_m_s), scenario.waypoints,
+                        len(scenario.world.intruders))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        state, _ = closed_loop_step(state, scenario.world, controller)
+    return (time.perf_counter() - t0) / steps
+
+
+def row_loop(s):
+    out = []
+    for name in scenario_names():
+        sc = load_scenario(name)
+        ours = CascadeController.from_config(sc.profile)
+        ref = CascadeController(SkfuzzyStage(ours.oaflc), SkfuzzyStage(ours.ptflc), sc.profile)
+        steps = min(int(round(sc.duration_s / sc.profile.vehicle.dt_s)), s["loop_steps"])
+        t_ours = statistics.median(loop_time(sc, ours, steps) for _ in range(s["repeats"]))
+        t_ref = loop_time(sc, ref, s["loop_ref_steps"])
+        dt = sc.profile.vehicle.dt_s
+        out.append({"scenario": name, "us_per_step": t_ours * 1e6, "x_real_time": dt / t_ours,
+                    "reference_us_per_step": t_ref * 1e6, "ratio": t_ref / t_ours})
+    return {"row": 4, "what": "in-process closed loop per step (first steps of each scenario)", "points": out,
+            "reference": "the same loop with skfuzzy ControlSystemSimulation as the fuzzy stage",
+            "target": ">= 1,000x real time (<= 50 us per step)"}
+
+
+def encounters(n, seed):
+    """Own-ship eastbound from the origin at 1.5 m/s; one intruder on a collision course with a
+    random crossing angle and speed, meeting it 20-40 s in; 60 s each."""
+    rng = np.random.default_rng(seed)
+    t_meet = rng.uniform(20, 40, n)
+    meet = np.stack([1.5 * t_meet, np.zeros(n)], 1)
+    ang = rng.uniform(-np.pi, np.pi, n)
+    spd = rng.uniform(0.5, 2.0, n)
+    vel = np.stack([spd * np.cos(ang), spd * np.sin(ang)], 1)
+    return meet - vel * t_meet[:, None], vel
+
+
+def run_batch(p0, vel, world, controller, steps):
+    b = len(p0)
+    state = start_state(UAVState.make(np.zeros(b), np.zeros(b), np.zeros(b), np.full(b, 1.5)),
+                        np.array([[120.0, 0.0]]), 1)
+    for k in range(steps):
+        p = p0 + vel * (k * controller.profile.vehicle.dt_s)
+        state, _ = closed_loop_step(state, world, controller, p[:, None, :], vel[:, None, :])
+    return state
+
+
+def row_monte_carlo(s):
+    prof = load_profile("agile")
+    ctrl = CascadeController.from_config(prof)
+    steps = int(round(s["mc_seconds"] / prof.vehicle.dt_s))
+    fields = {"open air": World(),
+              "static field (5 circles)": World(circles=tuple(
+                  Circle(f"c{i}", np.array([20.0 + 18 * i, (-1) ** i * 4.0]), 2.0) for i in range(5)))}
+    out = []
+    for label, world in fields.items():
+        p0, vel = encounters(s["mc_batch"], seed=4)
+        t0 = time.perf_counter()
+        batch = run_batch(p0, vel, world, ctrl, steps)
+        t_batch = time.perf_counter() - t0
+        n_one = s["mc_single"]
+        t0 = time.perf_counter()
+        singles = [run_batch(p0[i:i + 1], vel[i:i + 1], world, ctrl, steps) for i in range(n_one)]
+        t_one = (time.perf_counter() - t0) / n_one
+        equal = all(sg.uav.x_m[0] == batch.uav.x_m[i] and sg.uav.y_m[0] == batch.uav.y_m[i]
+                    for i, sg in enumerate(singles))
+        out.append({"field": label, "encounters": s["mc_batch"], "encounters_per_s": s["mc_batch"] / t_batch,
+                    "reference_encounters_per_s": 1.0 / t_one, "ratio": (s["mc_batch"] / t_batch) * t_one,
+                    "batched_equals_single": equal})
+    return {"row": 5, "what": f"batched Monte Carlo, {s['mc_seconds']:.0f} s of sim time per encounter",
+            "points": out, "reference": "one encounter at a time through the same loop",
+            "target": ">= 500 encounters per second"}
+
+
 SIZES = {
     "full": {"repeats": 5, "scalar_n": 300, "batch_n": 100_000, "skfuzzy_batch_n": 2_000, "fuzzylite_batch_n": 10_000, "accuracy_n": 10_000,
-             "intruders": [1, 10, 100, 1000, 10000], "detector_number": 20},
+             "intruders": [1, 10, 100, 1000, 10000], "detector_number": 20, "loop_steps": 400, "loop_ref_steps": 20,
+             "mc_batch": 1000, "mc_single": 5, "mc_seconds": 60.0},
     "smoke": {"repeats": 1, "scalar_n": 4, "batch_n": 200, "skfuzzy_batch_n": 50, "fuzzylite_batch_n": 100, "accuracy_n": 100,
-              "intruders": [1, 10], "detector_number": 2},
+              "intruders": [1, 10], "detector_number": 2, "loop_steps": 5, "loop_ref_steps": 2,
+              "mc_batch": 4, "mc_single": 2, "mc_seconds": 0.5},
 }
 
 
@@ -145,9 +250,8 @@ def main(argv=None) -> int:
     rows = []
     for name in ("oaflc", "ptflc"):
         rows += [row_scalar(name, s), row_batch(name, s), row_accuracy(name, s)]
-    rows.append(row_detector(s))
-    missing = {4: "in-process closed loop vs skfuzzy in the loop", 5: "batched Monte Carlo",
-               6: "ROS graph lockstep vs trivial chain", 7: "real-time latency odom -> cmd_vel",
+    rows += [row_loop(s), row_monte_carlo(s), row_detector(s)]
+    missing = {6: "ROS graph lockstep vs trivial chain", 7: "real-time latency odom -> cmd_vel",
                9: "peak memory per node and per batch"}
     report = {"machine": {"python": platform.python_version(), "machine": platform.machine(),
                           "processor": platform.processor(), "cpus": __import__("os").cpu_count()},
@@ -163,6 +267,17 @@ def main(argv=None) -> int:
             print(f"{r['row']:>3}  {r['what']:72} {r['value_us']:11.2f} us  {refs}; {ratios}  [target {r['target']}]")
         elif r["row"] == 3:
             print(f"{r['row']:>3}  {r['what']:72} {r['value']:14.2e}  vs skfuzzy  [target {r['target']}]")
+        elif r["row"] == 4:
+            print(f"{r['row']:>3}  {r['what']:72}  [target {r['target']}; reference: {r['reference']}]")
+            for p in r["points"]:
+                print(f"       {p['scenario']:70} {p['us_per_step']:9.0f} us/step = {p['x_real_time']:6.0f}x real time;"
+                      f" reference {p['reference_us_per_step']:9.0f} us/step; ratio {p['ratio']:.0f}x")
+        elif r["row"] == 5:
+            print(f"{r['row']:>3}  {r['what']:72}  [target {r['target']}; reference: {r['reference']}]")
+            for p in r["points"]:
+                print(f"       {p['field'] + ', ' + str(p['encounters']) + ' encounters':70} {p['encounters_per_s']:9.1f} enc/s;"
+                      f" reference {p['reference_encounters_per_s']:.2f} enc/s; ratio {p['ratio']:.0f}x;"
+                      f" batched == one at a time: {p['batched_equals_single']}")
         else:
             pts = "; ".join(f"{p['intruders']}: {p['ms']:.3f} ms ({p['ratio_to_first']:.1f}x)" for p in r["points"])
             print(f"{r['row']:>3}  {r['what']:72}  {pts}  [target {r['target']}]")
