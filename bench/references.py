@@ -3,7 +3,7 @@ tests only, never imported by the packages)."""
 import numpy as np
 
 
-def skfuzzy_simulation(defn, input_step=0.01):
+def skfuzzy_simulation(defn, input_step=0.01, cache=True):
     import skfuzzy.control as ctrl
 
     variables = {}
@@ -21,7 +21,7 @@ def skfuzzy_simulation(defn, input_step=0.01):
         variables[var.name] = con
     rules = [ctrl.Rule(variables[r.antecedents[0][0]][r.antecedents[0][1]] & variables[r.antecedents[1][0]][r.antecedents[1][1]],
                        [variables[o][t] for o, t in r.consequents]) for r in defn.rules]
-    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules), cache=cache)
 
 
 def fuzzylite_engine(defn):

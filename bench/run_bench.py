@@ -139,7 +139,8 @@ class SkfuzzyStage:
 
     def __init__(self, fis: FuzzySystem):
         self.definition = fis.definition
-        self.sim = skfuzzy_simulation(fis.definition)
+        # no result cache: in cruise the inputs repeat exactly and a cache would hide the cost
+        self.sim = skfuzzy_simulation(fis.definition, cache=False)
 
     def __call__(self, **inputs):
         arrays = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in inputs.items()}
