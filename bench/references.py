@@ -3,7 +3,7 @@ tests only, never imported by the packages)."""
 import numpy as np
 
 
-def skfuzzy_simulation(defn, input_step=0.01, cache=True):
+def skfuzzy_simulation(defn, input_step=0.01, cache=False):
     import skfuzzy.control as ctrl
 
     variables = {}

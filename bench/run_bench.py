@@ -135,7 +135,7 @@ def row_detector(s):
 
 
 class SkfuzzyStage:
-    """scikit-fuzzy ControlSystemSimulation as the fuzzy stage of the loop (one scalar call per row)."""
+    """scikit-fuzzy ControlSystemSimulation as the fuzzy stage of the loop (one scalar call per row, no cache)."""
 
     def __init__(self, fis: FuzzySystem):
         self.definition = fis.definition
