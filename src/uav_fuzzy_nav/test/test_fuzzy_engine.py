@@ -1,36 +1,16 @@
 """The Mamdani engine against scikit-fuzzy (the reference) and its documented edge semantics."""
 import numpy as np
 import pytest
-import skfuzzy.control as ctrl
-
 from uav_fuzzy_nav.fuzzy import FuzzySystem, load_definition
+from uav_fuzzy_nav.fuzzy.reference import skfuzzy_simulation
 from uav_fuzzy_nav.fuzzy.definition import definition_from_mapping
 
 N_RANDOM = 10_000
 
 
 def skfuzzy_system(defn, input_step=0.01):
-    """scikit-fuzzy ControlSystem built from the same definition (inputs sampled finely)."""
-    variables = {}
-    for var in defn.inputs:
-        n = int(round((var.universe[1] - var.universe[0]) / input_step)) + 1
-        u = np.linspace(*var.universe, n)
-        ant = ctrl.Antecedent(u, var.name)
-        for term, mf in var.terms:
-            ant[term] = mf(u)
-        variables[var.name] = ant
-    for var in defn.outputs:
-        u = np.linspace(*var.universe, defn.resolution)
-        con = ctrl.Consequent(u, var.name, defuzzify_method="centroid")
-        for term, mf in var.terms:
-            con[term] = mf(u)
-        variables[var.name] = con
-    rules = []
-    for rule in defn.rules:
-        (i1, t1), (i2, t2) = rule.antecedents
-        rules.append(ctrl.Rule(variables[i1][t1] & variables[i2][t2],
-                               [variables[o][t] for o, t in rule.consequents]))
-    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+    """scikit-fuzzy ControlSystemSimulation built from the same definition (inputs sampled finely)."""
+    return skfuzzy_simulation(defn, input_step)
 
 
 def random_inputs(defn, n, seed):
