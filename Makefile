@@ -37,7 +37,6 @@ demo: build
 
 # colcon test over both packages, then the top-level test/ (scenario claims).
 test: build
-	rm -rf build/*/pytest_cache
 	$(ENV) colcon test --event-handlers console_direct+ --return-code-on-test-failure \
 	    --pytest-args -q -p no:cacheprovider
 	$(ENV) colcon test-result --all

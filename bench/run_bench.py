@@ -42,6 +42,20 @@ def median_time(fn, repeats: int, number: int) -> float:
     return statistics.median(out)
 
 
+def skfuzzy_call(sim, values):
+    """One ControlSystemSimulation evaluation of ``values`` (scalars or arrays)."""
+    for k, v in values.items():
+        sim.input[k] = v
+    sim.compute()
+
+
+def fuzzylite_call(engine, values):
+    """One pyfuzzylite evaluation of ``values`` (scalars or arrays)."""
+    for k, v in values.items():
+        engine.input_variable(k).value = v
+    engine.process()
+
+
 def inputs(defn, n, seed=0):
     rng = np.random.default_rng(seed)
     return {v.name: rng.uniform(*v.universe, n) for v in defn.inputs}
@@ -54,19 +68,10 @@ def row_scalar(name, s):
     it = iter(range(10**9))
     ours = median_time(lambda: fis(**scalars[next(it) % 64]), s["repeats"], s["scalar_n"])
     sim = skfuzzy_simulation(fis.definition)
-
-    def skf():
-        for k, v in scalars[next(it) % 64].items():
-            sim.input[k] = v
-        sim.compute()
-    ref_skf = median_time(skf, s["repeats"], max(2, s["scalar_n"] // 50))
+    ref_skf = median_time(lambda: skfuzzy_call(sim, scalars[next(it) % 64]), s["repeats"], max(2, s["scalar_n"] // 50))
     eng = fuzzylite_engine(fis.definition)
-
-    def fll():
-        for k, v in scalars[next(it) % 64].items():
-            eng.input_variable(k).value = v
-        eng.process()
-    ref_fll = median_time(fll, s["repeats"], max(2, s["scalar_n"] // 10))
+    ref_fll = median_time(lambda: fuzzylite_call(eng, scalars[next(it) % 64]), s["repeats"],
+                          max(2, s["scalar_n"] // 10))
     return {"row": 1, "what": f"{name} scalar inference", "value_us": ours * 1e6,
             "references_us": {"skfuzzy_scalar": ref_skf * 1e6, "pyfuzzylite_scalar": ref_fll * 1e6},
             "ratios": {"skfuzzy/ours": ref_skf / ours, "pyfuzzylite/ours": ref_fll / ours},
@@ -81,21 +86,11 @@ def row_batch(name, s):
     n_ref = min(n, s["skfuzzy_batch_n"])
     xr = {k: v[:n_ref] for k, v in x.items()}
     sim = skfuzzy_simulation(fis.definition)
-
-    def skf():
-        for k, v in xr.items():
-            sim.input[k] = v
-        sim.compute()
-    ref_skf = median_time(skf, max(1, s["repeats"] // 2), 1) / n_ref
+    ref_skf = median_time(lambda: skfuzzy_call(sim, xr), max(1, s["repeats"] // 2), 1) / n_ref
     eng = fuzzylite_engine(fis.definition)
     n_fll = min(n, s["fuzzylite_batch_n"])
     xf = {k: v[:n_fll] for k, v in x.items()}
-
-    def fll():
-        for k, v in xf.items():
-            eng.input_variable(k).value = v
-        eng.process()
-    ref_fll = median_time(fll, max(1, s["repeats"] // 2), 1) / n_fll
+    ref_fll = median_time(lambda: fuzzylite_call(eng, xf), max(1, s["repeats"] // 2), 1) / n_fll
     return {"row": 2, "what": f"{name} batch of {n} (skfuzzy on {n_ref}, fuzzylite on {n_fll})", "value_us": ours * 1e6,
             "references_us": {"skfuzzy_arrays": ref_skf * 1e6, "pyfuzzylite_vectorized": ref_fll * 1e6},
             "ratios": {"skfuzzy/ours": ref_skf / ours, "pyfuzzylite/ours": ref_fll / ours},
@@ -107,9 +102,7 @@ def row_accuracy(name, s):
     x = inputs(fis.definition, s["accuracy_n"], seed=2)
     ours = fis(**x)
     sim = skfuzzy_simulation(fis.definition)
-    for k, v in x.items():
-        sim.input[k] = v
-    sim.compute()
+    skfuzzy_call(sim, x)
     err = {o.name: float(np.abs(ours[o.name] - sim.output[o.name]).max() / o.span) for o in fis.definition.outputs}
     return {"row": 3, "what": f"{name} max error / output range on {s['accuracy_n']} inputs", "value": max(err.values()),
             "per_output": err, "reference": "skfuzzy", "target": "<= 1e-3"}

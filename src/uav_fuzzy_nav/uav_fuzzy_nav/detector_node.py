@@ -18,7 +18,7 @@ from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .perception import critical_static_point, describe_static, detect, scan_angles, static_objects
+from .perception import describe_static, detect, scan_angles, static_objects
 from .profile import Profile, load_profile
 from .ros import convert, qos
 from .ros.detection_wire import F, intruder_rows, static_rows
@@ -151,7 +151,7 @@ class ConflictDetector(Node):
         det = detect(pos[None], vel[None], np.array([psi]), ranges[None], self.angles,
                      tr[None, :, 0:2], tr[None, :, 2:4], cfg.profile.sensing, cfg.profile.guidance)
         # static rows: the critical point first, then the nearest point of every obstacle
-        _, _, k_crit = critical_static_point(ranges[None], self.angles, np.radians(cfg.profile.guidance.track_angle_deg))
+        k_crit = det.static_beam
         beams = static_objects(ranges[None], self.angles)[0]
         rows = []
         if np.isfinite(det.static_range_m[0]):

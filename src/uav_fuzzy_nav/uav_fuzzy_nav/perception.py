@@ -45,6 +45,7 @@ class Detection:
     intruder_rel_bearing_rad: np.ndarray  # (B, N)
     intercept_rel_bearing_rad: np.ndarray  # (B, N) collision heading (eq. 4-6) minus heading
     intercept_distance_m: np.ndarray       # (B, N) s_u, UAV distance to the intercept point I (inf if none)
+    static_beam: np.ndarray | None = None  # (B,) scan beam of the critical static point (None if not from a scan)
 
 
 def critical_static_point(ranges: np.ndarray, angles: np.ndarray,
@@ -133,7 +134,8 @@ def detect(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray, ranges: 
     valid = in_field_of_regard(rel, metrics.range_m, sensing)
     res = cf.resolve(metrics, intruder_v, speed[:, None], psi[:, None], guidance.d_m_m)
     psi_i, s_u, _ = cf.collision_heading(intruder_p - position[:, None, :], intruder_v, speed[:, None])
-    return Detection(s_range, s_bearing, side, valid, metrics, res, rel, cf.wrap_angle(psi_i - psi[:, None]), s_u)
+    return Detection(s_range, s_bearing, side, valid, metrics, res, rel, cf.wrap_angle(psi_i - psi[:, None]), s_u,
+                     k_crit)
 
 
 @dataclass(frozen=True)

@@ -19,13 +19,12 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import yaml
 
 from uav_fuzzy_nav.configio import ConfigError, config_dir
 from uav_fuzzy_nav.profile import profile_to_mapping
 
-from .metrics import StepRow, build_metrics, write_trajectory_csv
+from .metrics import StepRow, build_metrics, collided_at, write_trajectory_csv
 from .run import summary_table
 from .scenario import Scenario, load_scenario, scenario_names
 
@@ -174,13 +173,8 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
                 break
             if recorder.odom:
                 ns = max(recorder.odom)
-                x, y = recorder.odom[ns][:2]
-                sep = scenario.world.static_separation(np.array([[x, y]]))[0]
-                ip, _ = scenario.world.intruder_states(ns / 1e9)
-                radius = np.array([i.radius_m for i in scenario.world.intruders])
-                if (sep <= 0).any() or (len(ip) and (np.linalg.norm(ip - [x, y], axis=1) < radius).any()):
-                    if ns in recorder.status:
-                        break
+                if ns in recorder.status and collided_at(scenario, ns / 1e9, *recorder.odom[ns][:2]):
+                    break
             if time.monotonic() > deadline:
                 raise TimeoutError(f"{scenario.name}: no end within {timeout_s:.0f} s of wall time")
         # let the last messages in

@@ -28,15 +28,10 @@ class LoopState:
 
 @dataclass(frozen=True)
 class StepRecord:
-    """What one step saw and did (for metrics, plots and tests)."""
+    """What one step saw and did (for metrics and tests)."""
 
-    ranges: np.ndarray
     detection: Detection
     command: Command
-    reached: np.ndarray
-    aborted: np.ndarray
-    intruder_p: np.ndarray
-    intruder_v: np.ndarray
 
 
 def start_state(uav: UAVState, waypoints: np.ndarray, n_intruders: int) -> LoopState:
@@ -68,7 +63,7 @@ def closed_loop_step(state: LoopState, world: World, controller: CascadeControll
     ranges, rel = sense(world, uav, profile)
     position, velocity = uav.position, uav.velocity
     points = scan_points(position, uav.psi_rad, rel, ranges)
-    mission, reached, aborted = ms.advance(state.mission, position, points,
+    mission, _, _ = ms.advance(state.mission, position, points,
                                            profile.guidance.waypoint_radius_m, profile.guidance.abort_radius_m)
     det = detect(position, velocity, uav.psi_rad, ranges, rel, intruder_p, intruder_v,
                  profile.sensing, profile.guidance)
@@ -81,4 +76,4 @@ def closed_loop_step(state: LoopState, world: World, controller: CascadeControll
     new_uav = step(uav, v_c, w_c, profile.vehicle)
     dt = profile.vehicle.dt_s
     return (LoopState(state.t_s + dt, new_uav, mission, gstate),
-            StepRecord(ranges, det, cmd, reached, aborted, intruder_p, intruder_v))
+            StepRecord(det, cmd))

@@ -47,8 +47,9 @@ class Trace:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def separation(scenario: Scenario, t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Min separation per step, static-collision and intruder-collision masks per step."""
+def separation(scenario: Scenario, t: np.ndarray,
+               xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per step: min separation, static-collision mask, intruder-collision mask, intruder positions (T, N, 2)."""
     w = scenario.world
     static = w.static_separation(xy) if (w.polygons or w.circles) else np.full((len(xy), 0), np.inf)
     if w.intruders:
@@ -59,6 +60,12 @@ def separation(scenario: Scenario, t: np.ndarray, xy: np.ndarray) -> tuple[np.nd
         ip, d_i, radius = np.zeros((len(xy), 0, 2)), np.full((len(xy), 0), np.inf), np.zeros(0)
     sep = np.minimum(static.min(axis=1, initial=np.inf), d_i.min(axis=1, initial=np.inf))
     return sep, (static <= 0).any(axis=1), (d_i < radius).any(axis=1), ip
+
+
+def collided_at(scenario: Scenario, t_s: float, x: float, y: float) -> bool:
+    """Whether the UAV at (x, y) at time t is inside an obstacle or an intruder's collision radius."""
+    _, hit_static, hit_intruder, _ = separation(scenario, np.array([t_s]), np.array([[x, y]]))
+    return bool(hit_static[0] or hit_intruder[0])
 
 
 def build_metrics(scenario: Scenario, rows: list[StepRow], runner: str, wall_time_s: float,

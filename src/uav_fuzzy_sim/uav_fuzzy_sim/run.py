@@ -22,7 +22,7 @@ from uav_fuzzy_nav import mission as ms
 
 from .dynamics import UAVState
 from .loop import closed_loop_step, start_state
-from .metrics import StepRow, Trace, build_metrics, write_trajectory_csv
+from .metrics import StepRow, Trace, build_metrics, collided_at, write_trajectory_csv
 from .scenario import Scenario, load_scenario, scenario_names
 
 
@@ -36,14 +36,10 @@ def run_scenario(scenario: Scenario, controller: CascadeController | None = None
     s = scenario.start
     uav = UAVState.make(s.x_m, s.y_m, np.radians(s.psi_deg), s.v_m_s)
     state = start_state(uav, scenario.waypoints, len(world.intruders))
-    int_radius = np.array([i.radius_m for i in world.intruders])
     rows: list[StepRow] = []
     for n in range(int(round(scenario.duration_s / prof.vehicle.dt_s))):
         t = n * prof.vehicle.dt_s
-        pos = state.uav.position
-        ip, _ = world.intruder_states(t)
-        collided = bool((world.static_separation(pos)[0] <= 0).any()
-                        or (len(ip) and (np.linalg.norm(ip - pos[0], axis=-1) < int_radius).any()))
+        collided = collided_at(scenario, t, float(state.uav.x_m[0]), float(state.uav.y_m[0]))
         state_new, rec = closed_loop_step(state, world, controller)
         rows.append(step_row(t, state, rec, state_new.mission))
         state = state_new
