@@ -104,8 +104,12 @@ def row_accuracy(name, s):
     sim = skfuzzy_simulation(fis.definition)
     skfuzzy_call(sim, x)
     err = {o.name: float(np.abs(ours[o.name] - sim.output[o.name]).max() / o.span) for o in fis.definition.outputs}
+    eng = fuzzylite_engine(fis.definition)
+    fuzzylite_call(eng, x)
+    err_fll = max(float(np.abs(ours[o.name] - np.asarray(eng.output_variable(o.name).value)).max() / o.span)
+                  for o in fis.definition.outputs)
     return {"row": 3, "what": f"{name} max error / output range on {s['accuracy_n']} inputs", "value": max(err.values()),
-            "per_output": err, "reference": "skfuzzy", "target": "<= 1e-3"}
+            "per_output": err, "reference": "skfuzzy", "pyfuzzylite_error": err_fll, "target": "<= 1e-3"}
 
 
 def row_detector(s):
@@ -260,7 +264,8 @@ def main(argv=None) -> int:
             ratios = ", ".join(f"{k} {v:.1f}x" for k, v in r["ratios"].items())
             print(f"{r['row']:>3}  {r['what']:72} {r['value_us']:11.2f} us  {refs}; {ratios}  [target {r['target']}]")
         elif r["row"] == 3:
-            print(f"{r['row']:>3}  {r['what']:72} {r['value']:14.2e}  vs skfuzzy  [target {r['target']}]")
+            print(f"{r['row']:>3}  {r['what']:72} {r['value']:14.2e}  vs skfuzzy ({r['pyfuzzylite_error']:.2e} vs "
+                  f"pyfuzzylite from our FLL)  [target {r['target']}]")
         elif r["row"] == 4:
             print(f"{r['row']:>3}  {r['what']:72}  [target {r['target']}; reference: {r['reference']}]")
             for p in r["points"]:
