@@ -1,10 +1,11 @@
 """``make bench``: performance figures, each a median over repeats, printed with a reference
 measured in the same run and the ratio; written to results/bench.json.
 
-Implemented rows (issue 4 numbering): 1 scalar inference, 2 batch inference, 3 accuracy,
-4 in-process closed loop, 5 batched Monte Carlo, 8 detector cost against the number of
-intruders. Rows 6, 7 and 9 (ROS graph speed, latency, memory) are not implemented yet and are
-listed as such. ``--smoke`` runs every implemented row with tiny sizes (used by make test).
+Rows (issue 4 numbering): 1 scalar inference, 2 batch inference, 3 accuracy, 4 in-process
+closed loop, 5 batched Monte Carlo, 6 ROS graph in lockstep, 7 ROS graph latency in real time,
+8 detector cost against the number of intruders, 9 memory (rows 6, 7, 9: bench/graph_bench.py).
+``--smoke`` runs every row with tiny sizes (used by make test); ``--long`` runs the real-time
+graph for 10 minutes.
 """
 from __future__ import annotations
 
@@ -20,6 +21,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from references import fuzzylite_engine, skfuzzy_simulation  # noqa: E402
+
+import graph_bench  # noqa: E402  (sets a private ROS_DOMAIN_ID and LOCALHOST discovery)
 
 from uav_fuzzy_nav.fuzzy import FuzzySystem  # noqa: E402
 from uav_fuzzy_nav.guidance import CascadeController  # noqa: E402
@@ -232,29 +235,32 @@ def row_monte_carlo(s):
 SIZES = {
     "full": {"repeats": 5, "scalar_n": 300, "batch_n": 100_000, "skfuzzy_batch_n": 2_000, "fuzzylite_batch_n": 10_000, "accuracy_n": 10_000,
              "intruders": [1, 10, 100, 1000, 10000], "detector_number": 20, "loop_steps": 400, "loop_ref_steps": 20,
-             "mc_batch": 1000, "mc_single": 5, "mc_seconds": 60.0},
+             "mc_batch": 1000, "mc_single": 5, "mc_seconds": 60.0,
+             "lockstep_s": 10.0, "realtime_s": 30.0, "mem_batch": 10_000, "mem_batch_steps": 20},
     "smoke": {"repeats": 1, "scalar_n": 4, "batch_n": 200, "skfuzzy_batch_n": 50, "fuzzylite_batch_n": 100, "accuracy_n": 100,
               "intruders": [1, 10], "detector_number": 2, "loop_steps": 5, "loop_ref_steps": 2,
-              "mc_batch": 4, "mc_single": 2, "mc_seconds": 0.5},
+              "mc_batch": 4, "mc_single": 2, "mc_seconds": 0.5,
+              "lockstep_s": 2.0, "realtime_s": 3.0, "mem_batch": 20, "mem_batch_steps": 2},
 }
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--smoke", action="store_true")
+    parser.add_argument("--long", action="store_true", help="row 7: 10 minutes of real time")
     parser.add_argument("--out", default="results/bench.json")
     args = parser.parse_args(argv)
-    s = SIZES["smoke" if args.smoke else "full"]
+    s = dict(SIZES["smoke" if args.smoke else "full"])
+    if args.long:
+        s["realtime_s"] = 600.0
     rows = []
     for name in ("oaflc", "ptflc"):
         rows += [row_scalar(name, s), row_batch(name, s), row_accuracy(name, s)]
     rows += [row_loop(s), row_monte_carlo(s), row_detector(s)]
-    missing = {6: "ROS graph lockstep vs trivial chain", 7: "real-time latency odom -> cmd_vel",
-               9: "peak memory per node and per batch"}
+    rows += graph_bench.graph_rows(s)
     report = {"machine": {"python": platform.python_version(), "machine": platform.machine(),
                           "processor": platform.processor(), "cpus": __import__("os").cpu_count()},
-              "sizes": "smoke" if args.smoke else "full", "rows": rows,
-              "not_implemented": {str(k): v for k, v in missing.items()}}
+              "sizes": "smoke" if args.smoke else ("long" if args.long else "full"), "rows": rows}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(report, indent=2) + "\n")
     print(f"{'row':>3}  {'what':72} {'value':>14}  references (same run) and ratios")
@@ -277,11 +283,10 @@ def main(argv=None) -> int:
                 print(f"       {p['field'] + ', ' + str(p['encounters']) + ' encounters':70} {p['encounters_per_s']:9.1f} enc/s;"
                       f" reference {p['reference_encounters_per_s']:.2f} enc/s; ratio {p['ratio']:.0f}x;"
                       f" batched == one at a time: {p['batched_equals_single']}")
-        else:
+        elif r["row"] == 8:
             pts = "; ".join(f"{p['intruders']}: {p['ms']:.3f} ms ({p['ratio_to_first']:.1f}x)" for p in r["points"])
             print(f"{r['row']:>3}  {r['what']:72}  {pts}  [target {r['target']}]")
-    for k, v in missing.items():
-        print(f"{k:>3}  {v:72} not implemented yet")
+    graph_bench.print_rows([r for r in rows if r["row"] in (6, 7, 9)])
     print(f"written {args.out}")
     return 0
 

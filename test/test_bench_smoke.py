@@ -1,5 +1,6 @@
-"""`make bench` keeps working: its smoke size runs every implemented row (no timing assertions)."""
+"""`make bench` keeps working: its smoke size runs every row (no timing assertions)."""
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -7,14 +8,14 @@ from pathlib import Path
 BENCH = Path(__file__).resolve().parents[1] / "bench" / "run_bench.py"
 
 
-def test_bench_smoke_writes_every_implemented_row(tmp_path):
+def test_bench_smoke_writes_every_row(tmp_path):
     out = tmp_path / "bench.json"
+    env = {**os.environ, "ROS_DOMAIN_ID": str(20 + os.getpid() % 20), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     proc = subprocess.run([sys.executable, str(BENCH), "--smoke", "--out", str(out)], capture_output=True,
-                          text=True, timeout=300)
+                          text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(out.read_text())
-    assert sorted({r["row"] for r in report["rows"]}) == [1, 2, 3, 4, 5, 8]
-    assert set(report["not_implemented"]) == {"6", "7", "9"}
+    assert sorted({r["row"] for r in report["rows"]}) == [1, 2, 3, 4, 5, 6, 7, 8, 9]
     for r in report["rows"]:
         if r["row"] in (1, 2):
             assert r["value_us"] > 0 and all(v > 0 for v in r["ratios"].values())
@@ -22,3 +23,12 @@ def test_bench_smoke_writes_every_implemented_row(tmp_path):
             assert r["value"] <= 1e-3
         if r["row"] == 5:
             assert all(p["batched_equals_single"] for p in r["points"])
+        if r["row"] in (6, 7):  # both graphs ran, produced steps and commands, and stopped cleanly
+            assert all(c == 0 for codes in r["exit_codes"].values() for c in codes.values()), r["exit_codes"]
+        if r["row"] == 6:
+            assert r["ours"]["steps"] > 0 and r["reference"]["steps"] > 0
+        if r["row"] == 7:
+            assert "p50_ms" in r["ours"] and "p50_ms" in r["reference"]
+        if r["row"] == 9:
+            assert set(r["nodes"]) >= {"uav_sim", "conflict_detector", "fuzzy_controller"}
+            assert all(m["peak_mib"] > 0 for m in r["nodes"].values()) and r["batch"]["peak_kib"] > 0

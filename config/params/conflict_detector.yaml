@@ -9,3 +9,4 @@ conflict_detector:
     sync_timeout_s: 0.25
     intruder_timeout_s: 1.0
     publish_markers: true
+    markers_period_s: 0.1

@@ -65,6 +65,7 @@ class FuzzyController(Node):
         self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
         profile = self.config.profile
         self.core = CascadeController.from_config(profile, self.config.oaflc, self.config.ptflc)
+        self.core.warm_up()  # compiled code loaded now, not in the first control period
         self.angles = scan_angles(profile.sensing)
         self.rejected = 0
         self.mission: ms.MissionState | None = None

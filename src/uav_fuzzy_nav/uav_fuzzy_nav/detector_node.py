@@ -18,10 +18,10 @@ from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .perception import describe_static, detect, scan_angles, static_objects
+from .perception import scan_angles
 from .profile import Profile, load_profile
 from .ros import convert, qos
-from .ros.detection_wire import F, intruder_rows, static_rows
+from .ros.detection_wire import F, conflict_table
 from .ros.params import ParamSpec, declare, on_set
 from .ros.spin import run
 
@@ -35,6 +35,8 @@ PARAMS = [
     ParamSpec("sync_timeout_s", 0.25, "wall time to wait for sync_inputs before computing anyway (s)", 0.0, 10.0),
     ParamSpec("intruder_timeout_s", 1.0, "an intruder not heard of for this long is dropped (s, node clock)", 0.05, 60.0),
     ParamSpec("publish_markers", True, "publish conflict_markers for RViz / Foxglove"),
+    ParamSpec("markers_period_s", 0.1, "least wall time between two conflict_markers messages (s; 0 = every cycle)",
+              0.0, 10.0),
 ]
 
 
@@ -45,13 +47,15 @@ class DetectorConfig:
     sync_timeout_s: float
     intruder_timeout_s: float
     publish_markers: bool
+    markers_period_s: float
 
 
 def make_config(values: dict) -> DetectorConfig:
     prof = load_profile(values["profile"])
     g = dataclasses.replace(prof.guidance, d_m_m=values["d_m_m"], lookahead_s=values["lookahead_s"])
     return DetectorConfig(dataclasses.replace(prof, guidance=g), tuple(values["sync_inputs"]),
-                          values["sync_timeout_s"], values["intruder_timeout_s"], values["publish_markers"])
+                          values["sync_timeout_s"], values["intruder_timeout_s"], values["publish_markers"],
+                          values["markers_period_s"])
 
 
 class ConflictDetector(Node):
@@ -67,6 +71,11 @@ class ConflictDetector(Node):
         self._intruder_stamps: list[int] = []  # recent stamps of intruder messages (sync on equality)
         self._tracks = {}  # id -> (row x y vx vy radius id, received node-clock ns)
         self._done_ns = -1
+        self._markers_at = -float("inf")
+        # one synthetic cycle (a wall ahead, an intruder head-on) so that compiled code is loaded now
+        wall = np.where(np.abs(self.angles) < 0.5, 5.0, np.inf)
+        conflict_table(np.zeros(2), np.array([1.0, 0.0]), 0.0, wall, self.angles, np.zeros(1),
+                       np.array([[5.0, 0.0, -1.0, 0.0, 0.5, 0.0]]), self.config.profile)
         self.pub = self.create_publisher(PointCloud2, "conflicts", qos.STREAM)
         self.pub_markers = self.create_publisher(MarkerArray, "conflict_markers", qos.DISPLAY)
         self.create_subscription(Odometry, "odom", self._on_odom, qos.STREAM)
@@ -148,22 +157,11 @@ class ConflictDetector(Node):
         self._tracks = {k: t for k, t in self._tracks.items() if now - t[1] <= timeout}
         ids = np.array(sorted(self._tracks), dtype=float)
         tr = np.array([self._tracks[int(i)][0] for i in ids]).reshape(-1, 6)
-        det = detect(pos[None], vel[None], np.array([psi]), ranges[None], self.angles,
-                     tr[None, :, 0:2], tr[None, :, 2:4], cfg.profile.sensing, cfg.profile.guidance)
-        # static rows: the critical point first, then the nearest point of every obstacle
-        k_crit = det.static_beam
-        beams = static_objects(ranges[None], self.angles)[0]
-        rows = []
-        if np.isfinite(det.static_range_m[0]):
-            crit_view = describe_static(pos, vel, psi, ranges, self.angles, k_crit, cfg.profile.guidance)
-            rows.append(static_rows(crit_view, 0, int(det.static_side[0])))
-        if len(beams):
-            rows.append(static_rows(describe_static(pos, vel, psi, ranges, self.angles, beams, cfg.profile.guidance),
-                                    None, 0))
-        rows.append(intruder_rows(det, ids, tr[:, 0:2], tr[:, 2:4]))
-        table = np.concatenate(rows)
+        _, table = conflict_table(pos, vel, psi, ranges, self.angles, ids, tr, cfg.profile)
         self.pub.publish(convert.conflict_cloud(odom.header.stamp, table))
-        if cfg.publish_markers:
+        wall = time.monotonic()
+        if cfg.publish_markers and wall - self._markers_at >= cfg.markers_period_s:
+            self._markers_at = wall
             self.pub_markers.publish(self._markers(odom.header.stamp, pos, vel, psi, table))
 
     def _markers(self, stamp, pos, vel, psi, table) -> MarkerArray:

@@ -140,6 +140,22 @@ class CascadeController:
     def from_config(cls, profile: Profile, oaflc: str = "oaflc", ptflc: str = "ptflc") -> "CascadeController":
         return cls(FuzzySystem.load(oaflc), FuzzySystem.load(ptflc), profile)
 
+    def warm_up(self) -> None:
+        """Run every stage once on synthetic inputs (a wall ahead, then an intruder head-on, then
+        open air) so that compiled code is loaded before the first real control period; the
+        nodes call this at start-up. Results are discarded; no state is kept."""
+        from .perception import detect, scan_angles
+        prof = self.profile
+        angles = scan_angles(prof.sensing)
+        wall = np.where(np.abs(angles) < 0.5, 0.5 * prof.sensing.range_m, np.inf)[None]
+        for ranges in (wall, np.full_like(wall, np.inf)):
+            det = detect(np.zeros((1, 2)), np.array([[1.0, 0.0]]), np.zeros(1), ranges, angles,
+                         np.array([[[5.0, 0.0]]]), np.array([[[-1.0, 0.0]]]), prof.sensing, prof.guidance)
+            self.step(det, np.zeros((1, 2)), np.zeros(1), np.ones(1), np.zeros(1), np.array([[20.0, 0.0]]),
+                      np.zeros(1, dtype=bool), GuidanceState.start(1, 1))
+        for fis in (self.oaflc, self.ptflc):
+            fis(**{v.name: 0.5 * sum(v.universe) for v in fis.definition.inputs})
+
     def _fuzzy(self, name: str, out: dict) -> tuple[np.ndarray, np.ndarray]:
         v_lo, v_hi, w_scale = self._maps[name]
         lim = self.profile.vehicle

@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import conflict as cf
-from ..perception import Detection, StaticView
+from ..perception import Detection, StaticView, describe_static, detect, static_objects
+from ..profile import Profile
 from .convert import CONFLICT_FIELDS
 
 F = {name: i for i, name in enumerate(CONFLICT_FIELDS)}
@@ -84,3 +85,29 @@ def detection_from_rows(rows: np.ndarray, psi: float) -> tuple[Detection, np.nda
     det = Detection(np.array([s_range]), np.array([s_bearing]), np.array([s_side]), np.ones((1, n), bool),
                     metrics, res, col("bearing"), col("intercept_bearing"), col("intercept_distance"))
     return det, it[:, F["id"]].astype(int)
+
+
+def conflict_table(position: np.ndarray, velocity: np.ndarray, psi: float, ranges: np.ndarray, angles: np.ndarray,
+                   intruder_ids: np.ndarray, intruders: np.ndarray, profile: Profile) -> tuple[Detection, np.ndarray]:
+    """One detector cycle for one vehicle: ``detect`` and the rows of the conflicts stream.
+
+    Parameters
+    ----------
+    position, velocity : ndarray (2,), map frame (m, m/s)
+    psi : heading (rad, ENU)
+    ranges : ndarray (K,) scan ranges on ``angles`` (inf = no return)
+    intruder_ids : ndarray (N,); intruders : ndarray (N, >= 4) rows x, y, vx, vy, ...
+    """
+    det = detect(position[None], velocity[None], np.array([psi]), ranges[None], angles,
+                 intruders[None, :, 0:2], intruders[None, :, 2:4], profile.sensing, profile.guidance)
+    # static rows: the critical point first, then the nearest point of every obstacle
+    beams = static_objects(ranges[None], angles)[0]
+    rows = []
+    if np.isfinite(det.static_range_m[0]):
+        crit = describe_static(position, velocity, psi, ranges, angles, det.static_beam, profile.guidance)
+        rows.append(static_rows(crit, 0, int(det.static_side[0])))
+    if len(beams):
+        rows.append(static_rows(describe_static(position, velocity, psi, ranges, angles, beams, profile.guidance),
+                                None, 0))
+    rows.append(intruder_rows(det, intruder_ids, intruders[:, 0:2], intruders[:, 2:4]))
+    return det, np.concatenate(rows)
