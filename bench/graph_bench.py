@@ -193,9 +193,10 @@ def latency(rec: dict, dt: float, skip: int = 10) -> dict:
 
 
 def batch_memory(n: int, steps: int) -> dict:
-    """Peak memory of an ``n``-encounter batch in a child process (ru_maxrss, KiB)."""
+    """Memory of an ``n``-encounter batch in a child process: the peak of the allocations made
+    while it runs (tracemalloc, which numpy reports to) and the process's peak resident set."""
     code = f"""
-import json, resource, sys
+import json, resource, sys, tracemalloc
 sys.path.insert(0, {str(BENCH)!r})
 import run_bench as rb
 from uav_fuzzy_nav.guidance import CascadeController
@@ -204,16 +205,17 @@ from uav_fuzzy_sim.world import World
 ctrl = CascadeController.from_config(load_profile("agile"))
 p0, vel = rb.encounters(8, seed=5)
 rb.run_batch(p0, vel, World(), ctrl, 2)  # compile and warm up
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 p0, vel = rb.encounters({n}, seed=5)
+tracemalloc.start()
 rb.run_batch(p0, vel, World(), ctrl, {steps})
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({{"base_kib": base, "peak_kib": peak}}))
+traced = tracemalloc.get_traced_memory()[1]
+tracemalloc.stop()
+print(json.dumps({{"batch_peak_bytes": traced, "process_peak_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}}))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=1800, check=True)
     d = json.loads(out.stdout.strip().splitlines()[-1])
-    d.update(encounters=n, steps=steps, batch_kib=d["peak_kib"] - d["base_kib"],
-             per_encounter_kib=(d["peak_kib"] - d["base_kib"]) / n)
+    d.update(encounters=n, steps=steps, batch_mib=d["batch_peak_bytes"] / 2**20,
+             per_encounter_kib=d["batch_peak_bytes"] / 1024 / n)
     return d
 
 
@@ -274,5 +276,5 @@ def print_rows(rows: list[dict]) -> None:
                       f"{m['rss_end_mib']:.1f} MiB ({m['growth_mib']:+.2f})")
             b = r["batch"]
             print(f"       {str(b['encounters']) + '-encounter batch, ' + str(b['steps']) + ' steps':70} peak "
-                  f"{b['peak_kib'] / 1024:7.1f} MiB; process before the batch {b['base_kib'] / 1024:.1f} MiB; "
-                  f"batch {b['batch_kib'] / 1024:.1f} MiB = {b['per_encounter_kib']:.2f} KiB/encounter")
+                  f"{b['batch_mib']:7.1f} MiB allocated while stepping = {b['per_encounter_kib']:.2f} KiB/encounter; "
+                  f"process peak {b['process_peak_kib'] / 1024:.1f} MiB")

@@ -31,4 +31,4 @@ def test_bench_smoke_writes_every_row(tmp_path):
             assert "p50_ms" in r["ours"] and "p50_ms" in r["reference"]
         if r["row"] == 9:
             assert set(r["nodes"]) >= {"uav_sim", "conflict_detector", "fuzzy_controller"}
-            assert all(m["peak_mib"] > 0 for m in r["nodes"].values()) and r["batch"]["peak_kib"] > 0
+            assert all(m["peak_mib"] > 0 for m in r["nodes"].values()) and r["batch"]["batch_peak_bytes"] > 0

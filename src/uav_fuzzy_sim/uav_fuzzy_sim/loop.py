@@ -6,6 +6,7 @@ eq. 14) -> dynamics (Table 3). The ROS graph runs the same stages in the same or
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -50,9 +51,12 @@ def sense(world: World, uav: UAVState, profile: Profile) -> tuple[np.ndarray, np
 
 def closed_loop_step(state: LoopState, world: World, controller: CascadeController,
                      intruder_p: np.ndarray | None = None,
-                     intruder_v: np.ndarray | None = None) -> tuple[LoopState, StepRecord]:
+                     intruder_v: np.ndarray | None = None,
+                     perceive: Callable | None = None) -> tuple[LoopState, StepRecord]:
     """Advance every vehicle one step. Intruder states default to the world's at ``state.t_s``
-    (shared by the batch); pass (B, N, 2) arrays for per-encounter intruders."""
+    (shared by the batch); pass (B, N, 2) arrays for per-encounter intruders. ``perceive``
+    (e.g. a ``faults.FaultInjector``) maps the true (ranges, intruder_p, intruder_v) to what the
+    avoidance stack sees."""
     profile = controller.profile
     uav = state.uav
     batch = len(uav.x_m)
@@ -61,10 +65,15 @@ def closed_loop_step(state: LoopState, world: World, controller: CascadeControll
         intruder_p = np.broadcast_to(p, (batch,) + p.shape)
         intruder_v = np.broadcast_to(v, (batch,) + v.shape)
     ranges, rel = sense(world, uav, profile)
+    if perceive is not None:
+        ranges, intruder_p, intruder_v = perceive(ranges, intruder_p, intruder_v)
     position, velocity = uav.position, uav.velocity
     points = scan_points(position, uav.psi_rad, rel, ranges)
     mission, _, _ = ms.advance(state.mission, position, points,
                                            profile.guidance.waypoint_radius_m, profile.guidance.abort_radius_m)
+    observe = getattr(controller, "observe_scan", None)  # baselines that use every return
+    if observe is not None:
+        observe(ranges)
     det = detect(position, velocity, uav.psi_rad, ranges, rel, intruder_p, intruder_v,
                  profile.sensing, profile.guidance)
     cmd, gstate = controller.step(det, position, uav.psi_rad, uav.v_m_s, uav.omega_rad_s,

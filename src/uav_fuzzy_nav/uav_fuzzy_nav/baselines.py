@@ -1,0 +1,333 @@
+"""Baseline resolution stages, swappable with the fuzzy cascade (BlueSky's split of detection,
+resolution and control): each has the ``CascadeController.step`` interface, sees the same
+``Detection`` (same field of regard, same range) and commands the same vehicle.
+
+* ``none``: the inverse-dynamics cruise controller U_I only (the unequipped reference).
+* ``geometric``: the eq. 11-13 resolution heading of the engaged intruder commanded directly;
+  static obstacles inside the safety boundary: turn toward the free side.
+* ``potential_field``: attraction to the waypoint plus repulsion from every scan return and
+  every intruder in view (Khatib's force field, the method the paper discusses).
+* ``velocity_obstacle``: the heading nearest to the waypoint whose straight-line CPA with every
+  intruder in view and every scan return is at least the separation within the look-ahead.
+* ``orca``: RVO2's ORCA (``pyrvo``), own-ship and intruders in view as agents, scan returns as
+  static agents; its new velocity is flown as speed and heading commands.
+
+A desired heading and speed become commands through the same heading law as U_I (a virtual
+waypoint ahead on the desired heading), so every baseline respects the Table 3 limits.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from . import conflict as cf
+from .guidance import AVOID, CRUISE, INTRUDER, NONE, STATIC, CascadeController, Command, GuidanceState, \
+    inverse_dynamics_cruise
+from .perception import Detection, scan_angles
+from .profile import Profile
+
+_RELEASE_FACTOR = 1.2
+
+
+def heading_command(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.ndarray, psi_d: np.ndarray,
+                    speed_d: np.ndarray, profile: Profile) -> tuple[np.ndarray, np.ndarray]:
+    """Speed and turn-rate commands that fly heading ``psi_d`` at ``speed_d`` (B,), via U_I's law."""
+    ahead = position + 10.0 * np.stack([np.cos(psi_d), np.sin(psi_d)], axis=-1)
+    prof = profile
+    _, w_c = inverse_dynamics_cruise(position, psi, v, omega, ahead, np.zeros(len(psi), dtype=bool), prof)
+    lim = prof.vehicle
+    v_c = v + (lim.tau_v_s / 1.0) * (speed_d - v)
+    return np.clip(v_c, lim.v_min_m_s, lim.v_max_m_s), np.clip(w_c, -lim.omega_max_rad_s, lim.omega_max_rad_s)
+
+
+def _xy(a) -> tuple[float, float]:
+    return float(a[0]), float(a[1])
+
+
+def _command(v_c, w_c, active, kind=None, index=None, direction=None) -> Command:
+    B = len(v_c)
+    zeros = np.zeros(B, dtype=int)
+    return Command(v_m_s=v_c, omega_rad_s=w_c, mode=np.where(active, AVOID, CRUISE), eta=np.where(active, 0.0, 1.0),
+                   critical_kind=zeros if kind is None else kind, critical_index=np.full(B, -1) if index is None else index,
+                   direction=zeros if direction is None else direction)
+
+
+def _scan_world(det_ranges: np.ndarray, angles: np.ndarray, position: np.ndarray, psi: np.ndarray):
+    """World-frame scan returns (B, K, 2) and a mask of valid returns (B, K)."""
+    a = psi[:, None] + angles[None, :]
+    valid = np.isfinite(det_ranges)
+    r = np.where(valid, det_ranges, 0.0)
+    pts = position[:, None, :] + r[..., None] * np.stack([np.cos(a), np.sin(a)], axis=-1)
+    return pts, valid
+
+
+class Baseline:
+    """Common part: the profile, the cruise controller, and the ranges of the last scan.
+
+    The loop hands the scan to ``detect``; the baselines that need every return (not only the
+    critical one) get it through ``observe_scan`` (the in-process loop calls it before ``step``)."""
+
+    name = "baseline"
+
+    def __init__(self, profile: Profile):
+        self.profile = profile
+        self.angles = scan_angles(profile.sensing)
+        self.ranges: np.ndarray | None = None
+
+    def observe_scan(self, ranges: np.ndarray) -> None:
+        self.ranges = ranges
+
+    def warm_up(self) -> None:
+        pass
+
+    def _cruise(self, position, psi, v, omega, waypoint, final):
+        return inverse_dynamics_cruise(position, psi, v, omega, waypoint, final, self.profile)
+
+    def _ranges(self, B: int) -> np.ndarray:
+        if self.ranges is None or self.ranges.shape[0] != B:
+            return np.full((B, len(self.angles)), np.inf)
+        return self.ranges
+
+
+class CruiseOnly(Baseline):
+    """``none``: U_I to the waypoint, no avoidance."""
+
+    name = "none"
+
+    def step(self, det: Detection, position, psi, v, omega, waypoint, final, state: GuidanceState):
+        v_c, w_c = self._cruise(position, psi, v, omega, waypoint, final)
+        lim = self.profile.vehicle
+        return (_command(np.clip(v_c, lim.v_min_m_s, lim.v_max_m_s), np.clip(w_c, -lim.omega_max_rad_s,
+                                                                              lim.omega_max_rad_s),
+                         np.zeros(len(psi), dtype=bool)), state)
+
+
+def engaged_intruders(det: Detection, state: GuidanceState, d_m: float, lookahead_s: float):
+    """The engagement rule of the cascade: an intruder in view in conflict (eq. 10), held until
+    d_c >= 1.2 d_m; the resolution direction latched. Returns (engaged (B, N), direction (B, N))."""
+    m, res = det.intruder_metrics, det.intruder_resolution
+    latched = state.direction != 0
+    holding = latched & (m.d_c_m < _RELEASE_FACTOR * d_m) & (m.tau_s >= 0) & (m.tau_s < lookahead_s)
+    engaged = det.intruder_valid & (m.conflict | holding)
+    fallback = np.where(det.intruder_rel_bearing_rad > 0, cf.CW, cf.ACW)
+    fresh = np.where(res.direction != 0, res.direction, fallback)
+    return engaged, np.where(engaged, np.where(latched, state.direction, fresh), 0)
+
+
+class GeometricResolution(Baseline):
+    """``geometric``: fly the eq. 11-13 heading of the nearest engaged intruder, hold speed."""
+
+    name = "geometric"
+
+    def step(self, det: Detection, position, psi, v, omega, waypoint, final, state: GuidanceState):
+        g = self.profile.guidance
+        B = len(psi)
+        engaged, direction = engaged_intruders(det, state, g.d_m_m, g.lookahead_s)
+        m, res = det.intruder_metrics, det.intruder_resolution
+        rng = np.where(engaged, m.range_m, np.inf)
+        v_c, w_c = self._cruise(position, psi, v, omega, waypoint, final)
+        psi_d = psi.copy()
+        speed_d = v.copy()
+        has = np.zeros(B, dtype=bool)
+        kind, index, dirn = np.zeros(B, dtype=int), np.full(B, -1), np.zeros(B, dtype=int)
+        if rng.shape[1]:
+            k = np.argmin(rng, axis=1)
+            rows = np.arange(B)
+            has = np.isfinite(rng[rows, k])
+            d = direction[rows, k]
+            heading = np.where(d == cf.CW, res.heading_cw_rad[rows, k], res.heading_acw_rad[rows, k])
+            feasible = np.where(d == cf.CW, res.feasible_cw[rows, k], res.feasible_acw[rows, k])
+            # infeasible (intruder faster, no solution): turn away from it at the limit
+            away = psi - d * 0.5 * np.pi
+            psi_d = np.where(has, np.where(feasible, heading, away), psi_d)
+            kind, index, dirn = np.where(has, INTRUDER, NONE), np.where(has, k, -1), np.where(has, d, 0)
+        # static: inside the safety boundary, turn toward the free side (90 deg off the obstacle)
+        d_s, th_s = det.static_range_m, det.static_bearing_rad
+        static = ~has & (d_s <= g.safety_boundary_m) & (np.abs(th_s) <= np.pi / 2)
+        side = np.where(det.static_side != 0, det.static_side, np.where(th_s > 0, cf.CW, cf.ACW))
+        psi_d = np.where(static, psi + th_s + side * (np.pi / 2), psi_d)
+        kind = np.where(static, STATIC, kind)
+        active = has | static
+        v_h, w_h = heading_command(position, psi, v, omega, psi_d, speed_d, self.profile)
+        lim = self.profile.vehicle
+        v_out = np.where(active, v_h, np.clip(v_c, lim.v_min_m_s, lim.v_max_m_s))
+        w_out = np.where(active, w_h, np.clip(w_c, -lim.omega_max_rad_s, lim.omega_max_rad_s))
+        new_state = GuidanceState(mode=np.where(active, AVOID, CRUISE), direction=direction,
+                                  static_direction=np.where(static, side, 0))
+        return _command(v_out, w_out, active, kind, index, np.where(static, side, dirn)), new_state
+
+
+class PotentialField(Baseline):
+    """``potential_field``: unit attraction to the waypoint plus repulsion
+    k (1/d - 1/d0) / d^2 from every scan return and intruder in view within d0."""
+
+    name = "potential_field"
+
+    def __init__(self, profile: Profile, gain: float = 4.0, influence_m: float | None = None):
+        super().__init__(profile)
+        self.gain = gain
+        self.d0 = influence_m if influence_m is not None else profile.guidance.safety_boundary_m
+
+    def step(self, det: Detection, position, psi, v, omega, waypoint, final, state: GuidanceState):
+        B = len(psi)
+        wp = waypoint - position
+        force = wp / np.maximum(np.linalg.norm(wp, axis=-1, keepdims=True), 1e-9)
+        pts, valid = _scan_world(self._ranges(B), self.angles, position, psi)
+        m = det.intruder_metrics
+        intr = position[:, None, :] + m.range_m[..., None] * np.stack([np.cos(m.bearing_rad), np.sin(m.bearing_rad)], -1)
+        sources = np.concatenate([pts, intr], axis=1)
+        ok = np.concatenate([valid, det.intruder_valid], axis=1)
+        delta = position[:, None, :] - sources
+        d = np.maximum(np.linalg.norm(delta, axis=-1), 0.05)
+        mag = np.where(ok & (d < self.d0), self.gain * (1.0 / d - 1.0 / self.d0) / d ** 2, 0.0)
+        # scan returns are many points of one surface: weight them so an obstacle counts once-ish
+        n_scan = np.maximum(valid.sum(axis=1, keepdims=True), 1)
+        weight = np.concatenate([np.broadcast_to(1.0 / np.sqrt(n_scan), valid.shape), np.ones(det.intruder_valid.shape)],
+                                axis=1)
+        rep = np.sum((mag * weight)[..., None] * delta / d[..., None], axis=1)
+        total = force + rep
+        active = np.linalg.norm(rep, axis=-1) > 1e-3
+        psi_d = np.arctan2(total[:, 1], total[:, 0])
+        v_h, w_h = heading_command(position, psi, v, omega, psi_d, np.full(B, self.profile.guidance.cruise_speed_m_s),
+                                   self.profile)
+        v_c, w_c = self._cruise(position, psi, v, omega, waypoint, final)
+        lim = self.profile.vehicle
+        v_out = np.where(active, v_h, np.clip(v_c, lim.v_min_m_s, lim.v_max_m_s))
+        w_out = np.where(active, w_h, np.clip(w_c, -lim.omega_max_rad_s, lim.omega_max_rad_s))
+        return _command(v_out, w_out, active), GuidanceState(np.where(active, AVOID, CRUISE), state.direction,
+                                                              state.static_direction)
+
+
+class VelocityObstacle(Baseline):
+    """``velocity_obstacle``: among ``n_headings`` candidate headings at the current speed, the
+    one nearest the waypoint heading whose CPA (eq. 7-9) with every intruder in view and every
+    scan return stays >= the separation within the look-ahead; if none, the one with the largest
+    worst-case CPA."""
+
+    name = "velocity_obstacle"
+
+    def __init__(self, profile: Profile, n_headings: int = 72, static_stride: int = 5):
+        super().__init__(profile)
+        self.cand = np.linspace(-np.pi, np.pi, n_headings, endpoint=False)
+        self.stride = static_stride
+
+    def step(self, det: Detection, position, psi, v, omega, waypoint, final, state: GuidanceState):
+        g = self.profile.guidance
+        B = len(psi)
+        wp = waypoint - position
+        psi_w = np.arctan2(wp[:, 1], wp[:, 0])
+        m = det.intruder_metrics
+        rel_i = m.range_m[..., None] * np.stack([np.cos(m.bearing_rad), np.sin(m.bearing_rad)], -1)  # (B, N, 2)
+        pts, valid = _scan_world(self._ranges(B)[:, ::self.stride], self.angles[::self.stride], position, psi)
+        rel_s = pts - position[:, None, :]
+        speed = np.maximum(v, self.profile.vehicle.v_min_m_s)
+        heading_vec = np.stack([np.cos(psi), np.sin(psi)], -1)
+        v_a = (v[:, None] * heading_vec)[:, None, :] - m.v_r  # eq. 3: v_r = v_u - v_a
+        cand = psi_w[:, None] + self.cand[None, :]  # (B, C)
+        v_c = speed[:, None, None] * np.stack([np.cos(cand), np.sin(cand)], -1)  # (B, C, 2)
+
+        def worst_cpa(rel, v_obj, ok, sep):
+            # relative position obstacle - own, relative velocity own - obstacle, CPA within lookahead
+            vr = v_c[:, :, None, :] - v_obj[:, None, :, :]
+            r = rel[:, None, :, :]
+            vv = np.sum(vr * vr, -1)
+            t = np.clip(np.sum(r * vr, -1) / np.maximum(vv, 1e-12), 0.0, g.lookahead_s)
+            dist = np.linalg.norm(r - vr * t[..., None], axis=-1)
+            dist = np.where(ok[:, None, :], dist, np.inf)
+            return np.min(dist - sep, axis=-1) if dist.shape[-1] else np.full(dist.shape[:2], np.inf)
+
+        margin_i = worst_cpa(rel_i, v_a, det.intruder_valid, g.d_m_m)
+        margin_s = worst_cpa(rel_s, np.zeros_like(rel_s), valid, g.r_a_m + 0.3)
+        margin = np.minimum(margin_i, margin_s)  # (B, C)
+        free = margin >= 0
+        cost = np.abs(cf.wrap_angle(cand - psi_w[:, None])) + 0.1 * np.abs(cf.wrap_angle(cand - psi[:, None]))
+        choice = np.where(free.any(axis=1), np.argmin(np.where(free, cost, np.inf), axis=1), np.argmax(margin, axis=1))
+        psi_d = cand[np.arange(B), choice]
+        straight = np.argmin(np.abs(self.cand))  # the waypoint heading itself
+        active = ~free[:, straight]
+        v_h, w_h = heading_command(position, psi, v, omega, psi_d, speed, self.profile)
+        v_cr, w_cr = self._cruise(position, psi, v, omega, waypoint, final)
+        lim = self.profile.vehicle
+        v_out = np.where(active, v_h, np.clip(v_cr, lim.v_min_m_s, lim.v_max_m_s))
+        w_out = np.where(active, w_h, np.clip(w_cr, -lim.omega_max_rad_s, lim.omega_max_rad_s))
+        return _command(v_out, w_out, active), GuidanceState(np.where(active, AVOID, CRUISE), state.direction,
+                                                              state.static_direction)
+
+
+class Orca(Baseline):
+    """``orca``: RVO2's ORCA through ``pyrvo``, as a user would set it up for this UAV: own-ship
+    and intruders of radius r_a each (ORCA shares the avoidance between two agents; an intruder
+    that does not cooperate leaves half undone, so the combined radius 2 r_a asks for r_a from
+    own-ship alone), neighbours within the sensing range, time horizon = the look-ahead, intruders
+    in view as agents with their velocities, scan returns (every ``static_stride``-th) as
+    stationary agents of radius 0.05 m. ORCA's new velocity is flown as heading and speed
+    commands."""
+
+    name = "orca"
+
+    def __init__(self, profile: Profile, static_stride: int = 5, radius_m: float | None = None):
+        super().__init__(profile)
+        import pyrvo  # optional dependency (requirements.txt); imported only when used
+        self._rvo = pyrvo
+        self.stride = static_stride
+        self.radius = radius_m if radius_m is not None else profile.guidance.r_a_m
+
+    def step(self, det: Detection, position, psi, v, omega, waypoint, final, state: GuidanceState):
+        g, lim = self.profile.guidance, self.profile.vehicle
+        B = len(psi)
+        m = det.intruder_metrics
+        pts, valid = _scan_world(self._ranges(B)[:, ::self.stride], self.angles[::self.stride], position, psi)
+        psi_d, speed_d, active = psi.copy(), v.copy(), np.zeros(B, dtype=bool)
+        for b in range(B):
+            sim = self._rvo.RVOSimulator()
+            sim.set_time_step(lim.dt_s)
+            sim.set_agent_defaults(self.profile.sensing.range_m, 16, g.lookahead_s, 2.0, self.radius, lim.v_max_m_s,
+                                   (0.0, 0.0))
+            own_v = v[b] * np.array([np.cos(psi[b]), np.sin(psi[b])])
+            me = sim.add_agent(_xy(position[b]))
+            sim.set_agent_velocity(me, _xy(own_v))
+            wp = waypoint[b] - position[b]
+            pref = g.cruise_speed_m_s * wp / max(np.linalg.norm(wp), 1e-9)
+            sim.set_agent_pref_velocity(me, _xy(pref))
+            for j in np.flatnonzero(det.intruder_valid[b]):
+                p_a = position[b] + m.range_m[b, j] * np.array([np.cos(m.bearing_rad[b, j]), np.sin(m.bearing_rad[b, j])])
+                v_a = own_v - m.v_r[b, j]
+                a = sim.add_agent(_xy(p_a))
+                sim.set_agent_velocity(a, _xy(v_a))
+                sim.set_agent_pref_velocity(a, _xy(v_a))
+                sim.set_agent_radius(a, self.radius)
+            for k in np.flatnonzero(valid[b]):
+                a = sim.add_agent(_xy(pts[b, k]))
+                sim.set_agent_max_speed(a, 0.0)
+                sim.set_agent_radius(a, 0.05)
+                sim.set_agent_pref_velocity(a, (0.0, 0.0))
+            sim.do_step()
+            out = sim.get_agent_velocity(me)
+            ov = np.array([out.x, out.y])
+            speed_d[b] = np.linalg.norm(ov)
+            psi_d[b] = np.arctan2(ov[1], ov[0]) if speed_d[b] > 1e-6 else psi[b]
+            active[b] = np.linalg.norm(ov - pref) > 0.05
+        v_h, w_h = heading_command(position, psi, v, omega, psi_d, speed_d, self.profile)
+        v_c, w_c = self._cruise(position, psi, v, omega, waypoint, final)
+        v_out = np.where(active, v_h, np.clip(v_c, lim.v_min_m_s, lim.v_max_m_s))
+        w_out = np.where(active, w_h, np.clip(w_c, -lim.omega_max_rad_s, lim.omega_max_rad_s))
+        return _command(v_out, w_out, active), GuidanceState(np.where(active, AVOID, CRUISE), state.direction,
+                                                              state.static_direction)
+
+
+CONTROLLERS: dict[str, Callable[[Profile], object]] = {
+    "fuzzy": lambda p: CascadeController.from_config(p),
+    "none": CruiseOnly,
+    "geometric": GeometricResolution,
+    "potential_field": PotentialField,
+    "velocity_obstacle": VelocityObstacle,
+    "orca": Orca,
+}
+
+
+def make_controller(name: str, profile: Profile):
+    """A resolution stage by name (``CONTROLLERS``); ValueError naming the choices otherwise."""
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
+    return CONTROLLERS[name](profile)

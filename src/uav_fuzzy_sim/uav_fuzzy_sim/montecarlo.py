@@ -1,0 +1,381 @@
+"""``python -m uav_fuzzy_sim.montecarlo``: safety of the resolution stages over many encounters.
+
+Runs an encounter set (``--encounters FILE`` or ``--generate N --seed S``) through the batched
+in-process core for each controller (``--controller``, default all of
+``uav_fuzzy_nav.baselines.CONTROLLERS``) and profile, in chunks, on ``--workers K`` local
+processes or on a Dask cluster (``--scheduler ADDRESS``), with a progress bar. Writes
+``DIR/montecarlo.json``, ``DIR/report.md`` and plots.
+
+Metrics per controller and profile (separation is centre to centre, own-ship to intruder):
+``p_los`` (min separation < r_a), ``p_nmac`` (< ``--nmac-m``), ``risk_ratio`` (p_nmac / p_nmac of
+``none`` on the same encounters, bootstrap 95 % interval), ``induced_los`` (encounters ``none``
+passes with >= r_a that the controller does not), ``alert_rate_no_conflict`` (share of the
+encounters whose unmitigated separation is >= r_a in which the controller manoeuvres),
+path-length overhead, time to rejoin the route, NMACs among *resolvable* encounters
+(``encounters.classify``), and outcomes by encounter class, angle and speed ratio.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, replace
+from pathlib import Path
+
+import numpy as np
+
+from uav_fuzzy_nav.baselines import CONTROLLERS, make_controller
+from uav_fuzzy_nav.configio import ConfigError
+from uav_fuzzy_nav.guidance import CRUISE
+from uav_fuzzy_nav.profile import Profile, load_profile
+
+from . import encounters as enc
+from .dynamics import UAVState
+from .faults import FaultInjector, SensorFaults
+from .loop import closed_loop_step, start_state
+from .world import World
+
+PER_ENCOUNTER = ("min_sep_m", "min_static_m", "alerted", "path_m", "progress_m", "rejoin_s")
+
+
+def _subset(es: enc.EncounterSet, idx: np.ndarray) -> enc.EncounterSet:
+    return replace(es, kind=es.kind[idx], angle_deg=es.angle_deg[idx], speed_ratio=es.speed_ratio[idx],
+                   miss_m=es.miss_m[idx], t_cpa_s=es.t_cpa_s[idx], intruder_p0=es.intruder_p0[idx],
+                   intruder_v=es.intruder_v[idx], field=es.field[idx])
+
+
+def run_chunk(es: enc.EncounterSet, controller: str, profile: Profile, faults: SensorFaults, seed: int,
+              route_tol_m: float = 0.5) -> dict[str, np.ndarray]:
+    """Fly one chunk (every encounter in one static field) as one batch; per-encounter results."""
+    fields = set(es.field.tolist())
+    if len(fields) != 1:
+        raise ValueError("a chunk must share one static field")
+    f = fields.pop()
+    world = World(polygons=es.fields[f]) if f >= 0 else World()
+    ctrl = make_controller(controller, profile)
+    B, N = es.intruder_p0.shape[:2]
+    dt = profile.vehicle.dt_s
+    steps = int(round(es.duration_s / dt))
+    state = start_state(UAVState.make(np.zeros(B), np.zeros(B), np.zeros(B), np.full(B, es.own_speed_m_s)),
+                        es.route_end[None], N)
+    inject = FaultInjector(faults, seed, profile.sensing.range_m) if faults.active else None
+    min_sep = np.full(B, np.inf)
+    min_static = np.full(B, np.inf)
+    alerted = np.zeros(B, dtype=bool)
+    path = np.zeros(B)
+    last_alert = np.full(B, -1)
+    rejoined = np.full(B, -1)
+    for k in range(steps):
+        t = k * dt
+        p = es.intruder_p0 + es.intruder_v * t
+        pos = state.uav.position
+        min_sep = np.minimum(min_sep, np.linalg.norm(p - pos[:, None, :], axis=-1).min(axis=1))
+        if f >= 0:
+            min_static = np.minimum(min_static, world.static_separation(pos).min(axis=1))
+        state, rec = closed_loop_step(state, world, ctrl, p, es.intruder_v, perceive=inject)
+        alert = rec.command.mode != CRUISE
+        alerted |= alert
+        last_alert = np.where(alert, k, last_alert)
+        new = state.uav.position
+        path += np.linalg.norm(new - pos, axis=-1)
+        on_route = (np.abs(new[:, 1]) < route_tol_m) & (np.abs(state.uav.psi_rad) < np.radians(10.0))
+        rejoined = np.where(alert, -1, np.where((rejoined < 0) & (last_alert >= 0) & on_route, k, rejoined))
+    rejoin = np.where(last_alert < 0, 0.0, np.where(rejoined >= 0, (rejoined - last_alert) * dt, np.nan))
+    return {"min_sep_m": min_sep, "min_static_m": min_static, "alerted": alerted, "path_m": path,
+            "progress_m": state.uav.x_m, "rejoin_s": rejoin}
+
+
+def _task(args):
+    """Picklable wrapper for process pools and Dask: (index array, kwargs) -> (index array, results)."""
+    idx, es, controller, profile, faults, seed = args
+    return idx, run_chunk(_subset(es, idx), controller, profile, faults, seed)
+
+
+def chunks(es: enc.EncounterSet, size: int) -> list[np.ndarray]:
+    """Index arrays of at most ``size`` encounters, each within one static field."""
+    out = []
+    for f in np.unique(es.field):
+        idx = np.flatnonzero(es.field == f)
+        out += [idx[i:i + size] for i in range(0, len(idx), size)]
+    return out
+
+
+def run_set(es: enc.EncounterSet, controller: str, profile: Profile, faults: SensorFaults = SensorFaults(),
+            workers: int = 1, scheduler: str | None = None, chunk: int = 250, seed: int = 0,
+            progress: bool = True, label: str = "") -> dict[str, np.ndarray]:
+    """Every encounter of ``es`` under ``controller``; results in the order of ``es``."""
+    parts = chunks(es, chunk)
+    tasks = [(idx, es, controller, profile, faults, seed + i) for i, idx in enumerate(parts)]
+    results: dict[str, np.ndarray] = {}
+
+    def collect(idx, res):
+        for k, v in res.items():
+            if k not in results:
+                results[k] = np.empty(len(es), dtype=v.dtype)
+            results[k][idx] = v
+
+    bar = _progress(len(es), f"{label or controller}", progress)
+    if scheduler:
+        from dask.distributed import Client, as_completed as dask_completed
+        with Client(scheduler) as client:
+            futures = client.map(_task, tasks, pure=False)
+            for fut in dask_completed(futures):
+                idx, res = fut.result()
+                collect(idx, res)
+                bar.update(len(idx))
+    elif workers > 1 and len(tasks) > 1:
+        import multiprocessing as mp
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")) as pool:
+            for fut in as_completed([pool.submit(_task, t) for t in tasks]):
+                idx, res = fut.result()
+                collect(idx, res)
+                bar.update(len(idx))
+    else:
+        for t in tasks:
+            idx, res = _task(t)
+            collect(idx, res)
+            bar.update(len(idx))
+    bar.close()
+    return results
+
+
+def _progress(total: int, desc: str, enabled: bool):
+    from tqdm import tqdm
+    return tqdm(total=total, desc=desc, unit="enc", disable=not enabled, file=sys.stderr, leave=False)
+
+
+# --- metrics ---------------------------------------------------------------------------------
+def bootstrap_ratio(num: np.ndarray, den: np.ndarray, reps: int = 2000, seed: int = 0) -> tuple[float, float]:
+    """95 % percentile interval of mean(num) / mean(den), resampling encounters jointly."""
+    rng = np.random.default_rng(seed)
+    n = len(num)
+    idx = rng.integers(0, n, (reps, n))
+    a, b = num[idx].mean(axis=1), den[idx].mean(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(b > 0, a / b, np.nan)
+    r = r[np.isfinite(r)]
+    if len(r) == 0:
+        return float("nan"), float("nan")
+    return float(np.percentile(r, 2.5)), float(np.percentile(r, 97.5))
+
+
+def summarize(res: dict, ref: dict | None, cls: dict, es: enc.EncounterSet, profile: Profile, nmac_m: float) -> dict:
+    r_a = profile.guidance.r_a_m
+    sep = res["min_sep_m"]
+    los, nmac = sep < r_a, sep < nmac_m
+    out = {"encounters": len(sep), "p_los": float(los.mean()), "p_nmac": float(nmac.mean()),
+           "min_separation_m": float(sep.min()), "median_min_separation_m": float(np.median(sep))}
+    if np.isfinite(res["min_static_m"]).any():
+        out["p_static_collision"] = float((res["min_static_m"] <= 0).mean())
+    if ref is not None:
+        ref_nmac = ref["min_sep_m"] < nmac_m
+        out["risk_ratio"] = float(nmac.mean() / ref_nmac.mean()) if ref_nmac.any() else float("nan")
+        out["risk_ratio_ci95"] = list(bootstrap_ratio(nmac.astype(float), ref_nmac.astype(float)))
+        out["induced_los"] = int(np.sum(los & (ref["min_sep_m"] >= r_a)))
+    quiet = cls["unmitigated_min_sep_m"] >= r_a
+    out["no_conflict_encounters"] = int(quiet.sum())
+    out["alert_rate_no_conflict"] = float(res["alerted"][quiet].mean()) if quiet.any() else float("nan")
+    out["alert_rate"] = float(res["alerted"].mean())
+    overhead = res["path_m"] / np.maximum(res["progress_m"], 1e-9) - 1.0
+    out["path_overhead_pct"] = float(100 * np.mean(overhead))
+    rej = res["rejoin_s"][res["alerted"]]
+    out["rejoin_median_s"] = float(np.nanmedian(rej)) if np.isfinite(rej).any() else float("nan")
+    out["never_rejoined"] = int(np.sum(np.isnan(rej)))
+    resolvable = cls["resolvable"]
+    out["resolvable_encounters"] = int(resolvable.sum())
+    out["nmac_resolvable"] = int(np.sum(nmac & resolvable))
+    out["nmac_unresolvable"] = int(np.sum(nmac & ~resolvable))
+    out["by_class"] = {k: {"n": int(np.sum(es.kind == k)), "p_los": float(los[es.kind == k].mean()),
+                           "p_nmac": float(nmac[es.kind == k].mean())} for k in enc.CLASSES if np.any(es.kind == k)}
+    slow = es.speed_ratio[:, 0] < 1.0
+    out["by_speed_ratio"] = {name: {"n": int(m.sum()), "p_los": float(los[m].mean()), "p_nmac": float(nmac[m].mean())}
+                             for name, m in (("intruder slower", slow), ("intruder faster", ~slow)) if m.any()}
+    return out
+
+
+def by_angle(res: dict, es: enc.EncounterSet, r_a: float, width_deg: float = 30.0) -> dict:
+    a = es.angle_deg[:, 0] % 360.0
+    bins = np.arange(0, 360 + width_deg, width_deg)
+    which = np.digitize(a, bins) - 1
+    los = res["min_sep_m"] < r_a
+    return {f"{bins[i]:.0f}-{bins[i + 1]:.0f}": float(los[which == i].mean()) if np.any(which == i) else float("nan")
+            for i in range(len(bins) - 1)}
+
+
+# --- report ----------------------------------------------------------------------------------
+def _fmt(v, pct=False):
+    if isinstance(v, float):
+        if not np.isfinite(v):
+            return "n/a"
+        return f"{v:.3f}" if not pct else f"{v:.1f}"
+    return str(v)
+
+
+def write_report(out: Path, report: dict, plots: bool) -> None:
+    lines = [f"# Monte Carlo safety report\n", f"Encounters: {report['encounters']} (seed {report['seed']}, "
+             f"source {report['source']}); NMAC below {report['nmac_m']} m; LOS below r_a; sensor faults: "
+             f"{report['faults']}.\n", "Resolvable: some manoeuvre of a simple family (straight, or turns at 1/2 "
+             "and full rate for 1-8 s or to the end, at v_min or v_max) started when the intruder first enters "
+             "the field of regard and range keeps it at or above the NMAC distance (`encounters.classify`).\n"]
+    for prof, rows in report["results"].items():
+        c = report["classification"][prof]
+        lines.append(f"\n## Profile `{prof}`\n\nResolvable encounters: {c['resolvable']} of {report['encounters']}; "
+                     f"never seen before the CPA: {c['never_seen']}.\n")
+        lines.append("| controller | p_los | p_nmac | risk ratio (95 % CI) | induced LOS | NMAC resolvable / "
+                     "unresolvable | alert rate, no conflict | path overhead % | rejoin median s | min sep m |")
+        lines.append("|---|---|---|---|---|---|---|---|---|---|")
+        for name, m in rows.items():
+            rr = (f"{_fmt(m['risk_ratio'])} ({_fmt(m['risk_ratio_ci95'][0])}-{_fmt(m['risk_ratio_ci95'][1])})"
+                  if "risk_ratio" in m else "—")
+            lines.append(f"| {name} | {m['p_los']:.3f} | {m['p_nmac']:.4f} | {rr} | {m.get('induced_los', '—')} | "
+                         f"{m['nmac_resolvable']} / {m['nmac_unresolvable']} | {_fmt(m['alert_rate_no_conflict'])} | "
+                         f"{_fmt(m['path_overhead_pct'], True)} | {_fmt(m['rejoin_median_s'], True)} | "
+                         f"{m['min_separation_m']:.2f} |")
+        lines.append("\np_los / p_nmac by encounter class:\n")
+        classes = [k for k in enc.CLASSES if any(k in m["by_class"] for m in rows.values())]
+        lines.append("| controller | " + " | ".join(classes) + " | intruder slower | intruder faster |")
+        lines.append("|---|" + "---|" * (len(classes) + 2))
+        for name, m in rows.items():
+            cells = [f"{m['by_class'][k]['p_los']:.3f} / {m['by_class'][k]['p_nmac']:.3f}" for k in classes]
+            cells += [f"{m['by_speed_ratio'][k]['p_los']:.3f} / {m['by_speed_ratio'][k]['p_nmac']:.3f}"
+                      if k in m["by_speed_ratio"] else "—" for k in ("intruder slower", "intruder faster")]
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        if plots:
+            lines.append(f"\n![min separation]({prof}_min_separation.png) ![by angle]({prof}_los_by_angle.png)\n")
+    if report.get("sweeps"):
+        lines.append("\n## Sensor faults\n")
+        for key, sweep in report["sweeps"].items():
+            lines.append(f"\n{sweep['what']} (profile `{sweep['profile']}`, first {sweep['encounters']} encounters):\n")
+            lines.append("| controller | " + " | ".join(str(lv) for lv in sweep["levels"]) + " |")
+            lines.append("|---|" + "---|" * len(sweep["levels"]))
+            for name, vals in sweep["p_los"].items():
+                lines.append(f"| {name} p_los | " + " | ".join(f"{v:.3f}" for v in vals) + " |")
+            for name, vals in sweep["p_nmac"].items():
+                lines.append(f"| {name} p_nmac | " + " | ".join(f"{v:.4f}" for v in vals) + " |")
+    lines.append(f"\nWall time: {report['wall_time_s']:.0f} s on {report['workers']} worker(s).\n")
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+
+
+def plot(out: Path, prof: str, raw: dict, angles: dict, r_a: float, nmac_m: float) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    bins = np.linspace(0, 10, 51)
+    for name, res in raw.items():
+        ax.hist(np.clip(res["min_sep_m"], 0, 10), bins=bins, histtype="step", label=name)
+    ax.axvline(r_a, color="k", ls="--", lw=1, label="r_a")
+    ax.axvline(nmac_m, color="r", ls=":", lw=1, label="NMAC")
+    ax.set(xlabel="minimum separation (m)", ylabel="encounters", title=f"minimum separation, profile {prof}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / f"{prof}_min_separation.png", dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for name, a in angles.items():
+        ax.plot(range(len(a)), list(a.values()), marker="o", label=name)
+    ax.set_xticks(range(len(a)), list(a), rotation=45, fontsize=7)
+    ax.set(xlabel="encounter angle (deg, intruder course relative to own)", ylabel="p_los",
+           title=f"loss of separation by encounter angle, profile {prof}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / f"{prof}_los_by_angle.png", dpi=110)
+    plt.close(fig)
+
+
+SWEEPS = {"noise": ("position / velocity / range noise sigma (m, m/s, m)", (0.0, 0.1, 0.25, 0.5),
+                    lambda s: SensorFaults(intruder_pos_sigma_m=s, intruder_vel_sigma_m_s=s, range_sigma_m=s)),
+          "drop": ("dropped sensor updates (rate)", (0.0, 0.2, 0.5, 0.8), lambda s: SensorFaults(drop_rate=s))}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m uav_fuzzy_sim.montecarlo", description=__doc__.splitlines()[0])
+    src = parser.add_mutually_exclusive_group(required=True)
+    src.add_argument("--encounters", help="encounter set YAML (written by --save-encounters)")
+    src.add_argument("--generate", type=int, metavar="N", help="generate N encounters")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default="results/montecarlo")
+    parser.add_argument("--controller", nargs="+", default=list(CONTROLLERS), choices=list(CONTROLLERS))
+    parser.add_argument("--profile", nargs="+", default=["agile"], help="profiles (config/profiles)")
+    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--scheduler", help="Dask scheduler address (runs the chunks on that cluster)")
+    parser.add_argument("--chunk", type=int, default=250, help="encounters per batch")
+    parser.add_argument("--nmac-m", type=float, default=0.5, help="near-collision distance (m)")
+    parser.add_argument("--intruders", type=int, default=1, help="--generate: intruders per encounter")
+    parser.add_argument("--fields", type=int, default=0, help="--generate: number of random static fields")
+    parser.add_argument("--save-encounters", help="write the encounter set to this YAML file")
+    parser.add_argument("--noise", type=float, default=0.0, help="sensor noise sigma on intruder p, v and ranges")
+    parser.add_argument("--drop-rate", type=float, default=0.0, help="probability a sensor update is lost")
+    parser.add_argument("--delay-steps", type=int, default=0, help="sensor updates this many steps late")
+    parser.add_argument("--sweep", nargs="*", default=[], choices=list(SWEEPS), help="fault sweeps for the report")
+    parser.add_argument("--sweep-n", type=int, default=500, help="encounters per sweep point")
+    parser.add_argument("--sweep-controllers", nargs="+", default=["fuzzy", "orca"], choices=list(CONTROLLERS))
+    parser.add_argument("--no-plot", action="store_true")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    errors = [f"--{k.replace('_', '-')} must be {c}" for k, ok, c in (
+        ("generate", args.generate is None or args.generate >= 1, ">= 1"), ("workers", args.workers >= 1, ">= 1"),
+        ("chunk", args.chunk >= 1, ">= 1"), ("nmac_m", np.isfinite(args.nmac_m) and args.nmac_m > 0, "> 0"),
+        ("intruders", args.intruders >= 1, ">= 1"), ("fields", args.fields >= 0, ">= 0"),
+        ("sweep_n", args.sweep_n >= 1, ">= 1")) if not ok]
+    if errors:
+        print("error: " + "; ".join(errors), file=sys.stderr)
+        return 2
+    try:
+        faults = SensorFaults(args.noise, args.noise, args.noise, args.drop_rate, args.delay_steps)
+        profiles = {name: load_profile(name) for name in args.profile}
+        first = next(iter(profiles.values()))
+        if args.encounters:
+            es = enc.load(args.encounters)
+        else:
+            es = enc.generate(args.generate, args.seed, first, intruders=args.intruders, fields=args.fields)
+    except (ConfigError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.save_encounters:
+        enc.save(es, args.save_encounters)
+    wall0 = time.perf_counter()
+    names = list(dict.fromkeys(["none"] + args.controller))  # none is the reference of risk_ratio
+    report = {"encounters": len(es), "seed": es.seed, "source": args.encounters or f"--generate {args.generate}",
+              "nmac_m": args.nmac_m, "faults": asdict(faults), "workers": args.workers, "results": {},
+              "classification": {}, "by_angle_p_los": {}, "sweeps": {}}
+    for pname, prof in profiles.items():
+        prof = replace(prof, guidance=replace(prof.guidance, cruise_speed_m_s=es.own_speed_m_s))
+        cls = enc.classify(es, prof, args.nmac_m)
+        report["classification"][pname] = {"resolvable": int(cls["resolvable"].sum()),
+                                           "never_seen": int(np.sum(~np.isfinite(cls["t_seen_s"])))}
+        raw = {n: run_set(es, n, prof, faults, args.workers, args.scheduler, args.chunk, args.seed,
+                          not args.quiet, f"{pname}/{n}") for n in names}
+        rows = {n: summarize(raw[n], raw["none"] if n != "none" else None, cls, es, prof, args.nmac_m)
+                for n in names if n in args.controller or n == "none"}
+        report["results"][pname] = rows
+        report["by_angle_p_los"][pname] = {n: by_angle(raw[n], es, prof.guidance.r_a_m) for n in rows}
+        np.savez_compressed(out / f"{pname}_per_encounter.npz", **{f"{n}__{k}": v for n in raw for k, v in raw[n].items()},
+                            resolvable=cls["resolvable"], t_seen_s=cls["t_seen_s"])
+        if not args.no_plot:
+            plot(out, pname, raw, report["by_angle_p_los"][pname], prof.guidance.r_a_m, args.nmac_m)
+        for key in args.sweep:
+            what, levels, make = SWEEPS[key]
+            sub = _subset(es, np.arange(min(args.sweep_n, len(es))))
+            p_los, p_nmac = {}, {}
+            for n in args.sweep_controllers:
+                vals = [run_set(sub, n, prof, make(lv), args.workers, args.scheduler, args.chunk, args.seed,
+                                not args.quiet, f"{pname}/{n}/{key}={lv}")["min_sep_m"] for lv in levels]
+                p_los[n] = [float((v < prof.guidance.r_a_m).mean()) for v in vals]
+                p_nmac[n] = [float((v < args.nmac_m).mean()) for v in vals]
+            report["sweeps"][f"{pname}/{key}"] = {"what": what, "profile": pname, "levels": list(levels),
+                                                  "encounters": len(sub), "p_los": p_los, "p_nmac": p_nmac}
+    report["wall_time_s"] = time.perf_counter() - wall0
+    (out / "montecarlo.json").write_text(json.dumps(report, indent=2) + "\n")
+    write_report(out, report, not args.no_plot)
+    print((out / "report.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
