@@ -255,14 +255,36 @@ def bringup_running(tmp_path):
     return proc, kids
 
 
-def test_killing_a_node_makes_bringup_exit_nonzero_and_name_it(ros, tmp_path):
+@pytest.mark.parametrize("node,module", [("uav_sim", "sim_node"), ("conflict_detector", "detector_node"),
+                                         ("fuzzy_controller", "controller_node")])
+def test_killing_a_node_makes_bringup_exit_nonzero_and_name_it(ros, tmp_path, node, module):
     proc, kids = bringup_running(tmp_path)
-    target = [k for k in kids if "detector_node" in Path(f"/proc/{k}/cmdline").read_text()]
+    target = [k for k in kids if module in Path(f"/proc/{k}/cmdline").read_text()]
     assert target
     os.kill(target[0], signal.SIGKILL)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 1
-    assert "conflict_detector" in err
+    assert f"node {node} exited" in err
+    assert not any(alive(k) for k in kids)
+
+
+@pytest.mark.parametrize("module", ["detector_node", "controller_node"])
+def test_respawn_restarts_a_dead_node_and_the_run_carries_on(ros, tmp_path, module):
+    proc = bringup("--scenario", "s5_slow_uav_intruder", "--respawn", "--out", str(tmp_path))
+    deadline = time.monotonic() + 30
+    kids = []
+    while time.monotonic() < deadline and len(kids) < 3:
+        time.sleep(0.2)
+        kids = children(proc.pid)
+    time.sleep(2.0)
+    target = [k for k in kids if module in Path(f"/proc/{k}/cmdline").read_text()]
+    os.kill(target[0], signal.SIGKILL)
+    _, err = proc.communicate(timeout=180)
+    assert proc.returncode == 0, err[-2000:]
+    assert "respawning" in err
+    m = json.loads((tmp_path / "s5_slow_uav_intruder" / "metrics.json").read_text())
+    assert sum(m["respawns"].values()) == 1 and set(m["node_exit_codes"].values()) == {0}
+    assert m["goal_reached"] and not m["collided"]
     assert not any(alive(k) for k in kids)
 
 
@@ -311,3 +333,72 @@ def test_bringup_in_a_namespace(ros, tmp_path):
     m = json.loads((tmp_path / "s6_fast_uav_intruder" / "metrics.json").read_text())
     assert m["goal_reached"] and m["min_separation_m"] > R_A and m["runner"] == "ros_graph"
     assert set(m["node_exit_codes"].values()) == {0}
+
+
+def test_lost_odometry_puts_the_controller_in_failsafe_within_three_periods(ros, tmp_path):
+    """Real time at 20 Hz; the sim is killed; the next command must be the loiter command and
+    arrive within three control periods of the last odometry."""
+    sc = load_scenario("s2_zigzag")
+    prof = tmp_path / "profile.yaml"
+    prof.write_text(yaml.safe_dump(profile_to_mapping(sc.profile), sort_keys=False))
+    (tmp_path / "logs").mkdir()
+    probe = Probe("probe_failsafe")
+    times = {"odom": [], "cmd": []}
+    probe.node.create_subscription(Odometry, "odom", lambda m: times["odom"].append(time.monotonic()), qos.STREAM)
+    probe.node.create_subscription(Twist, "cmd_vel", lambda m: times["cmd"].append(
+        (time.monotonic(), m.linear.x, m.angular.z)), qos.STREAM)
+    graph = Graph("s2_zigzag", prof, "realtime", "", tmp_path / "logs")
+    try:
+        probe.spin_until(lambda: len(times["cmd"]) > 20, 60.0, "commands in real time")
+        os.kill(graph.procs["uav_sim"].pid, signal.SIGKILL)
+        probe.spin_until(lambda: "FAILSAFE" in probe.modes, 5.0, "FAILSAFE")
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            rclpy.spin_once(probe.node, timeout_sec=0.01)
+        assert graph.procs["conflict_detector"].poll() is None and graph.procs["fuzzy_controller"].poll() is None
+    finally:
+        codes = graph.stop()
+        probe.node.destroy_node()
+    assert codes["conflict_detector"] == 0 and codes["fuzzy_controller"] == 0 and codes["uav_sim"] == -9
+    last_odom = times["odom"][-1]
+    after = [c for c in times["cmd"] if c[0] > last_odom + 0.02]
+    assert after, "no command after the odometry stopped"
+    t, v, w = after[0]
+    assert t - last_odom <= 3 * AGILE.dt_s, t - last_odom
+    assert v == AGILE.v_min_m_s and w == pytest.approx(0.5 * AGILE.omega_max_rad_s)
+    assert len(after) >= 5  # and it keeps loitering, once per period
+
+
+def test_the_graph_flies_through_sensor_faults(ros, tmp_path):
+    """Noise on intruder states and ranges, 20 % of scan/intruder messages dropped: the run
+    completes, every command is finite and within limits, and the intruder is still avoided."""
+    faults = ["-p", "fault_intruder_pos_sigma_m:=0.1", "-p", "fault_intruder_vel_sigma_m_s:=0.05", "-p",
+              "fault_range_sigma_m:=0.05", "-p", "fault_drop_rate:=0.2", "-p", "fault_seed:=3"]
+    probe = Probe("probe_faults")
+    graph = start_graph(tmp_path, "s5_slow_uav_intruder", extra={"uav_sim": faults})
+    try:
+        probe.spin_until(probe.arm, 30.0, "the graph's publishers")
+        probe.spin_until(lambda: "DONE" in probe.modes or graph.dead(), 120.0, "the mission to complete")
+        assert graph.dead() is None, graph.dead()
+    finally:
+        stop_and_check(graph)
+        probe.node.destroy_node()
+    cmd = np.array(probe.cmd)
+    assert len(cmd) > 300 and np.isfinite(cmd).all()
+    assert (cmd[:, 0] >= AGILE.v_min_m_s).all() and (np.abs(cmd[:, 1]) <= AGILE.omega_max_rad_s + 1e-12).all()
+    odom = np.array(probe.odom)
+    intruder = load_scenario("s5_slow_uav_intruder").world.intruders[0]
+    sep = np.linalg.norm(intruder.position(odom[:, 0] / 1e9) - odom[:, 1:3], axis=1)
+    assert sep.min() > 1.0, sep.min()
+
+
+def test_two_graphs_in_different_domains_do_not_cross_talk(ros, tmp_path):
+    """Two bringups of the same scenario at once, in two other domains: identical results."""
+    procs = [bringup("--scenario", "s6_fast_uav_intruder", "--out", str(tmp_path / d),
+                     env={**os.environ, "ROS_DOMAIN_ID": str(d)}) for d in (DOMAIN - 50, DOMAIN - 60)]
+    outs = [p.communicate(timeout=180) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [o[1][-1000:] for o in outs]
+    a, b = (json.loads((tmp_path / str(d) / "s6_fast_uav_intruder" / "metrics.json").read_text())
+            for d in (DOMAIN - 50, DOMAIN - 60))
+    for key in ("steps", "min_separation_m", "resolutions", "waypoints_reached"):
+        assert a[key] == b[key], key

@@ -8,3 +8,6 @@ fuzzy_controller:
     cmd_vel_stamped: false
     sync_inputs: [scan]
     sync_timeout_s: 0.25
+    odom_timeout_s: 0.1
+    conflicts_timeout_s: 0.1
+    failsafe_turn_fraction: 0.5

@@ -8,3 +8,10 @@ uav_sim:
     wait_for_subscribers: 2
     start_delay_s: 0.5
     cmd_vel_stamped: false
+    # sensor faults on what is published (README "Faults"); all off by default
+    fault_intruder_pos_sigma_m: 0.0
+    fault_intruder_vel_sigma_m_s: 0.0
+    fault_range_sigma_m: 0.0
+    fault_drop_rate: 0.0
+    fault_delay_steps: 0
+    fault_seed: 0

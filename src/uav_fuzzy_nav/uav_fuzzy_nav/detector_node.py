@@ -13,6 +13,7 @@ import time
 import numpy as np
 from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import ColorRGBA
@@ -81,7 +82,8 @@ class ConflictDetector(Node):
         self.create_subscription(Odometry, "odom", self._on_odom, qos.STREAM)
         self.create_subscription(LaserScan, "scan", self._on_scan, qos.STREAM)
         self.create_subscription(PointCloud2, "intruders", self._on_intruders, qos.STREAM)
-        self.create_timer(0.02, self._on_timer)
+        # wall (steady) time: the timeouts must fire when /clock stops too (use_sim_time and a dead sim)
+        self.create_timer(0.02, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _update(self, updates: dict) -> None:
         values = {**self._values, **updates}

@@ -4,7 +4,8 @@ Starts ``uav_sim``, ``conflict_detector`` and ``fuzzy_controller`` as separate p
 files from config/params, the scenario's effective profile, namespace, remappings), records
 what it observes on the topics, and writes ``metrics.json`` (``runner: ros_graph``),
 ``trajectory.png`` and ``summary.md`` like the in-process runner. Watches the children: when a
-node dies the run stops and the exit code is 1 with the node named. Ctrl-C / SIGTERM stop
+node dies the run stops and the exit code is 1 with the node named (``--respawn``: the node is
+started again and the run carries on). Ctrl-C / SIGTERM stop
 every child; no process is left behind. Discovery is limited to this host
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless ``--network`` is given.
 """
@@ -45,6 +46,9 @@ class Graph:
     def __init__(self, scenario: str, profile_path: Path, clock: str, namespace: str, log_dir: Path,
                  extra: dict[str, list[str]] | None = None, only: tuple[str, ...] | None = None):
         self.procs: dict[str, subprocess.Popen] = {}
+        self.cmds: dict[str, list[str]] = {}
+        self.respawns: dict[str, int] = {}
+        self.log_dir = log_dir
         self.logs = []
         params = config_dir() / "params"
         for name, module, params_file in NODES:
@@ -56,10 +60,24 @@ class Graph:
                 cmd += ["-r", f"__ns:=/{namespace.strip('/')}"]
             if name == "uav_sim":
                 cmd += ["-p", f"scenario:={scenario}", "-p", f"clock_mode:={clock}", "-p", "wait_for_subscribers:=3"]
+            if name == "fuzzy_controller" and clock == "lockstep":
+                # Wall time is not the time base in lockstep: a slow step is not stale data.
+                # The sim steps on its own after lockstep_timeout_s (2 s); stay above it.
+                cmd += ["-p", "odom_timeout_s:=2.5", "-p", "conflicts_timeout_s:=1.0"]
             cmd += (extra or {}).get(name, [])
-            log = open(log_dir / f"{name}.log", "w")  # noqa: SIM115 - closed in stop()
-            self.logs.append(log)
-            self.procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+            self.cmds[name] = cmd
+            self._start(name, "w")
+
+    def _start(self, name: str, mode: str) -> None:
+        log = open(self.log_dir / f"{name}.log", mode)  # noqa: SIM115 - closed in stop()
+        self.logs.append(log)
+        self.procs[name] = subprocess.Popen(self.cmds[name], stdout=log, stderr=subprocess.STDOUT,
+                                            start_new_session=True)
+
+    def respawn(self, name: str) -> None:
+        """Start ``name`` again (same command line; its log is appended to)."""
+        self.respawns[name] = self.respawns.get(name, 0) + 1
+        self._start(name, "a")
 
     def dead(self) -> NodeDied | None:
         for name, p in self.procs.items():
@@ -148,7 +166,7 @@ def rows_from_records(odom: dict, status: dict) -> list[StepRow]:
 
 
 def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, namespace: str,
-              timeout_s: float, rclpy_mod) -> dict:
+              timeout_s: float, rclpy_mod, respawn: bool = False) -> dict:
     """One scenario through the graph; returns its metrics (and writes its files)."""
     wall0 = time.perf_counter()
     d = out / scenario.name
@@ -165,7 +183,10 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
             rclpy_mod.spin_once(recorder, timeout_sec=0.02)
             recorder.arm()
             died = graph.dead()
-            if died:
+            if died and respawn:
+                print(f"warning: {died}; respawning it ({graph.respawns.get(died.name, 0) + 1})", file=sys.stderr)
+                graph.respawn(died.name)
+            elif died:
                 raise died
             if recorder.mode == "DONE" and recorder.status:
                 break
@@ -194,6 +215,7 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     metrics, trace = build_metrics(scenario, rows[:cut], "ros_graph", time.perf_counter() - wall0)
     metrics["clock"] = clock
     metrics["node_exit_codes"] = codes
+    metrics["respawns"] = graph.respawns
     (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     write_trajectory_csv(trace, d / "trajectory.csv")
     from .plots import plot_trajectory
@@ -209,6 +231,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--namespace", default="", help="ROS namespace of the graph (default: none)")
     parser.add_argument("--network", action="store_true", help="allow DDS discovery beyond this host")
     parser.add_argument("--timeout-s", type=float, default=600.0, help="wall-time limit per scenario")
+    parser.add_argument("--respawn", action="store_true",
+                        help="restart a node that dies instead of stopping the run (a respawned controller "
+                             "restarts the mission from its first waypoint; a respawned sim restarts the scenario)")
     args = parser.parse_args(argv)
     try:
         refs = scenario_names() if args.scenario == "all" else [args.scenario]
@@ -229,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
     all_metrics = []
     try:
         for sc, ref in scenarios:
-            m = run_graph(sc, ref, args.clock, out, args.namespace, args.timeout_s, rclpy)
+            m = run_graph(sc, ref, args.clock, out, args.namespace, args.timeout_s, rclpy, args.respawn)
             all_metrics.append(m)
             print(f"{sc.name}: goal={m['goal_reached']} min_sep={m['min_separation_m']:.2f} m "
                   f"collided={m['collided']} steps={m['steps']} wall={m['wall_time_s']:.1f} s -> {out / sc.name}")

@@ -23,6 +23,7 @@ from uav_fuzzy_nav.ros.params import ParamSpec, declare, on_set
 from uav_fuzzy_nav.ros.spin import run
 
 from .dynamics import UAVState, clamp_command, step
+from .faults import FaultInjector, SensorFaults
 from .loop import sense
 from .scenario import Scenario, load_scenario
 
@@ -35,6 +36,16 @@ PARAMS = [
     ParamSpec("wait_for_subscribers", 2, "odom subscribers to wait for before the first step", 0, 100),
     ParamSpec("start_delay_s", 0.5, "wall time between graph connected and the first step (s)", 0.0, 60.0),
     ParamSpec("cmd_vel_stamped", False, "subscribe to geometry_msgs/TwistStamped instead of Twist", read_only=True),
+    # sensor faults (faults.SensorFaults): on what is published, never on the truth the sim flies
+    ParamSpec("fault_intruder_pos_sigma_m", 0.0, "Gaussian noise on published intruder positions (m)", 0.0, 100.0,
+              read_only=True),
+    ParamSpec("fault_intruder_vel_sigma_m_s", 0.0, "Gaussian noise on published intruder velocities (m/s)", 0.0, 100.0,
+              read_only=True),
+    ParamSpec("fault_range_sigma_m", 0.0, "Gaussian noise on published scan ranges (m)", 0.0, 100.0, read_only=True),
+    ParamSpec("fault_drop_rate", 0.0, "probability that a step's scan and intruder messages are not published",
+              0.0, 1.0, read_only=True),
+    ParamSpec("fault_delay_steps", 0, "scan and intruders published this many steps late", 0, 100, read_only=True),
+    ParamSpec("fault_seed", 0, "seed of the fault random numbers", 0, 2**31 - 1, read_only=True),
 ]
 
 
@@ -48,18 +59,26 @@ class SimConfig:
     wait_for_subscribers: int
     start_delay_s: float
     cmd_vel_stamped: bool
+    faults: SensorFaults
+    fault_seed: int
 
 
 def make_config(values: dict) -> SimConfig:
+    # drops are real here (the message is not sent), so the injector itself gets drop_rate 0
+    faults = SensorFaults(values["fault_intruder_pos_sigma_m"], values["fault_intruder_vel_sigma_m_s"],
+                          values["fault_range_sigma_m"], 0.0, values["fault_delay_steps"])
     return SimConfig(load_scenario(values["scenario"], values["profile"] or None), values["clock_mode"],
                      values["lockstep_timeout_s"], values["wait_for_subscribers"], values["start_delay_s"],
-                     values["cmd_vel_stamped"])
+                     values["cmd_vel_stamped"], faults, values["fault_seed"])
 
 
 class UavSim(Node):
     def __init__(self, **kwargs):
         super().__init__("uav_sim", **kwargs)
-        self.config = make_config(declare(self, PARAMS))
+        values = declare(self, PARAMS)
+        self.config = make_config(values)
+        self.drop_rate = values["fault_drop_rate"]
+        self.dropped = 0
         self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
         self.scenario = self.config.scenario
         self.profile = self.scenario.profile
@@ -76,6 +95,8 @@ class UavSim(Node):
         self.rejected = 0
         self._connected_at: float | None = None
         w = self.scenario.world
+        self.inject = FaultInjector(self.config.faults, self.config.fault_seed, self.profile.sensing.range_m)
+        self.drop_rng = np.random.default_rng(self.config.fault_seed + 1)
         self.ids = np.arange(len(w.intruders), dtype=float)
         self.radii = np.array([i.radius_m for i in w.intruders])
         self.pub_clock = self.create_publisher(Clock, "/clock", qos.CLOCK)
@@ -154,9 +175,13 @@ class UavSim(Node):
         stamp = convert.ns_to_stamp(ns)
         self.pub_clock.publish(Clock(clock=stamp))
         p, v = self.scenario.world.intruder_states(self.k * self.dt)
-        self.pub_intruders.publish(convert.intruder_cloud(stamp, p, v, self.radii, self.ids))
         ranges, rel = sense(self.scenario.world, self.uav, self.profile)
-        self.pub_scan.publish(convert.laser_scan(stamp, rel, ranges[0], self.profile.sensing.range_m))
+        ranges, p, v = self.inject(ranges, p[None], v[None])  # identity unless faults are configured
+        if self.drop_rate and self.drop_rng.random() < self.drop_rate:
+            self.dropped += 1
+        else:
+            self.pub_intruders.publish(convert.intruder_cloud(stamp, p[0], v[0], self.radii, self.ids))
+            self.pub_scan.publish(convert.laser_scan(stamp, rel, ranges[0], self.profile.sensing.range_m))
         u = self.uav
         self.pub_odom.publish(convert.odometry(stamp, u.x_m[0], u.y_m[0], u.psi_rad[0], u.v_m_s[0], u.omega_rad_s[0]))
         if not self.finished:
