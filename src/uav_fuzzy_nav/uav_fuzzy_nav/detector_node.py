@@ -115,9 +115,10 @@ class ConflictDetector(Node):
             rows = convert.intruders_from_cloud(msg)
         except convert.MessageError as exc:
             return self._reject("intruders", exc)
-        ok = np.isfinite(rows).all(axis=1) & (rows[:, 4] >= 0)
+        ok = (np.isfinite(rows).all(axis=1) & (rows[:, 4] >= 0) & (np.abs(rows[:, 0:2]) <= convert.MAX_POSITION_M).all(axis=1)
+              & (np.hypot(rows[:, 2], rows[:, 3]) <= convert.MAX_SPEED_M_S) & (rows[:, 4] <= 1e3))
         if not ok.all():
-            self._reject("intruders", ValueError(f"{int((~ok).sum())} rows with non-finite values"))
+            self._reject("intruders", ValueError(f"{int((~ok).sum())} rows with non-finite or implausible values"))
         now = self.get_clock().now().nanoseconds
         for row in rows[ok]:
             self._tracks[int(row[5])] = (row, now)

@@ -1,6 +1,7 @@
 """Scenario files, the batched closed loop, and the fast-time runner's CLI and outputs."""
 import copy
 import json
+import os
 import subprocess
 import sys
 
@@ -92,3 +93,29 @@ def test_runner_bad_scenario_or_profile_exits_2(tmp_path):
     bad.write_text("name: x\nprofile: agile\nduration_s: -3\nstart: {}\nwaypoints: [[1, 1]]\n")
     proc = run_cli("--scenario", str(bad), "--out", str(tmp_path))
     assert proc.returncode == 2 and "duration_s: must be > 0" in proc.stderr
+
+
+@pytest.mark.parametrize("kind,text,message", [
+    ("profile", "name: t\nvehicle: {omega_max_deg_s: 30.0}\nbogus: 1\n", "bad.yaml: unknown key 'bogus'"),
+    ("profile", "vehicle: {omega_max_deg_s: 30.0}\n", "bad.yaml.name: missing required key"),
+    ("profile", "name: t\nvehicle: {omega_max_deg_s: fast}\n", "bad.yaml.vehicle.omega_max_deg_s: must be"),
+    ("profile", "name: t\nvehicle: {omega_max_deg_s: -5}\n", "bad.yaml.vehicle.omega_max_deg_s: must be > 0"),
+    ("scenario", "name: x\nprofile: agile\nduration_s: 10\nstart: {}\nwaypoints: [[1, 1]]\nweather: rain\n",
+     "unknown key"),
+    ("scenario", "name: x\nprofile: agile\nstart: {}\nwaypoints: [[1, 1]]\n", "duration_s: missing required key"),
+    ("scenario", "name: x\nprofile: agile\nduration_s: 10\nstart: {}\nwaypoints: [[1, inf]]\n", "waypoints"),
+])
+def test_every_config_file_error_exits_2_naming_file_and_key(tmp_path, kind, text, message):
+    """Through the command line (run) and through a node (--params-file profile), exit code 2."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    args = ["--scenario", str(bad)] if kind == "scenario" else ["--scenario", "s1_straight", "--profile", str(bad)]
+    proc = run_cli(*args, "--out", str(tmp_path))
+    assert proc.returncode == 2, proc.stderr
+    assert message in proc.stderr and "bad.yaml" in proc.stderr, proc.stderr
+    if kind == "profile":
+        node = subprocess.run([sys.executable, "-m", "uav_fuzzy_nav.controller_node", "--ros-args", "-p",
+                               f"profile:={bad}"], capture_output=True, text=True, timeout=60,
+                              env={**os.environ, "ROS_DOMAIN_ID": str(100 + os.getpid() % 100),
+                                   "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+        assert node.returncode == 2 and message in node.stderr, node.stderr[-800:]

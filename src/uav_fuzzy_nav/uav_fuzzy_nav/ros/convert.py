@@ -28,6 +28,14 @@ CONFLICT_FIELDS = ("kind", "id", "critical", "x", "y", "vx", "vy", "range", "bea
                    "conflict", "direction", "heading", "intercept_bearing", "intercept_distance")
 
 
+#: sanity bounds: a value beyond them is a corrupted message, not a state to fly on
+MAX_POSITION_M = 1.0e7
+MAX_SPEED_M_S = 1.0e3
+MAX_TURN_RATE_RAD_S = 1.0e2
+#: conflict fields that may be infinite (no closest approach ahead, no intercept point)
+_CONFLICT_MAY_BE_INF = ("d_p", "tau", "intercept_distance")
+
+
 class MessageError(ValueError):
     """A message that cannot be used (malformed, non-finite, wrong frame...)."""
 
@@ -66,8 +74,13 @@ def odometry_state(msg: Odometry) -> tuple[float, float, float, float, float]:
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
     t = msg.twist.twist
     vals = (p.x, p.y, q.x, q.y, q.z, q.w, t.linear.x, t.linear.y, t.angular.z)
+    if msg.header.frame_id not in ("map", "") or msg.child_frame_id not in ("base_link", ""):
+        raise MessageError(f"odometry must be map -> base_link, got {msg.header.frame_id!r} -> {msg.child_frame_id!r}")
     if not all(math.isfinite(v) for v in vals):
         raise MessageError("odometry has non-finite values")
+    if max(abs(p.x), abs(p.y)) > MAX_POSITION_M or math.hypot(t.linear.x, t.linear.y) > MAX_SPEED_M_S \
+            or abs(t.angular.z) > MAX_TURN_RATE_RAD_S:
+        raise MessageError("odometry is implausible (position, speed or turn rate beyond the sanity bounds)")
     norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
     if not 0.5 < norm < 1.5:
         raise MessageError(f"odometry orientation is not a unit quaternion (norm {norm:.3g})")
@@ -88,6 +101,8 @@ def laser_scan(stamp: Time, angles: np.ndarray, ranges: np.ndarray, range_max: f
 
 def scan_ranges(msg: LaserScan, expected_angles: np.ndarray) -> np.ndarray:
     """Ranges as float64 with inf for no return (REP 117: NaN, inf or > range_max)."""
+    if msg.header.frame_id not in ("base_link", ""):
+        raise MessageError(f"scan must be in frame 'base_link', got {msg.header.frame_id!r}")
     r = np.asarray(msg.ranges, dtype=np.float64)
     if len(r) != len(expected_angles):
         raise MessageError(f"scan has {len(r)} ranges, expected {len(expected_angles)} for the field of regard")
@@ -149,7 +164,16 @@ def conflict_cloud(stamp: Time, rows: np.ndarray, frame: str = "map") -> PointCl
 
 
 def conflicts_from_cloud(msg: PointCloud2) -> np.ndarray:
-    return _uncloud(msg, CONFLICT_FIELDS)
+    """(N, len(CONFLICT_FIELDS)); NaN anywhere, or inf outside d_p / tau / intercept_distance, rejects it."""
+    if msg.header.frame_id not in ("map", ""):
+        raise MessageError(f"conflicts must be in frame 'map', got {msg.header.frame_id!r}")
+    rows = _uncloud(msg, CONFLICT_FIELDS)
+    finite_cols = [i for i, n in enumerate(CONFLICT_FIELDS) if n not in _CONFLICT_MAY_BE_INF]
+    if np.isnan(rows).any() or not np.isfinite(rows[:, finite_cols]).all():
+        raise MessageError("conflicts have NaN or infinite values where they must be finite")
+    if len(rows) and (np.abs(rows[:, finite_cols]) > MAX_POSITION_M).any():
+        raise MessageError("conflicts have values beyond the sanity bounds")
+    return rows
 
 
 def path(stamp: Time, waypoints: np.ndarray, frame: str = "map") -> Path:
