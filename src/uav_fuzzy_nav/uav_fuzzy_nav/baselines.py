@@ -2,6 +2,9 @@
 resolution and control): each has the ``CascadeController.step`` interface, sees the same
 ``Detection`` (same field of regard, same range) and commands the same vehicle.
 
+* ``fuzzy``: the paper's cascade (``guidance.CascadeController``); ``fuzzy_tuned``: the same
+  cascade with ``intruder_resolution: heading`` (the PTFLC steers onto the eq. 11-13 heading,
+  its theta_w input scaled by ``TUNED_HEADING_GAIN``).
 * ``none``: the inverse-dynamics cruise controller U_I only (the unequipped reference).
 * ``geometric``: the eq. 11-13 resolution heading of the engaged intruder commanded directly;
   static obstacles inside the safety boundary: turn toward the free side.
@@ -17,13 +20,14 @@ waypoint ahead on the desired heading), so every baseline respects the Table 3 l
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Callable
 
 import numpy as np
 
 from . import conflict as cf
 from .guidance import AVOID, CRUISE, INTRUDER, NONE, STATIC, CascadeController, Command, GuidanceState, \
-    inverse_dynamics_cruise
+    inverse_dynamics_cruise, resolution_or_turn_away
 from .perception import Detection, scan_angles
 from .profile import Profile
 
@@ -136,11 +140,10 @@ class GeometricResolution(Baseline):
             rows = np.arange(B)
             has = np.isfinite(rng[rows, k])
             d = direction[rows, k]
-            heading = np.where(d == cf.CW, res.heading_cw_rad[rows, k], res.heading_acw_rad[rows, k])
-            feasible = np.where(d == cf.CW, res.feasible_cw[rows, k], res.feasible_acw[rows, k])
-            # infeasible (intruder faster, no solution): turn away from it at the limit
-            away = psi - d * 0.5 * np.pi
-            psi_d = np.where(has, np.where(feasible, heading, away), psi_d)
+            # infeasible (intruder faster, no solution): turn to that side at the limit
+            psi_d = np.where(has, resolution_or_turn_away(res.heading_cw_rad[rows, k], res.heading_acw_rad[rows, k],
+                                                          res.feasible_cw[rows, k], res.feasible_acw[rows, k], d, psi),
+                             psi_d)
             kind, index, dirn = np.where(has, INTRUDER, NONE), np.where(has, k, -1), np.where(has, d, 0)
         # static: inside the safety boundary, turn toward the free side (90 deg off the obstacle)
         d_s, th_s = det.static_range_m, det.static_bearing_rad
@@ -316,8 +319,19 @@ class Orca(Baseline):
                                                               state.static_direction)
 
 
+#: the tuned variant's theta_w scaling, chosen on a 500-encounter set (seed 1) from {1, 2, 3, 5}:
+#: 1 -> p_los 0.130, 2 -> 0.100, 3 -> 0.098, 5 -> 0.100 (README "Safety")
+TUNED_HEADING_GAIN = 3.0
+
+
+def _tuned(profile: Profile) -> CascadeController:
+    g = replace(profile.guidance, intruder_resolution="heading", intruder_heading_gain=TUNED_HEADING_GAIN)
+    return CascadeController.from_config(replace(profile, guidance=g))
+
+
 CONTROLLERS: dict[str, Callable[[Profile], object]] = {
     "fuzzy": lambda p: CascadeController.from_config(p),
+    "fuzzy_tuned": _tuned,
     "none": CruiseOnly,
     "geometric": GeometricResolution,
     "potential_field": PotentialField,

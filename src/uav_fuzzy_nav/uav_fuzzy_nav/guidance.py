@@ -122,6 +122,15 @@ def intercept_obstacle(intercept_rel_rad: np.ndarray, intercept_distance_m: np.n
     return d_o, -direction * np.maximum(theta, tie_deg)
 
 
+def resolution_or_turn_away(heading_cw: np.ndarray, heading_acw: np.ndarray, feasible_cw: np.ndarray,
+                            feasible_acw: np.ndarray, direction: np.ndarray, psi: np.ndarray) -> np.ndarray:
+    """The eq. 11-13 heading of ``direction`` (cf.CW / cf.ACW) where feasible, else 90 deg off the
+    current heading to that side (cw = right = heading decreasing in ENU)."""
+    heading = np.where(direction == cf.CW, heading_cw, heading_acw)
+    feasible = np.where(direction == cf.CW, feasible_cw, feasible_acw)
+    return np.where(feasible, heading, psi + direction * (np.pi / 2))
+
+
 class CascadeController:
     """The paper's autopilot: U_I, OAFLC and PTFLC in cascade, eq. 14. Built once, stepped often."""
 
@@ -230,6 +239,15 @@ class CascadeController:
         # while resolving an intruder the speed is held and only the OAFLC turn is used.
         v_f = np.where(track, v_pt, np.where(use_int, v, v_oa))
         w_f = np.where(track, w_pt, w_oa)
+        if g.intruder_resolution == "heading" and d_i.shape[1]:
+            # Tuned variant: the PTFLC (obstacle far behind: its strongest turning row) steers onto
+            # the eq. 11-13 heading of the chosen direction; when that solution is infeasible it
+            # steers 90 deg off the current heading to that side (a turn at the limit).
+            psi_res = resolution_or_turn_away(res.heading_cw_rad[rows, k], res.heading_acw_rad[rows, k],
+                                              res.feasible_cw[rows, k], res.feasible_acw[rows, k], dir_k, psi)
+            th_res = np.clip(g.intruder_heading_gain * np.degrees(cf.wrap_angle(psi_res - psi)), -180.0, 180.0)
+            _, w_res = self._fuzzy("ptflc", self.ptflc(theta_w=th_res, theta_o2=np.full(B, 180.0)))
+            w_f = np.where(use_int, w_res, w_f)
         # --- eq. 14
         eta = np.where(use_int, 0.0, np.where(use_static, switching_eta(d_s, g.safety_boundary_m, g.eta_band_m), 1.0))
         v_i, w_i = inverse_dynamics_cruise(position, psi, v, omega, waypoint, final, self.profile)

@@ -46,6 +46,9 @@ class SensingConfig:
         return math.radians(self.field_of_regard_deg) / 2.0
 
 
+INTRUDER_RESOLUTIONS = ("virtual_obstacle", "heading")
+
+
 @dataclass(frozen=True)
 class GuidanceConfig:
     """Switching, detection and mission settings of the cascade (our choices; README)."""
@@ -66,6 +69,17 @@ class GuidanceConfig:
     speed_gain_1_s: float = field(default=1.0, metadata=bounded(0.0, lo_open=True, doc="U_I speed-error gain"))
     cruise_speed_m_s: float = field(default=2.0, metadata=bounded(0.0, lo_open=True))
     approach_slowdown_m: float = field(default=4.0, metadata=bounded(0.0, doc="U_I slows to v_min over this distance to the final waypoint"))
+    #: how an intruder conflict reaches the fuzzy cascade: ``virtual_obstacle`` (the default: the
+    #: eq. 4-6 intercept point presented to the OAFLC) or ``heading`` (the tuned variant: the
+    #: PTFLC steers onto the eq. 11-13 resolution heading; README "Safety")
+    intruder_resolution: str = "virtual_obstacle"
+    #: ``heading`` only: input scaling factor on theta_w (the classic fuzzy-controller tuning knob)
+    intruder_heading_gain: float = field(default=1.0, metadata=bounded(0.0, 10.0, lo_open=True))
+
+    def __post_init__(self) -> None:
+        if self.intruder_resolution not in INTRUDER_RESOLUTIONS:
+            raise ValueError(f"intruder_resolution must be one of {', '.join(INTRUDER_RESOLUTIONS)}, "
+                             f"got {self.intruder_resolution!r}")
 
 
 @dataclass(frozen=True)

@@ -156,3 +156,14 @@ def test_cli_writes_report_and_refuses_bad_input(tmp_path, capsys):
     assert mc.main(["--encounters", str(tmp_path / "broken.yaml"), "--out", str(tmp_path / "x")]) == 2
     assert "broken.yaml.encounters" in capsys.readouterr().err
     assert mc.main(["--generate", "3", "--profile", "nope", "--out", str(tmp_path / "x")]) == 2
+
+
+def test_tuned_variant_resolves_better_than_nothing_and_is_configurable(tmp_path):
+    es = enc.generate(24, 9, AGILE)
+    none = mc.run_set(es, "none", AGILE, chunk=24, progress=False)["min_sep_m"]
+    tuned = mc.run_set(es, "fuzzy_tuned", AGILE, chunk=24, progress=False)["min_sep_m"]
+    assert (tuned < AGILE.guidance.r_a_m).sum() < (none < AGILE.guidance.r_a_m).sum() / 2
+    assert (tuned < 0.5).sum() < (none < 0.5).sum()
+    from uav_fuzzy_nav.profile import GuidanceConfig
+    with pytest.raises(ValueError, match="intruder_resolution must be one of"):
+        GuidanceConfig(intruder_resolution="magic")

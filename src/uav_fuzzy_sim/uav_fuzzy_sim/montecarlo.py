@@ -175,6 +175,9 @@ def summarize(res: dict, ref: dict | None, cls: dict, es: enc.EncounterSet, prof
         out["risk_ratio"] = float(nmac.mean() / ref_nmac.mean()) if ref_nmac.any() else float("nan")
         out["risk_ratio_ci95"] = list(bootstrap_ratio(nmac.astype(float), ref_nmac.astype(float)))
         out["induced_los"] = int(np.sum(los & (ref["min_sep_m"] >= r_a)))
+        rv = cls["resolvable"]
+        ref_rv = ref_nmac[rv]
+        out["risk_ratio_resolvable"] = float(nmac[rv].mean() / ref_rv.mean()) if ref_rv.any() else float("nan")
     quiet = cls["unmitigated_min_sep_m"] >= r_a
     out["no_conflict_encounters"] = int(quiet.sum())
     out["alert_rate_no_conflict"] = float(res["alerted"][quiet].mean()) if quiet.any() else float("nan")
@@ -224,13 +227,15 @@ def write_report(out: Path, report: dict, plots: bool) -> None:
         c = report["classification"][prof]
         lines.append(f"\n## Profile `{prof}`\n\nResolvable encounters: {c['resolvable']} of {report['encounters']}; "
                      f"never seen before the CPA: {c['never_seen']}.\n")
-        lines.append("| controller | p_los | p_nmac | risk ratio (95 % CI) | induced LOS | NMAC resolvable / "
-                     "unresolvable | alert rate, no conflict | path overhead % | rejoin median s | min sep m |")
-        lines.append("|---|---|---|---|---|---|---|---|---|---|")
+        lines.append("| controller | p_los | p_nmac | risk ratio (95 % CI) | risk ratio, resolvable | induced LOS | "
+                     "NMAC resolvable / unresolvable | alert rate, no conflict | path overhead % | rejoin median s | "
+                     "min sep m |")
+        lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
         for name, m in rows.items():
             rr = (f"{_fmt(m['risk_ratio'])} ({_fmt(m['risk_ratio_ci95'][0])}-{_fmt(m['risk_ratio_ci95'][1])})"
                   if "risk_ratio" in m else "—")
-            lines.append(f"| {name} | {m['p_los']:.3f} | {m['p_nmac']:.4f} | {rr} | {m.get('induced_los', '—')} | "
+            rrr = _fmt(m["risk_ratio_resolvable"]) if "risk_ratio_resolvable" in m else "—"
+            lines.append(f"| {name} | {m['p_los']:.3f} | {m['p_nmac']:.4f} | {rr} | {rrr} | {m.get('induced_los', '—')} | "
                          f"{m['nmac_resolvable']} / {m['nmac_unresolvable']} | {_fmt(m['alert_rate_no_conflict'])} | "
                          f"{_fmt(m['path_overhead_pct'], True)} | {_fmt(m['rejoin_median_s'], True)} | "
                          f"{m['min_separation_m']:.2f} |")
@@ -306,6 +311,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--nmac-m", type=float, default=0.5, help="near-collision distance (m)")
     parser.add_argument("--intruders", type=int, default=1, help="--generate: intruders per encounter")
     parser.add_argument("--fields", type=int, default=0, help="--generate: number of random static fields")
+    parser.add_argument("--miss-m", type=float, nargs=2, default=(-2.0, 2.0), metavar=("LO", "HI"),
+                        help="--generate: unmitigated miss distance range (m)")
+    parser.add_argument("--speed-ratio", type=float, nargs=2, default=(0.5, 1.5), metavar=("LO", "HI"),
+                        help="--generate: intruder / own speed range")
+    parser.add_argument("--t-cpa-s", type=float, nargs=2, default=(15.0, 30.0), metavar=("LO", "HI"),
+                        help="--generate: time of the unmitigated closest approach (s)")
     parser.add_argument("--save-encounters", help="write the encounter set to this YAML file")
     parser.add_argument("--noise", type=float, default=0.0, help="sensor noise sigma on intruder p, v and ranges")
     parser.add_argument("--drop-rate", type=float, default=0.0, help="probability a sensor update is lost")
@@ -320,7 +331,10 @@ def main(argv: list[str] | None = None) -> int:
         ("generate", args.generate is None or args.generate >= 1, ">= 1"), ("workers", args.workers >= 1, ">= 1"),
         ("chunk", args.chunk >= 1, ">= 1"), ("nmac_m", np.isfinite(args.nmac_m) and args.nmac_m > 0, "> 0"),
         ("intruders", args.intruders >= 1, ">= 1"), ("fields", args.fields >= 0, ">= 0"),
-        ("sweep_n", args.sweep_n >= 1, ">= 1")) if not ok]
+        ("sweep_n", args.sweep_n >= 1, ">= 1"),
+        ("miss_m", np.all(np.isfinite(args.miss_m)) and args.miss_m[0] <= args.miss_m[1], "finite LO <= HI"),
+        ("speed_ratio", 0 < args.speed_ratio[0] <= args.speed_ratio[1] < 100, "0 < LO <= HI"),
+        ("t_cpa_s", 0 < args.t_cpa_s[0] <= args.t_cpa_s[1] < 3600, "0 < LO <= HI")) if not ok]
     if errors:
         print("error: " + "; ".join(errors), file=sys.stderr)
         return 2
@@ -331,7 +345,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.encounters:
             es = enc.load(args.encounters)
         else:
-            es = enc.generate(args.generate, args.seed, first, intruders=args.intruders, fields=args.fields)
+            es = enc.generate(args.generate, args.seed, first, intruders=args.intruders, fields=args.fields,
+                              miss_m=tuple(args.miss_m), speed_ratio=tuple(args.speed_ratio), t_cpa_s=tuple(args.t_cpa_s))
     except (ConfigError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
