@@ -223,7 +223,8 @@ class VelocityObstacle(Baseline):
         m = det.intruder_metrics
         rel_i = m.range_m[..., None] * np.stack([np.cos(m.bearing_rad), np.sin(m.bearing_rad)], -1)  # (B, N, 2)
         pts, valid = _scan_world(self._ranges(B)[:, ::self.stride], self.angles[::self.stride], position, psi)
-        rel_s = pts - position[:, None, :]
+        beams = valid.any(axis=0)  # only beams with a return somewhere in the batch
+        rel_s, valid = pts[:, beams] - position[:, None, :], valid[:, beams]
         speed = np.maximum(v, self.profile.vehicle.v_min_m_s)
         heading_vec = np.stack([np.cos(psi), np.sin(psi)], -1)
         v_a = (v[:, None] * heading_vec)[:, None, :] - m.v_r  # eq. 3: v_r = v_u - v_a
