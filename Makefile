@@ -12,7 +12,7 @@ BUILD_INPUTS := $(wildcard src/*/package.xml src/*/setup.py src/*/setup.cfg) col
                 $(shell find config -name '*.yaml' 2>/dev/null)
 ENV := source $(VENV)/bin/activate && source install/setup.bash &&
 
-.PHONY: all venv build demo test bench clean distclean
+.PHONY: all venv build demo test bench montecarlo clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -45,6 +45,12 @@ test: build
 # Performance figures with same-run references and ratios -> results/bench.json (issue 4).
 bench: build
 	$(ENV) python bench/run_bench.py --out $(OUT)/bench.json
+
+# Safety evaluation (issue 5): every controller on a seeded encounter set, both profiles, with
+# sensor-fault sweeps -> results/montecarlo/{montecarlo.json,report.md,*.png} (about 15 min).
+MC_ARGS ?= --generate 2000 --seed 7 --profile agile paper --sweep noise drop --sweep-n 300
+montecarlo: build
+	$(ENV) python -m uav_fuzzy_sim.montecarlo $(MC_ARGS) --out $(OUT)/montecarlo
 
 clean:
 	rm -rf build install log $(OUT)

@@ -78,8 +78,8 @@ def make_probe():
             super().__init__("bench_probe")
             self.t_odom: dict[int, float] = {}
             self.t_cmd: dict[int, float] = {}
-            self.cmd_sub = self.create_subscription(TwistStamped, "cmd_vel", self._on_cmd, qos.STREAM)
-            self.create_subscription(Odometry, "odom", self._on_odom, qos.STREAM)
+            self.cmd_sub = self.create_subscription(TwistStamped, "cmd_vel", self._on_cmd, qos.RECORD)
+            self.create_subscription(Odometry, "odom", self._on_odom, qos.RECORD)
 
         def _on_odom(self, msg):
             self.t_odom.setdefault(convert.stamp_to_ns(msg.header.stamp), time.perf_counter())

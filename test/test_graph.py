@@ -402,3 +402,15 @@ def test_two_graphs_in_different_domains_do_not_cross_talk(ros, tmp_path):
             for d in (DOMAIN - 50, DOMAIN - 60))
     for key in ("steps", "min_separation_m", "resolutions", "waypoints_reached"):
         assert a[key] == b[key], key
+
+
+def test_two_graphs_in_different_namespaces_of_one_domain_do_not_cross_talk(ros, tmp_path):
+    """Two namespaced bringups at once in this session's domain (each with its own /clock)."""
+    procs = [bringup("--scenario", "s5_slow_uav_intruder", "--namespace", ns, "--out", str(tmp_path / ns))
+             for ns in ("uav_a", "uav_b")]
+    outs = [p.communicate(timeout=240) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [o[1][-1000:] for o in outs]
+    a, b = (json.loads((tmp_path / ns / "s5_slow_uav_intruder" / "metrics.json").read_text()) for ns in ("uav_a", "uav_b"))
+    for key in ("steps", "min_separation_m", "resolutions", "waypoints_reached"):
+        assert a[key] == b[key], key
+    assert a["goal_reached"] and a["min_separation_m"] > R_A

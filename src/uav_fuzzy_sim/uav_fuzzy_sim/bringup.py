@@ -57,7 +57,10 @@ class Graph:
             cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params / params_file),
                    "-p", f"profile:={profile_path}"]
             if namespace:
-                cmd += ["-r", f"__ns:=/{namespace.strip('/')}"]
+                ns = namespace.strip("/")
+                # /clock is absolute: each namespaced graph gets its own, so that graphs side by side
+                # in one domain do not share a time base
+                cmd += ["-r", f"__ns:=/{ns}", "-r", f"/clock:=/{ns}/clock"]
             if name == "uav_sim":
                 cmd += ["-p", f"scenario:={scenario}", "-p", f"clock_mode:={clock}", "-p", "wait_for_subscribers:=3"]
             if name == "fuzzy_controller" and clock == "lockstep":
@@ -123,7 +126,7 @@ def make_recorder(namespace: str):
             self.odom: dict[int, tuple[float, float, float, float]] = {}
             self.status: dict[int, dict[str, str]] = {}
             self.mode = ""
-            self.status_sub = self.create_subscription(DiagnosticStatus, "nav_status", self._on_status, qos.STREAM)
+            self.status_sub = self.create_subscription(DiagnosticStatus, "nav_status", self._on_status, qos.RECORD)
             self.create_subscription(String, "nav_mode", self._on_mode, qos.LATCHED)
             self.odom_sub = None
 
@@ -131,7 +134,7 @@ def make_recorder(namespace: str):
             """Subscribe to odom (which the sim counts before its first step) only once nav_status
             is matched to the controller, so that no step's status can be missed."""
             if self.odom_sub is None and self.status_sub.get_publisher_count() >= 1:
-                self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, qos.STREAM)
+                self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, qos.RECORD)
             return self.odom_sub is not None
 
         def _on_odom(self, msg):

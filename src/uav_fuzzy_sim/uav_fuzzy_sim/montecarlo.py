@@ -323,7 +323,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--delay-steps", type=int, default=0, help="sensor updates this many steps late")
     parser.add_argument("--sweep", nargs="*", default=[], choices=list(SWEEPS), help="fault sweeps for the report")
     parser.add_argument("--sweep-n", type=int, default=500, help="encounters per sweep point")
-    parser.add_argument("--sweep-controllers", nargs="+", default=["fuzzy", "orca"], choices=list(CONTROLLERS))
+    parser.add_argument("--sweep-controllers", nargs="+", default=["fuzzy", "fuzzy_tuned", "orca"],
+                        choices=list(CONTROLLERS))
     parser.add_argument("--no-plot", action="store_true")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)

@@ -13,3 +13,7 @@ CLOCK = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=Reliab
 #: Display-only markers.
 DISPLAY = QoSProfile(depth=2, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
+#: Recorders (bringup, bench probes): reliable with a deep reader queue, so that a recorder
+#: that falls behind under load loses nothing (STREAM's depth 10 would drop the oldest).
+RECORD = QoSProfile(depth=10000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
