@@ -394,7 +394,7 @@ def test_the_graph_flies_through_sensor_faults(ros, tmp_path):
 
 def test_two_graphs_in_different_domains_do_not_cross_talk(ros, tmp_path):
     """Two bringups of the same scenario at once, in two other domains: identical results."""
-    procs = [bringup("--scenario", "s6_fast_uav_intruder", "--out", str(tmp_path / d),
+    procs = [bringup("--scenario", "s6_fast_uav_intruder", "--out", str(tmp_path / str(d)),
                      env={**os.environ, "ROS_DOMAIN_ID": str(d)}) for d in (DOMAIN - 50, DOMAIN - 60)]
     outs = [p.communicate(timeout=180) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], [o[1][-1000:] for o in outs]

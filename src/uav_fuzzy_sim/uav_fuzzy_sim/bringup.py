@@ -97,6 +97,9 @@ class Graph:
                 break
             for p in alive:
                 try:
+                    if sig == signal.SIGKILL:  # last resort: leave the hung node's stacks in its log
+                        os.kill(p.pid, signal.SIGUSR1)
+                        time.sleep(0.2)
                     os.killpg(p.pid, sig)
                 except ProcessLookupError:
                     pass

@@ -1,6 +1,8 @@
 """The node skeleton of ros2/demos (Jazzy): init, spin, clean shutdown, exit code 2 on bad config."""
 from __future__ import annotations
 
+import faulthandler
+import signal
 import sys
 from typing import Callable
 
@@ -13,6 +15,9 @@ from .params import ParameterError
 
 
 def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
+    # `kill -USR1 <pid>` prints every thread's stack to stderr (the node's log): a hung node
+    # can be diagnosed without a debugger; bringup does it before it resorts to SIGKILL.
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=args)
     node = None
     try:
