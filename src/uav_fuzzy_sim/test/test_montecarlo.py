@@ -167,3 +167,13 @@ def test_tuned_variant_resolves_better_than_nothing_and_is_configurable(tmp_path
     from uav_fuzzy_nav.profile import GuidanceConfig
     with pytest.raises(ValueError, match="intruder_resolution must be one of"):
         GuidanceConfig(intruder_resolution="magic")
+
+
+def test_encounters_with_static_fields_run_per_field_and_report_static_separation():
+    es = enc.generate(6, 4, AGILE, fields=2)
+    es = enc.EncounterSet(**{**es.__dict__, "duration_s": 4.0, "field": np.array([0, 1, 0, 1, 0, 1])})
+    assert len(mc.chunks(es, 10)) == 2
+    res = mc.run_set(es, "fuzzy", AGILE, chunk=10, progress=False)
+    assert np.isfinite(res["min_static_m"]).all() and (res["min_static_m"] > 0).all()
+    with pytest.raises(ValueError, match="one static field"):
+        mc.run_chunk(es, "fuzzy", AGILE, SensorFaults(), 0)
