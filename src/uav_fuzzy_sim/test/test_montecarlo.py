@@ -177,3 +177,13 @@ def test_encounters_with_static_fields_run_per_field_and_report_static_separatio
     assert np.isfinite(res["min_static_m"]).all() and (res["min_static_m"] > 0).all()
     with pytest.raises(ValueError, match="one static field"):
         mc.run_chunk(es, "fuzzy", AGILE, SensorFaults(), 0)
+
+
+def test_the_agile_tuned_profile_is_the_fuzzy_tuned_controller():
+    es = enc.generate(5, 12, AGILE)
+    es = enc.EncounterSet(**{**es.__dict__, "duration_s": 6.0})
+    tuned = load_profile("agile_tuned")
+    a = mc.run_set(es, "fuzzy", tuned, progress=False)
+    b = mc.run_set(es, "fuzzy_tuned", AGILE, progress=False)
+    for k in mc.PER_ENCOUNTER:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)

@@ -187,6 +187,7 @@ def summarize(res: dict, ref: dict | None, cls: dict, es: enc.EncounterSet, prof
     rej = res["rejoin_s"][res["alerted"]]
     out["rejoin_median_s"] = float(np.nanmedian(rej)) if np.isfinite(rej).any() else float("nan")
     out["never_rejoined"] = int(np.sum(np.isnan(rej)))
+    out["alerted"] = int(res["alerted"].sum())
     resolvable = cls["resolvable"]
     out["resolvable_encounters"] = int(resolvable.sum())
     out["nmac_resolvable"] = int(np.sum(nmac & resolvable))
@@ -228,8 +229,8 @@ def write_report(out: Path, report: dict, plots: bool) -> None:
         lines.append(f"\n## Profile `{prof}`\n\nResolvable encounters: {c['resolvable']} of {report['encounters']}; "
                      f"never seen before the CPA: {c['never_seen']}.\n")
         lines.append("| controller | p_los | p_nmac | risk ratio (95 % CI) | risk ratio, resolvable | induced LOS | "
-                     "NMAC resolvable / unresolvable | alert rate, no conflict | path overhead % | rejoin median s | "
-                     "min sep m |")
+                     "NMAC resolvable / unresolvable | alert rate, no conflict | path overhead % | rejoined route (of alerted), "
+                     "median s | min sep m |")
         lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
         for name, m in rows.items():
             rr = (f"{_fmt(m['risk_ratio'])} ({_fmt(m['risk_ratio_ci95'][0])}-{_fmt(m['risk_ratio_ci95'][1])})"
@@ -237,7 +238,8 @@ def write_report(out: Path, report: dict, plots: bool) -> None:
             rrr = _fmt(m["risk_ratio_resolvable"]) if "risk_ratio_resolvable" in m else "—"
             lines.append(f"| {name} | {m['p_los']:.3f} | {m['p_nmac']:.4f} | {rr} | {rrr} | {m.get('induced_los', '—')} | "
                          f"{m['nmac_resolvable']} / {m['nmac_unresolvable']} | {_fmt(m['alert_rate_no_conflict'])} | "
-                         f"{_fmt(m['path_overhead_pct'], True)} | {_fmt(m['rejoin_median_s'], True)} | "
+                         f"{_fmt(m['path_overhead_pct'], True)} | {m.get('alerted', 0) - m['never_rejoined']} of {m.get('alerted', '?')}, "
+                         f"{_fmt(m['rejoin_median_s'], True)} | "
                          f"{m['min_separation_m']:.2f} |")
         lines.append("\np_los / p_nmac by encounter class:\n")
         classes = [k for k in enc.CLASSES if any(k in m["by_class"] for m in rows.values())]
