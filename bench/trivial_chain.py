@@ -15,14 +15,13 @@ import argparse
 import sys
 import time
 
-import rclpy
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from uav_fuzzy_nav.ros import convert, qos
+from uav_fuzzy_nav.ros.spin import run
 
 
 class Sim(Node):
@@ -88,22 +87,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dt", type=float, default=0.05)
     parser.add_argument("--subscribers", type=int, default=2, help="sim: odom subscribers to wait for")
     args = parser.parse_args(argv)
-    rclpy.init(args=[])
-    node = None
-    try:
-        node = {"sim": lambda: Sim(args.clock, args.dt, args.subscribers), "detector": Detector,
-                "controller": Controller}[args.role]()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    make = {"sim": lambda: Sim(args.clock, args.dt, args.subscribers), "detector": Detector,
+            "controller": Controller}[args.role]
+    return run(make, [])  # the same init / spin / shutdown as our nodes
 
 
 if __name__ == "__main__":

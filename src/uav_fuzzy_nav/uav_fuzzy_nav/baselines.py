@@ -88,6 +88,14 @@ class Baseline:
     def _cruise(self, position, psi, v, omega, waypoint, final):
         return inverse_dynamics_cruise(position, psi, v, omega, waypoint, final, self.profile)
 
+    def _or_cruise(self, active, v_h, w_h, position, psi, v, omega, waypoint, final):
+        """The avoidance command (v_h, w_h) where ``active``, U_I toward the waypoint elsewhere;
+        both within the vehicle limits."""
+        lim = self.profile.vehicle
+        v_c, w_c = self._cruise(position, psi, v, omega, waypoint, final)
+        return (np.clip(np.where(active, v_h, v_c), lim.v_min_m_s, lim.v_max_m_s),
+                np.clip(np.where(active, w_h, w_c), -lim.omega_max_rad_s, lim.omega_max_rad_s))
+
     def _ranges(self, B: int) -> np.ndarray:
         if self.ranges is None or self.ranges.shape[0] != B:
             return np.full((B, len(self.angles)), np.inf)
@@ -100,11 +108,9 @@ class CruiseOnly(Baseline):
     name = "none"
 
     def step(self, det: Detection, position, psi, v, omega, waypoint, final, state: GuidanceState):
-        v_c, w_c = self._cruise(position, psi, v, omega, waypoint, final)
-        lim = self.profile.vehicle
-        return (_command(np.clip(v_c, lim.v_min_m_s, lim.v_max_m_s), np.clip(w_c, -lim.omega_max_rad_s,
-                                                                              lim.omega_max_rad_s),
-                         np.zeros(len(psi), dtype=bool)), state)
+        idle = np.zeros(len(psi), dtype=bool)
+        v_c, w_c = self._or_cruise(idle, v, omega, position, psi, v, omega, waypoint, final)
+        return _command(v_c, w_c, idle), state
 
 
 def engaged_intruders(det: Detection, state: GuidanceState, d_m: float, lookahead_s: float):
@@ -130,7 +136,6 @@ class GeometricResolution(Baseline):
         engaged, direction = engaged_intruders(det, state, g.d_m_m, g.lookahead_s)
         m, res = det.intruder_metrics, det.intruder_resolution
         rng = np.where(engaged, m.range_m, np.inf)
-        v_c, w_c = self._cruise(position, psi, v, omega, waypoint, final)
         psi_d = psi.copy()
         speed_d = v.copy()
         has = np.zeros(B, dtype=bool)
@@ -153,9 +158,7 @@ class GeometricResolution(Baseline):
         kind = np.where(static, STATIC, kind)
         active = has | static
         v_h, w_h = heading_command(position, psi, v, omega, psi_d, speed_d, self.profile)
-        lim = self.profile.vehicle
-        v_out = np.where(active, v_h, np.clip(v_c, lim.v_min_m_s, lim.v_max_m_s))
-        w_out = np.where(active, w_h, np.clip(w_c, -lim.omega_max_rad_s, lim.omega_max_rad_s))
+        v_out, w_out = self._or_cruise(active, v_h, w_h, position, psi, v, omega, waypoint, final)
         new_state = GuidanceState(mode=np.where(active, AVOID, CRUISE), direction=direction,
                                   static_direction=np.where(static, side, 0))
         return _command(v_out, w_out, active, kind, index, np.where(static, side, dirn)), new_state
@@ -194,10 +197,7 @@ class PotentialField(Baseline):
         psi_d = np.arctan2(total[:, 1], total[:, 0])
         v_h, w_h = heading_command(position, psi, v, omega, psi_d, np.full(B, self.profile.guidance.cruise_speed_m_s),
                                    self.profile)
-        v_c, w_c = self._cruise(position, psi, v, omega, waypoint, final)
-        lim = self.profile.vehicle
-        v_out = np.where(active, v_h, np.clip(v_c, lim.v_min_m_s, lim.v_max_m_s))
-        w_out = np.where(active, w_h, np.clip(w_c, -lim.omega_max_rad_s, lim.omega_max_rad_s))
+        v_out, w_out = self._or_cruise(active, v_h, w_h, position, psi, v, omega, waypoint, final)
         return _command(v_out, w_out, active), GuidanceState(np.where(active, AVOID, CRUISE), state.direction,
                                                               state.static_direction)
 
@@ -251,10 +251,7 @@ class VelocityObstacle(Baseline):
         straight = np.argmin(np.abs(self.cand))  # the waypoint heading itself
         active = ~free[:, straight]
         v_h, w_h = heading_command(position, psi, v, omega, psi_d, speed, self.profile)
-        v_cr, w_cr = self._cruise(position, psi, v, omega, waypoint, final)
-        lim = self.profile.vehicle
-        v_out = np.where(active, v_h, np.clip(v_cr, lim.v_min_m_s, lim.v_max_m_s))
-        w_out = np.where(active, w_h, np.clip(w_cr, -lim.omega_max_rad_s, lim.omega_max_rad_s))
+        v_out, w_out = self._or_cruise(active, v_h, w_h, position, psi, v, omega, waypoint, final)
         return _command(v_out, w_out, active), GuidanceState(np.where(active, AVOID, CRUISE), state.direction,
                                                               state.static_direction)
 
@@ -313,9 +310,7 @@ class Orca(Baseline):
             psi_d[b] = np.arctan2(ov[1], ov[0]) if speed_d[b] > 1e-6 else psi[b]
             active[b] = np.linalg.norm(ov - pref) > 0.05
         v_h, w_h = heading_command(position, psi, v, omega, psi_d, speed_d, self.profile)
-        v_c, w_c = self._cruise(position, psi, v, omega, waypoint, final)
-        v_out = np.where(active, v_h, np.clip(v_c, lim.v_min_m_s, lim.v_max_m_s))
-        w_out = np.where(active, w_h, np.clip(w_c, -lim.omega_max_rad_s, lim.omega_max_rad_s))
+        v_out, w_out = self._or_cruise(active, v_h, w_h, position, psi, v, omega, waypoint, final)
         return _command(v_out, w_out, active), GuidanceState(np.where(active, AVOID, CRUISE), state.direction,
                                                               state.static_direction)
 

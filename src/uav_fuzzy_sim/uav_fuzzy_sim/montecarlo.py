@@ -370,7 +370,7 @@ def main(argv: list[str] | None = None) -> int:
         raw = {n: run_set(es, n, prof, faults, args.workers, args.scheduler, args.chunk, args.seed,
                           not args.quiet, f"{pname}/{n}") for n in names}
         rows = {n: summarize(raw[n], raw["none"] if n != "none" else None, cls, es, prof, args.nmac_m)
-                for n in names if n in args.controller or n == "none"}
+                for n in names}
         report["results"][pname] = rows
         report["by_angle_p_los"][pname] = {n: by_angle(raw[n], es, prof.guidance.r_a_m) for n in rows}
         np.savez_compressed(out / f"{pname}_per_encounter.npz", **{f"{n}__{k}": v for n in raw for k, v in raw[n].items()},
