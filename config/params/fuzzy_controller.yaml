@@ -1,4 +1,4 @@
-# Parameters of the fuzzy_controller node (uav_fuzzy_nav.controller_node).
+# Parameters of the fuzzy_controller node (uav_fuzzy_nav.controller_node); see README "Parameters".
 fuzzy_controller:
   ros__parameters:
     use_sim_time: true
@@ -7,7 +7,10 @@ fuzzy_controller:
     ptflc: ptflc
     cmd_vel_stamped: false
     sync_inputs: [scan]
-    sync_timeout_s: 0.25
-    odom_timeout_s: 0.1
-    conflicts_timeout_s: 0.1
+    rate_hz: 20.0
+    sync_wait_periods: 0.5
+    input_deadline_periods: 2.0
+    odom_deadline_periods: 2.5
+    lockstep: false
+    liveness_s: 2.0
     failsafe_turn_fraction: 0.5

@@ -1,21 +1,27 @@
 """``fuzzy_controller``: odometry + conflicts + scan + mission -> ``cmd_vel`` and the navigation mode.
 
-Adapter only: messages -> ``Detection`` / mission -> ``mission.advance`` and
-``CascadeController.step`` (the same calls, in the same order, as the in-process loop) ->
-Twist (or TwistStamped). Publishes ``nav_mode`` (std_msgs/String, latched, on change, each switch
-logged with its reason) and ``nav_status`` (diagnostic_msgs/DiagnosticStatus, every step:
-mode, eta, critical object, direction, waypoint progress).
+Adapter only: messages -> ``freshness.StepSync`` (one step per odometry stamp, each waiting
+for its conflicts and scan) -> ``mission.advance`` and ``CascadeController.step`` (the same
+calls, in the same order, as the in-process loop) -> Twist (or TwistStamped).
 
-Stale data (wall time, checked every 20 ms) puts the controller in ``FAILSAFE``:
+In real time a command leaves every control period while the process lives:
 
-* odometry older than ``odom_timeout_s``: the loiter command (v_min, a turn at
-  ``failsafe_turn_fraction`` of omega_max: the vehicle cannot stop, and a circle keeps it near
-  where it was) is published every dt until odometry returns;
-* conflicts missing for an odometry stamp for ``conflicts_timeout_s`` (detector dead or late):
-  that step is computed from the controller's own scan (static avoidance only, no intruder
-  knowledge) at v_min, or loiters when there is no scan either.
+* **normal**: conflicts usable for the step (its own stamp, or at most
+  ``input_deadline_periods`` older): the cascade;
+* **degraded** (``FAILSAFE``): no usable conflicts (detector dead, late, or every message
+  rejected): static avoidance from the own scan at v_min, intruders unknown;
+* **loiter** (``FAILSAFE``): no odometry for ``odom_deadline_periods``, or neither conflicts
+  nor scan: v_min and a turn at ``failsafe_turn_fraction`` of omega_max (the vehicle cannot
+  stop; a circle keeps it near where it was), from a steady-clock timer;
+* **hold**: odometry slower than the control rate but not stale: the last command again;
+* **waiting** (``WAITING``, before the first step): the loiter command.
 
-Normal control resumes with the first step whose inputs arrive in time (the switch is logged).
+Each switch of mode is logged with its reason and published on ``nav_mode`` (latched;
+``WAITING`` at start). ``nav_status`` (diagnostic_msgs/DiagnosticStatus) goes with every
+command; ``/diagnostics`` once per second and on every change. In ``lockstep`` (a simulation
+whose sim waits for each command) no wall clock decides anything: a step waits for its
+inputs, only step commands are published (stamped with the step's stamp), and a wait longer
+than ``liveness_s`` is reported as a fault.
 """
 from __future__ import annotations
 
@@ -33,11 +39,14 @@ from std_msgs.msg import String
 
 from . import conflict as cf
 from . import mission as ms
+from . import stamps
+from .freshness import InputSpec, StepSync
 from .guidance import INTRUDER, MODE_NAMES, STATIC, CascadeController, GuidanceState
 from .perception import detect, scan_angles, scan_points
 from .profile import Profile, load_profile
 from .ros import convert, qos
 from .ros.detection_wire import detection_from_rows
+from .ros.diagnostics import LEVELS, Diagnostics
 from .ros.params import ParamSpec, declare, on_set
 from .ros.spin import run
 
@@ -46,12 +55,20 @@ PARAMS = [
     ParamSpec("oaflc", "oaflc", "obstacle-avoidance FLC definition (config/fuzzy)", read_only=True),
     ParamSpec("ptflc", "ptflc", "path-tracking FLC definition (config/fuzzy)", read_only=True),
     ParamSpec("cmd_vel_stamped", False, "publish geometry_msgs/TwistStamped instead of Twist", read_only=True),
-    ParamSpec("sync_inputs", ["scan"], "inputs that must carry the odometry stamp besides conflicts "
-              "([none]: no scan expected)", choices=("scan", "none")),
-    ParamSpec("sync_timeout_s", 0.25, "wall time to wait for sync_inputs before computing anyway (s)", 0.0, 10.0),
-    ParamSpec("odom_timeout_s", 0.1, "FAILSAFE (loiter) when no odometry for this wall time (s)", 0.01, 60.0),
-    ParamSpec("conflicts_timeout_s", 0.1, "FAILSAFE step from the own scan when the conflicts of an odometry "
-              "stamp are this late (s, wall time)", 0.01, 60.0),
+    ParamSpec("sync_inputs", ["scan"], "inputs a step waits for besides conflicts ([none]: no scan expected)",
+              choices=("scan", "none"), read_only=True),
+    ParamSpec("rate_hz", 20.0, "control rate: the odometry rate the deadlines are expressed in (Hz)", 0.5, 1000.0,
+              read_only=True),
+    ParamSpec("sync_wait_periods", 0.5, "real time: wait this long for conflicts and scan of the step's stamp "
+              "(periods)", 0.0, 10.0, read_only=True),
+    ParamSpec("input_deadline_periods", 2.0, "conflicts and scan are usable while at most this many periods older "
+              "than the step", 0.0, 100.0, read_only=True),
+    ParamSpec("odom_deadline_periods", 2.5, "FAILSAFE (loiter) when no odometry was accepted for this long "
+              "(periods)", 1.0, 100.0, read_only=True),
+    ParamSpec("lockstep", False, "lockstep: wait for every input of each stamp, publish step commands only",
+              read_only=True),
+    ParamSpec("liveness_s", 2.0, "lockstep: a step waiting longer than this for its inputs is reported as a fault (s)",
+              0.1, 600.0),
     ParamSpec("failsafe_turn_fraction", 0.5, "loiter turn rate as a fraction of omega_max (left turn)", 0.0, 1.0),
 ]
 
@@ -65,66 +82,95 @@ class ControllerConfig:
     ptflc: str
     cmd_vel_stamped: bool
     sync_inputs: tuple[str, ...]
-    sync_timeout_s: float
-    odom_timeout_s: float
-    conflicts_timeout_s: float
+    rate_hz: float
+    sync_wait_periods: float
+    input_deadline_periods: float
+    odom_deadline_periods: float
+    lockstep: bool
+    liveness_s: float
     failsafe_turn_fraction: float
+
+    @property
+    def period_s(self) -> float:
+        return 1.0 / self.rate_hz
 
 
 def make_config(values: dict) -> ControllerConfig:
     return ControllerConfig(load_profile(values["profile"]), values["oaflc"], values["ptflc"],
-                            values["cmd_vel_stamped"], tuple(values["sync_inputs"]), values["sync_timeout_s"],
-                            values["odom_timeout_s"], values["conflicts_timeout_s"],
+                            values["cmd_vel_stamped"], tuple(values["sync_inputs"]), values["rate_hz"],
+                            values["sync_wait_periods"], values["input_deadline_periods"],
+                            values["odom_deadline_periods"], values["lockstep"], values["liveness_s"],
                             values["failsafe_turn_fraction"])
+
+
+@dataclasses.dataclass
+class Outcome:
+    """What one published command was, for nav_status and /diagnostics."""
+
+    kind: str                 # step, degraded, loiter, hold, waiting
+    mode: str
+    level: str                # OK, WARN, ERROR
+    reason: str
+    stale: tuple[str, ...] = ()
+    eta: float = 1.0
+    critical: str = "none"
+    track: int = -1
+    direction: int = 0
+    point: tuple[float, float] | None = None
+    answers_step: bool = True  # False for the timer's commands (hold, loiter, waiting)
 
 
 class FuzzyController(Node):
     def __init__(self, **kwargs):
         super().__init__("fuzzy_controller", **kwargs)
         self._values = declare(self, PARAMS)
-        self.config = make_config(self._values)
+        self.config = cfg = make_config(self._values)
         self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
-        profile = self.config.profile
-        self.core = CascadeController.from_config(profile, self.config.oaflc, self.config.ptflc)
+        profile = cfg.profile
+        self.lim = profile.vehicle
+        self.core = CascadeController.from_config(profile, cfg.oaflc, cfg.ptflc)
         self.core.warm_up()  # compiled code loaded now, not in the first control period
         self.angles = scan_angles(profile.sensing)
-        self.rejected = 0
+        self.sync = StepSync([InputSpec("conflicts", cfg.input_deadline_periods),
+                              InputSpec("scan", cfg.input_deadline_periods, "scan" in cfg.sync_inputs)],
+                             cfg.period_s, cfg.sync_wait_periods * cfg.period_s, cfg.lockstep,
+                             cfg.odom_deadline_periods)
+        self.guard = stamps.StampGuard()
+        self.gate = stamps.MotionGate(profile.vehicle.v_max_m_s)
+        self.rows_dropped = 0
+        self.rejected_mission = 0
         self.mission: ms.MissionState | None = None
         self.gstate = GuidanceState.start(1, 0)
-        self.latched: dict[int, int] = {}  # intruder id -> latched resolution direction
+        self.latched: dict[int, int] = {}  # intruder track -> latched resolution direction
         self.mode = "WAITING"
-        self._odom: dict[int, Odometry] = {}
-        self._scan: dict[int, np.ndarray] = {}
-        self._conflicts: dict[int, tuple[np.ndarray, float]] = {}
-        self._done_ns = -1
-        self._odom_wall: dict[int, float] = {}  # stamp -> wall time received
-        self._last_odom_wall: float | None = None
+        self.stepped = False                # a step has been computed (WAITING until then)
+        self.counts = {k: 0 for k in ("step", "degraded", "loiter", "hold", "waiting")}
+        self._last_cmd: tuple[int, float, float] | None = None  # (stamp, v, omega) of the last step command
         self._last_cmd_wall = -float("inf")
-        self.failsafe_steps = 0
-        stamped = self.config.cmd_vel_stamped
+        self._outcome = Outcome("waiting", "WAITING", "OK", "no mission yet")
+        stamped = cfg.cmd_vel_stamped
         self.pub_cmd = self.create_publisher(TwistStamped if stamped else Twist, "cmd_vel", qos.STREAM)
         self.pub_mode = self.create_publisher(String, "nav_mode", qos.LATCHED)
         self.pub_status = self.create_publisher(DiagnosticStatus, "nav_status", qos.STREAM)
-        self.create_subscription(Odometry, "odom", self._on_odom, qos.STREAM)
+        self.diagnostics = Diagnostics(self)
+        self.create_subscription(Odometry, "odom", self._on_odom, qos.SENSOR_IN)
         self.create_subscription(PointCloud2, "conflicts", self._on_conflicts, qos.STREAM)
-        self.create_subscription(LaserScan, "scan", self._on_scan, qos.STREAM)
+        self.create_subscription(LaserScan, "scan", self._on_scan, qos.SENSOR_IN)
         self.create_subscription(Path, "mission", self._on_mission, qos.LATCHED)
-        # wall (steady) time: the timeouts must fire when /clock stops too (use_sim_time and a dead sim)
-        self.create_timer(0.02, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._set_mode("WAITING", "no mission yet")
+        # steady time: the deadlines must fire when /clock stops too (use_sim_time and a dead sim)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(cfg.period_s / 5 if not cfg.lockstep else 0.1, self._on_timer, clock=steady)
+        self.get_logger().info("mode WAITING: no mission yet")
+        self.pub_mode.publish(String(data="WAITING"))
 
     def _update(self, updates: dict) -> None:
         values = {**self._values, **updates}
-        self.config = dataclasses.replace(self.config, sync_inputs=tuple(values["sync_inputs"]),
-                                          sync_timeout_s=values["sync_timeout_s"],
-                                          odom_timeout_s=values["odom_timeout_s"],
-                                          conflicts_timeout_s=values["conflicts_timeout_s"],
+        self.config = dataclasses.replace(self.config, liveness_s=values["liveness_s"],
                                           failsafe_turn_fraction=values["failsafe_turn_fraction"])
         self._values = values
 
-    def _reject(self, what: str, exc: Exception) -> None:
-        self.rejected += 1
-        self.get_logger().warn(f"rejected {what}: {exc} ({self.rejected} so far)", throttle_duration_sec=2.0)
+    def _warn(self, text: str) -> None:
+        self.get_logger().warn(text, throttle_duration_sec=2.0)
 
     def _set_mode(self, mode: str, reason: str) -> None:
         if mode != self.mode:
@@ -137,165 +183,187 @@ class FuzzyController(Node):
         try:
             wps = convert.waypoints_from_path(msg)
         except convert.MessageError as exc:
-            return self._reject("mission", exc)
+            self.rejected_mission += 1
+            return self._warn(f"rejected mission: {exc} ({self.rejected_mission} so far)")
         self.mission = ms.MissionState.start(wps, 1)
         self.get_logger().info(f"mission of {len(wps)} waypoints")
         self._try()
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
-            convert.odometry_state(msg)
+            state = convert.odometry_state(msg)
         except convert.MessageError as exc:
-            return self._reject("odom", exc)
+            self.sync.reject("trigger")
+            return self._warn(f"rejected odom: {exc} ({self.sync.trigger.rejected} so far)")
         ns = convert.stamp_to_ns(msg.header.stamp)
-        if ns < self._done_ns:  # time went backwards (a restarted sim or bag): start over from here
-            self.get_logger().warn(f"odometry time went backwards ({self._done_ns} -> {ns} ns): state reset")
-            keep = lambda d: {k: v for k, v in d.items() if k == ns}  # noqa: E731 - inputs of this stamp only
-            self._odom, self._odom_wall, self._scan, self._conflicts = {}, {}, keep(self._scan), keep(self._conflicts)
-            self._done_ns = -1
+        verdict = self.guard.check(ns, self.get_clock().now().nanoseconds)
+        if verdict == stamps.DUPLICATE:
+            if self._last_cmd is not None and self._last_cmd[0] == ns:  # a re-sent step: answer it again
+                self._publish_cmd(msg.header.stamp, self._last_cmd[1], self._last_cmd[2])
+            return
+        if verdict in stamps.REJECTED:
+            self.sync.reject("trigger")
+            return self._warn(f"rejected odom: stamp {ns} ns is {verdict} (last {self.guard.last_ns} ns); "
+                              "guidance state kept")
+        if verdict == stamps.RESET:
+            self.get_logger().warn(f"time went backward ({self.guard.last_ns} -> {ns} ns): guidance state reset")
+            self.sync.reset()
+            self.gate.reset()
             self.gstate, self.latched = GuidanceState.start(1, 0), {}
-        self._odom = {k: v for k, v in self._odom.items() if k >= ns - 2_000_000_000}
-        self._odom_wall = {k: v for k, v in self._odom_wall.items() if k in self._odom}
-        self._odom[ns] = msg
-        self._odom_wall[ns] = self._last_odom_wall = time.monotonic()
+        if not self.gate.check(ns, state[0], state[1]):
+            self.sync.reject("trigger")
+            return self._warn(f"rejected odom: position ({state[0]:.1f}, {state[1]:.1f}) m is out of reach of the "
+                              f"last accepted one (a second odometry source?); {self.count_publishers('odom')} "
+                              "publishers on odom")
+        self.guard.commit(ns)
+        self.sync.accept_trigger(ns, time.monotonic(), (msg, state))
         self._try()
 
     def _on_scan(self, msg: LaserScan) -> None:
         try:
-            self._scan = {convert.stamp_to_ns(msg.header.stamp): convert.scan_ranges(msg, self.angles)}
+            ranges = convert.scan_ranges(msg, self.angles)
         except convert.MessageError as exc:
-            return self._reject("scan", exc)
+            self.sync.reject("scan")
+            return self._warn(f"rejected scan: {exc} ({self.sync.sources['scan'].rejected} so far)")
+        self.sync.accept("scan", convert.stamp_to_ns(msg.header.stamp), time.monotonic(), ranges)
         self._try()
 
     def _on_conflicts(self, msg: PointCloud2) -> None:
         try:
-            rows = convert.conflicts_from_cloud(msg)
+            rows, dropped = convert.conflicts_from_cloud(msg)
         except convert.MessageError as exc:
-            return self._reject("conflicts", exc)
-        self._conflicts = {convert.stamp_to_ns(msg.header.stamp): (rows, time.monotonic())}
+            self.sync.reject("conflicts")
+            return self._warn(f"rejected conflicts: {exc} ({self.sync.sources['conflicts'].rejected} so far)")
+        if dropped:
+            self.rows_dropped += dropped
+            self._warn(f"dropped {dropped} conflict rows out of bounds ({self.rows_dropped} so far)")
+        self.sync.accept("conflicts", convert.stamp_to_ns(msg.header.stamp), time.monotonic(), rows)
         self._try()
 
+    # --- the clock of last resort ------------------------------------------------------------
     def _on_timer(self) -> None:
         now = time.monotonic()
-        for ns, (_, t0) in list(self._conflicts.items()):
-            if ns > self._done_ns and now - t0 >= self.config.sync_timeout_s:
-                self._compute(ns, force=True)
-        self._watchdog(now)
+        self._try(now)
+        cfg = self.config
+        if cfg.lockstep:
+            waiting = self.sync.waiting_since(now)
+            if waiting and waiting[1] > cfg.liveness_s:
+                what = ", ".join(self.sync.stale_inputs(waiting[0])) or "the mission"
+                text = f"lockstep: step {waiting[0]} ns has waited {waiting[1]:.1f} s for {what}"
+                self.get_logger().error(text, throttle_duration_sec=2.0)
+                self.diagnostics.update("ERROR", text, self._values_for(self._outcome))
+            else:
+                self.diagnostics.update(self._outcome.level, self._outcome.reason, self._values_for(self._outcome))
+            return
+        if now - self._last_cmd_wall >= cfg.period_s:
+            if not self.stepped:
+                self._loiter(Outcome("waiting", "WAITING", "OK",
+                                     "no mission yet" if self.mission is None else "no odometry yet"))
+            elif self.sync.trigger_stale(now):
+                age = self.sync.trigger.wall_age_s(now)
+                self._loiter(Outcome("loiter", "FAILSAFE", "ERROR", f"odometry stale for {age:.2f} s "
+                                     f"({self.sync.trigger.rejected} rejected): loitering", ("odom",)))
+            elif now - self._last_cmd_wall >= 1.25 * cfg.period_s and self._last_cmd is not None:
+                self.counts["hold"] += 1
+                out = dataclasses.replace(self._outcome, kind="hold", level="WARN", answers_step=False,
+                                          reason="odometry slower than the control rate: last command held")
+                self._publish(self.get_clock().now().to_msg(), self._last_cmd[1], self._last_cmd[2], out)
+        self.diagnostics.update(self._outcome.level, self._outcome.reason, self._values_for(self._outcome))
 
-    # --- stale data ---------------------------------------------------------------------------
-    def _watchdog(self, now: float) -> None:
-        cfg, lim = self.config, self.core.profile.vehicle
-        if self._odom and self.mission is not None:
-            ns = max(self._odom)
-            if ns > self._done_ns and ns not in self._conflicts and now - self._odom_wall[ns] > cfg.conflicts_timeout_s:
-                try:
-                    self._degraded_step(ns)
-                except Exception as exc:  # noqa: BLE001 - the fallback itself must not take the node down
-                    self._done_ns = ns
-                    self.get_logger().error(f"degraded step failed: {exc!r}", throttle_duration_sec=2.0)
-                    self._loiter(self._odom[ns].header.stamp)
-                return
-        if self._last_odom_wall is not None and now - self._last_odom_wall > cfg.odom_timeout_s:
-            if now - self._last_cmd_wall >= lim.dt_s:
-                self._set_mode("FAILSAFE", f"odometry stale for {now - self._last_odom_wall:.2f} s: loitering")
-                self._loiter(self.get_clock().now().to_msg())
-
-    def _loiter(self, stamp) -> None:
-        lim = self.core.profile.vehicle
-        self.failsafe_steps += 1
-        self._publish_cmd(stamp, lim.v_min_m_s, self.config.failsafe_turn_fraction * lim.omega_max_rad_s)
-
-    def _degraded_step(self, ns: int) -> None:
-        """One step without conflicts: static avoidance from the own scan at v_min, or loiter."""
-        self._done_ns = ns
-        odom = self._odom[ns]
-        if ns not in self._scan:
-            self._set_mode("FAILSAFE", "conflicts and scan stale: loitering")
-            return self._loiter(odom.header.stamp)
-        x, y, psi, v, omega = convert.odometry_state(odom)
-        pos = np.array([[x, y]])
-        prof = self.core.profile
-        det = detect(pos, np.array([[v * np.cos(psi), v * np.sin(psi)]]), np.array([psi]), self._scan[ns][None],
-                     self.angles, np.zeros((1, 0, 2)), np.zeros((1, 0, 2)), prof.sensing, prof.guidance)
-        self.mission, _, _ = ms.advance(self.mission, pos, scan_points(pos, np.array([psi]), self.angles,
-                                                                       self._scan[ns][None]),
-                                        prof.guidance.waypoint_radius_m, prof.guidance.abort_radius_m)
-        if self.mission.done[0]:
-            v_c, w_c = prof.vehicle.v_min_m_s, 0.0
-        else:
-            state = dataclasses.replace(self.gstate, direction=np.zeros((1, 0), dtype=int))
-            cmd, _ = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
-                                    self.mission.active_waypoint(), self.mission.is_final(), state)
-            v_c, w_c = prof.vehicle.v_min_m_s, float(cmd.omega_rad_s[0])
-        if not np.isfinite(w_c):
-            w_c = 0.0
-        w_c = float(np.clip(w_c, -prof.vehicle.omega_max_rad_s, prof.vehicle.omega_max_rad_s))
-        self.failsafe_steps += 1
-        self._set_mode("FAILSAFE", f"conflicts stale for {time.monotonic() - self._odom_wall[ns]:.2f} s: "
-                       "static avoidance from the own scan at v_min, intruders unknown")
-        self._publish_status(odom.header.stamp, "FAILSAFE", 0.0, STATIC if np.isfinite(det.static_range_m[0]) else 0,
-                             -1, np.zeros(0), 0, v_c, w_c, None)
-        self._publish_cmd(odom.header.stamp, v_c, w_c)
-
-    def _try(self) -> None:
-        for ns in list(self._conflicts):
-            if ns > self._done_ns:
-                self._compute(ns, force=False)
+    def _loiter(self, out: Outcome) -> None:
+        out.answers_step = False
+        self.counts[out.kind] += 1
+        self._publish(self.get_clock().now().to_msg(), self.lim.v_min_m_s,
+                      self.config.failsafe_turn_fraction * self.lim.omega_max_rad_s, out)
 
     # --- one control step -------------------------------------------------------------------
-    def _compute(self, ns: int, force: bool) -> None:
-        try:
-            self._compute_step(ns, force)
-        except Exception as exc:  # noqa: BLE001 - a bug must not take the node down: hold safely
-            self._done_ns = ns
-            self.get_logger().error(f"control step failed: {exc!r}; holding v_min, straight", throttle_duration_sec=2.0)
-            if ns in self._odom:
-                self._publish_cmd(self._odom[ns].header.stamp, self.core.profile.vehicle.v_min_m_s, 0.0)
-            self._set_mode("FAILSAFE", f"internal error: {exc!r}")
+    def _try(self, now: float | None = None) -> None:
+        now = time.monotonic() if now is None else now
+        if self.mission is None:
+            if not self.config.lockstep and self.sync.pending():
+                self.sync.mark_done(self.sync.pending()[-1])  # nothing to fly yet: WAITING
+            return
+        while (d := self.sync.next_step(now)) is not None:
+            self.sync.mark_done(d.stamp_ns)
+            msg, state = self.sync.trigger.messages[d.stamp_ns]
+            try:
+                v_c, w_c, out = self._step(d, state)
+            except Exception as exc:  # noqa: BLE001 - a bug must not take the node down: hold safely
+                self.get_logger().error(f"control step failed: {exc!r}; holding v_min, straight",
+                                        throttle_duration_sec=2.0)
+                v_c, w_c, out = self.lim.v_min_m_s, 0.0, Outcome("degraded", "FAILSAFE", "ERROR",
+                                                                 f"internal error: {exc!r}")
+            if not (np.isfinite(v_c) and np.isfinite(w_c)):  # never publish a non-finite command
+                v_c, w_c = self.lim.v_min_m_s, 0.0
+            v_c = float(np.clip(v_c, self.lim.v_min_m_s, self.lim.v_max_m_s))
+            w_c = float(np.clip(w_c, -self.lim.omega_max_rad_s, self.lim.omega_max_rad_s))
+            self.stepped = True
+            self.counts[out.kind] += 1
+            self._last_cmd = (d.stamp_ns, v_c, w_c)
+            self._publish(msg.header.stamp, v_c, w_c, out)
 
-    def _compute_step(self, ns: int, force: bool) -> None:
-        if ns not in self._odom or self.mission is None:
-            return
-        if not force and "scan" in self.config.sync_inputs and ns not in self._scan:
-            return
-        self._done_ns = ns
-        odom = self._odom[ns]
-        rows, _ = self._conflicts[ns]
-        x, y, psi, v, omega = convert.odometry_state(odom)
+    def _step(self, d, state) -> tuple[float, float, Outcome]:
+        x, y, psi, v, omega = state
+        rows, ranges = d.value(self.sync, "conflicts"), d.value(self.sync, "scan")
+        stale = self.sync.stale_inputs(d.stamp_ns)
         pos = np.array([[x, y]])
-        det, ids = detection_from_rows(rows, psi)
-        ranges = self._scan.get(ns, np.full(len(self.angles), np.inf))[None]
-        points = scan_points(pos, np.array([psi]), self.angles, ranges)
+        if rows is None and ranges is None:
+            return (self.lim.v_min_m_s, self.config.failsafe_turn_fraction * self.lim.omega_max_rad_s,
+                    Outcome("loiter", "FAILSAFE", "ERROR", "conflicts and scan stale: loitering", stale))
+        if ranges is None:
+            ranges = np.full(len(self.angles), np.inf)
+        points = scan_points(pos, np.array([psi]), self.angles, ranges[None])
         g = self.core.profile.guidance
         self.mission, reached, aborted = ms.advance(self.mission, pos, points, g.waypoint_radius_m, g.abort_radius_m)
         for flag, word in ((reached, "reached"), (aborted, "aborted (inside an obstacle's safety boundary)")):
             if flag[0]:
                 self.get_logger().info(f"waypoint {int(self.mission.active[0]) - 1} {word}")
-        state = dataclasses.replace(self.gstate, direction=np.array([[self.latched.get(int(i), 0) for i in ids]], dtype=int))
-        lim = self.core.profile.vehicle
         if self.mission.done[0]:
-            v_c, w_c, mode, reason = lim.v_min_m_s, 0.0, "DONE", "last waypoint handled"
-            eta, kind, crit, direction = 1.0, 0, -1, 0
-        else:
-            cmd, self.gstate = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
-                                              self.mission.active_waypoint(), self.mission.is_final(), state)
-            self.latched = {int(i): int(d) for i, d in zip(ids, self.gstate.direction[0]) if d != 0}
-            v_c, w_c = float(cmd.v_m_s[0]), float(cmd.omega_rad_s[0])
-            mode = MODE_NAMES[int(cmd.mode[0])]
-            eta, kind = float(cmd.eta[0]), int(cmd.critical_kind[0])
-            crit, direction = int(cmd.critical_index[0]), int(cmd.direction[0])
-            reason = self._reason(mode, kind, crit, det, ids, direction)
-        if not (np.isfinite(v_c) and np.isfinite(w_c)):  # never publish a non-finite command
-            v_c, w_c = lim.v_min_m_s, 0.0
-        v_c = float(np.clip(v_c, lim.v_min_m_s, lim.v_max_m_s))
-        w_c = float(np.clip(w_c, -lim.omega_max_rad_s, lim.omega_max_rad_s))
-        point = (x + det.static_range_m[0] * np.cos(psi + det.static_bearing_rad[0]),
-                 y + det.static_range_m[0] * np.sin(psi + det.static_bearing_rad[0])) if kind == STATIC else None
-        self._publish_status(odom.header.stamp, mode, eta, kind, crit, ids, direction, v_c, w_c, point)
-        self._set_mode(mode, reason)
-        self._publish_cmd(odom.header.stamp, v_c, w_c)
+            return self.lim.v_min_m_s, 0.0, Outcome("step", "DONE", "OK", "last waypoint handled", stale)
+        if rows is None:
+            return self._degraded(d, pos, psi, v, omega, ranges, stale)
+        det, ids, tracks = detection_from_rows(rows, psi)
+        state0 = dataclasses.replace(self.gstate, direction=np.array([[self.latched.get(int(t), 0) for t in tracks]],
+                                                                     dtype=int))
+        cmd, self.gstate = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
+                                          self.mission.active_waypoint(), self.mission.is_final(), state0)
+        self.latched = {int(t): int(dd) for t, dd in zip(tracks, self.gstate.direction[0]) if dd != 0}
+        mode = MODE_NAMES[int(cmd.mode[0])]
+        kind, crit, direction = int(cmd.critical_kind[0]), int(cmd.critical_index[0]), int(cmd.direction[0])
+        late = tuple(n for n in d.late if n == "conflicts" or n in self.config.sync_inputs)
+        missing = tuple(n for n in ("scan",) if n in self.config.sync_inputs and d.use.get(n) is None)
+        level = "WARN" if late or missing else "OK"
+        reason = self._reason(kind, crit, det, ids, direction)
+        if missing:
+            reason += "; scan stale: waypoint abort check blind"
+        elif late:
+            reason += f"; late input: {', '.join(late)}"
+        point = None
+        if kind == STATIC:
+            point = (x + det.static_range_m[0] * np.cos(psi + det.static_bearing_rad[0]),
+                     y + det.static_range_m[0] * np.sin(psi + det.static_bearing_rad[0]))
+        critical = "static" if kind == STATIC else (f"intruder:{int(ids[crit])}" if kind == INTRUDER else "none")
+        return (float(cmd.v_m_s[0]), float(cmd.omega_rad_s[0]),
+                Outcome("step", mode, level, reason, stale, float(cmd.eta[0]), critical,
+                        int(tracks[crit]) if kind == INTRUDER else -1, direction, point))
 
-    def _reason(self, mode, kind, crit, det, ids, direction) -> str:
+    def _degraded(self, d, pos, psi, v, omega, ranges, stale) -> tuple[float, float, Outcome]:
+        """No usable conflicts: static avoidance from the own scan at v_min, intruders unknown."""
+        prof = self.core.profile
+        det = detect(pos, np.array([[v * np.cos(psi), v * np.sin(psi)]]), np.array([psi]), ranges[None],
+                     self.angles, np.zeros((1, 0, 2)), np.zeros((1, 0, 2)), prof.sensing, prof.guidance)
+        state = dataclasses.replace(self.gstate, direction=np.zeros((1, 0), dtype=int))
+        cmd, _ = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
+                                self.mission.active_waypoint(), self.mission.is_final(), state)
+        src = self.sync.sources["conflicts"]
+        why = (f"{src.rejected} rejected" if src.rejected and src.wall_age_s(time.monotonic()) > self.config.period_s
+               else "none within the deadline")
+        return (prof.vehicle.v_min_m_s, float(cmd.omega_rad_s[0]),
+                Outcome("degraded", "FAILSAFE", "ERROR", f"conflicts stale ({why}): static avoidance from the own "
+                        "scan at v_min, intruders unknown", stale, 0.0,
+                        "static" if np.isfinite(det.static_range_m[0]) else "none"))
+
+    def _reason(self, kind, crit, det, ids, direction) -> str:
         if kind == STATIC:
             return (f"static obstacle at {det.static_range_m[0]:.2f} m, bearing "
                     f"{np.degrees(det.static_bearing_rad[0]):.0f} deg, passing {cf.direction_name(direction)}")
@@ -303,6 +371,15 @@ class FuzzyController(Node):
             return (f"intruder {int(ids[crit])} in conflict (d_c {det.intruder_metrics.d_c_m[0, crit]:.2f} m, "
                     f"tau {det.intruder_metrics.tau_s[0, crit]:.1f} s), resolving {cf.direction_name(direction)}")
         return "no obstacle inside the safety boundary and no conflict"
+
+    # --- output ---------------------------------------------------------------------------------
+    def _publish(self, stamp, v_c: float, w_c: float, out: Outcome) -> None:
+        """Command first (the critical path), then mode, status and diagnostics."""
+        self._publish_cmd(stamp, v_c, w_c)
+        self._outcome = out
+        self._set_mode(out.mode, out.reason)
+        self._publish_status(stamp, v_c, w_c, out)
+        self.diagnostics.update(out.level, out.reason, self._values_for(out))
 
     def _publish_cmd(self, stamp, v_c: float, w_c: float) -> None:
         self._last_cmd_wall = time.monotonic()
@@ -315,19 +392,33 @@ class FuzzyController(Node):
             msg.linear.x, msg.angular.z = v_c, w_c
         self.pub_cmd.publish(msg)
 
-    def _publish_status(self, stamp, mode, eta, kind, crit, ids, direction, v_c, w_c, point) -> None:
+    def _values_for(self, out: Outcome) -> dict[str, str]:
         m = self.mission
-        obj = "static" if kind == STATIC else (f"intruder:{int(ids[crit])}" if kind == INTRUDER else "none")
+        counts = self.sync.counts()
         values = {
-            "stamp_ns": str(convert.stamp_to_ns(stamp)), "mode": mode, "eta": f"{eta:.6f}", "critical": obj,
-            "direction": cf.direction_name(direction), "active_waypoint": str(int(m.active[0])),
-            "reached": ",".join(str(i) for i in np.flatnonzero(m.status[0] == ms.REACHED)),
-            "aborted": ",".join(str(i) for i in np.flatnonzero(m.status[0] == ms.ABORTED)),
-            "rejected_messages": str(self.rejected), "failsafe_steps": str(self.failsafe_steps),
-            "cmd_v": repr(v_c), "cmd_omega": repr(w_c),
-            "critical_x": repr(float(point[0])) if point else "", "critical_y": repr(float(point[1])) if point else "",
+            "mode": out.mode, "command": out.kind, "reason": out.reason, "stale": ",".join(out.stale),
+            "eta": f"{out.eta:.6f}", "critical": out.critical, "critical_track": str(out.track),
+            "direction": cf.direction_name(out.direction),
+            "active_waypoint": str(int(m.active[0])) if m else "",
+            "reached": ",".join(str(i) for i in np.flatnonzero(m.status[0] == ms.REACHED)) if m else "",
+            "aborted": ",".join(str(i) for i in np.flatnonzero(m.status[0] == ms.ABORTED)) if m else "",
+            "critical_x": repr(float(out.point[0])) if out.point else "",
+            "critical_y": repr(float(out.point[1])) if out.point else "",
+            "rejected_messages": str(sum(r for _, r in counts.values()) + self.rejected_mission),
+            "rejected_odom": str(counts["trigger"][1]), "rejected_conflicts": str(counts["conflicts"][1]),
+            "rejected_scan": str(counts["scan"][1]), "rejected_mission": str(self.rejected_mission),
+            "rows_dropped_conflicts": str(self.rows_dropped),
+            "failsafe_steps": str(self.counts["degraded"] + self.counts["loiter"]),
+            **{f"commands_{k}": str(v) for k, v in self.counts.items()},
+            "skipped_steps": str(self.sync.skipped),
+            **{f"stamps_{k.lower()}": str(v) for k, v in self.guard.counts.items() if k in stamps.REJECTED},
         }
-        self.pub_status.publish(DiagnosticStatus(level=DiagnosticStatus.OK, name="fuzzy_controller", message=mode,
+        return values
+
+    def _publish_status(self, stamp, v_c: float, w_c: float, out: Outcome) -> None:
+        values = {"stamp_ns": str(convert.stamp_to_ns(stamp)) if out.answers_step else "", **self._values_for(out),
+                  "cmd_v": repr(v_c), "cmd_omega": repr(w_c)}
+        self.pub_status.publish(DiagnosticStatus(level=LEVELS[out.level], name="fuzzy_controller", message=out.mode,
                                                  hardware_id="uav", values=[KeyValue(key=k, value=v)
                                                                             for k, v in values.items()]))
 

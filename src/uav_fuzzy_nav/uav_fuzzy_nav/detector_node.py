@@ -1,9 +1,16 @@
 """``conflict_detector``: odometry + scan + intruders -> conflict metrics and resolution geometry.
 
-Adapter only: messages -> core arrays -> ``perception.detect`` / ``describe_static`` -> the
-``conflicts`` point cloud (README "Topics"). Computes once per own-ship stamp, when the inputs
-named in ``sync_inputs`` with that stamp have arrived (deterministic in lockstep), or after
-``sync_timeout_s`` with what it has.
+Adapter only: messages -> ``freshness.StepSync`` (one step per odometry stamp, each waiting
+for its inputs) and ``tracks.TrackTable`` (intruder identity per source) -> ``conflict_table``
+-> the ``conflicts`` point cloud (README "Topics").
+
+A conflicts message vouches for every required input (``sync_inputs``): when one has nothing
+usable for a stamp (none within ``input_deadline_periods``, or every message rejected) the
+detector publishes nothing for it and says why on ``/diagnostics``, so that the controller
+falls back to its own scan instead of flying on a table that silently lacks obstacles. In real
+time a step waits ``sync_wait_periods`` for inputs carrying its own stamp; in ``lockstep`` it
+waits for them (no wall clock decides), and a wait longer than ``liveness_s`` is reported as a
+fault. A re-sent odometry stamp that was already handled re-publishes its conflicts message.
 """
 from __future__ import annotations
 
@@ -19,22 +26,41 @@ from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from . import stamps
+from .freshness import READY, InputSpec, StepSync
 from .perception import scan_angles
 from .profile import Profile, load_profile
 from .ros import convert, qos
 from .ros.detection_wire import F, conflict_table
+from .ros.diagnostics import Diagnostics
 from .ros.params import ParamSpec, declare, on_set
 from .ros.spin import run
+from .tracks import TrackTable
+from .wire import CONFLICT_BOUNDS, valid_rows
 
 PARAMS = [
     ParamSpec("profile", "agile", "vehicle/sensing/guidance profile (config/profiles)", read_only=True),
     ParamSpec("d_m_m", 3.0, "minimum separation of the conflict test, eq. 10 (m)", 0.1, 50.0),
     ParamSpec("lookahead_s", 10.0, "look-ahead time T of eq. 10 (s)", 0.1, 120.0),
-    ParamSpec("sync_inputs", ["scan", "intruders"], "inputs that must carry the odometry stamp before computing "
-              "([none]: compute on odometry alone, e.g. a foreign vehicle without scan)",
-              choices=("scan", "intruders", "none")),
-    ParamSpec("sync_timeout_s", 0.25, "wall time to wait for sync_inputs before computing anyway (s)", 0.0, 10.0),
-    ParamSpec("intruder_timeout_s", 1.0, "an intruder not heard of for this long is dropped (s, node clock)", 0.05, 60.0),
+    ParamSpec("sync_inputs", ["scan", "intruders"], "inputs a conflicts message needs, fresh ([none]: odometry "
+              "alone, e.g. a foreign vehicle without scan or traffic)", choices=("scan", "intruders", "none"),
+              read_only=True),
+    ParamSpec("rate_hz", 20.0, "control rate: the odometry rate the deadlines are expressed in (Hz)", 0.5, 1000.0,
+              read_only=True),
+    ParamSpec("sync_wait_periods", 0.5, "real time: wait this long for inputs carrying the step's stamp (periods)",
+              0.0, 10.0, read_only=True),
+    ParamSpec("input_deadline_periods", 2.0, "an input is usable while its newest message is at most this many "
+              "periods older than the step", 0.0, 100.0, read_only=True),
+    ParamSpec("lockstep", False, "lockstep: wait for every input of each stamp (no wall-clock deadline)",
+              read_only=True),
+    ParamSpec("liveness_s", 2.0, "lockstep: a step waiting longer than this for its inputs is reported as a fault (s)",
+              0.1, 600.0),
+    ParamSpec("intruder_topics", ["intruders"], "intruder sources, one topic each (source = index in this list); "
+              "the first is the one sync_inputs waits for", read_only=True),
+    ParamSpec("intruder_timeout_s", 1.0, "an intruder track not heard of for this long is dropped (s, node clock)",
+              0.05, 60.0),
+    ParamSpec("track_gate_m", 2.0, "a report of a known id farther than this from its track's prediction starts a "
+              "second track (m)", 0.01, 1000.0, read_only=True),
     ParamSpec("publish_markers", True, "publish conflict_markers for RViz / Foxglove"),
     ParamSpec("markers_period_s", 0.1, "least wall time between two conflict_markers messages (s; 0 = every cycle)",
               0.0, 10.0),
@@ -45,127 +71,207 @@ PARAMS = [
 class DetectorConfig:
     profile: Profile
     sync_inputs: tuple[str, ...]
-    sync_timeout_s: float
+    rate_hz: float
+    sync_wait_periods: float
+    input_deadline_periods: float
+    lockstep: bool
+    liveness_s: float
+    intruder_topics: tuple[str, ...]
     intruder_timeout_s: float
+    track_gate_m: float
     publish_markers: bool
     markers_period_s: float
+
+    @property
+    def period_s(self) -> float:
+        return 1.0 / self.rate_hz
 
 
 def make_config(values: dict) -> DetectorConfig:
     prof = load_profile(values["profile"])
     g = dataclasses.replace(prof.guidance, d_m_m=values["d_m_m"], lookahead_s=values["lookahead_s"])
-    return DetectorConfig(dataclasses.replace(prof, guidance=g), tuple(values["sync_inputs"]),
-                          values["sync_timeout_s"], values["intruder_timeout_s"], values["publish_markers"],
-                          values["markers_period_s"])
+    topics = tuple(values["intruder_topics"])
+    if not topics or any(not t for t in topics):
+        raise ValueError("intruder_topics: at least one non-empty topic name")
+    return DetectorConfig(dataclasses.replace(prof, guidance=g), tuple(values["sync_inputs"]), values["rate_hz"],
+                          values["sync_wait_periods"], values["input_deadline_periods"], values["lockstep"],
+                          values["liveness_s"], topics, values["intruder_timeout_s"], values["track_gate_m"],
+                          values["publish_markers"], values["markers_period_s"])
 
 
 class ConflictDetector(Node):
     def __init__(self, **kwargs):
         super().__init__("conflict_detector", **kwargs)
         self._values = declare(self, PARAMS)
-        self.config = make_config(self._values)
+        try:
+            self.config = make_config(self._values)
+        except ValueError as exc:
+            from .ros.params import ParameterError
+            raise ParameterError(f"parameter {exc}") from exc
         self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
-        self.angles = scan_angles(self.config.profile.sensing)
-        self.rejected = 0
-        self._odom = None  # (stamp_ns, Odometry, wall time received)
-        self._scan = {}  # stamp_ns -> ranges
-        self._intruder_stamps: list[int] = []  # recent stamps of intruder messages (sync on equality)
-        self._tracks = {}  # id -> (row x y vx vy radius id, received node-clock ns)
-        self._done_ns = -1
+        cfg = self.config
+        self.angles = scan_angles(cfg.profile.sensing)
+        self.sync = StepSync([InputSpec(n, cfg.input_deadline_periods, n in cfg.sync_inputs)
+                              for n in ("scan", "intruders")],
+                             cfg.period_s, cfg.sync_wait_periods * cfg.period_s, cfg.lockstep)
+        self.guard = stamps.StampGuard()
+        self.tracks = TrackTable(cfg.intruder_timeout_s, cfg.track_gate_m)
+        self.rows_dropped = {"intruders": 0, "conflicts_out": 0}
+        self.withheld = 0            # steps for which no conflicts message could be vouched for
+        self.published = 0
+        self._last_msg: tuple[int, PointCloud2] | None = None
+        self._state = ("OK", "starting", ())
         self._markers_at = -float("inf")
         # one synthetic cycle (a wall ahead, an intruder head-on) so that compiled code is loaded now
         wall = np.where(np.abs(self.angles) < 0.5, 5.0, np.inf)
-        conflict_table(np.zeros(2), np.array([1.0, 0.0]), 0.0, wall, self.angles, np.zeros(1),
-                       np.array([[5.0, 0.0, -1.0, 0.0, 0.5, 0.0]]), self.config.profile)
+        conflict_table(np.zeros(2), np.array([1.0, 0.0]), 0.0, wall, self.angles, np.zeros((1, 3)),
+                       np.array([[5.0, 0.0, -1.0, 0.0, 0.5, 0.0]]), cfg.profile)
         self.pub = self.create_publisher(PointCloud2, "conflicts", qos.STREAM)
         self.pub_markers = self.create_publisher(MarkerArray, "conflict_markers", qos.DISPLAY)
-        self.create_subscription(Odometry, "odom", self._on_odom, qos.STREAM)
-        self.create_subscription(LaserScan, "scan", self._on_scan, qos.STREAM)
-        self.create_subscription(PointCloud2, "intruders", self._on_intruders, qos.STREAM)
-        # wall (steady) time: the timeouts must fire when /clock stops too (use_sim_time and a dead sim)
-        self.create_timer(0.02, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.diagnostics = Diagnostics(self)
+        self.create_subscription(Odometry, "odom", self._on_odom, qos.SENSOR_IN)
+        self.create_subscription(LaserScan, "scan", self._on_scan, qos.SENSOR_IN)
+        for source, topic in enumerate(cfg.intruder_topics):
+            self.create_subscription(PointCloud2, topic, lambda m, s=source: self._on_intruders(m, s), qos.SENSOR_IN)
+        # wall (steady) time: deadlines must run when /clock stops too (use_sim_time and a dead sim)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(cfg.period_s / 5 if not cfg.lockstep else 0.1, self._on_timer, clock=steady)
 
     def _update(self, updates: dict) -> None:
         values = {**self._values, **updates}
         self.config = make_config(values)
+        self.tracks.timeout_ns = int(self.config.intruder_timeout_s * 1e9)
         self._values = values
 
-    def _reject(self, what: str, exc: Exception) -> None:
-        self.rejected += 1
-        self.get_logger().warn(f"rejected {what}: {exc} ({self.rejected} so far)", throttle_duration_sec=2.0)
+    def _warn(self, text: str) -> None:
+        self.get_logger().warn(text, throttle_duration_sec=2.0)
 
+    def _clock_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    # --- inputs ---------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
         try:
-            convert.odometry_state(msg)
+            state = convert.odometry_state(msg)
         except convert.MessageError as exc:
-            return self._reject("odom", exc)
-        self._odom = (convert.stamp_to_ns(msg.header.stamp), msg, time.monotonic())
+            self.sync.reject("trigger")
+            return self._warn(f"rejected odom: {exc} ({self.sync.trigger.rejected} so far)")
+        ns = convert.stamp_to_ns(msg.header.stamp)
+        verdict = self.guard.check(ns, self._clock_ns())
+        if verdict == stamps.DUPLICATE:
+            if self._last_msg is not None and self._last_msg[0] == ns:
+                self.pub.publish(self._last_msg[1])  # a re-sent step: answer it again
+            return
+        if verdict in stamps.REJECTED:
+            self.sync.reject("trigger")
+            return self._warn(f"rejected odom: stamp {ns} ns is {verdict} (last {self.guard.last_ns} ns)")
+        if verdict == stamps.RESET:
+            self.get_logger().warn(f"time went backward ({self.guard.last_ns} -> {ns} ns): tracks and steps reset")
+            self.sync.reset()
+            self.tracks.clear()
+        self.guard.commit(ns)
+        self.sync.accept_trigger(ns, time.monotonic(), (msg, state))
         self._try()
 
     def _on_scan(self, msg: LaserScan) -> None:
         try:
             ranges = convert.scan_ranges(msg, self.angles)
         except convert.MessageError as exc:
-            return self._reject("scan", exc)
-        self._scan = {convert.stamp_to_ns(msg.header.stamp): ranges}
+            self.sync.reject("scan")
+            return self._warn(f"rejected scan: {exc} ({self.sync.sources['scan'].rejected} so far)")
+        self.sync.accept("scan", convert.stamp_to_ns(msg.header.stamp), time.monotonic(), ranges)
         self._try()
 
-    def _on_intruders(self, msg: PointCloud2) -> None:
+    def _on_intruders(self, msg: PointCloud2, source: int) -> None:
         try:
-            rows = convert.intruders_from_cloud(msg)
+            rows, dropped = convert.intruders_from_cloud(msg)
         except convert.MessageError as exc:
-            return self._reject("intruders", exc)
-        ok = (np.isfinite(rows).all(axis=1) & (rows[:, 4] >= 0) & (np.abs(rows[:, 0:2]) <= convert.MAX_POSITION_M).all(axis=1)
-              & (np.hypot(rows[:, 2], rows[:, 3]) <= convert.MAX_SPEED_M_S) & (rows[:, 4] <= 1e3))
-        if not ok.all():
-            self._reject("intruders", ValueError(f"{int((~ok).sum())} rows with non-finite or implausible values"))
-        now = self.get_clock().now().nanoseconds
-        for row in rows[ok]:
-            self._tracks[int(row[5])] = (row, now)
-        self._intruder_stamps = (self._intruder_stamps + [convert.stamp_to_ns(msg.header.stamp)])[-64:]
+            if source == 0:
+                self.sync.reject("intruders")
+            self.rows_dropped.setdefault(f"messages_{source}", 0)
+            self.rows_dropped[f"messages_{source}"] += 1
+            return self._warn(f"rejected intruders on {self.config.intruder_topics[source]}: {exc}")
+        if dropped:
+            self.rows_dropped["intruders"] += dropped
+            self._warn(f"dropped {dropped} intruder rows out of bounds ({self.rows_dropped['intruders']} so far)")
+        stamp = convert.stamp_to_ns(msg.header.stamp)
+        if self.tracks.update(source, stamp, self._clock_ns(), rows):
+            self._warn(f"intruder id reused inconsistently on {self.config.intruder_topics[source]}: kept as a "
+                       f"separate track ({self.tracks.id_conflicts} id conflicts so far)")
+        if source == 0:
+            self.sync.accept("intruders", stamp, time.monotonic(), True)
         self._try()
 
     def _on_timer(self) -> None:
-        if self._odom is not None and self._odom[0] != self._done_ns:
-            if time.monotonic() - self._odom[2] >= self.config.sync_timeout_s:
-                self._compute(force=True)
+        now = time.monotonic()
+        self._try(now)
+        waiting = self.sync.waiting_since(now)
+        if self.config.lockstep and waiting and waiting[1] > self.config.liveness_s:
+            missing = self.sync.stale_inputs(waiting[0])
+            self._state = ("ERROR", f"lockstep: step {waiting[0]} ns has waited {waiting[1]:.1f} s for "
+                           f"{', '.join(missing) or 'its inputs'}", missing)
+            self.get_logger().error(self._state[1], throttle_duration_sec=2.0)
+        elif self.sync.trigger_stale(now) and self.sync.trigger.accepted:
+            self._state = ("WARN", "odometry stale: nothing to detect for", ("odom",))
+        self._diagnose()
 
-    def _try(self) -> None:
-        if self._odom is not None and self._odom[0] != self._done_ns:
-            self._compute(force=False)
+    def _diagnose(self) -> None:
+        level, message, stale = self._state
+        counts = self.sync.counts()
+        values = {"stale": ",".join(stale), "published": self.published, "withheld": self.withheld,
+                  "tracks": len(self.tracks.current()), "id_conflicts": self.tracks.id_conflicts,
+                  "skipped_steps": self.sync.skipped,
+                  **{f"rejected_{'odom' if k == 'trigger' else k}": v[1] for k, v in counts.items()},
+                  **{f"rows_dropped_{k}": v for k, v in self.rows_dropped.items()},
+                  **{f"stamps_{k.lower()}": v for k, v in self.guard.counts.items() if k in stamps.REJECTED}}
+        self.diagnostics.update(level, message, values)
 
-    def _compute(self, force: bool) -> None:
-        try:
-            self._compute_step(force)
-        except Exception as exc:  # noqa: BLE001 - a bug must not take the node down
-            self._done_ns = self._odom[0]
-            self.get_logger().error(f"detection failed: {exc!r}", throttle_duration_sec=2.0)
+    # --- one detector cycle ---------------------------------------------------------------------
+    def _try(self, now: float | None = None) -> None:
+        now = time.monotonic() if now is None else now
+        while (d := self.sync.next_step(now)) is not None:
+            self.sync.mark_done(d.stamp_ns)
+            try:
+                self._cycle(d)
+            except Exception as exc:  # noqa: BLE001 - a bug must not take the node down
+                self.withheld += 1
+                self._state = ("ERROR", f"detection failed: {exc!r}", ())
+                self.get_logger().error(self._state[1], throttle_duration_sec=2.0)
 
-    def _compute_step(self, force: bool) -> None:
-        stamp_ns, odom, _ = self._odom
+    def _cycle(self, d) -> None:
+        msg, (x, y, psi, v, _) = self.sync.trigger.messages[d.stamp_ns]
         cfg = self.config
-        have_scan = stamp_ns in self._scan
-        if not force:
-            if "scan" in cfg.sync_inputs and not have_scan:
-                return
-            if "intruders" in cfg.sync_inputs and stamp_ns not in self._intruder_stamps:
-                return
-        self._done_ns = stamp_ns
-        x, y, psi, v, _ = convert.odometry_state(odom)
+        if d.verdict != READY:
+            self.withheld += 1
+            self._state = ("WARN", f"no conflicts published: {', '.join(d.missing)} stale", d.missing)
+            self._warn(f"step {d.stamp_ns} ns: {', '.join(d.missing)} has nothing within "
+                       f"{cfg.input_deadline_periods} periods: no conflicts message ({self.withheld} so far)")
+            self._diagnose()
+            return
         pos = np.array([x, y])
         vel = np.array([v * np.cos(psi), v * np.sin(psi)])
-        ranges = self._scan[stamp_ns] if have_scan else np.full(len(self.angles), np.inf)
-        now = self.get_clock().now().nanoseconds
-        timeout = cfg.intruder_timeout_s * 1e9
-        self._tracks = {k: t for k, t in self._tracks.items() if now - t[1] <= timeout}
-        ids = np.array(sorted(self._tracks), dtype=float)
-        tr = np.array([self._tracks[int(i)][0] for i in ids]).reshape(-1, 6)
-        _, table = conflict_table(pos, vel, psi, ranges, self.angles, ids, tr, cfg.profile)
-        self.pub.publish(convert.conflict_cloud(odom.header.stamp, table))
+        ranges = d.value(self.sync, "scan")
+        if ranges is None:
+            ranges = np.full(len(self.angles), np.inf)
+        self.tracks.expire(self._clock_ns())
+        live = self.tracks.current()
+        meta = np.array([[t.row[5], t.source, t.track] for t in live]).reshape(-1, 3)
+        rows = np.array([t.row for t in live]).reshape(-1, 6)
+        _, table = conflict_table(pos, vel, psi, ranges, self.angles, meta, rows, cfg.profile)
+        table, bad = valid_rows(table, CONFLICT_BOUNDS)  # the controller's own bounds: it refuses nothing we send
+        if bad:
+            self.rows_dropped["conflicts_out"] += bad
+            self._warn(f"{bad} conflict rows outside the wire bounds not sent")
+        out = convert.conflict_cloud(msg.header.stamp, table)
+        self.pub.publish(out)
+        self.published += 1
+        self._last_msg = (d.stamp_ns, out)
+        late = [n for n in d.late if n in cfg.sync_inputs]
+        self._state = ("WARN", f"late input: {', '.join(late)}", tuple(late)) if late else ("OK", "detecting", ())
         wall = time.monotonic()
         if cfg.publish_markers and wall - self._markers_at >= cfg.markers_period_s:
             self._markers_at = wall
-            self.pub_markers.publish(self._markers(odom.header.stamp, pos, vel, psi, table))
+            self.pub_markers.publish(self._markers(msg.header.stamp, pos, vel, psi, table))
 
     def _markers(self, stamp, pos, vel, psi, table) -> MarkerArray:
         """Field of regard (line), objects (spheres, red in conflict), CPA points (cubes: where the

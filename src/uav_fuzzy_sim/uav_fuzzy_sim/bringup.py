@@ -1,9 +1,10 @@
 """``python -m uav_fuzzy_sim.bringup``: bring the node graph up, record a run, bring it down.
 
 Starts ``uav_sim``, ``conflict_detector`` and ``fuzzy_controller`` as separate processes (params
-files from config/params, the scenario's effective profile, namespace, remappings), records
-what it observes on the topics, and writes ``metrics.json`` (``runner: ros_graph``),
-``trajectory.png`` and ``summary.md`` like the in-process runner. Watches the children: when a
+files from config/params, the scenario's effective profile, namespace, remappings), has the
+sim log the ground truth of every step (``truth.csv``), and writes ``metrics.json``
+(``runner: ros_graph``) from that truth (the controller's ``nav_status`` adds the modes and
+resolutions), ``trajectory.png`` and ``summary.md`` like the in-process runner. Watches the children: when a
 node dies the run stops and the exit code is 1 with the node named (``--respawn``: the node is
 started again and the run carries on). Ctrl-C / SIGTERM stop
 every child; no process is left behind. Discovery is limited to this host
@@ -20,18 +21,24 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from uav_fuzzy_nav.configio import ConfigError, config_dir
 from uav_fuzzy_nav.profile import profile_to_mapping
 
-from .metrics import StepRow, build_metrics, collided_at, write_trajectory_csv
+from .metrics import StepRow, build_metrics, write_trajectory_csv
 from .run import summary_table
 from .scenario import Scenario, load_scenario, scenario_names
+from .truth import TruthRow, TruthTail, read_truth
 
 NODES = (("uav_sim", "uav_fuzzy_sim.sim_node", "uav_sim.yaml"),
          ("conflict_detector", "uav_fuzzy_nav.detector_node", "conflict_detector.yaml"),
          ("fuzzy_controller", "uav_fuzzy_nav.controller_node", "fuzzy_controller.yaml"))
+
+
+class Stalled(RuntimeError):
+    """The run made no progress (no new truth step) for too long."""
 
 
 class NodeDied(RuntimeError):
@@ -44,7 +51,8 @@ class Graph:
     """The three node processes of one run."""
 
     def __init__(self, scenario: str, profile_path: Path, clock: str, namespace: str, log_dir: Path,
-                 extra: dict[str, list[str]] | None = None, only: tuple[str, ...] | None = None):
+                 extra: dict[str, list[str]] | None = None, only: tuple[str, ...] | None = None,
+                 truth: Path | None = None, wait_for: tuple[str, ...] = ()):
         self.procs: dict[str, subprocess.Popen] = {}
         self.cmds: dict[str, list[str]] = {}
         self.respawns: dict[str, int] = {}
@@ -62,11 +70,17 @@ class Graph:
                 # in one domain do not share a time base
                 cmd += ["-r", f"__ns:=/{ns}", "-r", f"/clock:=/{ns}/clock"]
             if name == "uav_sim":
-                cmd += ["-p", f"scenario:={scenario}", "-p", f"clock_mode:={clock}", "-p", "wait_for_subscribers:=3"]
-            if name == "fuzzy_controller" and clock == "lockstep":
-                # Wall time is not the time base in lockstep: a slow step is not stale data.
-                # The sim steps on its own after lockstep_timeout_s (2 s); stay above it.
-                cmd += ["-p", "odom_timeout_s:=2.5", "-p", "conflicts_timeout_s:=1.0"]
+                waits = ",".join(("conflict_detector", "fuzzy_controller") + tuple(wait_for))
+                cmd += ["-p", f"scenario:={scenario}", "-p", f"clock_mode:={clock}", "-p", f"wait_for_nodes:=[{waits}]"]
+                if truth is not None:
+                    cmd += ["-p", f"truth_file:={truth}"]
+            if clock == "lockstep":
+                # No wall clock decides a lockstep step: the nodes wait for each stamp's inputs,
+                # and commands carry the stamp of the state they answer.
+                if name != "uav_sim":
+                    cmd += ["-p", "lockstep:=true"]
+                if name != "conflict_detector":
+                    cmd += ["-p", "cmd_vel_stamped:=true"]
             cmd += (extra or {}).get(name, [])
             self.cmds[name] = cmd
             self._start(name, "w")
@@ -115,7 +129,8 @@ class Graph:
 
 
 def make_recorder(namespace: str):
-    """A node recording odom and nav_status by stamp, and the mode."""
+    """A node recording nav_status by the stamp it answers, and the mode. It subscribes to odom
+    only so that the sim (which waits for it) cannot start before it is listening."""
     from diagnostic_msgs.msg import DiagnosticStatus
     from nav_msgs.msg import Odometry
     from rclpy.node import Node
@@ -126,7 +141,6 @@ def make_recorder(namespace: str):
     class Recorder(Node):
         def __init__(self):
             super().__init__("bringup_recorder", namespace=namespace or "")
-            self.odom: dict[int, tuple[float, float, float, float]] = {}
             self.status: dict[int, dict[str, str]] = {}
             self.mode = ""
             self.status_sub = self.create_subscription(DiagnosticStatus, "nav_status", self._on_status, qos.RECORD)
@@ -141,16 +155,12 @@ def make_recorder(namespace: str):
             return self.odom_sub is not None
 
         def _on_odom(self, msg):
-            try:
-                x, y, psi, v, _ = convert.odometry_state(msg)
-            except convert.MessageError:
-                return
-            self.odom[convert.stamp_to_ns(msg.header.stamp)] = (x, y, psi, v)
+            pass
 
         def _on_status(self, msg):
             values = {kv.key: kv.value for kv in msg.values}
-            if "stamp_ns" in values:
-                self.status[int(values["stamp_ns"])] = values
+            if values.get("stamp_ns"):  # commands from the timer (hold, loiter, waiting) answer no stamp
+                self.status.setdefault(int(values["stamp_ns"]), values)
 
         def _on_mode(self, msg):
             self.mode = msg.data
@@ -158,70 +168,88 @@ def make_recorder(namespace: str):
     return Recorder()
 
 
-def rows_from_records(odom: dict, status: dict) -> list[StepRow]:
+def rows_from_truth(truth: list[TruthRow], status: dict[int, dict[str, str]], dt_s: float) -> list[StepRow]:
+    """One StepRow per truth step (state and applied command from the sim); mode, critical
+    object and waypoint statuses from the controller's nav_status of that stamp (``NO_STATUS``
+    where it sent none)."""
     rows = []
-    for ns in sorted(set(odom) & set(status)):
-        x, y, psi, v = odom[ns]
-        s = status[ns]
+    for r in truth:
+        s = status.get(int(round(r.k * dt_s * 1e9)), {})
         ints = lambda key: tuple(int(i) for i in s.get(key, "").split(",") if i)  # noqa: E731
         point = (float(s["critical_x"]), float(s["critical_y"])) if s.get("critical_x") else None
-        rows.append(StepRow(t=ns / 1e9, x=x, y=y, psi=psi, v=v, mode=s["mode"], critical=s["critical"],
-                            critical_xy=point, direction=s["direction"], cmd_v=float(s["cmd_v"]),
-                            cmd_omega=float(s["cmd_omega"]), reached=ints("reached"), aborted=ints("aborted")))
+        rows.append(StepRow(t=r.t_s, x=r.x_m, y=r.y_m, psi=r.psi_rad, v=r.v_m_s, mode=s.get("mode", "NO_STATUS"),
+                            critical=s.get("critical", "none"), critical_xy=point, direction=s.get("direction", "none"),
+                            cmd_v=r.cmd_v_m_s, cmd_omega=r.cmd_omega_rad_s, reached=ints("reached"),
+                            aborted=ints("aborted")))
     return rows
 
 
+def first_done_step(status: dict[int, dict[str, str]], dt_s: float) -> int | None:
+    done = [ns for ns, s in status.items() if s.get("mode") == "DONE"]
+    return int(round(min(done) / (dt_s * 1e9))) if done else None
+
+
 def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, namespace: str,
-              timeout_s: float, rclpy_mod, respawn: bool = False) -> dict:
+              timeout_s: float, rclpy_mod, respawn: bool = False, stall_s: float = 30.0) -> dict:
     """One scenario through the graph; returns its metrics (and writes its files)."""
     wall0 = time.perf_counter()
     d = out / scenario.name
     (d / "logs").mkdir(parents=True, exist_ok=True)
     profile_path = d / "profile.yaml"
     profile_path.write_text(yaml.safe_dump(profile_to_mapping(scenario.profile), sort_keys=False))
+    truth_path = (d / "truth.csv").resolve()
+    truth_path.unlink(missing_ok=True)
     recorder = make_recorder(namespace)
-    graph = Graph(scenario_ref, profile_path.resolve(), clock, namespace, d / "logs")
+    graph = Graph(scenario_ref, profile_path.resolve(), clock, namespace, d / "logs", truth=truth_path,
+                  wait_for=("bringup_recorder",))
     dt = scenario.profile.vehicle.dt_s
-    last_ns = int(round((round(scenario.duration_s / dt) - 1) * dt * 1e9))
+    n_max = int(round(scenario.duration_s / dt))
+    tail = TruthTail(truth_path)
     try:
         deadline = time.monotonic() + timeout_s
+        progress_at = time.monotonic()
         while True:
             rclpy_mod.spin_once(recorder, timeout_sec=0.02)
             recorder.arm()
+            if tail.poll():
+                progress_at = time.monotonic()
             died = graph.dead()
             if died and respawn:
                 print(f"warning: {died}; respawning it ({graph.respawns.get(died.name, 0) + 1})", file=sys.stderr)
                 graph.respawn(died.name)
             elif died:
                 raise died
-            if recorder.mode == "DONE" and recorder.status:
+            rows = tail.rows
+            if rows and (rows[-1].collided or len(rows) >= n_max):
                 break
-            if recorder.status and max(recorder.status) >= last_ns:
+            k_done = first_done_step(recorder.status, dt)
+            if k_done is not None and len(rows) > k_done:
                 break
-            if recorder.odom:
-                ns = max(recorder.odom)
-                if ns in recorder.status and collided_at(scenario, ns / 1e9, *recorder.odom[ns][:2]):
-                    break
+            if rows and time.monotonic() - progress_at > stall_s:
+                raise Stalled(f"{scenario.name}: no step for {stall_s:.0f} s after step {len(rows) - 1} "
+                              f"(see {d / 'logs'})")
             if time.monotonic() > deadline:
                 raise TimeoutError(f"{scenario.name}: no end within {timeout_s:.0f} s of wall time")
-        # let the last messages in
+        # let the last statuses in
         end = time.monotonic() + 0.2
         while time.monotonic() < end:
             rclpy_mod.spin_once(recorder, timeout_sec=0.02)
     finally:
         codes = graph.stop()
         recorder.destroy_node()
-    rows = rows_from_records(recorder.odom, recorder.status)
-    # The in-process loop ends on the step after a collision or when the mission is done.
-    cut = len(rows)
-    for i, r in enumerate(rows):
-        if r.mode == "DONE":
-            cut = i + 1
-            break
-    metrics, trace = build_metrics(scenario, rows[:cut], "ros_graph", time.perf_counter() - wall0)
+    truth = read_truth(truth_path)  # every step the sim took, checked contiguous
+    k_done = first_done_step(recorder.status, dt)
+    cut = len(truth) if k_done is None else min(len(truth), k_done + 1)
+    truth = truth[:cut]
+    rows = rows_from_truth(truth, recorder.status, dt)
+    metrics, trace = build_metrics(scenario, rows, "ros_graph", time.perf_counter() - wall0,
+                                   truth=(np.array([r.min_separation_m for r in truth]),
+                                          np.array([r.collided for r in truth])))
     metrics["clock"] = clock
     metrics["node_exit_codes"] = codes
     metrics["respawns"] = graph.respawns
+    metrics["steps_without_status"] = sum(r.mode == "NO_STATUS" for r in rows)
+    metrics["steps_without_fresh_command"] = sum(r.cmd_age_steps > 0 or r.cmd_source != "controller" for r in truth)
     (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     write_trajectory_csv(trace, d / "trajectory.csv")
     from .plots import plot_trajectory
@@ -267,7 +295,7 @@ def main(argv: list[str] | None = None) -> int:
     except NodeDied as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    except TimeoutError as exc:
+    except (TimeoutError, Stalled) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

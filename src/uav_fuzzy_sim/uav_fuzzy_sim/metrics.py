@@ -69,12 +69,19 @@ def collided_at(scenario: Scenario, t_s: float, x: float, y: float) -> bool:
 
 
 def build_metrics(scenario: Scenario, rows: list[StepRow], runner: str, wall_time_s: float,
-                  seed: int = 0) -> tuple[dict[str, Any], Trace]:
-    """metrics.json content and the plotting trace from the step rows of one run."""
+                  seed: int = 0, truth: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[dict[str, Any], Trace]:
+    """metrics.json content and the plotting trace from the step rows of one run.
+
+    ``truth``: the simulator's own per-step (min separation, collided) for these rows (the ROS
+    graph's sim logs them); without it they are computed here from the rows' positions.
+    """
     prof = scenario.profile
     t = np.array([r.t for r in rows])
     xy = np.array([[r.x, r.y] for r in rows]).reshape(-1, 2)
     sep, hit_static, hit_intruder, ip = separation(scenario, t, xy)
+    if truth is not None:
+        sep, hit_static = np.asarray(truth[0], dtype=float), np.asarray(truth[1], dtype=bool)
+        hit_intruder = np.zeros_like(hit_static)
     collided_steps = np.flatnonzero(hit_static | hit_intruder)
     below = sep < prof.guidance.r_a_m
     violations = int(np.sum(below[1:] & ~below[:-1]) + (below[0] if len(below) else 0))

@@ -1,12 +1,8 @@
 """Message <-> core conversions. Pure functions; every decoder validates and raises
 ``MessageError`` (with what is wrong) instead of letting a malformed message reach the core.
 
-Wire formats (README "Topics"):
-
-* intruders: ``sensor_msgs/PointCloud2`` in ``map``, one point per intruder, float64 fields
-  ``x y vx vy radius id`` (m, m/s, m, integer id as float64). One message carries any number.
-* conflicts: ``sensor_msgs/PointCloud2`` in ``map``, one point per object in view, float64
-  fields ``CONFLICT_FIELDS``.
+Wire formats (README "Topics"): the two point clouds' layout and row bounds live in
+``uav_fuzzy_nav.wire`` (one contract for encoders and decoders).
 """
 from __future__ import annotations
 
@@ -18,22 +14,8 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import LaserScan, PointCloud2, PointField
 
-INTRUDER_FIELDS = ("x", "y", "vx", "vy", "radius", "id")
-#: kind: 0 static obstacle (nearest point of a scan run), 1 intruder. critical: 1 for the
-#: static point the cascade serves. x, y: the object's point in map. bearing is relative to
-#: the heading (rad). direction: -1 cw, +1 acw, 0 none (static rows: the shorter way around).
-#: heading: resolution heading (rad, map; eq. 11-13). intercept_*: eq. 4-6 (bearing relative
-#: to the heading, distance s_u in m, inf if none).
-CONFLICT_FIELDS = ("kind", "id", "critical", "x", "y", "vx", "vy", "range", "bearing", "d_c", "d_p", "tau",
-                   "conflict", "direction", "heading", "intercept_bearing", "intercept_distance")
-
-
-#: sanity bounds: a value beyond them is a corrupted message, not a state to fly on
-MAX_POSITION_M = 1.0e7
-MAX_SPEED_M_S = 1.0e3
-MAX_TURN_RATE_RAD_S = 1.0e2
-#: conflict fields that may be infinite (no closest approach ahead, no intercept point)
-_CONFLICT_MAY_BE_INF = ("d_p", "tau", "intercept_distance")
+from ..wire import (CONFLICT_BOUNDS, CONFLICT_FIELDS, INTRUDER_BOUNDS, INTRUDER_FIELDS, MAX_POSITION_M,  # noqa: F401
+                    MAX_SPEED_M_S, MAX_TURN_RATE_RAD_S, Layout, WireError, decode, encode, valid_rows)
 
 
 class MessageError(ValueError):
@@ -100,50 +82,56 @@ def laser_scan(stamp: Time, angles: np.ndarray, ranges: np.ndarray, range_max: f
 
 
 def scan_ranges(msg: LaserScan, expected_angles: np.ndarray) -> np.ndarray:
-    """Ranges as float64 with inf for no return (REP 117: NaN, inf or > range_max)."""
+    """Ranges as float64 with inf for no return (REP 117: NaN, inf or > range_max).
+
+    The scan's geometry is validated: finite angles, a positive finite ``angle_increment``
+    that spans ``angle_min..angle_max`` in ``len(ranges) - 1`` steps, ``0 <= range_min <
+    range_max`` (finite), and the beams of the configured field of regard.
+    """
     if msg.header.frame_id not in ("base_link", ""):
         raise MessageError(f"scan must be in frame 'base_link', got {msg.header.frame_id!r}")
+    a0, a1, inc = msg.angle_min, msg.angle_max, msg.angle_increment
+    if not all(math.isfinite(v) for v in (a0, a1, inc, msg.range_min, msg.range_max)):
+        raise MessageError("scan geometry (angles, increment, range limits) has non-finite values")
+    if not inc > 0.0:
+        raise MessageError(f"scan angle_increment must be > 0, got {inc!r}")
+    if not 0.0 <= msg.range_min < msg.range_max:
+        raise MessageError(f"scan needs 0 <= range_min < range_max, got {msg.range_min!r}, {msg.range_max!r}")
     r = np.asarray(msg.ranges, dtype=np.float64)
     if len(r) != len(expected_angles):
         raise MessageError(f"scan has {len(r)} ranges, expected {len(expected_angles)} for the field of regard")
-    if abs(msg.angle_min - expected_angles[0]) > 1e-4 or abs(msg.angle_max - expected_angles[-1]) > 1e-4:
+    if abs(a0 + inc * (len(r) - 1) - a1) > 1e-4:
+        raise MessageError("scan angle_min + angle_increment x (n - 1) does not reach angle_max")
+    if abs(a0 - expected_angles[0]) > 1e-4 or abs(a1 - expected_angles[-1]) > 1e-4:
         raise MessageError("scan angles do not match the 270 deg field of regard")
     bad = ~np.isfinite(r) | (r > msg.range_max) | (r < msg.range_min)
     return np.where(bad, np.inf, r)
 
 
-def _cloud(stamp: Time, frame: str, fields: tuple[str, ...], rows: np.ndarray) -> PointCloud2:
-    rows = np.ascontiguousarray(np.asarray(rows, dtype="<f8").reshape(-1, len(fields)))
+def _cloud(stamp: Time, frame: str, names: tuple[str, ...], rows: np.ndarray) -> PointCloud2:
+    fields, step, data = encode(rows, names)
     msg = PointCloud2()
     msg.header.stamp, msg.header.frame_id = stamp, frame
-    msg.height, msg.width = 1, len(rows)
-    msg.fields = [PointField(name=n, offset=8 * i, datatype=PointField.FLOAT64, count=1) for i, n in enumerate(fields)]
-    msg.is_bigendian, msg.point_step = False, 8 * len(fields)
-    msg.row_step, msg.is_dense = msg.point_step * len(rows), True
-    msg.data = rows.tobytes()
+    msg.height, msg.width = 1, len(data) // step
+    msg.fields = [PointField(name=n, offset=o, datatype=d, count=c) for n, o, d, c in fields]
+    msg.is_bigendian, msg.point_step = False, step
+    msg.row_step, msg.is_dense = step * msg.width, True
+    msg.data = data
     return msg
 
 
-def _uncloud(msg: PointCloud2, fields: tuple[str, ...]) -> np.ndarray:
-    """(N, len(fields)) float64 from a cloud that has at least these float fields."""
-    by_name = {f.name: f for f in msg.fields}
-    missing = [n for n in fields if n not in by_name]
-    if missing:
-        raise MessageError(f"point cloud lacks field {missing[0]!r}")
-    n = msg.width * msg.height
-    if msg.is_bigendian or msg.point_step <= 0 or len(msg.data) < n * msg.point_step:
-        raise MessageError("point cloud data is shorter than width x height x point_step (or big-endian)")
-    raw = np.frombuffer(bytes(msg.data), dtype=np.uint8)[: n * msg.point_step].reshape(n, msg.point_step)
-    cols = []
-    for name in fields:
-        f = by_name[name]
-        if f.datatype not in (PointField.FLOAT64, PointField.FLOAT32):
-            raise MessageError(f"point cloud field {name!r} must be FLOAT32 or FLOAT64")
-        dt, size = ("<f8", 8) if f.datatype == PointField.FLOAT64 else ("<f4", 4)
-        if f.offset + size > msg.point_step:
-            raise MessageError(f"point cloud field {name!r} lies outside point_step")
-        cols.append(raw[:, f.offset:f.offset + size].copy().view(dt).reshape(n).astype(np.float64))
-    return np.stack(cols, axis=1) if cols else np.zeros((n, 0))
+def layout_of(msg: PointCloud2) -> Layout:
+    return Layout(tuple((f.name, int(f.offset), int(f.datatype), int(f.count)) for f in msg.fields),
+                  int(msg.point_step), int(msg.row_step), int(msg.width), int(msg.height), bool(msg.is_bigendian),
+                  len(msg.data))
+
+
+def _uncloud(msg: PointCloud2, names: tuple[str, ...]) -> np.ndarray:
+    """(N, len(names)) float64; a layout that does not match the contract raises MessageError."""
+    try:
+        return decode(layout_of(msg), bytes(msg.data), names)
+    except WireError as exc:
+        raise MessageError(f"point cloud rejected: {exc}") from exc
 
 
 def intruder_cloud(stamp: Time, positions: np.ndarray, velocities: np.ndarray, radii: np.ndarray,
@@ -152,28 +140,22 @@ def intruder_cloud(stamp: Time, positions: np.ndarray, velocities: np.ndarray, r
     return _cloud(stamp, frame, INTRUDER_FIELDS, rows)
 
 
-def intruders_from_cloud(msg: PointCloud2) -> np.ndarray:
-    """(N, 6) rows x y vx vy radius id; rows with non-finite values are dropped by the caller."""
+def intruders_from_cloud(msg: PointCloud2) -> tuple[np.ndarray, int]:
+    """(rows (N, 6) x y vx vy radius id within the wire bounds, rows dropped)."""
     if msg.header.frame_id not in ("map", ""):
         raise MessageError(f"intruders must be in frame 'map', got {msg.header.frame_id!r}")
-    return _uncloud(msg, INTRUDER_FIELDS)
+    return valid_rows(_uncloud(msg, INTRUDER_FIELDS), INTRUDER_BOUNDS)
 
 
 def conflict_cloud(stamp: Time, rows: np.ndarray, frame: str = "map") -> PointCloud2:
     return _cloud(stamp, frame, CONFLICT_FIELDS, rows)
 
 
-def conflicts_from_cloud(msg: PointCloud2) -> np.ndarray:
-    """(N, len(CONFLICT_FIELDS)); NaN anywhere, or inf outside d_p / tau / intercept_distance, rejects it."""
+def conflicts_from_cloud(msg: PointCloud2) -> tuple[np.ndarray, int]:
+    """(rows (N, len(CONFLICT_FIELDS)) within the wire bounds, rows dropped)."""
     if msg.header.frame_id not in ("map", ""):
         raise MessageError(f"conflicts must be in frame 'map', got {msg.header.frame_id!r}")
-    rows = _uncloud(msg, CONFLICT_FIELDS)
-    finite_cols = [i for i, n in enumerate(CONFLICT_FIELDS) if n not in _CONFLICT_MAY_BE_INF]
-    if np.isnan(rows).any() or not np.isfinite(rows[:, finite_cols]).all():
-        raise MessageError("conflicts have NaN or infinite values where they must be finite")
-    if len(rows) and (np.abs(rows[:, finite_cols]) > MAX_POSITION_M).any():
-        raise MessageError("conflicts have values beyond the sanity bounds")
-    return rows
+    return valid_rows(_uncloud(msg, CONFLICT_FIELDS), CONFLICT_BOUNDS)
 
 
 def path(stamp: Time, waypoints: np.ndarray, frame: str = "map") -> Path:

@@ -12,7 +12,7 @@ import numpy as np
 from .. import conflict as cf
 from ..perception import Detection, StaticView, describe_static, detect, static_objects
 from ..profile import Profile
-from .convert import CONFLICT_FIELDS
+from ..wire import CONFLICT_FIELDS
 
 F = {name: i for i, name in enumerate(CONFLICT_FIELDS)}
 STATIC, INTRUDER = 0.0, 1.0
@@ -42,13 +42,15 @@ def static_rows(view: StaticView, critical_index: int | None, side: int) -> np.n
     return rows
 
 
-def intruder_rows(det: Detection, ids: np.ndarray, positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
-    """Rows for the intruders of vehicle 0 that are inside the field of regard and range."""
+def intruder_rows(det: Detection, meta: np.ndarray, positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+    """Rows for the intruders of vehicle 0 that are inside the field of regard and range;
+    ``meta`` (N, 3): id, source, track of each intruder."""
     keep = np.flatnonzero(det.intruder_valid[0])
     rows = _rows(len(keep))
     m, res = det.intruder_metrics, det.intruder_resolution
+    meta = np.asarray(meta, dtype=float).reshape(-1, 3)
     rows[:, F["kind"]] = INTRUDER
-    rows[:, F["id"]] = ids[keep]
+    rows[:, F["id"]], rows[:, F["source"]], rows[:, F["track"]] = meta[keep, 0], meta[keep, 1], meta[keep, 2]
     rows[:, F["x"]], rows[:, F["y"]] = positions[keep, 0], positions[keep, 1]
     rows[:, F["vx"]], rows[:, F["vy"]] = velocities[keep, 0], velocities[keep, 1]
     rows[:, F["range"]] = m.range_m[0, keep]
@@ -62,8 +64,9 @@ def intruder_rows(det: Detection, ids: np.ndarray, positions: np.ndarray, veloci
     return rows
 
 
-def detection_from_rows(rows: np.ndarray, psi: float) -> tuple[Detection, np.ndarray]:
-    """Rebuild the Detection (B = 1) the guidance needs, and the intruder ids in row order."""
+def detection_from_rows(rows: np.ndarray, psi: float) -> tuple[Detection, np.ndarray, np.ndarray]:
+    """Rebuild the Detection (B = 1) the guidance needs, the intruder ids and their track
+    numbers, in row order."""
     rows = np.asarray(rows, dtype=float).reshape(-1, len(CONFLICT_FIELDS))
     crit = rows[(rows[:, F["kind"]] == STATIC) & (rows[:, F["critical"]] == 1.0)]
     if len(crit):
@@ -84,11 +87,11 @@ def detection_from_rows(rows: np.ndarray, psi: float) -> tuple[Detection, np.nda
                         direction=direction, heading_rad=col("heading"))
     det = Detection(np.array([s_range]), np.array([s_bearing]), np.array([s_side]), np.ones((1, n), bool),
                     metrics, res, col("bearing"), col("intercept_bearing"), col("intercept_distance"))
-    return det, it[:, F["id"]].astype(int)
+    return det, it[:, F["id"]].astype(int), it[:, F["track"]].astype(np.int64)
 
 
 def conflict_table(position: np.ndarray, velocity: np.ndarray, psi: float, ranges: np.ndarray, angles: np.ndarray,
-                   intruder_ids: np.ndarray, intruders: np.ndarray, profile: Profile) -> tuple[Detection, np.ndarray]:
+                   intruder_meta: np.ndarray, intruders: np.ndarray, profile: Profile) -> tuple[Detection, np.ndarray]:
     """One detector cycle for one vehicle: ``detect`` and the rows of the conflicts stream.
 
     Parameters
@@ -96,7 +99,7 @@ def conflict_table(position: np.ndarray, velocity: np.ndarray, psi: float, range
     position, velocity : ndarray (2,), map frame (m, m/s)
     psi : heading (rad, ENU)
     ranges : ndarray (K,) scan ranges on ``angles`` (inf = no return)
-    intruder_ids : ndarray (N,); intruders : ndarray (N, >= 4) rows x, y, vx, vy, ...
+    intruder_meta : ndarray (N, 3) id, source, track; intruders : ndarray (N, >= 4) rows x, y, vx, vy, ...
     """
     det = detect(position[None], velocity[None], np.array([psi]), ranges[None], angles,
                  intruders[None, :, 0:2], intruders[None, :, 2:4], profile.sensing, profile.guidance)
@@ -109,5 +112,5 @@ def conflict_table(position: np.ndarray, velocity: np.ndarray, psi: float, range
     if len(beams):
         rows.append(static_rows(describe_static(position, velocity, psi, ranges, angles, beams, profile.guidance),
                                 None, 0))
-    rows.append(intruder_rows(det, intruder_ids, intruders[:, 0:2], intruders[:, 2:4]))
+    rows.append(intruder_rows(det, intruder_meta, intruders[:, 0:2], intruders[:, 2:4]))
     return det, np.concatenate(rows)

@@ -17,3 +17,10 @@ DISPLAY = QoSProfile(depth=2, history=HistoryPolicy.KEEP_LAST, reliability=Relia
 #: that falls behind under load loses nothing (STREAM's depth 10 would drop the oldest).
 RECORD = QoSProfile(depth=10000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
+#: Sensor inputs we subscribe to (odom, scan, intruders): best effort, so that both reliable
+#: and best-effort (sensor-data QoS) publishers are received; keep last 10.
+SENSOR_IN = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE)
+#: /diagnostics, as diagnostic_updater publishes it.
+DIAGNOSTICS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)

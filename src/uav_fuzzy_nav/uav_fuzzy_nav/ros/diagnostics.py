@@ -1,0 +1,43 @@
+"""``/diagnostics`` (diagnostic_msgs/DiagnosticArray, the ROS convention) for our nodes.
+
+Levels mean: OK in normal operation, WARN degraded (an input late or missing, the node still
+doing its job), ERROR in FAILSAFE or stalled. Published once per second and on every change
+of level or message, off the critical path of the control step.
+"""
+from __future__ import annotations
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from . import qos
+
+LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
+
+
+def status(name: str, level: str, message: str, values: dict[str, object], hardware_id: str = "uav") -> DiagnosticStatus:
+    return DiagnosticStatus(level=LEVELS[level], name=name, message=message, hardware_id=hardware_id,
+                            values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
+
+
+class Diagnostics:
+    """One node's entry on /diagnostics: ``update`` as often as the state changes; the message
+    goes out at once on a change of level or message, else at most once per ``period_s``."""
+
+    def __init__(self, node, period_s: float = 1.0):
+        self.node = node
+        self.name = node.get_fully_qualified_name().lstrip("/") or node.get_name()
+        self.pub = node.create_publisher(DiagnosticArray, "/diagnostics", qos.DIAGNOSTICS)
+        self.period_s = period_s
+        self._last = ("", "")
+        self._sent_at = -float("inf")
+
+    def update(self, level: str, message: str, values: dict[str, object]) -> None:
+        now = time.monotonic()
+        if (level, message) == self._last and now - self._sent_at < self.period_s:
+            return
+        self._last, self._sent_at = (level, message), now
+        arr = DiagnosticArray()
+        arr.header.stamp = self.node.get_clock().now().to_msg()
+        arr.status = [status(self.name, level, message, values)]
+        self.pub.publish(arr)

@@ -1,0 +1,168 @@
+"""The wire contract of the two point-cloud streams, ``intruders`` and ``conflicts``: one layout
+and one set of row bounds, used by every encoder and every decoder (no rclpy; the message
+classes are wrapped in ``ros/convert.py``).
+
+* A cloud whose layout does not match the contract (a needed field missing, of another
+  datatype or count, overlapping another, outside ``point_step``; ``row_step``, ``height x
+  row_step`` or the data length inconsistent; big-endian) is rejected whole: its bytes cannot
+  be read as what they claim to be.
+* Otherwise each row is checked against :data:`INTRUDER_BOUNDS` / :data:`CONFLICT_BOUNDS`;
+  a bad row is dropped and counted, never the whole message. The detector checks what it
+  publishes with the same bounds, so nothing it sends can be refused by the controller.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+FLOAT64 = 8  #: sensor_msgs/PointField.FLOAT64
+_SIZES = {1: 1, 2: 1, 3: 2, 4: 2, 5: 4, 6: 4, 7: 4, 8: 8}  # PointField datatype -> bytes
+
+INTRUDER_FIELDS = ("x", "y", "vx", "vy", "radius", "id")
+#: kind: 0 static obstacle (nearest point of a scan run), 1 intruder. id: the intruder's id as
+#: its source reported it (static: beam index). source: index of the intruder topic in the
+#: detector's ``intruder_topics``. track: the detector's own track number, unique per track
+#: (one id reported inconsistently gives two tracks). critical: 1 for the static point the
+#: cascade serves. x, y: the object's point in map. bearing is relative to the heading (rad).
+#: direction: -1 cw, +1 acw, 0 none (static rows: the shorter way around). heading: resolution
+#: heading (rad, map; eq. 11-13). intercept_*: eq. 4-6 (bearing relative to the heading,
+#: distance s_u in m, inf if none).
+CONFLICT_FIELDS = ("kind", "id", "source", "track", "critical", "x", "y", "vx", "vy", "range", "bearing", "d_c",
+                   "d_p", "tau", "conflict", "direction", "heading", "intercept_bearing", "intercept_distance")
+
+#: sanity bounds: a value beyond them is a corrupted message, not a state to fly on
+MAX_POSITION_M = 1.0e7
+MAX_SPEED_M_S = 1.0e3
+MAX_TURN_RATE_RAD_S = 1.0e2
+MAX_ID = 2**31 - 1
+MAX_RADIUS_M = 1.0e3
+_ANGLE = 4 * np.pi
+
+
+@dataclass(frozen=True)
+class Bound:
+    lo: float
+    hi: float
+    integer: bool = False
+    may_be_inf: bool = False  # +-inf allowed (no closest approach ahead, no intercept point)
+
+
+INTRUDER_BOUNDS = {
+    "x": Bound(-MAX_POSITION_M, MAX_POSITION_M), "y": Bound(-MAX_POSITION_M, MAX_POSITION_M),
+    "vx": Bound(-MAX_SPEED_M_S, MAX_SPEED_M_S), "vy": Bound(-MAX_SPEED_M_S, MAX_SPEED_M_S),
+    "radius": Bound(0.0, MAX_RADIUS_M), "id": Bound(0, MAX_ID, integer=True),
+}
+CONFLICT_BOUNDS = {
+    "kind": Bound(0, 1, integer=True), "id": Bound(0, MAX_ID, integer=True),
+    "source": Bound(0, 1024, integer=True), "track": Bound(0, 2**53, integer=True),
+    "critical": Bound(0, 1, integer=True),
+    "x": Bound(-MAX_POSITION_M, MAX_POSITION_M), "y": Bound(-MAX_POSITION_M, MAX_POSITION_M),
+    "vx": Bound(-MAX_SPEED_M_S, MAX_SPEED_M_S), "vy": Bound(-MAX_SPEED_M_S, MAX_SPEED_M_S),
+    "range": Bound(0.0, 4 * MAX_POSITION_M), "bearing": Bound(-_ANGLE, _ANGLE),
+    "d_c": Bound(0.0, 4 * MAX_POSITION_M), "d_p": Bound(-4 * MAX_POSITION_M, 4 * MAX_POSITION_M, may_be_inf=True),
+    "tau": Bound(-1e12, 1e12, may_be_inf=True), "conflict": Bound(0, 1, integer=True),
+    "direction": Bound(-1, 1, integer=True), "heading": Bound(-_ANGLE, _ANGLE),
+    "intercept_bearing": Bound(-_ANGLE, _ANGLE),
+    "intercept_distance": Bound(0.0, 4 * MAX_POSITION_M, may_be_inf=True),
+}
+assert tuple(INTRUDER_BOUNDS) == INTRUDER_FIELDS and tuple(CONFLICT_BOUNDS) == CONFLICT_FIELDS
+
+
+class WireError(ValueError):
+    """A cloud whose layout does not match the contract (rejected whole)."""
+
+
+@dataclass(frozen=True)
+class Layout:
+    """What a PointCloud2 says about its bytes (the message fields, without the message class)."""
+
+    fields: tuple[tuple[str, int, int, int], ...]  # (name, offset, datatype, count)
+    point_step: int
+    row_step: int
+    width: int
+    height: int
+    is_bigendian: bool
+    data_len: int
+
+
+def encode(rows: np.ndarray, names: tuple[str, ...]) -> tuple[tuple[tuple[str, int, int, int], ...], int, bytes]:
+    """(fields, point_step, data) of the contract layout: float64 fields in ``names`` order."""
+    rows = np.ascontiguousarray(np.asarray(rows, dtype="<f8").reshape(-1, len(names)))
+    fields = tuple((n, 8 * i, FLOAT64, 1) for i, n in enumerate(names))
+    return fields, 8 * len(names), rows.tobytes()
+
+
+def check_layout(layout: Layout, names: tuple[str, ...]) -> dict[str, int]:
+    """Offsets of ``names`` if the layout matches the contract; raises WireError naming what does not."""
+    if layout.is_bigendian:
+        raise WireError("big-endian clouds are not supported")
+    if layout.point_step <= 0 or layout.width < 0 or layout.height < 0:
+        raise WireError(f"point_step {layout.point_step}, width {layout.width}, height {layout.height} are not valid")
+    if layout.row_step != layout.point_step * layout.width:
+        raise WireError(f"row_step {layout.row_step} is not width x point_step = {layout.point_step * layout.width}")
+    if layout.data_len != layout.row_step * layout.height:
+        raise WireError(f"data has {layout.data_len} bytes, expected height x row_step = "
+                        f"{layout.row_step * layout.height}")
+    by_name: dict[str, tuple[int, int, int]] = {}
+    extents = []
+    for name, offset, datatype, count in layout.fields:
+        if name in by_name:
+            raise WireError(f"field {name!r} appears twice")
+        size = _SIZES.get(datatype)
+        if size is None or count < 1:
+            raise WireError(f"field {name!r} has datatype {datatype} and count {count}")
+        if offset < 0 or offset + size * count > layout.point_step:
+            raise WireError(f"field {name!r} lies outside point_step {layout.point_step}")
+        by_name[name] = (offset, datatype, count)
+        extents.append((offset, offset + size * count, name))
+    extents.sort()
+    for (a0, a1, an), (b0, b1, bn) in zip(extents, extents[1:]):
+        if b0 < a1:
+            raise WireError(f"fields {an!r} and {bn!r} overlap")
+    offsets = {}
+    for name in names:
+        if name not in by_name:
+            raise WireError(f"field {name!r} is missing")
+        offset, datatype, count = by_name[name]
+        if datatype != FLOAT64 or count != 1:
+            raise WireError(f"field {name!r} must be one FLOAT64 (datatype 8), got datatype {datatype} count {count}")
+        offsets[name] = offset
+    return offsets
+
+
+def decode(layout: Layout, data: bytes, names: tuple[str, ...]) -> np.ndarray:
+    """(N, len(names)) float64 rows of a cloud whose layout matches (else WireError)."""
+    offsets = check_layout(layout, names)
+    n = layout.width * layout.height
+    raw = np.frombuffer(data, dtype=np.uint8, count=n * layout.point_step).reshape(n, layout.point_step)
+    out = np.empty((n, len(names)))
+    for j, name in enumerate(names):
+        o = offsets[name]
+        out[:, j] = np.ascontiguousarray(raw[:, o:o + 8]).view("<f8").reshape(n)
+    return out
+
+
+def row_ok(rows: np.ndarray, bounds: dict[str, Bound]) -> np.ndarray:
+    """(N,) bool: the rows that satisfy every bound (NaN never does)."""
+    rows = np.asarray(rows, dtype=float).reshape(-1, len(bounds))
+    ok = np.ones(len(rows), dtype=bool)
+    with np.errstate(invalid="ignore"):
+        for j, b in enumerate(bounds.values()):
+            c = rows[:, j]
+            inside = (c >= b.lo) & (c <= b.hi)
+            if b.may_be_inf:
+                inside |= np.isinf(c)
+            if b.integer:
+                inside &= np.floor(c) == c
+            ok &= inside
+    if bounds is INTRUDER_BOUNDS and len(rows):
+        ok &= np.hypot(rows[:, 2], rows[:, 3]) <= MAX_SPEED_M_S
+    return ok
+
+
+def valid_rows(rows: np.ndarray, bounds: dict[str, Bound]) -> tuple[np.ndarray, int]:
+    """The rows within bounds, and how many were dropped."""
+    rows = np.asarray(rows, dtype=float).reshape(-1, len(bounds))
+    ok = row_ok(rows, bounds)
+    return rows[ok], int((~ok).sum())
