@@ -24,7 +24,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
-from geometry_msgs.msg import Twist  # noqa: E402
+from geometry_msgs.msg import Twist, TwistStamped  # noqa: E402
 from nav_msgs.msg import Odometry, Path as PathMsg  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
@@ -50,13 +50,17 @@ def alive(pid: int) -> bool:
 class Probe:
     """A test-owned node that records what the graph publishes."""
 
-    def __init__(self, name="probe"):
+    def __init__(self, name="probe", stamped=True):
+        """``stamped``: the graph is in lockstep (commands are TwistStamped there)."""
+        self.name = name
         self.node = rclpy.create_node(name)
         self.odom, self.cmd, self.modes, self.status = [], [], [], []
         self.clock_ns = None
         n = self.node
+        on_cmd = (lambda m: self.cmd.append((m.twist.linear.x, m.twist.angular.z))) if stamped else \
+            (lambda m: self.cmd.append((m.linear.x, m.angular.z)))
         self.subs = [
-            n.create_subscription(Twist, "cmd_vel", lambda m: self.cmd.append((m.linear.x, m.angular.z)), qos.STREAM),
+            n.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", on_cmd, qos.STREAM),
             n.create_subscription(String, "nav_mode", lambda m: self.modes.append(m.data), qos.LATCHED),
             n.create_subscription(DiagnosticStatus, "nav_status", lambda m: self.status.append(
                 {kv.key: kv.value for kv in m.values}), qos.STREAM),
@@ -93,12 +97,15 @@ def ros():
     rclpy.try_shutdown()
 
 
-def start_graph(tmp: Path, scenario_ref: str, **kw) -> Graph:
+def start_graph(tmp: Path, scenario_ref: str, probe: "Probe | None" = None, clock: str = "lockstep", **kw) -> Graph:
+    """The three nodes of ``scenario_ref``; the sim also waits for ``probe`` and logs its truth
+    to ``tmp/truth.csv``."""
     sc = load_scenario(scenario_ref)
     prof = tmp / "profile.yaml"
     prof.write_text(yaml.safe_dump(profile_to_mapping(sc.profile), sort_keys=False))
     (tmp / "logs").mkdir(exist_ok=True)
-    return Graph(scenario_ref, prof, "lockstep", "", tmp / "logs", **kw)
+    return Graph(scenario_ref, prof, clock, "", tmp / "logs", truth=tmp / "truth.csv",
+                 wait_for=(probe.name,) if probe else (), **kw)
 
 
 def stop_and_check(graph: Graph) -> None:
@@ -113,7 +120,7 @@ def s5_run(ros, tmp_path_factory):
     """Scenario 5 through the whole graph, recorded by a probe until the mission is done."""
     tmp = tmp_path_factory.mktemp("s5")
     probe = Probe("probe_s5")
-    graph = start_graph(tmp, "s5_slow_uav_intruder")  # the sim waits for 3 odom subscribers: we are one
+    graph = start_graph(tmp, "s5_slow_uav_intruder", probe)  # the sim waits for the probe too
     try:
         probe.spin_until(probe.arm, 30.0, "the graph's publishers")
         probe.spin_until(lambda: probe.odom, 30.0, "the first odometry")
@@ -131,7 +138,8 @@ def test_every_topic_exists_with_its_documented_type(s5_run):
     expected = {
         "/odom": "nav_msgs/msg/Odometry", "/scan": "sensor_msgs/msg/LaserScan",
         "/intruders": "sensor_msgs/msg/PointCloud2", "/conflicts": "sensor_msgs/msg/PointCloud2",
-        "/cmd_vel": "geometry_msgs/msg/Twist", "/nav_mode": "std_msgs/msg/String",
+        "/cmd_vel": "geometry_msgs/msg/TwistStamped",  # lockstep: stamped (Twist by default in real time)
+        "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray", "/nav_mode": "std_msgs/msg/String",
         "/nav_status": "diagnostic_msgs/msg/DiagnosticStatus", "/mission": "nav_msgs/msg/Path",
         "/clock": "rosgraph_msgs/msg/Clock", "/world_markers": "visualization_msgs/msg/MarkerArray",
         "/conflict_markers": "visualization_msgs/msg/MarkerArray",
@@ -173,7 +181,7 @@ def test_an_injected_intruder_on_a_collision_course_is_avoided(ros, tmp_path):
     probe.on_clock = publish
     # The sim waits for its own subscribers; our publisher must be matched to the detector too
     # before the first step, or the encounter (about 1 s of wall time in lockstep) can be missed.
-    graph = start_graph(tmp_path, str(scenario), extra={"uav_sim": ["-p", "start_delay_s:=2.0"]})
+    graph = start_graph(tmp_path, str(scenario), probe, extra={"uav_sim": ["-p", "start_delay_s:=2.0"]})
     try:
         probe.spin_until(lambda: pub.get_subscription_count() >= 1, 30.0, "the detector to match our intruders")
         probe.spin_until(probe.arm, 30.0, "the graph's publishers")
@@ -193,15 +201,15 @@ def test_an_injected_intruder_on_a_collision_course_is_avoided(ros, tmp_path):
 
 def test_a_foreign_vehicle_replaces_the_sim_and_is_steered(ros, tmp_path):
     """Detector and controller only; a test node publishes odometry and the mission, flies the commands."""
-    probe = Probe("probe_vehicle")
+    probe = Probe("probe_vehicle", stamped=False)
     odom_pub = probe.node.create_publisher(Odometry, "odom", qos.STREAM)
     mission_pub = probe.node.create_publisher(PathMsg, "mission", qos.LATCHED)
     mission_pub.publish(convert.path(convert.ns_to_stamp(0), np.array([[20.0, 20.0]])))
     prof = tmp_path / "profile.yaml"
     prof.write_text(yaml.safe_dump(profile_to_mapping(load_profile("agile"))))
     (tmp_path / "logs").mkdir()
-    no_sync = ["-p", "sync_inputs:=[none]"]
-    graph = Graph("unused", prof, "lockstep", "", tmp_path / "logs", only=("conflict_detector", "fuzzy_controller"),
+    no_sync = ["-p", "sync_inputs:=[none]", "-p", "use_sim_time:=false"]
+    graph = Graph("unused", prof, "realtime", "", tmp_path / "logs", only=("conflict_detector", "fuzzy_controller"),
                   extra={"conflict_detector": no_sync, "fuzzy_controller": no_sync})
     state = {"x": 0.0, "y": 0.0, "psi": 0.0, "v": 1.5, "k": 0}
     try:
@@ -342,7 +350,7 @@ def test_lost_odometry_puts_the_controller_in_failsafe_within_three_periods(ros,
     prof = tmp_path / "profile.yaml"
     prof.write_text(yaml.safe_dump(profile_to_mapping(sc.profile), sort_keys=False))
     (tmp_path / "logs").mkdir()
-    probe = Probe("probe_failsafe")
+    probe = Probe("probe_failsafe", stamped=False)
     times = {"odom": [], "cmd": []}
     probe.node.create_subscription(Odometry, "odom", lambda m: times["odom"].append(time.monotonic()), qos.STREAM)
     probe.node.create_subscription(Twist, "cmd_vel", lambda m: times["cmd"].append(
@@ -361,12 +369,13 @@ def test_lost_odometry_puts_the_controller_in_failsafe_within_three_periods(ros,
         probe.node.destroy_node()
     assert codes["conflict_detector"] == 0 and codes["fuzzy_controller"] == 0 and codes["uav_sim"] == -9
     last_odom = times["odom"][-1]
-    after = [c for c in times["cmd"] if c[0] > last_odom + 0.02]
-    assert after, "no command after the odometry stopped"
-    t, v, w = after[0]
-    assert t - last_odom <= 3 * AGILE.dt_s, t - last_odom
-    assert v == AGILE.v_min_m_s and w == pytest.approx(0.5 * AGILE.omega_max_rad_s)
-    assert len(after) >= 5  # and it keeps loitering, once per period
+    after = [c for c in times["cmd"] if c[0] > last_odom]
+    loiter = [c for c in after if c[1] == AGILE.v_min_m_s and c[2] == pytest.approx(0.5 * AGILE.omega_max_rad_s)]
+    assert loiter, "no loiter command after the odometry stopped"
+    assert loiter[0][0] - last_odom <= 3 * AGILE.dt_s, loiter[0][0] - last_odom
+    gaps = np.diff([last_odom] + [c[0] for c in after])
+    assert gaps.max() <= 3 * AGILE.dt_s, gaps.max()  # commands never stop
+    assert len(loiter) >= 5  # and it keeps loitering, once per period
 
 
 def test_the_graph_flies_through_sensor_faults(ros, tmp_path):
@@ -375,7 +384,7 @@ def test_the_graph_flies_through_sensor_faults(ros, tmp_path):
     faults = ["-p", "fault_intruder_pos_sigma_m:=0.1", "-p", "fault_intruder_vel_sigma_m_s:=0.05", "-p",
               "fault_range_sigma_m:=0.05", "-p", "fault_drop_rate:=0.2", "-p", "fault_seed:=3"]
     probe = Probe("probe_faults")
-    graph = start_graph(tmp_path, "s5_slow_uav_intruder", extra={"uav_sim": faults})
+    graph = start_graph(tmp_path, "s5_slow_uav_intruder", probe, extra={"uav_sim": faults})
     try:
         probe.spin_until(probe.arm, 30.0, "the graph's publishers")
         probe.spin_until(lambda: "DONE" in probe.modes or graph.dead(), 120.0, "the mission to complete")

@@ -145,8 +145,8 @@ def test_detector_and_controller_survive_any_input_and_command_within_limits(pai
     sent.clear()
     for kind, msg in msgs:
         if kind == "tick":
-            det._on_timer()
-            ctl._watchdog(time.monotonic() + msg)
+            det._on_timer(time.monotonic() + msg)
+            ctl._on_timer(time.monotonic() + msg)
             continue
         targets = {"odom": (det._on_odom, ctl._on_odom), "scan": (det._on_scan, ctl._on_scan),
                    "intruders": (det._on_intruders,), "conflicts": (ctl._on_conflicts,),
@@ -171,7 +171,7 @@ def test_the_random_sequences_reached_the_control_step():
 
 def test_each_kind_of_bad_message_is_counted(pair):
     det, ctl, _ = pair
-    d0, c0 = det.rejected, ctl.rejected
+    d0, c0, dr0, cr0 = det.rejected, ctl.rejected, det.rows_dropped["intruders"], ctl.rows_dropped
     stamp = convert.ns_to_stamp(1)
     bad_odom = convert.odometry(stamp, math.nan, 0.0, 0.0, 1.0, 0.0)
     det._on_odom(bad_odom)
@@ -188,7 +188,10 @@ def test_each_kind_of_bad_message_is_counted(pair):
     ctl._on_conflicts(convert.conflict_cloud(stamp, np.full((1, len(convert.CONFLICT_FIELDS)), math.nan)))
     ctl._on_conflicts(PointCloud2())
     ctl._on_mission(convert.path(stamp, np.zeros((0, 2))))
-    assert det.rejected - d0 == 4 and ctl.rejected - c0 == 5
+    # whole messages: bad odometry, short scan, truncated cloud / two odometries, empty cloud, empty mission
+    assert det.rejected - d0 == 3 and ctl.rejected - c0 == 4
+    # rows out of bounds are dropped and counted, the message kept
+    assert det.rows_dropped["intruders"] - dr0 == 1 and ctl.rows_dropped - cr0 == 1
 
 
 def test_sim_command_handler_and_fuzzy_entry_points(pair):

@@ -1,5 +1,6 @@
 """Stale data in the controller and detector nodes, driven in-process through their handlers
-(the watchdog is called with a chosen wall time, so no test waits on the clock)."""
+(the timers are called with a chosen wall time, so no test waits on the clock). The same
+behaviour in real time, as separate processes, is tested in test/test_realtime_faults.py."""
 import os
 
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
@@ -37,7 +38,8 @@ def pair(ros):
     from uav_fuzzy_nav.detector_node import ConflictDetector
     det, ctl = ConflictDetector(), FuzzyController()
     cmds = []
-    ctl._publish_cmd = lambda st, v, w: cmds.append((convert.stamp_to_ns(st), v, w))
+    ctl._publish_cmd = lambda st, v, w: (cmds.append((convert.stamp_to_ns(st), v, w)),
+                                         setattr(ctl, "_last_cmd_wall", time.monotonic()))
     det.pub.publish = lambda m: ctl._on_conflicts(m)
     ctl._on_mission(convert.path(stamp(0), np.array([[40.0, 0.0]])))
     yield det, ctl, cmds
@@ -63,21 +65,51 @@ def test_lost_odometry_loiters_within_three_periods_and_recovers(pair):
     open_air = np.full(len(ANGLES), np.inf)
     feed(det, ctl, 1, open_air)
     assert ctl.mode == "CRUISE" and len(cmds) == 1
-    t_last = ctl._last_odom_wall
-    # the watchdog runs every 20 ms: at the first tick past odom_timeout_s (0.1 s) it loiters
-    ctl._watchdog(t_last + 0.09)
+    t_last = ctl.sync.trigger.last_accepted_s
+    ctl._last_cmd_wall = t_last
+    ctl._on_timer(t_last + 0.06)  # one period without odometry: the last command held
     assert ctl.mode == "CRUISE" and len(cmds) == 1
-    ctl._watchdog(t_last + 0.12)
-    assert ctl.mode == "FAILSAFE" and len(cmds) == 2
-    assert 0.12 <= 3 * lim.dt_s
+    ctl._on_timer(t_last + 0.07)
+    assert len(cmds) == 2 and cmds[-1][1:] == cmds[0][1:] and ctl.counts["hold"] == 1
+    ctl._last_cmd_wall = t_last + 0.07
+    ctl._on_timer(t_last + 0.13)  # 2.5 periods: stale
+    assert ctl.mode == "FAILSAFE" and len(cmds) == 3
     _, v, w = cmds[-1]
     assert v == lim.v_min_m_s and w == pytest.approx(0.5 * lim.omega_max_rad_s)
-    # once per period, not once per tick
-    ctl._last_cmd_wall = time.monotonic()
-    ctl._watchdog(time.monotonic() + 0.12)
-    assert len(cmds) == 3
     feed(det, ctl, 2, open_air)  # odometry returns
     assert ctl.mode == "CRUISE" and cmds[-1][0] == 2 * 50_000_000
+
+
+def test_conflicts_that_stop_while_odometry_streams_fail_safe_within_three_periods(pair):
+    det, ctl, cmds = pair
+    lim = ctl.core.profile.vehicle
+    wall = np.full(len(ANGLES), np.inf)
+    wall[125:146] = 6.0
+    for k in (1, 2, 3):
+        feed(det, ctl, k, wall)
+    assert ctl.mode in ("CRUISE", "AVOID") and len(cmds) == 3
+    modes = []
+    for k in (4, 5, 6):  # the detector is gone; odometry and scan keep coming
+        feed(det, ctl, k, wall, detector=False)
+        ctl._on_timer(time.monotonic() + 0.03)  # past the half-period wait
+        modes.append((ctl.mode, ctl._outcome.level))
+    assert modes[0][1] == "WARN" and modes[1][1] == "WARN"  # steps 3's conflicts, 1 and 2 periods old
+    assert modes[2] == ("FAILSAFE", "ERROR") and len(cmds) == 6
+    assert cmds[-1][1] == lim.v_min_m_s  # own-scan avoidance at v_min
+    feed(det, ctl, 7, wall)
+    assert ctl.mode != "FAILSAFE" and ctl._outcome.level == "OK"
+
+
+def test_every_conflicts_message_rejected_fails_safe_like_a_dead_detector(pair):
+    det, ctl, cmds = pair
+    open_air = np.full(len(ANGLES), np.inf)
+    feed(det, ctl, 1, open_air)
+    det.pub.publish = lambda m: (setattr(m.fields[0], "datatype", 7), ctl._on_conflicts(m))  # float32 over float64
+    for k in (2, 3, 4):
+        feed(det, ctl, k, open_air)
+        ctl._on_timer(time.monotonic() + 0.03)
+    assert ctl.mode == "FAILSAFE" and ctl.sync.counts()["conflicts"][1] == 3
+    assert "rejected" in ctl._outcome.reason
 
 
 def test_dead_detector_near_an_obstacle_does_not_cruise_blindly(pair):
@@ -87,46 +119,77 @@ def test_dead_detector_near_an_obstacle_does_not_cruise_blindly(pair):
     wall[125:146] = 3.0  # a wall 3 m dead ahead
     feed(det, ctl, 1, wall, detector=False)
     assert cmds == []  # waiting for conflicts
-    ctl._watchdog(ctl._odom_wall[max(ctl._odom)] + 0.11)
+    ctl._on_timer(time.monotonic() + 0.03)
     assert ctl.mode == "FAILSAFE" and len(cmds) == 1
     k, v, w = cmds[0]
     assert k == 50_000_000 and v == lim.v_min_m_s and abs(w) > 0.3  # slows and turns away from the wall
-    assert ctl.failsafe_steps == 1
-    # no scan either: loiter
-    ctl._on_odom(convert.odometry(stamp(2), 0.2, 0.0, 0.0, 1.0, 0.0))
-    ctl._scan = {}
-    ctl._watchdog(ctl._odom_wall[max(ctl._odom)] + 0.11)
+    # no scan either (the last one is 3 periods old): loiter
+    ctl._on_odom(convert.odometry(stamp(4), 0.2, 0.0, 0.0, 1.0, 0.0))
+    ctl._on_timer(time.monotonic() + 0.03)
     assert cmds[-1][1:] == (lim.v_min_m_s, pytest.approx(0.5 * lim.omega_max_rad_s))
     # the detector comes back
-    feed(det, ctl, 3, np.full(len(ANGLES), np.inf))
-    assert ctl.mode == "CRUISE" and cmds[-1][0] == 3 * 50_000_000
+    feed(det, ctl, 5, np.full(len(ANGLES), np.inf))
+    assert ctl.mode == "CRUISE" and cmds[-1][0] == 5 * 50_000_000
 
 
-def test_time_going_backwards_resets_and_control_continues(pair):
+def test_odd_stamps_are_rejected_without_resetting_and_a_real_jump_resets(pair):
     det, ctl, cmds = pair
     open_air = np.full(len(ANGLES), np.inf)
     for k in (10, 11):
         feed(det, ctl, k, open_air)
+    state = ctl.gstate
+    for k in (0, 5):  # a zero stamp, an old one: rejected, nothing commanded, state kept
+        feed(det, ctl, k, open_air)
+    assert [c[0] for c in cmds] == [k * 50_000_000 for k in (10, 11)] and ctl.gstate is state
+    assert ctl.guard.counts["ZERO"] >= 1 and ctl.guard.counts["BACKWARD"] >= 1
+    for k in (6, 7, 8):  # a publisher restarted on its own time base: the third resets
+        feed(det, ctl, k, open_air)
+    feed(det, ctl, 9, open_air)
+    assert [c[0] for c in cmds][-2:] == [8 * 50_000_000, 9 * 50_000_000]
+
+
+def test_a_second_odometry_source_far_away_is_rejected(pair):
+    det, ctl, cmds = pair
+    open_air = np.full(len(ANGLES), np.inf)
+    feed(det, ctl, 1, open_air)
+    ctl._on_odom(convert.odometry(stamp(2), 25.0, 25.0, 0.0, 2.0, 0.0))  # a ghost at the next stamp
+    assert ctl.sync.counts()["trigger"][1] == 1
     feed(det, ctl, 2, open_air)
-    assert [c[0] for c in cmds] == [k * 50_000_000 for k in (10, 11, 2)]
+    assert cmds[-1][0] == 2 * 50_000_000
+
+
+def test_detector_withholds_conflicts_when_a_required_input_is_stale(ros):
+    from uav_fuzzy_nav.detector_node import ConflictDetector
+    node = ConflictDetector()
+    out = []
+    node.pub.publish = lambda m: out.append(convert.conflicts_from_cloud(m)[0])
+    try:
+        empty = convert.intruder_cloud(stamp(1), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+        node._on_intruders(empty)
+        node._on_odom(convert.odometry(stamp(1), 0.0, 0.0, 0.0, 2.0, 0.0))  # no scan ever
+        node._on_timer(time.monotonic() + 0.03)
+        assert out == [] and node.withheld == 1
+    finally:
+        node.destroy_node()
 
 
 def test_detector_drops_intruder_tracks_after_the_timeout(ros):
     from uav_fuzzy_nav.detector_node import ConflictDetector
     node = ConflictDetector()
     out = []
-    node.pub.publish = lambda m: out.append(convert.conflicts_from_cloud(m))
+    node.pub.publish = lambda m: out.append(convert.conflicts_from_cloud(m)[0])
     try:
         node._on_intruders(convert.intruder_cloud(stamp(1), np.array([[6.0, 0.0]]), np.array([[-1.0, 0.0]]),
                                                   np.array([0.5]), np.array([7.0])))
         node._on_scan(convert.laser_scan(stamp(1), ANGLES, np.full(len(ANGLES), np.inf), 10.0))
         node._on_odom(convert.odometry(stamp(1), 0.0, 0.0, 0.0, 2.0, 0.0))
         assert (out[-1][:, F["kind"]] == 1).sum() == 1
-        row, heard = node._tracks[7]
-        node._tracks[7] = (row, heard - int(1.5e9))  # last heard 1.5 s ago (timeout 1 s)
-        node.config = node.config.__class__(**{**node.config.__dict__, "sync_inputs": ("scan",)})
+        for tr in node.tracks.current():
+            tr.heard_ns -= int(1.5e9)  # last heard 1.5 s ago (timeout 1 s)
+        node._on_intruders(convert.intruder_cloud(stamp(2), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0),
+                                                  np.zeros(0)))
         node._on_scan(convert.laser_scan(stamp(2), ANGLES, np.full(len(ANGLES), np.inf), 10.0))
         node._on_odom(convert.odometry(stamp(2), 0.1, 0.0, 0.0, 2.0, 0.0))
-        assert len(out) == 2 and (out[-1][:, F["kind"]] == 1).sum() == 0 and 7 not in node._tracks
+        assert len(out) == 2 and (out[-1][:, F["kind"]] == 1).sum() == 0 and node.tracks.current() == []
     finally:
         node.destroy_node()

@@ -59,12 +59,12 @@ def test_point_clouds_carry_named_float64_fields():
     msg = convert.intruder_cloud(STAMP, p, v, np.array([0.5, 0.7]), np.array([7.0, 9.0]))
     assert [f.name for f in msg.fields] == list(convert.INTRUDER_FIELDS)
     assert all(f.datatype == PointField.FLOAT64 for f in msg.fields) and msg.width == 2
-    rows = convert.intruders_from_cloud(msg)
-    assert rows.tolist() == [[1.0, 2.0, 0.5, 0.0, 0.5, 7.0], [3.0, 4.0, 0.0, -1.0, 0.7, 9.0]]
+    rows, dropped = convert.intruders_from_cloud(msg)
+    assert rows.tolist() == [[1.0, 2.0, 0.5, 0.0, 0.5, 7.0], [3.0, 4.0, 0.0, -1.0, 0.7, 9.0]] and dropped == 0
     assert convert.intruders_from_cloud(convert.intruder_cloud(STAMP, np.zeros((0, 2)), np.zeros((0, 2)),
-                                                               np.zeros(0), np.zeros(0))).shape == (0, 6)
+                                                               np.zeros(0), np.zeros(0)))[0].shape == (0, 6)
     msg.data = msg.data[:10]
-    with pytest.raises(convert.MessageError, match="shorter"):
+    with pytest.raises(convert.MessageError, match="data has 10 bytes"):
         convert.intruders_from_cloud(msg)
     bad = convert.intruder_cloud(STAMP, p, v, np.array([0.5, 0.7]), np.array([7.0, 9.0]))
     bad.header.frame_id = "odom"
@@ -72,7 +72,7 @@ def test_point_clouds_carry_named_float64_fields():
         convert.intruders_from_cloud(bad)
     bad.header.frame_id = "map"
     bad.fields = bad.fields[:3]
-    with pytest.raises(convert.MessageError, match="lacks field 'vy'"):
+    with pytest.raises(convert.MessageError, match="field 'vy' is missing"):
         convert.intruders_from_cloud(bad)
 
 
@@ -94,7 +94,7 @@ def test_detector_node_publishes_metrics_and_rejects_garbage(ros):
     from uav_fuzzy_nav.detector_node import ConflictDetector
     node = ConflictDetector()
     out = []
-    node.pub.publish = lambda m: out.append((convert.stamp_to_ns(m.header.stamp), convert.conflicts_from_cloud(m)))
+    node.pub.publish = lambda m: out.append((convert.stamp_to_ns(m.header.stamp), convert.conflicts_from_cloud(m)[0]))
     try:
         ranges = np.full(len(ANGLES), np.inf)
         ranges[130:141] = 4.0  # a wall ahead
@@ -158,8 +158,8 @@ def test_runtime_parameter_updates_are_checked(ros):
         assert ok.successful and node.config.profile.guidance.d_m_m == 4.0
         ro = node.set_parameters([Parameter("profile", value="paper")])[0]
         assert not ro.successful  # read-only
-        choice = node.set_parameters([Parameter("sync_inputs", value=["bogus"])])[0]
-        assert not choice.successful and "bogus" in choice.reason
+        choice = node.set_parameters([Parameter("markers_period_s", value=-2.0)])[0]
+        assert not choice.successful and "markers_period_s" in choice.reason
     finally:
         node.destroy_node()
 
@@ -175,3 +175,15 @@ def test_bad_parameters_at_start_exit_2_naming_them(module, args, message):
                           timeout=60)
     assert proc.returncode == 2, (proc.returncode, proc.stderr[-500:])
     assert message in proc.stderr
+
+
+@pytest.mark.parametrize("field,value,what", [
+    ("angle_increment", 0.0, "angle_increment must be > 0"), ("angle_increment", -0.01, "angle_increment must be > 0"),
+    ("angle_increment", float("nan"), "non-finite"), ("range_max", -1.0, "range_min < range_max"),
+    ("angle_increment", 0.02, "does not reach angle_max"), ("angle_min", float("inf"), "non-finite"),
+])
+def test_laser_scan_geometry_is_validated(field, value, what):
+    msg = convert.laser_scan(STAMP, ANGLES, np.full(len(ANGLES), 5.0), 10.0)
+    setattr(msg, field, value)
+    with pytest.raises(convert.MessageError, match=what):
+        convert.scan_ranges(msg, ANGLES)

@@ -169,6 +169,11 @@ class FuzzyController(Node):
                                           failsafe_turn_fraction=values["failsafe_turn_fraction"])
         self._values = values
 
+    @property
+    def rejected(self) -> int:
+        """Whole messages rejected, every input."""
+        return sum(r for _, r in self.sync.counts().values()) + self.rejected_mission
+
     def _warn(self, text: str) -> None:
         self.get_logger().warn(text, throttle_duration_sec=2.0)
 
@@ -241,8 +246,8 @@ class FuzzyController(Node):
         self._try()
 
     # --- the clock of last resort ------------------------------------------------------------
-    def _on_timer(self) -> None:
-        now = time.monotonic()
+    def _on_timer(self, now: float | None = None) -> None:
+        now = time.monotonic() if now is None else now
         self._try(now)
         cfg = self.config
         if cfg.lockstep:
@@ -355,9 +360,8 @@ class FuzzyController(Node):
         state = dataclasses.replace(self.gstate, direction=np.zeros((1, 0), dtype=int))
         cmd, _ = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
                                 self.mission.active_waypoint(), self.mission.is_final(), state)
-        src = self.sync.sources["conflicts"]
-        why = (f"{src.rejected} rejected" if src.rejected and src.wall_age_s(time.monotonic()) > self.config.period_s
-               else "none within the deadline")
+        n = self.sync.sources["conflicts"].rejected_in_a_row
+        why = f"the last {n} rejected" if n else "none within the deadline"
         return (prof.vehicle.v_min_m_s, float(cmd.omega_rad_s[0]),
                 Outcome("degraded", "FAILSAFE", "ERROR", f"conflicts stale ({why}): static avoidance from the own "
                         "scan at v_min, intruders unknown", stale, 0.0,
@@ -404,7 +408,7 @@ class FuzzyController(Node):
             "aborted": ",".join(str(i) for i in np.flatnonzero(m.status[0] == ms.ABORTED)) if m else "",
             "critical_x": repr(float(out.point[0])) if out.point else "",
             "critical_y": repr(float(out.point[1])) if out.point else "",
-            "rejected_messages": str(sum(r for _, r in counts.values()) + self.rejected_mission),
+            "rejected_messages": str(self.rejected),
             "rejected_odom": str(counts["trigger"][1]), "rejected_conflicts": str(counts["conflicts"][1]),
             "rejected_scan": str(counts["scan"][1]), "rejected_mission": str(self.rejected_mission),
             "rows_dropped_conflicts": str(self.rows_dropped),

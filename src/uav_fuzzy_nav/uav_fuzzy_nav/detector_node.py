@@ -33,7 +33,7 @@ from .profile import Profile, load_profile
 from .ros import convert, qos
 from .ros.detection_wire import F, conflict_table
 from .ros.diagnostics import Diagnostics
-from .ros.params import ParamSpec, declare, on_set
+from .ros.params import ParameterError, ParamSpec, declare, on_set
 from .ros.spin import run
 from .tracks import TrackTable
 from .wire import CONFLICT_BOUNDS, valid_rows
@@ -106,7 +106,6 @@ class ConflictDetector(Node):
         try:
             self.config = make_config(self._values)
         except ValueError as exc:
-            from .ros.params import ParameterError
             raise ParameterError(f"parameter {exc}") from exc
         self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
         cfg = self.config
@@ -117,6 +116,7 @@ class ConflictDetector(Node):
         self.guard = stamps.StampGuard()
         self.tracks = TrackTable(cfg.intruder_timeout_s, cfg.track_gate_m)
         self.rows_dropped = {"intruders": 0, "conflicts_out": 0}
+        self.rejected_by_topic = {t: 0 for t in cfg.intruder_topics}  # whole intruder messages
         self.withheld = 0            # steps for which no conflicts message could be vouched for
         self.published = 0
         self._last_msg: tuple[int, PointCloud2] | None = None
@@ -142,6 +142,12 @@ class ConflictDetector(Node):
         self.config = make_config(values)
         self.tracks.timeout_ns = int(self.config.intruder_timeout_s * 1e9)
         self._values = values
+
+    @property
+    def rejected(self) -> int:
+        """Whole messages rejected, every input."""
+        c = self.sync.counts()
+        return c["trigger"][1] + c["scan"][1] + sum(self.rejected_by_topic.values())
 
     def _warn(self, text: str) -> None:
         self.get_logger().warn(text, throttle_duration_sec=2.0)
@@ -182,15 +188,15 @@ class ConflictDetector(Node):
         self.sync.accept("scan", convert.stamp_to_ns(msg.header.stamp), time.monotonic(), ranges)
         self._try()
 
-    def _on_intruders(self, msg: PointCloud2, source: int) -> None:
+    def _on_intruders(self, msg: PointCloud2, source: int = 0) -> None:
         try:
             rows, dropped = convert.intruders_from_cloud(msg)
         except convert.MessageError as exc:
+            topic = self.config.intruder_topics[source]
             if source == 0:
                 self.sync.reject("intruders")
-            self.rows_dropped.setdefault(f"messages_{source}", 0)
-            self.rows_dropped[f"messages_{source}"] += 1
-            return self._warn(f"rejected intruders on {self.config.intruder_topics[source]}: {exc}")
+            self.rejected_by_topic[topic] += 1
+            return self._warn(f"rejected intruders on {topic}: {exc} ({self.rejected_by_topic[topic]} so far)")
         if dropped:
             self.rows_dropped["intruders"] += dropped
             self._warn(f"dropped {dropped} intruder rows out of bounds ({self.rows_dropped['intruders']} so far)")
@@ -202,8 +208,8 @@ class ConflictDetector(Node):
             self.sync.accept("intruders", stamp, time.monotonic(), True)
         self._try()
 
-    def _on_timer(self) -> None:
-        now = time.monotonic()
+    def _on_timer(self, now: float | None = None) -> None:
+        now = time.monotonic() if now is None else now
         self._try(now)
         waiting = self.sync.waiting_since(now)
         if self.config.lockstep and waiting and waiting[1] > self.config.liveness_s:
@@ -221,7 +227,8 @@ class ConflictDetector(Node):
         values = {"stale": ",".join(stale), "published": self.published, "withheld": self.withheld,
                   "tracks": len(self.tracks.current()), "id_conflicts": self.tracks.id_conflicts,
                   "skipped_steps": self.sync.skipped,
-                  **{f"rejected_{'odom' if k == 'trigger' else k}": v[1] for k, v in counts.items()},
+                  "rejected_odom": counts["trigger"][1], "rejected_scan": counts["scan"][1],
+                  **{f"rejected_{t}": n for t, n in self.rejected_by_topic.items()},
                   **{f"rows_dropped_{k}": v for k, v in self.rows_dropped.items()},
                   **{f"stamps_{k.lower()}": v for k, v in self.guard.counts.items() if k in stamps.REJECTED}}
         self.diagnostics.update(level, message, values)

@@ -48,6 +48,7 @@ class Source:
     last_accepted_s: float | None = None
     accepted: int = 0
     rejected: int = 0
+    rejected_in_a_row: int = 0  # since the last accepted message
 
     def accept(self, stamp_ns: int, now_s: float, value: Any) -> None:
         self.messages[stamp_ns] = value
@@ -57,9 +58,11 @@ class Source:
         self.last_stamp_ns = stamp_ns if self.last_stamp_ns is None else max(self.last_stamp_ns, stamp_ns)
         self.last_accepted_s = now_s
         self.accepted += 1
+        self.rejected_in_a_row = 0
 
     def reject(self) -> None:
         self.rejected += 1
+        self.rejected_in_a_row += 1
 
     def usable(self, stamp_ns: int, deadline_ns: int) -> int | None:
         """Stamp of the newest message usable for step ``stamp_ns``, or None."""

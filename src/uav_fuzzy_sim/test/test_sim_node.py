@@ -37,7 +37,7 @@ def test_state_is_published_as_standard_messages(sim):
     scan = sent["pub_scan"][-1]
     assert scan.header.frame_id == "base_link" and len(scan.ranges) == 271 and scan.range_max == 10.0
     assert convert.scan_ranges(scan, scan_angles(node.profile.sensing)).shape == (271,)
-    rows = convert.intruders_from_cloud(sent["pub_intruders"][-1])
+    rows, _ = convert.intruders_from_cloud(sent["pub_intruders"][-1])
     assert rows.tolist() == [[-10.5, 14.0, 1.5, 0.0, 0.5, 0.0]]
     assert convert.stamp_to_ns(sent["pub_clock"][-1].clock) == 0
 
@@ -54,3 +54,42 @@ def test_lockstep_steps_on_a_command_and_rejects_non_finite_ones(sim):
     assert node.k == 1 and convert.stamp_to_ns(sent["pub_odom"][-1].header.stamp) == 50_000_000
     _, _, _, v, w = convert.odometry_state(sent["pub_odom"][-1])
     assert v <= node.profile.vehicle.v_max_m_s and abs(w) <= node.profile.vehicle.omega_max_rad_s
+
+
+def test_lockstep_takes_only_the_command_stamped_for_the_current_state_and_logs_truth(tmp_path):
+    from geometry_msgs.msg import TwistStamped
+    from uav_fuzzy_sim.truth import read_truth
+    rclpy.init()
+    truth = tmp_path / "truth.csv"
+    node = UavSim(parameter_overrides=[Parameter("scenario", value="s6_fast_uav_intruder"),
+                                       Parameter("cmd_vel_stamped", value=True),
+                                       Parameter("lockstep_resend_s", value=0.01),
+                                       Parameter("truth_file", value=str(truth))])
+    sent = []
+    for name in ("pub_clock", "pub_odom", "pub_scan", "pub_intruders"):
+        getattr(node, name).publish = lambda m, name=name: sent.append(name)
+    try:
+        node._publish_state()
+        cmd = TwistStamped()
+        cmd.twist.linear.x = 1.5
+        cmd.header.stamp = convert.ns_to_stamp(50_000_000)  # the answer to a later state: not this one
+        node._on_cmd(cmd)
+        assert node.k == 0 and node.stale_cmds == 1
+        node.started = True
+        import time
+        time.sleep(0.02)
+        n = len(sent)
+        node._lockstep_timer()  # no answer within lockstep_resend_s: a stall, the same state again
+        assert node.stalls == 1 and sent[n:] == ["pub_clock", "pub_intruders", "pub_scan", "pub_odom"]
+        assert node.k == 0
+        cmd.header.stamp = convert.ns_to_stamp(0)
+        node._on_cmd(cmd)
+        assert node.k == 1
+        node._on_cmd(cmd)  # the same answer again (a re-sent step answered twice): ignored
+        assert node.k == 1 and node.stale_cmds == 2
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    rows = read_truth(truth)
+    assert len(rows) == 1 and rows[0].k == 0 and rows[0].cmd_v_m_s == 1.5 and rows[0].cmd_source == "controller"
+    assert rows[0].min_separation_m == pytest.approx(np.hypot(10.5, 14.0)) and not rows[0].collided
