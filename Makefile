@@ -12,7 +12,7 @@ BUILD_INPUTS := $(wildcard src/*/package.xml src/*/setup.py src/*/setup.cfg) col
                 $(shell find config -name '*.yaml' 2>/dev/null)
 ENV := source $(VENV)/bin/activate && source install/setup.bash &&
 
-.PHONY: all venv build demo test bench montecarlo clean distclean
+.PHONY: all venv build demo test bench montecarlo faults clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -51,6 +51,12 @@ bench: build
 MC_ARGS ?= --generate 2000 --seed 7 --profile agile paper --sweep noise drop --sweep-n 300
 montecarlo: build
 	$(ENV) python -m uav_fuzzy_sim.montecarlo $(MC_ARGS) --out $(OUT)/montecarlo
+
+# Real-time fault campaign (issue 9): every fault injected just before the resolution of a
+# head-on encounter -> results/faults/{faults.json,faults.md} (about 6 min).
+FAULTS_DOMAIN ?= $(or $(ROS_DOMAIN_ID),43)
+faults: build
+	$(ENV) ROS_DOMAIN_ID=$(FAULTS_DOMAIN) python -m uav_fuzzy_sim.campaign --out $(OUT)/faults
 
 clean:
 	rm -rf build install log $(OUT)

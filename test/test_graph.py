@@ -34,6 +34,7 @@ from uav_fuzzy_nav.profile import load_profile, profile_to_mapping  # noqa: E402
 from uav_fuzzy_nav.ros import convert, qos  # noqa: E402
 from uav_fuzzy_sim.bringup import Graph  # noqa: E402
 from uav_fuzzy_sim.scenario import load_scenario  # noqa: E402
+from uav_fuzzy_sim.truth import read_truth  # noqa: E402
 
 R_A = 1.7
 AGILE = load_profile("agile").vehicle
@@ -401,16 +402,48 @@ def test_the_graph_flies_through_sensor_faults(ros, tmp_path):
     assert sep.min() > 1.0, sep.min()
 
 
-def test_two_graphs_in_different_domains_do_not_cross_talk(ros, tmp_path):
-    """Two bringups of the same scenario at once, in two other domains: identical results."""
-    procs = [bringup("--scenario", "s6_fast_uav_intruder", "--out", str(tmp_path / str(d)),
-                     env={**os.environ, "ROS_DOMAIN_ID": str(d)}) for d in (DOMAIN - 50, DOMAIN - 60)]
-    outs = [p.communicate(timeout=180) for p in procs]
+def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp_path, busy_machine):
+    """All six scenarios, twice at once in two other domains, with both cores kept busy: the
+    sim's truth files are identical byte for byte, and every trajectory equals the in-process
+    runner's. No wall-clock timeout decides what a lockstep step computes."""
+    procs = [bringup("--scenario", "all", "--out", str(tmp_path / str(d)), env={**os.environ, "ROS_DOMAIN_ID": str(d)})
+             for d in (DOMAIN - 50, DOMAIN - 60)]
+    outs = [p.communicate(timeout=900) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], [o[1][-1000:] for o in outs]
-    a, b = (json.loads((tmp_path / str(d) / "s6_fast_uav_intruder" / "metrics.json").read_text())
-            for d in (DOMAIN - 50, DOMAIN - 60))
-    for key in ("steps", "min_separation_m", "resolutions", "waypoints_reached"):
-        assert a[key] == b[key], key
+    inproc = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.run", "--scenario", "all", "--out",
+                             str(tmp_path / "inproc"), "--no-plot"], capture_output=True, text=True)
+    assert inproc.returncode == 0, inproc.stderr
+    names = sorted(p.name for p in (tmp_path / str(DOMAIN - 50)).iterdir() if p.is_dir())
+    assert len(names) == 6
+    for name in names:
+        # the run ends at DONE; the sim may take a few more steps before it is stopped
+        n = json.loads((tmp_path / str(DOMAIN - 50) / name / "metrics.json").read_text())["steps"]
+        a, b = ((tmp_path / str(d) / name / "truth.csv").read_text().splitlines()[: n + 1]
+                for d in (DOMAIN - 50, DOMAIN - 60))
+        assert a == b and len(a) == n + 1, name
+        g = read_csv(tmp_path / str(DOMAIN - 50) / name / "trajectory.csv")
+        i = read_csv(tmp_path / "inproc" / name / "trajectory.csv")
+        assert len(g) == len(i), name
+        dev = max(math.hypot(float(x["x_m"]) - float(y["x_m"]), float(x["y_m"]) - float(y["y_m"])) for x, y in zip(g, i))
+        assert dev <= 1e-6, (name, dev)
+        m = json.loads((tmp_path / str(DOMAIN - 50) / name / "metrics.json").read_text())
+        assert m["steps_without_status"] == 0 and m["steps_without_fresh_command"] == 0, name
+
+
+def test_a_collision_through_the_graph_is_reported_from_the_sims_truth(ros, tmp_path):
+    """An intruder overtaking from the blind sector astern: the controller cannot see it, the
+    UAV is hit, and metrics.json must say so (it is built from the sim's truth, every step)."""
+    scenario = Path(__file__).resolve().parents[1] / "config" / "faults" / "overtaken_blind.yaml"
+    proc = bringup("--scenario", str(scenario), "--out", str(tmp_path))
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    d = tmp_path / "overtaken_blind"
+    m = json.loads((d / "metrics.json").read_text())
+    truth = read_truth(d / "truth.csv")
+    assert m["collided"] and truth[-1].collided and not any(t.collided for t in truth[:-1])
+    assert m["steps"] == len(truth) and m["sim_time_s"] == pytest.approx(len(truth) * AGILE.dt_s)
+    true_min = min(t.min_separation_m for t in truth)
+    assert m["min_separation_m"] == round(true_min, 4) and 0.4 < true_min < 0.5
 
 
 def test_two_graphs_in_different_namespaces_of_one_domain_do_not_cross_talk(ros, tmp_path):

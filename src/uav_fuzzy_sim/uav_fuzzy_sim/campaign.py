@@ -44,6 +44,10 @@ FAULTS = ("none", "kill:conflict_detector", "kill:fuzzy_controller", "kill:uav_s
 #: the short set run inside `make test` (test/test_realtime_faults.py)
 SHORT = ("stop:conflict_detector", "conflicts_rejected", "intruder_id_reuse", "second_odometry")
 STOP_S = 2.0
+#: the deadline of the input each fault makes stale (periods): conflicts 2 (+ the half-period
+#: wait), odometry 2.5 (fuzzy_controller.yaml)
+STALE_DEADLINE_PERIODS = {"kill:conflict_detector": 2.5, "stop:conflict_detector": 2.5, "conflicts_rejected": 2.5,
+                          "kill:uav_sim": 2.5, "stop:uav_sim": 2.5}
 
 
 @dataclass
@@ -61,6 +65,7 @@ class FaultResult:
     longest_cmd_gap_periods: float
     bad_commands: int
     failsafe_entry_s: float | None      # wall time from the injection to the first FAILSAFE command
+    failsafe_after_stale_periods: float | None  # the same, less the stale input's deadline, in periods
     failsafe_commands: int
     respawns: int
     exit_codes: dict[str, int]
@@ -255,19 +260,26 @@ def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, 
         loss_of_separation=bool(sep) and min(sep) < 1.7, commands=len(cmd),
         longest_cmd_gap_s=round(longest, 4), longest_cmd_gap_periods=round(longest / lim.dt_s, 2), bad_commands=bad,
         failsafe_entry_s=round(fs[0] - injected_at, 4) if fs else None,
+        failsafe_after_stale_periods=(round((fs[0] - injected_at) / lim.dt_s - STALE_DEADLINE_PERIODS[fault], 2)
+                                      if fs and fault in STALE_DEADLINE_PERIODS else None),
         failsafe_commands=sum(1 for _, s in probe.status if s.get("mode") == "FAILSAFE"),
         respawns=sum(respawns.values()), exit_codes=codes,
-        rejected={k: v for k, v in last.items() if k.startswith(("rejected_", "rows_dropped", "stamps_"))}, note=note)
+        rejected={k: v for k, v in last.items() if k.startswith(("rejected_", "rows_dropped", "stamps_", "commands_",
+                                                                  "skipped"))}, note=note)
+    res.rejected["missing_status_steps"] = ",".join(str(r.k) for r in truth if int(round(r.k * dt_ns)) not in answered)
     (d / "result.json").write_text(json.dumps(asdict(res), indent=2) + "\n")
     return res
 
 
 def table(results: list[FaultResult]) -> str:
-    lines = ["| fault | longest cmd gap (periods) | FAILSAFE after (s) | true min sep (m) | LOS | collided | "
-             "steps / without status | bad cmds | respawns | exit codes | note |",
+    lines = ["| fault | longest cmd gap s (periods) | FAILSAFE after injection s (periods after stale) | "
+             "true min sep (m) | LOS | collided | steps / without a received status | bad cmds | respawns | "
+             "exit codes | note |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         fs = "-" if r.failsafe_entry_s is None else f"{r.failsafe_entry_s:.3f}"
+        if r.failsafe_after_stale_periods is not None:
+            fs += f" ({r.failsafe_after_stale_periods:.1f})"
         codes = ", ".join(f"{k.split('_')[-1]} {v}" for k, v in r.exit_codes.items())
         lines.append(f"| {r.fault} | {r.longest_cmd_gap_s:.3f} s ({r.longest_cmd_gap_periods:.1f}) | {fs} | "
                      f"{r.min_separation_m:.2f} | {'yes' if r.loss_of_separation else 'no'} | "

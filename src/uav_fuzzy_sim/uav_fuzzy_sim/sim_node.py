@@ -42,6 +42,8 @@ from .loop import sense
 from .scenario import Scenario, load_scenario
 from .truth import TruthLog
 
+_HANDSHAKE_S = 0.25  # lockstep: the first state is sent again this often until the first command arrives
+
 PARAMS = [
     ParamSpec("scenario", "s1_straight", "scenario name in config/scenarios or a YAML path", read_only=True),
     ParamSpec("profile", "", "override the scenario's profile ('' = the scenario's)", read_only=True),
@@ -153,7 +155,7 @@ class UavSim(Node):
         self.pub_world = self.create_publisher(MarkerArray, "world_markers", qos.LATCHED)
         self.diagnostics = Diagnostics(self)
         stamped = cfg.cmd_vel_stamped
-        self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", self._on_cmd, qos.STREAM)
+        self.sub_cmd = self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", self._on_cmd, qos.STREAM)
         self.pub_mission.publish(convert.path(convert.ns_to_stamp(0), self.scenario.waypoints))
         self.pub_world.publish(self._world_markers())
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
@@ -207,8 +209,11 @@ class UavSim(Node):
         names = self.config.wait_for_nodes
         ns = self.get_namespace()
         subs = {(i.node_name, i.node_namespace) for i in self.get_subscriptions_info_by_topic(self.pub_odom.topic_name)}
-        connected = (all((n, ns) in subs for n in names) and self.pub_odom.get_subscription_count() >= len(names)
-                     and (not names or self.count_publishers(self.resolve_topic_name("cmd_vel")) >= 1))
+        # every subscription the graph knows of on our streams is matched (none would miss step 0)
+        matched = all(pub.get_subscription_count() >= len(self.get_subscriptions_info_by_topic(pub.topic_name))
+                      for pub in (self.pub_odom, self.pub_scan, self.pub_intruders, self.pub_clock))
+        connected = (all((n, ns) in subs for n in names) and matched
+                     and (not names or self.sub_cmd.get_publisher_count() >= 1))
         if not connected:
             self._connected_at = None
             return False
@@ -224,7 +229,13 @@ class UavSim(Node):
         if not self._ready() or self.finished or self.waiting_since is None:
             return
         waited = time.monotonic() - self.waiting_since
-        if waited > self.config.lockstep_resend_s:
+        if self.cmd_source == "initial" and waited > _HANDSHAKE_S:
+            # the first state may reach a node before all its links are matched (discovery under
+            # load): send it again until the first command comes; the same state, so nothing changes
+            for pub, m in self._sent:
+                pub.publish(m)
+            self.waiting_since = time.monotonic()
+        elif waited > self.config.lockstep_resend_s:
             self.stalls += 1
             self.get_logger().error(f"lockstep stall: no command for step {self.k} within {waited:.1f} s; "
                                     f"re-sending its state ({self.stalls} stalls)", throttle_duration_sec=2.0)

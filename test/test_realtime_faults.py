@@ -1,0 +1,45 @@
+"""Safety integrity in the mode a user runs: real time, three node processes, foreign
+publishers, both cores kept busy. The short set of the fault campaign (``make faults`` runs
+them all): each fault is injected just before the resolution of a head-on encounter, and the
+result is measured from the sim's truth file and a probe on the topics."""
+import os
+
+DOMAIN = 150 + os.getpid() % 50
+os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+import pytest  # noqa: E402
+import rclpy  # noqa: E402
+
+from uav_fuzzy_sim.campaign import SHORT, run_fault  # noqa: E402
+from uav_fuzzy_sim.truth import read_truth  # noqa: E402
+
+R_A = 1.7
+
+
+@pytest.fixture(scope="module")
+def ros():
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+@pytest.mark.parametrize("fault", SHORT)
+def test_a_fault_before_the_resolution_keeps_commands_flowing_and_the_truth_complete(ros, tmp_path, busy_machine,
+                                                                                    fault):
+    r = run_fault(fault, tmp_path, rclpy)
+    assert r.completed, r.note
+    assert r.bad_commands == 0 and r.commands > 100
+    assert r.longest_cmd_gap_periods <= 3.0, r  # a command every control period, whatever the fault
+    assert set(r.exit_codes.values()) == {0}, r.exit_codes  # nothing crashed (SIGSTOP'd nodes resume)
+    truth = read_truth(tmp_path / fault.replace(":", "_") / "truth.csv")  # contiguous steps, or it raises
+    assert r.steps == len(truth) > 100 and r.min_separation_m == round(min(t.min_separation_m for t in truth), 4)
+    assert r.collided == any(t.collided for t in truth)
+    if fault in ("stop:conflict_detector", "conflicts_rejected"):
+        # FAILSAFE within 3 periods of the conflicts going stale. What follows is degraded
+        # control (own scan only, the intruder unknown): the separation is whatever the truth
+        # says (README "Fault campaign" reports it; with every conflict rejected it collides).
+        assert r.failsafe_entry_s is not None and r.failsafe_after_stale_periods <= 3.0, r
+    else:  # a foreign publisher reusing the intruder's id, a ghost odometry: the encounter is resolved
+        assert r.failsafe_entry_s is None, r
+        assert r.min_separation_m > R_A and not r.collided, r
