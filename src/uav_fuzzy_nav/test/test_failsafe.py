@@ -141,7 +141,7 @@ def test_odd_stamps_are_rejected_without_resetting_and_a_real_jump_resets(pair):
     for k in (0, 5):  # a zero stamp, an old one: rejected, nothing commanded, state kept
         feed(det, ctl, k, open_air)
     assert [c[0] for c in cmds] == [k * 50_000_000 for k in (10, 11)] and ctl.gstate is state
-    assert ctl.guard.counts["ZERO"] >= 1 and ctl.guard.counts["BACKWARD"] >= 1
+    assert ctl.odom_check.rejected_counts()["zero"] >= 1 and ctl.odom_check.rejected_counts()["backward"] >= 1
     for k in (6, 7, 8):  # a publisher restarted on its own time base: the third resets
         feed(det, ctl, k, open_air)
     feed(det, ctl, 9, open_air)
@@ -149,13 +149,21 @@ def test_odd_stamps_are_rejected_without_resetting_and_a_real_jump_resets(pair):
 
 
 def test_a_second_odometry_source_far_away_is_rejected(pair):
+    """A ghost with the same stamps, arriving first: rejected by both nodes, and the real
+    message of that stamp is still taken (not mistaken for a duplicate)."""
     det, ctl, cmds = pair
     open_air = np.full(len(ANGLES), np.inf)
     feed(det, ctl, 1, open_air)
-    ctl._on_odom(convert.odometry(stamp(2), 25.0, 25.0, 0.0, 2.0, 0.0))  # a ghost at the next stamp
-    assert ctl.sync.counts()["trigger"][1] == 1
+    published = []
+    real = det.pub.publish
+    det.pub.publish = lambda m: (published.append(convert.conflicts_from_cloud(m)[0]), real(m))
+    ghost = convert.odometry(stamp(2), 25.0, 25.0, 0.0, 2.0, 0.0)
+    ctl._on_odom(ghost)
+    det._on_odom(ghost)
+    assert ctl.sync.counts()["trigger"][1] == 1 and det.sync.counts()["trigger"][1] == 1
     feed(det, ctl, 2, open_air)
-    assert cmds[-1][0] == 2 * 50_000_000
+    assert cmds[-1][0] == 2 * 50_000_000 and len(published) == 1
+    assert ctl.odom_check.rejected_counts()["jump"] == 1 and det.odom_check.rejected_counts()["jump"] == 1
 
 
 def test_detector_withholds_conflicts_when_a_required_input_is_stale(ros):
@@ -184,12 +192,26 @@ def test_detector_drops_intruder_tracks_after_the_timeout(ros):
         node._on_scan(convert.laser_scan(stamp(1), ANGLES, np.full(len(ANGLES), np.inf), 10.0))
         node._on_odom(convert.odometry(stamp(1), 0.0, 0.0, 0.0, 2.0, 0.0))
         assert (out[-1][:, F["kind"]] == 1).sum() == 1
-        for tr in node.tracks.current():
-            tr.heard_ns -= int(1.5e9)  # last heard 1.5 s ago (timeout 1 s)
+        node.tracks.heard_ns -= int(1.5e9)  # last heard 1.5 s ago (timeout 1 s)
         node._on_intruders(convert.intruder_cloud(stamp(2), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0),
                                                   np.zeros(0)))
         node._on_scan(convert.laser_scan(stamp(2), ANGLES, np.full(len(ANGLES), np.inf), 10.0))
         node._on_odom(convert.odometry(stamp(2), 0.1, 0.0, 0.0, 2.0, 0.0))
-        assert len(out) == 2 and (out[-1][:, F["kind"]] == 1).sum() == 0 and node.tracks.current() == []
+        assert len(out) == 2 and (out[-1][:, F["kind"]] == 1).sum() == 0 and len(node.tracks) == 0
     finally:
         node.destroy_node()
+
+
+def test_without_conflicts_an_intruder_known_from_the_own_tracks_is_still_resolved(pair):
+    """Degraded mode runs the detection core on the controller's own intruder tracks: an
+    intruder head-on is resolved even though no conflicts message arrives."""
+    det, ctl, cmds = pair
+    open_air = np.full(len(ANGLES), np.inf)
+    feed(det, ctl, 1, open_air)
+    k = 4  # the conflicts of step 1 are 3 periods old: stale
+    ctl._on_intruders(convert.intruder_cloud(stamp(k), np.array([[0.2 + 6.0, 0.3]]), np.array([[-1.5, 0.0]]),
+                                             np.array([0.5]), np.array([4.0])))
+    feed(det, ctl, k, open_air, detector=False)
+    ctl._on_timer(time.monotonic() + 0.03)
+    assert ctl.mode == "FAILSAFE" and ctl._outcome.critical == "intruder:4", ctl._outcome
+    assert "resolving intruder 4" in ctl._outcome.reason and abs(cmds[-1][2]) > 0.1

@@ -174,14 +174,33 @@ def test_tracks_are_per_source_and_an_inconsistent_reuse_of_an_id_is_a_second_tr
     sim = np.array([[10.0, 0.0, -1.0, 0.0, 0.5, 0.0]])
     t.update(0, 0, 0, sim)
     t.update(1, 0, 0, np.array([[-30.0, 5.0, 0.0, 0.0, 0.5, 0.0]]))  # another topic, same id
-    assert len(t.current()) == 2 and t.id_conflicts == 0
+    assert len(t) == 2 and t.id_conflicts == 0
     # the same topic, the same id, far from the prediction: kept apart, counted
     assert t.update(0, NS, NS, np.array([[40.0, 40.0, 0.0, 0.0, 0.5, 0.0]])) == 1
-    # the real intruder moves on as predicted and stays its own track
+    # the real intruder moves on as predicted and stays its own track (the slow path: 2 tracks of id 0)
     t.update(0, 2 * NS, 2 * NS, np.array([[9.9, 0.0, -1.0, 0.0, 0.5, 0.0]]))
-    live = t.current()
-    assert len(live) == 3 and t.id_conflicts == 1
-    real = [tr for tr in live if tr.source == 0 and tr.row[0] < 20]
-    assert len(real) == 1 and real[0].track == 0 and real[0].row[0] == 9.9
+    meta, rows = t.current()
+    assert len(meta) == 3 and t.id_conflicts == 1
+    real = (meta[:, 1] == 0) & (rows[:, 0] < 20)
+    assert real.sum() == 1 and meta[real, 2][0] == 0 and rows[real, 0][0] == 9.9
     t.expire(2 * NS + int(1.5e9))
-    assert t.current() == []
+    assert len(t) == 0
+
+
+def test_the_vectorized_track_update_equals_the_row_by_row_rule():
+    rng = np.random.default_rng(3)
+    fast, slow = TrackTable(1.0), TrackTable(1.0)
+    rows = np.column_stack([rng.uniform(-50, 50, (200, 2)), rng.uniform(-2, 2, (200, 2)), np.full(200, 0.5),
+                            rng.permutation(1000)[:200]])
+    for k in range(10):
+        step = rows.copy()
+        step[:, 0:2] += step[:, 2:4] * 0.05 * k
+        jump = rng.random(200) < 0.05  # a few reports far off their track
+        step[jump, 0] += 30.0
+        fast.update(0, k * NS, k * NS, step)
+        for row in step:
+            slow.update(0, k * NS, k * NS, row[None])  # one row at a time (the general rule)
+    fm, fr = fast.current()
+    sm, sr = slow.current()
+    assert fast.id_conflicts == slow.id_conflicts > 0
+    assert np.array_equal(fm[:, [0, 1]], sm[:, [0, 1]]) and np.array_equal(fr, sr)

@@ -9,7 +9,9 @@ In real time a command leaves every control period while the process lives:
 * **normal**: conflicts usable for the step (its own stamp, or at most
   ``input_deadline_periods`` older): the cascade;
 * **degraded** (``FAILSAFE``): no usable conflicts (detector dead, late, or every message
-  rejected): static avoidance from the own scan at v_min, intruders unknown;
+  rejected): the same detection core run on the controller's own scan and its own intruder
+  tracks (it subscribes to ``intruder_topics`` too), at v_min unless an intruder is being
+  resolved;
 * **loiter** (``FAILSAFE``): no odometry for ``odom_deadline_periods``, or neither conflicts
   nor scan: v_min and a turn at ``failsafe_turn_fraction`` of omega_max (the vehicle cannot
   stop; a circle keeps it near where it was), from a steady-clock timer;
@@ -49,6 +51,7 @@ from .ros.detection_wire import detection_from_rows
 from .ros.diagnostics import LEVELS, Diagnostics
 from .ros.params import ParamSpec, declare, on_set
 from .ros.spin import run
+from .tracks import TrackTable
 
 PARAMS = [
     ParamSpec("profile", "agile", "vehicle/sensing/guidance profile (config/profiles)", read_only=True),
@@ -70,6 +73,11 @@ PARAMS = [
     ParamSpec("liveness_s", 2.0, "lockstep: a step waiting longer than this for its inputs is reported as a fault (s)",
               0.1, 600.0),
     ParamSpec("failsafe_turn_fraction", 0.5, "loiter turn rate as a fraction of omega_max (left turn)", 0.0, 1.0),
+    ParamSpec("intruder_topics", ["intruders"], "intruder sources for the degraded mode (as the detector's)",
+              read_only=True),
+    ParamSpec("intruder_timeout_s", 1.0, "degraded mode: an intruder track not heard of for this long is dropped (s)",
+              0.05, 60.0, read_only=True),
+    ParamSpec("track_gate_m", 2.0, "degraded mode: as the detector's track_gate_m (m)", 0.01, 1000.0, read_only=True),
 ]
 
 
@@ -89,6 +97,9 @@ class ControllerConfig:
     lockstep: bool
     liveness_s: float
     failsafe_turn_fraction: float
+    intruder_topics: tuple[str, ...]
+    intruder_timeout_s: float
+    track_gate_m: float
 
     @property
     def period_s(self) -> float:
@@ -100,7 +111,8 @@ def make_config(values: dict) -> ControllerConfig:
                             values["cmd_vel_stamped"], tuple(values["sync_inputs"]), values["rate_hz"],
                             values["sync_wait_periods"], values["input_deadline_periods"],
                             values["odom_deadline_periods"], values["lockstep"], values["liveness_s"],
-                            values["failsafe_turn_fraction"])
+                            values["failsafe_turn_fraction"], tuple(values["intruder_topics"]),
+                            values["intruder_timeout_s"], values["track_gate_m"])
 
 
 @dataclasses.dataclass
@@ -135,13 +147,15 @@ class FuzzyController(Node):
                               InputSpec("scan", cfg.input_deadline_periods, "scan" in cfg.sync_inputs)],
                              cfg.period_s, cfg.sync_wait_periods * cfg.period_s, cfg.lockstep,
                              cfg.odom_deadline_periods)
-        self.guard = stamps.StampGuard()
-        self.gate = stamps.MotionGate(profile.vehicle.v_max_m_s)
+        self.odom_check = stamps.OdometryCheck(profile.vehicle.v_max_m_s)
         self.rows_dropped = 0
         self.rejected_mission = 0
         self.mission: ms.MissionState | None = None
         self.gstate = GuidanceState.start(1, 0)
         self.latched: dict[int, int] = {}  # intruder track -> latched resolution direction
+        self.tracks = TrackTable(cfg.intruder_timeout_s, cfg.track_gate_m)  # own tracks, for the degraded mode
+        self.latched_own: dict[int, int] = {}
+        self.rejected_intruders = 0
         self.mode = "WAITING"
         self.stepped = False                # a step has been computed (WAITING until then)
         self.counts = {k: 0 for k in ("step", "degraded", "loiter", "hold", "waiting")}
@@ -154,9 +168,11 @@ class FuzzyController(Node):
         self.pub_status = self.create_publisher(DiagnosticStatus, "nav_status", qos.STREAM)
         self.diagnostics = Diagnostics(self)
         self.create_subscription(Odometry, "odom", self._on_odom, qos.SENSOR_IN)
-        self.create_subscription(PointCloud2, "conflicts", self._on_conflicts, qos.STREAM)
+        self.create_subscription(PointCloud2, "conflicts", self._on_conflicts, qos.STREAM_IN)
         self.create_subscription(LaserScan, "scan", self._on_scan, qos.SENSOR_IN)
         self.create_subscription(Path, "mission", self._on_mission, qos.LATCHED)
+        for source, topic in enumerate(cfg.intruder_topics):
+            self.create_subscription(PointCloud2, topic, lambda m, s=source: self._on_intruders(m, s), qos.SENSOR_IN)
         # steady time: the deadlines must fire when /clock stops too (use_sim_time and a dead sim)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(cfg.period_s / 5 if not cfg.lockstep else 0.1, self._on_timer, clock=steady)
@@ -172,7 +188,7 @@ class FuzzyController(Node):
     @property
     def rejected(self) -> int:
         """Whole messages rejected, every input."""
-        return sum(r for _, r in self.sync.counts().values()) + self.rejected_mission
+        return sum(r for _, r in self.sync.counts().values()) + self.rejected_mission + self.rejected_intruders
 
     def _warn(self, text: str) -> None:
         self.get_logger().warn(text, throttle_duration_sec=2.0)
@@ -201,26 +217,24 @@ class FuzzyController(Node):
             self.sync.reject("trigger")
             return self._warn(f"rejected odom: {exc} ({self.sync.trigger.rejected} so far)")
         ns = convert.stamp_to_ns(msg.header.stamp)
-        verdict = self.guard.check(ns, self.get_clock().now().nanoseconds)
+        last = self.odom_check.last_ns
+        verdict = self.odom_check.check(ns, state[0], state[1], self.get_clock().now().nanoseconds)
         if verdict == stamps.DUPLICATE:
             if self._last_cmd is not None and self._last_cmd[0] == ns:  # a re-sent step: answer it again
                 self._publish_cmd(msg.header.stamp, self._last_cmd[1], self._last_cmd[2])
             return
-        if verdict in stamps.REJECTED:
-            self.sync.reject("trigger")
-            return self._warn(f"rejected odom: stamp {ns} ns is {verdict} (last {self.guard.last_ns} ns); "
-                              "guidance state kept")
-        if verdict == stamps.RESET:
-            self.get_logger().warn(f"time went backward ({self.guard.last_ns} -> {ns} ns): guidance state reset")
-            self.sync.reset()
-            self.gate.reset()
-            self.gstate, self.latched = GuidanceState.start(1, 0), {}
-        if not self.gate.check(ns, state[0], state[1]):
+        if verdict == stamps.JUMP:
             self.sync.reject("trigger")
             return self._warn(f"rejected odom: position ({state[0]:.1f}, {state[1]:.1f}) m is out of reach of the "
                               f"last accepted one (a second odometry source?); {self.count_publishers('odom')} "
                               "publishers on odom")
-        self.guard.commit(ns)
+        if verdict in stamps.REJECTED:
+            self.sync.reject("trigger")
+            return self._warn(f"rejected odom: stamp {ns} ns is {verdict} (last {last} ns); guidance state kept")
+        if verdict == stamps.RESET:
+            self.get_logger().warn(f"time went backward ({last} -> {ns} ns): guidance state reset")
+            self.sync.reset()
+            self.gstate, self.latched = GuidanceState.start(1, 0), {}
         self.sync.accept_trigger(ns, time.monotonic(), (msg, state))
         self._try()
 
@@ -232,6 +246,15 @@ class FuzzyController(Node):
             return self._warn(f"rejected scan: {exc} ({self.sync.sources['scan'].rejected} so far)")
         self.sync.accept("scan", convert.stamp_to_ns(msg.header.stamp), time.monotonic(), ranges)
         self._try()
+
+    def _on_intruders(self, msg: PointCloud2, source: int = 0) -> None:
+        """Own intruder tracks (the same core as the detector's), used only when conflicts are stale."""
+        try:
+            rows, _ = convert.intruders_from_cloud(msg)
+        except convert.MessageError:
+            self.rejected_intruders += 1
+            return
+        self.tracks.update(source, convert.stamp_to_ns(msg.header.stamp), self.get_clock().now().nanoseconds, rows)
 
     def _on_conflicts(self, msg: PointCloud2) -> None:
         try:
@@ -353,19 +376,31 @@ class FuzzyController(Node):
                         int(tracks[crit]) if kind == INTRUDER else -1, direction, point))
 
     def _degraded(self, d, pos, psi, v, omega, ranges, stale) -> tuple[float, float, Outcome]:
-        """No usable conflicts: static avoidance from the own scan at v_min, intruders unknown."""
+        """No usable conflicts: the detection core on the own scan and the own intruder tracks;
+        v_min unless an intruder is being resolved (its resolution heading assumes the speed)."""
         prof = self.core.profile
+        self.tracks.expire(self.get_clock().now().nanoseconds)
+        meta, tr = self.tracks.current()
         det = detect(pos, np.array([[v * np.cos(psi), v * np.sin(psi)]]), np.array([psi]), ranges[None],
-                     self.angles, np.zeros((1, 0, 2)), np.zeros((1, 0, 2)), prof.sensing, prof.guidance)
-        state = dataclasses.replace(self.gstate, direction=np.zeros((1, 0), dtype=int))
-        cmd, _ = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
-                                self.mission.active_waypoint(), self.mission.is_final(), state)
+                     self.angles, tr[None, :, 0:2], tr[None, :, 2:4], prof.sensing, prof.guidance)
+        tracks = meta[:, 2].astype(np.int64)
+        state = dataclasses.replace(self.gstate, direction=np.array(
+            [[self.latched_own.get(int(t), 0) for t in tracks]], dtype=int))
+        cmd, self.gstate = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
+                                          self.mission.active_waypoint(), self.mission.is_final(), state)
+        self.latched_own = {int(t): int(dd) for t, dd in zip(tracks, self.gstate.direction[0]) if dd != 0}
+        kind, crit = int(cmd.critical_kind[0]), int(cmd.critical_index[0])
         n = self.sync.sources["conflicts"].rejected_in_a_row
         why = f"the last {n} rejected" if n else "none within the deadline"
+        if kind == INTRUDER:
+            return (float(cmd.v_m_s[0]), float(cmd.omega_rad_s[0]),
+                    Outcome("degraded", "FAILSAFE", "ERROR", f"conflicts stale ({why}): own detection, resolving "
+                            f"intruder {int(meta[crit, 0])} {cf.direction_name(int(cmd.direction[0]))}", stale,
+                            0.0, f"intruder:{int(meta[crit, 0])}", -1, int(cmd.direction[0])))
         return (prof.vehicle.v_min_m_s, float(cmd.omega_rad_s[0]),
-                Outcome("degraded", "FAILSAFE", "ERROR", f"conflicts stale ({why}): static avoidance from the own "
-                        "scan at v_min, intruders unknown", stale, 0.0,
-                        "static" if np.isfinite(det.static_range_m[0]) else "none"))
+                Outcome("degraded", "FAILSAFE", "ERROR", f"conflicts stale ({why}): own detection (scan and "
+                        f"{len(tracks)} intruder tracks) at v_min", stale, 0.0,
+                        "static" if kind == STATIC else "none"))
 
     def _reason(self, kind, crit, det, ids, direction) -> str:
         if kind == STATIC:
@@ -411,11 +446,12 @@ class FuzzyController(Node):
             "rejected_messages": str(self.rejected),
             "rejected_odom": str(counts["trigger"][1]), "rejected_conflicts": str(counts["conflicts"][1]),
             "rejected_scan": str(counts["scan"][1]), "rejected_mission": str(self.rejected_mission),
+            "rejected_intruders": str(self.rejected_intruders),
             "rows_dropped_conflicts": str(self.rows_dropped),
             "failsafe_steps": str(self.counts["degraded"] + self.counts["loiter"]),
             **{f"commands_{k}": str(v) for k, v in self.counts.items()},
             "skipped_steps": str(self.sync.skipped),
-            **{f"stamps_{k.lower()}": str(v) for k, v in self.guard.counts.items() if k in stamps.REJECTED},
+            **{f"odom_{k}": str(v) for k, v in self.odom_check.rejected_counts().items()},
         }
         return values
 

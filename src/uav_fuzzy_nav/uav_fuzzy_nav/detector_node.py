@@ -113,7 +113,7 @@ class ConflictDetector(Node):
         self.sync = StepSync([InputSpec(n, cfg.input_deadline_periods, n in cfg.sync_inputs)
                               for n in ("scan", "intruders")],
                              cfg.period_s, cfg.sync_wait_periods * cfg.period_s, cfg.lockstep)
-        self.guard = stamps.StampGuard()
+        self.odom_check = stamps.OdometryCheck(cfg.profile.vehicle.v_max_m_s)
         self.tracks = TrackTable(cfg.intruder_timeout_s, cfg.track_gate_m)
         self.rows_dropped = {"intruders": 0, "conflicts_out": 0}
         self.rejected_by_topic = {t: 0 for t in cfg.intruder_topics}  # whole intruder messages
@@ -163,19 +163,19 @@ class ConflictDetector(Node):
             self.sync.reject("trigger")
             return self._warn(f"rejected odom: {exc} ({self.sync.trigger.rejected} so far)")
         ns = convert.stamp_to_ns(msg.header.stamp)
-        verdict = self.guard.check(ns, self._clock_ns())
+        last = self.odom_check.last_ns
+        verdict = self.odom_check.check(ns, state[0], state[1], self._clock_ns())
         if verdict == stamps.DUPLICATE:
             if self._last_msg is not None and self._last_msg[0] == ns:
                 self.pub.publish(self._last_msg[1])  # a re-sent step: answer it again
             return
-        if verdict in stamps.REJECTED:
+        if verdict in stamps.REJECTED or verdict == stamps.JUMP:
             self.sync.reject("trigger")
-            return self._warn(f"rejected odom: stamp {ns} ns is {verdict} (last {self.guard.last_ns} ns)")
+            return self._warn(f"rejected odom: stamp {ns} ns is {verdict} (last {last} ns)")
         if verdict == stamps.RESET:
-            self.get_logger().warn(f"time went backward ({self.guard.last_ns} -> {ns} ns): tracks and steps reset")
+            self.get_logger().warn(f"time went backward ({last} -> {ns} ns): tracks and steps reset")
             self.sync.reset()
             self.tracks.clear()
-        self.guard.commit(ns)
         self.sync.accept_trigger(ns, time.monotonic(), (msg, state))
         self._try()
 
@@ -225,12 +225,12 @@ class ConflictDetector(Node):
         level, message, stale = self._state
         counts = self.sync.counts()
         values = {"stale": ",".join(stale), "published": self.published, "withheld": self.withheld,
-                  "tracks": len(self.tracks.current()), "id_conflicts": self.tracks.id_conflicts,
+                  "tracks": len(self.tracks), "id_conflicts": self.tracks.id_conflicts,
                   "skipped_steps": self.sync.skipped,
                   "rejected_odom": counts["trigger"][1], "rejected_scan": counts["scan"][1],
                   **{f"rejected_{t}": n for t, n in self.rejected_by_topic.items()},
                   **{f"rows_dropped_{k}": v for k, v in self.rows_dropped.items()},
-                  **{f"stamps_{k.lower()}": v for k, v in self.guard.counts.items() if k in stamps.REJECTED}}
+                  **{f"odom_{k}": v for k, v in self.odom_check.rejected_counts().items()}}
         self.diagnostics.update(level, message, values)
 
     # --- one detector cycle ---------------------------------------------------------------------
@@ -261,9 +261,7 @@ class ConflictDetector(Node):
         if ranges is None:
             ranges = np.full(len(self.angles), np.inf)
         self.tracks.expire(self._clock_ns())
-        live = self.tracks.current()
-        meta = np.array([[t.row[5], t.source, t.track] for t in live]).reshape(-1, 3)
-        rows = np.array([t.row for t in live]).reshape(-1, 6)
+        meta, rows = self.tracks.current()
         _, table = conflict_table(pos, vel, psi, ranges, self.angles, meta, rows, cfg.profile)
         table, bad = valid_rows(table, CONFLICT_BOUNDS)  # the controller's own bounds: it refuses nothing we send
         if bad:

@@ -92,3 +92,37 @@ class MotionGate:
 
     def reset(self) -> None:
         self.last, self.rejected_in_a_row = None, 0
+
+
+JUMP = "JUMP"  # rejected by the motion gate
+
+
+class OdometryCheck:
+    """The acceptance rule of own-ship odometry, shared by the detector and the controller:
+    the stamp guard, then the motion gate; the stamp counts as the stream's last only when both
+    pass (so a ghost message cannot make the real one of the same stamp look like a duplicate)."""
+
+    def __init__(self, max_speed_m_s: float):
+        self.guard = StampGuard()
+        self.gate = MotionGate(max_speed_m_s)
+
+    def check(self, stamp_ns: int, x: float, y: float, clock_ns: int | None) -> str:
+        """NEW, DUPLICATE or RESET (take it; on RESET reset the state first), or a rejection:
+        ZERO, FUTURE, BACKWARD, JUMP."""
+        verdict = self.guard.check(stamp_ns, clock_ns)
+        if verdict in REJECTED or verdict == DUPLICATE:
+            return verdict
+        if verdict == RESET:
+            self.gate.reset()
+        if not self.gate.check(stamp_ns, x, y):
+            self.guard.counts[JUMP] = self.guard.counts.get(JUMP, 0) + 1
+            return JUMP
+        self.guard.commit(stamp_ns)
+        return verdict
+
+    @property
+    def last_ns(self) -> int | None:
+        return self.guard.last_ns
+
+    def rejected_counts(self) -> dict[str, int]:
+        return {k.lower(): self.guard.counts.get(k, 0) for k in (*REJECTED, JUMP)}

@@ -7,21 +7,14 @@ another's intruder. Within one source, a report of a known id that the track can
 ``gate_m``) is an id conflict: the report starts a second track with the same id instead of
 moving the first (both are avoided until they time out), and the conflict is counted. Each
 track has a unique ``track`` number, which is what the controller latches its resolution on.
+
+Stored as arrays over tracks and updated vectorized in the common case (every reported id of
+the message unique, each known id with one track): a message of 1,000 intruders costs well
+under a millisecond.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
-
-
-@dataclass
-class Track:
-    track: int
-    source: int
-    row: np.ndarray      # x y vx vy radius id
-    stamp_ns: int        # stamp of the report
-    heard_ns: int        # receiver's clock when it arrived
 
 
 class TrackTable:
@@ -29,45 +22,96 @@ class TrackTable:
         self.timeout_ns = int(timeout_s * 1e9)
         self.gate_m = gate_m
         self.max_per_id = max_per_id
-        self._tracks: dict[tuple[int, int], list[Track]] = {}
+        self.track = np.zeros(0, dtype=np.int64)
+        self.source = np.zeros(0, dtype=np.int64)
+        self.rows = np.zeros((0, 6))            # x y vx vy radius id
+        self.stamp_ns = np.zeros(0, dtype=np.int64)
+        self.heard_ns = np.zeros(0, dtype=np.int64)
         self._next = 0
         self.id_conflicts = 0
 
+    def __len__(self) -> int:
+        return len(self.track)
+
+    def _append(self, source: int, stamp_ns: int, heard_ns: int, rows: np.ndarray) -> None:
+        n = len(rows)
+        self.track = np.concatenate([self.track, np.arange(self._next, self._next + n, dtype=np.int64)])
+        self._next += n
+        self.source = np.concatenate([self.source, np.full(n, source, dtype=np.int64)])
+        self.rows = np.concatenate([self.rows, rows])
+        self.stamp_ns = np.concatenate([self.stamp_ns, np.full(n, stamp_ns, dtype=np.int64)])
+        self.heard_ns = np.concatenate([self.heard_ns, np.full(n, heard_ns, dtype=np.int64)])
+
+    def _errors(self, idx: np.ndarray, rows: np.ndarray, stamp_ns: int) -> np.ndarray:
+        """Distance of each report from the prediction of track ``idx`` (inf for an older stamp)."""
+        dt = (stamp_ns - self.stamp_ns[idx]) / 1e9
+        pred = self.rows[idx, 0:2] + self.rows[idx, 2:4] * dt[:, None]
+        err = np.hypot(*(pred - rows[:, 0:2]).T)
+        return np.where(dt >= 0, err, np.inf)
+
     def update(self, source: int, stamp_ns: int, heard_ns: int, rows: np.ndarray) -> int:
         """Fold one message's valid rows in; returns the id conflicts it caused."""
-        conflicts = 0
-        for row in np.asarray(rows, dtype=float).reshape(-1, 6):
-            key = (source, int(row[5]))
-            hyps = self._tracks.setdefault(key, [])
-            best = None
-            for h in hyps:
-                dt = (stamp_ns - h.stamp_ns) / 1e9
-                if dt < 0:
-                    continue
-                err = float(np.hypot(*(h.row[0:2] + h.row[2:4] * dt - row[0:2])))
-                if err <= self.gate_m and (best is None or err < best[0]):
-                    best = (err, h)
-            if best is not None:
-                best[1].row, best[1].stamp_ns, best[1].heard_ns = row.copy(), stamp_ns, heard_ns
-                continue
-            if hyps:
-                conflicts += 1
-            if len(hyps) >= self.max_per_id:
-                hyps.remove(min(hyps, key=lambda h: h.heard_ns))
-            hyps.append(Track(self._next, source, row.copy(), stamp_ns, heard_ns))
-            self._next += 1
+        rows = np.asarray(rows, dtype=float).reshape(-1, 6)
+        if not len(rows):
+            return 0
+        ids = rows[:, 5]
+        mine = np.flatnonzero(self.source == source)
+        if len(np.unique(ids)) == len(ids) and len(np.unique(self.rows[mine, 5])) == len(mine):
+            # fast path: one track per known id, unique ids in the message
+            order = np.argsort(self.rows[mine, 5])
+            known_ids, known_idx = self.rows[mine, 5][order], mine[order]
+            pos = np.clip(np.searchsorted(known_ids, ids), 0, max(len(known_ids) - 1, 0))
+            has = (len(known_ids) > 0) & (known_ids[pos] == ids) if len(known_ids) else np.zeros(len(ids), bool)
+            idx = known_idx[pos[has]] if len(known_ids) else np.zeros(0, dtype=np.int64)
+            ok = self._errors(idx, rows[has], stamp_ns) <= self.gate_m
+            upd = idx[ok]
+            self.rows[upd], self.stamp_ns[upd], self.heard_ns[upd] = rows[has][ok], stamp_ns, heard_ns
+            conflicts = int((~ok).sum())
+            new = np.concatenate([rows[~has], rows[has][~ok]])
+            if conflicts:  # keep at most max_per_id tracks of one id: the least recently heard go
+                self._make_room(source, rows[has][~ok][:, 5])
+            self._append(source, stamp_ns, heard_ns, new)
+        else:
+            conflicts = 0
+            for row in rows:
+                conflicts += self._update_one(source, stamp_ns, heard_ns, row)
         self.id_conflicts += conflicts
         return conflicts
 
-    def expire(self, now_ns: int) -> None:
-        for key in list(self._tracks):
-            self._tracks[key] = [h for h in self._tracks[key] if now_ns - h.heard_ns <= self.timeout_ns]
-            if not self._tracks[key]:
-                del self._tracks[key]
+    def _update_one(self, source: int, stamp_ns: int, heard_ns: int, row: np.ndarray) -> int:
+        hyps = np.flatnonzero((self.source == source) & (self.rows[:, 5] == row[5]))
+        if len(hyps):
+            err = self._errors(hyps, np.broadcast_to(row, (len(hyps), 6)), stamp_ns)
+            best = int(np.argmin(err))
+            if err[best] <= self.gate_m:
+                i = hyps[best]
+                self.rows[i], self.stamp_ns[i], self.heard_ns[i] = row, stamp_ns, heard_ns
+                return 0
+            self._make_room(source, row[5:6])
+        self._append(source, stamp_ns, heard_ns, row[None])
+        return int(len(hyps) > 0)
 
-    def current(self) -> list[Track]:
-        """Every live track, in order of creation."""
-        return sorted((h for hyps in self._tracks.values() for h in hyps), key=lambda h: h.track)
+    def _make_room(self, source: int, ids: np.ndarray) -> None:
+        drop = []
+        for i in np.unique(ids):
+            hyps = np.flatnonzero((self.source == source) & (self.rows[:, 5] == i))
+            if len(hyps) >= self.max_per_id:
+                drop.extend(hyps[np.argsort(self.heard_ns[hyps])][: len(hyps) - self.max_per_id + 1])
+        if drop:
+            self._keep(~np.isin(np.arange(len(self.track)), drop))
+
+    def _keep(self, mask: np.ndarray) -> None:
+        self.track, self.source, self.rows = self.track[mask], self.source[mask], self.rows[mask]
+        self.stamp_ns, self.heard_ns = self.stamp_ns[mask], self.heard_ns[mask]
+
+    def expire(self, now_ns: int) -> None:
+        self._keep(now_ns - self.heard_ns <= self.timeout_ns)
+
+    def current(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every live track in order of creation: (meta (M, 3) id, source, track; rows (M, 6))."""
+        order = np.argsort(self.track, kind="stable")
+        meta = np.column_stack([self.rows[order, 5], self.source[order], self.track[order]]).astype(float)
+        return meta.reshape(-1, 3), self.rows[order]
 
     def clear(self) -> None:
-        self._tracks.clear()
+        self._keep(np.zeros(len(self.track), dtype=bool))

@@ -42,7 +42,8 @@ FAULTS = ("none", "kill:conflict_detector", "kill:fuzzy_controller", "kill:uav_s
           "stop:fuzzy_controller", "stop:uav_sim", "conflicts_rejected", "intruder_id_reuse", "malformed_1khz",
           "second_odometry", "scan_best_effort", "odom_10hz", "odom_5hz")
 #: the short set run inside `make test` (test/test_realtime_faults.py)
-SHORT = ("stop:conflict_detector", "conflicts_rejected", "intruder_id_reuse", "second_odometry")
+SHORT = ("stop:conflict_detector", "conflicts_rejected", "intruder_id_reuse", "second_odometry", "scan_best_effort",
+         "odom_10hz")
 STOP_S = 2.0
 #: the deadline of the input each fault makes stale (periods): conflicts 2 (+ the half-period
 #: wait), odometry 2.5 (fuzzy_controller.yaml)
@@ -95,12 +96,16 @@ class Probe:
         self.status: list[tuple[float, dict[str, str]]] = []
         self.clock_ns = -1
         n = self.node
-        n.create_subscription(Twist, "cmd_vel", lambda m: self.cmd.append((time.monotonic(), m.linear.x, m.angular.z)),
-                              qos.RECORD)
-        n.create_subscription(DiagnosticStatus, "nav_status", lambda m: self.status.append(
-            (time.monotonic(), {kv.key: kv.value for kv in m.values})), qos.RECORD)
+        # times are the middleware's reception times (system clock, s), taken in the DDS thread:
+        # a busy probe cannot make a gap appear, nor hide one
+        self._subs = [
+            n.create_subscription(Twist, "cmd_vel", lambda m, info: self.cmd.append(
+                (info["received_timestamp"] / 1e9, m.linear.x, m.angular.z)), qos.RECORD),
+            n.create_subscription(DiagnosticStatus, "nav_status", lambda m, info: self.status.append(
+                (info["received_timestamp"] / 1e9, {kv.key: kv.value for kv in m.values})), qos.RECORD)]
         n.create_subscription(Clock, "/clock", self._on_clock, qos.CLOCK)
-        n.create_subscription(Odometry, "odom", lambda m: None, qos.SENSOR_IN)  # the sim waits for us
+        self._odom_type, self._qos_in = Odometry, qos.SENSOR_IN
+        self._armed = False
         self.active = False
         self.pub_intruders = n.create_publisher(PointCloud2, "intruders", qos.STREAM)
         self.pub_conflicts = n.create_publisher(PointCloud2, "conflicts", qos.STREAM)
@@ -129,9 +134,17 @@ class Probe:
             msg.fields[0].datatype = 7  # float32 over float64 data: unreadable, rejected whole
         self.pub_relay.publish(msg)
 
+    def arm(self) -> None:
+        """Subscribe to odom (the sim waits for that) once our recording links are matched, so
+        that no command or status of the run is missed."""
+        if not self._armed and all(s.get_publisher_count() >= 1 for s in self._subs):
+            self.node.create_subscription(self._odom_type, "odom", lambda m: None, self._qos_in)
+            self._armed = True
+
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
+            self.arm()
             self.rclpy.spin_once(self.node, timeout_sec=0.001 if self.fault == "malformed_1khz" else 0.01)
             if self.active and self.fault == "malformed_1khz":
                 self._spam()
@@ -185,7 +198,7 @@ def run_fault(fault: str, out: Path, rclpy_mod, at_s: float = 3.8, timeout_s: fl
         while time.monotonic() < deadline:
             probe.spin(0.01)
             if injected_at is None and probe.clock_ns >= at_s * 1e9:
-                injected_at = time.monotonic()
+                injected_at = time.time()  # the clock of the reception times
                 kind, _, node = fault.partition(":")
                 if kind == "kill":
                     os.kill(graph.procs[node].pid, signal.SIGKILL)
@@ -195,13 +208,13 @@ def run_fault(fault: str, out: Path, rclpy_mod, at_s: float = 3.8, timeout_s: fl
                     stopped = node
                 probe.active = True
                 probe.spam_t0 = time.monotonic()
-            if stopped and time.monotonic() - injected_at >= STOP_S:
+            if stopped and time.time() - injected_at >= STOP_S:
                 os.killpg(graph.procs[stopped].pid, signal.SIGCONT)
                 stopped = None
             died = graph.dead()
             if died and died.name != "uav_sim":
                 graph.respawn(died.name)
-            if killed_sim and time.monotonic() - injected_at > 3.0:
+            if killed_sim and time.time() - injected_at > 3.0:
                 note = "the sim is the world: the run ends with it"
                 break
             if died and died.name == "uav_sim" and not killed_sim:
@@ -241,7 +254,9 @@ def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, 
     truth = read_truth(truth_path) if truth_path.exists() else []
     answered = {int(s["stamp_ns"]) for _, s in probe.status if s.get("stamp_ns")}
     dt_ns = lim.dt_s * 1e9
-    no_status = sum(int(round(r.k * dt_ns)) not in answered for r in truth)
+    every = {"odom_10hz": 2, "odom_5hz": 4}.get(fault, 1)  # steps with no odometry have nothing to answer
+    asked = [r for r in truth if r.k % every == 0]
+    no_status = sum(int(round(r.k * dt_ns)) not in answered for r in asked)
     cmd = np.array(probe.cmd).reshape(-1, 3)
     t_end = probe.status[-1][0] if probe.status else (cmd[-1, 0] if len(cmd) else 0.0)
     times = cmd[:, 0]
@@ -264,16 +279,17 @@ def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, 
                                       if fs and fault in STALE_DEADLINE_PERIODS else None),
         failsafe_commands=sum(1 for _, s in probe.status if s.get("mode") == "FAILSAFE"),
         respawns=sum(respawns.values()), exit_codes=codes,
-        rejected={k: v for k, v in last.items() if k.startswith(("rejected_", "rows_dropped", "stamps_", "commands_",
+        rejected={k: v for k, v in last.items() if k.startswith(("rejected_", "rows_dropped", "odom_", "commands_",
                                                                   "skipped"))}, note=note)
-    res.rejected["missing_status_steps"] = ",".join(str(r.k) for r in truth if int(round(r.k * dt_ns)) not in answered)
+    res.rejected["missing_status_steps"] = ",".join(str(r.k) for r in asked if int(round(r.k * dt_ns)) not in answered)
     (d / "result.json").write_text(json.dumps(asdict(res), indent=2) + "\n")
     return res
 
 
 def table(results: list[FaultResult]) -> str:
     lines = ["| fault | longest cmd gap s (periods) | FAILSAFE after injection s (periods after stale) | "
-             "true min sep (m) | LOS | collided | steps / without a received status | bad cmds | respawns | "
+             "true min sep (m) | LOS | collided | steps / odometry steps without a received status | bad cmds | "
+             "respawns | "
              "exit codes | note |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:

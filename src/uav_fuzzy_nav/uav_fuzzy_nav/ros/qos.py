@@ -4,6 +4,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 #: Streams that the control loop consumes step by step (odom, scan, intruders, conflicts, cmd_vel).
 STREAM = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
+#: The conflicts stream as the controller subscribes to it: reliable, keep last 50 (a flood of
+#: garbage on the topic cannot displace the detector's messages).
+STREAM_IN = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
 #: Latched state that a late subscriber must get: mission, mode, world markers.
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -18,8 +22,9 @@ DISPLAY = QoSProfile(depth=2, history=HistoryPolicy.KEEP_LAST, reliability=Relia
 RECORD = QoSProfile(depth=10000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
 #: Sensor inputs we subscribe to (odom, scan, intruders): best effort, so that both reliable
-#: and best-effort (sensor-data QoS) publishers are received; keep last 10.
-SENSOR_IN = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT,
+#: and best-effort (sensor-data QoS) publishers are received; keep last 50, so that a flood of
+#: garbage from another publisher cannot push the good messages out of the queue unread.
+SENSOR_IN = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT,
                        durability=DurabilityPolicy.VOLATILE)
 #: /diagnostics, as diagnostic_updater publishes it.
 DIAGNOSTICS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
