@@ -40,8 +40,10 @@ def test_a_fault_before_the_resolution_keeps_commands_flowing_and_the_truth_comp
         # control (own scan only, the intruder unknown): the separation is whatever the truth
         # says (README "Fault campaign" reports it; with every conflict rejected it collides).
         assert r.failsafe_entry_s is not None and r.failsafe_after_stale_periods <= 3.0, r
+        assert r.diagnostics_errors.get("fuzzy_controller", 0) >= 1  # ERROR on /diagnostics in FAILSAFE
     else:  # a foreign publisher reusing the intruder's id, a ghost odometry, a best-effort scan,
         # odometry at half the control rate (the last command held between): resolved as usual
         if fault != "odom_10hz":  # 2 periods between odometries, 2.5 of deadline: load may cross it
             assert r.failsafe_entry_s is None, r
+            assert r.diagnostics_errors.get("fuzzy_controller", 0) == 0
         assert r.min_separation_m > R_A and not r.collided, r

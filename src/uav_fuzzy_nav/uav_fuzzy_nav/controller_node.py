@@ -49,7 +49,7 @@ from .profile import Profile, load_profile
 from .ros import convert, qos
 from .ros.detection_wire import detection_from_rows
 from .ros.diagnostics import LEVELS, Diagnostics
-from .ros.params import ParamSpec, declare, on_set
+from .ros.params import ParamSpec, declare, on_set, timing_specs, track_specs
 from .ros.spin import run
 from .tracks import TrackTable
 
@@ -60,24 +60,11 @@ PARAMS = [
     ParamSpec("cmd_vel_stamped", False, "publish geometry_msgs/TwistStamped instead of Twist", read_only=True),
     ParamSpec("sync_inputs", ["scan"], "inputs a step waits for besides conflicts ([none]: no scan expected)",
               choices=("scan", "none"), read_only=True),
-    ParamSpec("rate_hz", 20.0, "control rate: the odometry rate the deadlines are expressed in (Hz)", 0.5, 1000.0,
-              read_only=True),
-    ParamSpec("sync_wait_periods", 0.5, "real time: wait this long for conflicts and scan of the step's stamp "
-              "(periods)", 0.0, 10.0, read_only=True),
-    ParamSpec("input_deadline_periods", 2.0, "conflicts and scan are usable while at most this many periods older "
-              "than the step", 0.0, 100.0, read_only=True),
     ParamSpec("odom_deadline_periods", 2.5, "FAILSAFE (loiter) when no odometry was accepted for this long "
               "(periods)", 1.0, 100.0, read_only=True),
-    ParamSpec("lockstep", False, "lockstep: wait for every input of each stamp, publish step commands only",
-              read_only=True),
-    ParamSpec("liveness_s", 2.0, "lockstep: a step waiting longer than this for its inputs is reported as a fault (s)",
-              0.1, 600.0),
     ParamSpec("failsafe_turn_fraction", 0.5, "loiter turn rate as a fraction of omega_max (left turn)", 0.0, 1.0),
-    ParamSpec("intruder_topics", ["intruders"], "intruder sources for the degraded mode (as the detector's)",
-              read_only=True),
-    ParamSpec("intruder_timeout_s", 1.0, "degraded mode: an intruder track not heard of for this long is dropped (s)",
-              0.05, 60.0, read_only=True),
-    ParamSpec("track_gate_m", 2.0, "degraded mode: as the detector's track_gate_m (m)", 0.01, 1000.0, read_only=True),
+    *timing_specs(),
+    *track_specs(),
 ]
 
 
@@ -182,7 +169,9 @@ class FuzzyController(Node):
     def _update(self, updates: dict) -> None:
         values = {**self._values, **updates}
         self.config = dataclasses.replace(self.config, liveness_s=values["liveness_s"],
-                                          failsafe_turn_fraction=values["failsafe_turn_fraction"])
+                                          failsafe_turn_fraction=values["failsafe_turn_fraction"],
+                                          intruder_timeout_s=values["intruder_timeout_s"])
+        self.tracks.timeout_ns = int(self.config.intruder_timeout_s * 1e9)
         self._values = values
 
     @property

@@ -33,7 +33,7 @@ from .profile import Profile, load_profile
 from .ros import convert, qos
 from .ros.detection_wire import F, conflict_table
 from .ros.diagnostics import Diagnostics
-from .ros.params import ParameterError, ParamSpec, declare, on_set
+from .ros.params import ParameterError, ParamSpec, declare, on_set, timing_specs, track_specs
 from .ros.spin import run
 from .tracks import TrackTable
 from .wire import CONFLICT_BOUNDS, valid_rows
@@ -45,22 +45,8 @@ PARAMS = [
     ParamSpec("sync_inputs", ["scan", "intruders"], "inputs a conflicts message needs, fresh ([none]: odometry "
               "alone, e.g. a foreign vehicle without scan or traffic)", choices=("scan", "intruders", "none"),
               read_only=True),
-    ParamSpec("rate_hz", 20.0, "control rate: the odometry rate the deadlines are expressed in (Hz)", 0.5, 1000.0,
-              read_only=True),
-    ParamSpec("sync_wait_periods", 0.5, "real time: wait this long for inputs carrying the step's stamp (periods)",
-              0.0, 10.0, read_only=True),
-    ParamSpec("input_deadline_periods", 2.0, "an input is usable while its newest message is at most this many "
-              "periods older than the step", 0.0, 100.0, read_only=True),
-    ParamSpec("lockstep", False, "lockstep: wait for every input of each stamp (no wall-clock deadline)",
-              read_only=True),
-    ParamSpec("liveness_s", 2.0, "lockstep: a step waiting longer than this for its inputs is reported as a fault (s)",
-              0.1, 600.0),
-    ParamSpec("intruder_topics", ["intruders"], "intruder sources, one topic each (source = index in this list); "
-              "the first is the one sync_inputs waits for", read_only=True),
-    ParamSpec("intruder_timeout_s", 1.0, "an intruder track not heard of for this long is dropped (s, node clock)",
-              0.05, 60.0),
-    ParamSpec("track_gate_m", 2.0, "a report of a known id farther than this from its track's prediction starts a "
-              "second track (m)", 0.01, 1000.0, read_only=True),
+    *timing_specs(),
+    *track_specs(),
     ParamSpec("publish_markers", True, "publish conflict_markers for RViz / Foxglove"),
     ParamSpec("markers_period_s", 0.1, "least wall time between two conflict_markers messages (s; 0 = every cycle)",
               0.0, 10.0),

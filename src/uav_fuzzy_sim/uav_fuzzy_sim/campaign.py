@@ -64,12 +64,14 @@ class FaultResult:
     commands: int
     longest_cmd_gap_s: float
     longest_cmd_gap_periods: float
+    longest_cmd_gap_after_injection_s: float | None  # where it began (negative: before the fault)
     bad_commands: int
     failsafe_entry_s: float | None      # wall time from the injection to the first FAILSAFE command
     failsafe_after_stale_periods: float | None  # the same, less the stale input's deadline, in periods
     failsafe_commands: int
     respawns: int
     exit_codes: dict[str, int]
+    diagnostics_errors: dict[str, int] = field(default_factory=dict)  # node -> ERROR entries on /diagnostics
     rejected: dict[str, str] = field(default_factory=dict)
     note: str = ""
 
@@ -82,7 +84,7 @@ class Probe:
     """The campaign's own node: records commands and statuses, and injects the topic faults."""
 
     def __init__(self, rclpy_mod, fault: str):
-        from diagnostic_msgs.msg import DiagnosticStatus
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
         from geometry_msgs.msg import Twist
         from nav_msgs.msg import Odometry
         from rosgraph_msgs.msg import Clock
@@ -104,6 +106,10 @@ class Probe:
             n.create_subscription(DiagnosticStatus, "nav_status", lambda m, info: self.status.append(
                 (info["received_timestamp"] / 1e9, {kv.key: kv.value for kv in m.values})), qos.RECORD)]
         n.create_subscription(Clock, "/clock", self._on_clock, qos.CLOCK)
+        self.diagnostics: list[tuple[float, str, int, str]] = []  # (time, node, level, message)
+        n.create_subscription(DiagnosticArray, "/diagnostics", lambda m, info: self.diagnostics.extend(
+            (info["received_timestamp"] / 1e9, st.name, int.from_bytes(st.level, "little") if isinstance(st.level, bytes)
+             else int(st.level), st.message) for st in m.status), qos.DIAGNOSTICS)
         self._odom_type, self._qos_in = Odometry, qos.SENSOR_IN
         self._armed = False
         self.active = False
@@ -263,6 +269,8 @@ def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, 
     gaps = np.diff(times) if len(times) > 1 else np.zeros(1)
     tail_gap = t_end - times[-1] if len(times) else 0.0
     longest = float(max(gaps.max(initial=0.0), tail_gap))
+    at = float(times[int(np.argmax(gaps))]) if len(times) > 1 and gaps.max() >= tail_gap else (
+        float(times[-1]) if len(times) else 0.0)
     bad = int((~np.isfinite(cmd[:, 1:]).all(axis=1) | (cmd[:, 1] < lim.v_min_m_s - 1e-9) | (cmd[:, 1] > lim.v_max_m_s + 1e-9)
                | (np.abs(cmd[:, 2]) > lim.omega_max_rad_s + 1e-9)).sum()) if len(cmd) else 0
     fs = [t for t, s in probe.status if s.get("mode") == "FAILSAFE" and injected_at is not None and t >= injected_at]
@@ -273,12 +281,15 @@ def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, 
         steps=len(truth), steps_without_status=no_status,
         min_separation_m=round(min(sep), 4) if sep else math.inf, collided=any(r.collided for r in truth),
         loss_of_separation=bool(sep) and min(sep) < 1.7, commands=len(cmd),
-        longest_cmd_gap_s=round(longest, 4), longest_cmd_gap_periods=round(longest / lim.dt_s, 2), bad_commands=bad,
+        longest_cmd_gap_s=round(longest, 4), longest_cmd_gap_periods=round(longest / lim.dt_s, 2),
+        longest_cmd_gap_after_injection_s=round(at - injected_at, 3) if injected_at else None, bad_commands=bad,
         failsafe_entry_s=round(fs[0] - injected_at, 4) if fs else None,
         failsafe_after_stale_periods=(round((fs[0] - injected_at) / lim.dt_s - STALE_DEADLINE_PERIODS[fault], 2)
                                       if fs and fault in STALE_DEADLINE_PERIODS else None),
         failsafe_commands=sum(1 for _, s in probe.status if s.get("mode") == "FAILSAFE"),
         respawns=sum(respawns.values()), exit_codes=codes,
+        diagnostics_errors={n: sum(1 for _, name, lv, _ in probe.diagnostics if name == n and lv == 2)
+                            for n in {name for _, name, _, _ in probe.diagnostics}},
         rejected={k: v for k, v in last.items() if k.startswith(("rejected_", "rows_dropped", "odom_", "commands_",
                                                                   "skipped"))}, note=note)
     res.rejected["missing_status_steps"] = ",".join(str(r.k) for r in asked if int(round(r.k * dt_ns)) not in answered)

@@ -88,3 +88,31 @@ def on_set(specs: list[ParamSpec], apply: Callable[[dict[str, Any]], None]) -> C
         return SetParametersResult(successful=True)
 
     return callback
+
+
+def timing_specs() -> list[ParamSpec]:
+    """The step-timing parameters both the detector and the controller take (README "Freshness")."""
+    return [
+        ParamSpec("rate_hz", 20.0, "control rate: the odometry rate the deadlines are expressed in (Hz)", 0.5, 1000.0,
+                  read_only=True),
+        ParamSpec("sync_wait_periods", 0.5, "real time: wait this long for inputs carrying the step's stamp (periods)",
+                  0.0, 10.0, read_only=True),
+        ParamSpec("input_deadline_periods", 2.0, "an input is usable while its newest message is at most this many "
+                  "periods older than the step", 0.0, 100.0, read_only=True),
+        ParamSpec("lockstep", False, "lockstep: wait for every input of each stamp, whatever the wall clock",
+                  read_only=True),
+        ParamSpec("liveness_s", 2.0, "lockstep: a step waiting longer than this for its inputs is reported as a "
+                  "fault (s)", 0.1, 600.0),
+    ]
+
+
+def track_specs() -> list[ParamSpec]:
+    """The intruder-track parameters both nodes take (the controller's tracks serve its degraded mode)."""
+    return [
+        ParamSpec("intruder_topics", ["intruders"], "intruder sources, one topic each (source = index in this list); "
+                  "the first is the one the detector's sync_inputs waits for", read_only=True),
+        ParamSpec("intruder_timeout_s", 1.0, "an intruder track not heard of for this long is dropped (s, node clock)",
+                  0.05, 60.0),
+        ParamSpec("track_gate_m", 2.0, "a report of a known id farther than this from its track's prediction starts "
+                  "a second track (m)", 0.01, 1000.0, read_only=True),
+    ]
