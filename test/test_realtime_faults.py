@@ -1,7 +1,8 @@
 """Safety integrity in the mode a user runs: real time, three node processes, foreign
-publishers, both cores kept busy. The short set of the fault campaign (``make faults`` runs
-them all): each fault is injected just before the resolution of a head-on encounter, and the
-result is measured from the sim's truth file and a probe on the topics."""
+publishers, both cores kept busy by background processes (nice 10). The short set of the fault
+campaign (``make faults`` runs them all): each fault is injected just before the resolution of
+a head-on encounter, and the result is measured from the sim's truth file and a probe on the
+topics."""
 import os
 
 DOMAIN = 150 + os.getpid() % 50
@@ -25,7 +26,7 @@ def ros():
 
 
 @pytest.mark.parametrize("fault", SHORT)
-def test_a_fault_before_the_resolution_keeps_commands_flowing_and_the_truth_complete(ros, tmp_path, busy_machine,
+def test_a_fault_before_the_resolution_keeps_commands_flowing_and_the_truth_complete(ros, tmp_path, background_load,
                                                                                     fault):
     r = run_fault(fault, tmp_path, rclpy)
     assert r.completed, r.note

@@ -23,6 +23,7 @@ import json
 import math
 import os
 import signal
+import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -320,6 +321,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="results/faults")
     parser.add_argument("--faults", nargs="+", default=list(FAULTS), help=f"any of: {' '.join(FAULTS)}; or 'short'")
     parser.add_argument("--at-s", type=float, default=3.8, help="sim time of the injection (s)")
+    parser.add_argument("--load", choices=("none", "background", "hog"), default="none",
+                        help="keep both cores busy during the runs: two spinning processes at nice 10 "
+                             "(background) or at the nodes' own priority (hog)")
     args = parser.parse_args(argv)
     faults = list(SHORT) if args.faults == ["short"] else args.faults
     unknown = [f for f in faults if f not in FAULTS]
@@ -331,6 +335,9 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(args=[], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     out = Path(args.out)
     results = []
+    spinners = [] if args.load == "none" else [
+        subprocess.Popen(["nice", "-n", "10" if args.load == "background" else "0", sys.executable, "-c",
+                          "while True: pass"]) for _ in range(2)]
     try:
         for fault in faults:
             r = run_fault(fault, out, rclpy, args.at_s)
@@ -339,11 +346,14 @@ def main(argv: list[str] | None = None) -> int:
                   f"min sep {r.min_separation_m:.2f} m, collided {r.collided}, steps {r.steps} "
                   f"({r.steps_without_status} without status), {r.note}", flush=True)
     finally:
+        for p in spinners:
+            p.kill()
+            p.wait()
         rclpy.try_shutdown()
     out.mkdir(parents=True, exist_ok=True)
     (out / "faults.json").write_text(json.dumps([asdict(r) for r in results], indent=2) + "\n")
     (out / "faults.md").write_text("# Real-time fault campaign (head-on encounter, fault at "
-                                   f"t = {args.at_s} s)\n\n" + table(results))
+                                   f"t = {args.at_s} s, load: {args.load})\n\n" + table(results))
     print(table(results))
     return 0 if all(r.completed for r in results) else 1
 
