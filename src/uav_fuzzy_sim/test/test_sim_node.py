@@ -93,3 +93,25 @@ def test_lockstep_takes_only_the_command_stamped_for_the_current_state_and_logs_
     rows = read_truth(truth)
     assert len(rows) == 1 and rows[0].k == 0 and rows[0].cmd_v_m_s == 1.5 and rows[0].cmd_source == "controller"
     assert rows[0].min_separation_m == pytest.approx(np.hypot(10.5, 14.0)) and not rows[0].collided
+
+
+def test_truth_tail_follows_the_file_and_starts_over_when_it_is_written_anew(tmp_path):
+    from uav_fuzzy_sim.scenario import load_scenario
+    from uav_fuzzy_sim.truth import TruthLog, TruthTail, read_truth
+    sc = load_scenario("s6_fast_uav_intruder")
+    path = tmp_path / "truth.csv"
+    log = TruthLog(path, sc)
+    tail = TruthTail(path)
+    for k in range(3):
+        log.write(k, k * 0.05, (0.0, 0.1 * k, 0.0, 2.0, 0.0), (2.0, 0.0), 0, "controller")
+    assert [r.k for r in tail.poll()] == [0, 1, 2]
+    log.close()
+    log = TruthLog(path, sc)  # a respawned sim
+    log.write(0, 0.0, (0.0, 0.0, 0.0, 2.0, 0.0), (2.0, 0.0), 0, "controller")
+    log.close()
+    assert [r.k for r in tail.poll()] == [0] and len(tail.rows) == 1
+    assert len(read_truth(path)) == 1
+    with open(path, "a") as f:
+        f.write("5,0.25,0,0,0,0,0,0,0,0,controller,1,0,1.0\n")  # a gap: step 1 missing
+    with pytest.raises(ValueError, match="step 1 is missing"):
+        read_truth(path)

@@ -8,7 +8,8 @@ conflicts message made unreadable, a second intruder publisher reusing the sim's
 clouds at 1 kHz, a second odometry source, a best-effort scan publisher, odometry at 10 and
 5 Hz. For each run it measures, from the sim's truth file and a probe on the topics:
 
-* the longest gap between two ``cmd_vel`` messages (wall time, at the probe);
+* the longest gap between two ``cmd_vel`` messages from the answer to the first step to the
+  end (the middleware's reception times at the probe);
 * the FAILSAFE entry latency after the fault (where an input goes stale);
 * the true minimum separation and whether the UAV collided (the sim's truth, every step);
 * truth steps with no controller status, non-finite or out-of-limit commands, exit codes.
@@ -266,7 +267,9 @@ def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, 
     no_status = sum(int(round(r.k * dt_ns)) not in answered for r in asked)
     cmd = np.array(probe.cmd).reshape(-1, 3)
     t_end = probe.status[-1][0] if probe.status else (cmd[-1, 0] if len(cmd) else 0.0)
-    times = cmd[:, 0]
+    # the run starts with the controller's answer to the first step (before it, WAITING)
+    t_first = min((t for t, s in probe.status if s.get("stamp_ns")), default=t_end)
+    times = cmd[cmd[:, 0] >= t_first, 0]
     gaps = np.diff(times) if len(times) > 1 else np.zeros(1)
     tail_gap = t_end - times[-1] if len(times) else 0.0
     longest = float(max(gaps.max(initial=0.0), tail_gap))

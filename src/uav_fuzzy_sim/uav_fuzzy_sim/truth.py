@@ -105,7 +105,8 @@ def read_truth(path: str | Path) -> list[TruthRow]:
 
 
 class TruthTail:
-    """Follows a truth file being written: ``poll()`` returns the rows added since the last call."""
+    """Follows a truth file being written: ``poll()`` returns the rows added since the last call
+    (a file written anew starts over)."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
@@ -116,6 +117,8 @@ class TruthTail:
     def poll(self) -> list[TruthRow]:
         if not self.path.exists():
             return []
+        if self.path.stat().st_size < self._pos:  # written anew (a respawned sim restarts the scenario)
+            self._pos, self._header, self.rows = 0, None, []
         with open(self.path, "rb") as f:
             f.seek(self._pos)
             chunk = f.read()
