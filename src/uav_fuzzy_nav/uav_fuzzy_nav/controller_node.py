@@ -268,9 +268,10 @@ class FuzzyController(Node):
                 what = ", ".join(self.sync.stale_inputs(waiting[0])) or "the mission"
                 text = f"lockstep: step {waiting[0]} ns has waited {waiting[1]:.1f} s for {what}"
                 self.get_logger().error(text, throttle_duration_sec=2.0)
-                self.diagnostics.update("ERROR", text, self._values_for(self._outcome))
+                self.diagnostics.update("ERROR", text, lambda: self._values_for(self._outcome))
             else:
-                self.diagnostics.update(self._outcome.level, self._outcome.reason, self._values_for(self._outcome))
+                self.diagnostics.update(self._outcome.level, self._outcome.reason,
+                                        lambda: self._values_for(self._outcome))
             return
         if now - self._last_cmd_wall >= cfg.period_s:
             if not self.stepped:
@@ -285,7 +286,7 @@ class FuzzyController(Node):
                 out = dataclasses.replace(self._outcome, kind="hold", level="WARN", answers_step=False,
                                           reason="odometry slower than the control rate: last command held")
                 self._publish(self.get_clock().now().to_msg(), self._last_cmd[1], self._last_cmd[2], out)
-        self.diagnostics.update(self._outcome.level, self._outcome.reason, self._values_for(self._outcome))
+        self.diagnostics.update(self._outcome.level, self._outcome.reason, lambda: self._values_for(self._outcome))
 
     def _loiter(self, out: Outcome) -> None:
         out.answers_step = False
@@ -407,7 +408,7 @@ class FuzzyController(Node):
         self._outcome = out
         self._set_mode(out.mode, out.reason)
         self._publish_status(stamp, v_c, w_c, out)
-        self.diagnostics.update(out.level, out.reason, self._values_for(out))
+        self.diagnostics.update(out.level, out.reason, lambda: self._values_for(out))
 
     def _publish_cmd(self, stamp, v_c: float, w_c: float) -> None:
         self._last_cmd_wall = time.monotonic()

@@ -209,15 +209,17 @@ class ConflictDetector(Node):
 
     def _diagnose(self) -> None:
         level, message, stale = self._state
+        self.diagnostics.update(level, message, lambda: self._diagnostic_values(stale))
+
+    def _diagnostic_values(self, stale: tuple[str, ...]) -> dict[str, object]:
         counts = self.sync.counts()
-        values = {"stale": ",".join(stale), "published": self.published, "withheld": self.withheld,
+        return {"stale": ",".join(stale), "published": self.published, "withheld": self.withheld,
                   "tracks": len(self.tracks), "id_conflicts": self.tracks.id_conflicts,
                   "skipped_steps": self.sync.skipped,
                   "rejected_odom": counts["trigger"][1], "rejected_scan": counts["scan"][1],
                   **{f"rejected_{t}": n for t, n in self.rejected_by_topic.items()},
                   **{f"rows_dropped_{k}": v for k, v in self.rows_dropped.items()},
                   **{f"odom_{k}": v for k, v in self.odom_check.rejected_counts().items()}}
-        self.diagnostics.update(level, message, values)
 
     # --- one detector cycle ---------------------------------------------------------------------
     def _try(self, now: float | None = None) -> None:

@@ -309,7 +309,7 @@ class UavSim(Node):
             level, message = "ERROR", "no command: vehicle failsafe"
         else:
             level, message = ("OK", f"step {self.k}") if self.started else ("OK", "waiting for the graph")
-        self.diagnostics.update(level, message, {
+        self.diagnostics.update(level, message, lambda: {
             "step": self.k, "clock_mode": self.config.clock_mode, "stalls": self.stalls,
             "rejected_cmd_vel": self.rejected, "stale_cmd_vel": self.stale_cmds, "dropped_updates": self.dropped,
             "vehicle_failsafe_steps": self.vehicle_failsafe_steps, "finished": int(self.finished)})

@@ -7,6 +7,7 @@ of level or message, off the critical path of the control step.
 from __future__ import annotations
 
 import time
+from typing import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
@@ -32,12 +33,13 @@ class Diagnostics:
         self._last = ("", "")
         self._sent_at = -float("inf")
 
-    def update(self, level: str, message: str, values: dict[str, object]) -> None:
+    def update(self, level: str, message: str, values: Callable[[], dict[str, object]]) -> None:
+        """``values`` is called only when a message goes out (it is off the hot path)."""
         now = time.monotonic()
         if (level, message) == self._last and now - self._sent_at < self.period_s:
             return
         self._last, self._sent_at = (level, message), now
         arr = DiagnosticArray()
         arr.header.stamp = self.node.get_clock().now().to_msg()
-        arr.status = [status(self.name, level, message, values)]
+        arr.status = [status(self.name, level, message, values())]
         self.pub.publish(arr)
