@@ -358,7 +358,9 @@ def test_lost_odometry_puts_the_controller_in_failsafe_within_three_periods(ros,
         (time.monotonic(), m.linear.x, m.angular.z)), qos.STREAM)
     graph = Graph("s2_zigzag", prof, "realtime", "", tmp_path / "logs")
     try:
-        probe.spin_until(lambda: len(times["cmd"]) > 20, 60.0, "commands in real time")
+        # the controller commands from its start (WAITING); wait for the sim's steps to be answered
+        probe.spin_until(lambda: len(times["odom"]) > 20 and probe.modes and probe.modes[-1] != "WAITING", 60.0,
+                         "steps in real time")
         os.kill(graph.procs["uav_sim"].pid, signal.SIGKILL)
         probe.spin_until(lambda: "FAILSAFE" in probe.modes, 5.0, "FAILSAFE")
         end = time.monotonic() + 0.5
