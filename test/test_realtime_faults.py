@@ -31,7 +31,9 @@ def test_a_fault_before_the_resolution_keeps_commands_flowing_and_the_truth_comp
     r = run_fault(fault, tmp_path, rclpy)
     assert r.completed, r.note
     assert r.bad_commands == 0 and r.commands > 100
-    assert r.longest_cmd_gap_periods <= 3.0, r  # a command every control period, whatever the fault
+    # a command every control period, whatever the fault: at the vehicle (the sim's truth; the
+    # probe in this loaded test process reports its own gap too, in the table)
+    assert r.longest_cmd_age_periods <= 3, r
     assert set(r.exit_codes.values()) == {0}, r.exit_codes  # nothing crashed (SIGSTOP'd nodes resume)
     truth = read_truth(tmp_path / fault.replace(":", "_") / "truth.csv")  # contiguous steps, or it raises
     assert r.steps == len(truth) > 100 and r.min_separation_m == round(min(t.min_separation_m for t in truth), 4)

@@ -48,7 +48,7 @@ from .perception import detect, scan_angles, scan_points
 from .profile import Profile, load_profile
 from .ros import convert, qos
 from .ros.detection_wire import detection_from_rows
-from .ros.diagnostics import LEVELS, Diagnostics
+from .ros.diagnostics import LEVELS, Diagnostics, Readiness
 from .ros.params import ParamSpec, declare, on_set, timing_specs, track_specs
 from .ros.spin import run
 from .tracks import TrackTable
@@ -154,6 +154,7 @@ class FuzzyController(Node):
         self.pub_mode = self.create_publisher(String, "nav_mode", qos.LATCHED)
         self.pub_status = self.create_publisher(DiagnosticStatus, "nav_status", qos.STREAM)
         self.diagnostics = Diagnostics(self)
+        self.readiness = Readiness(self)
         self.create_subscription(Odometry, "odom", self._on_odom, qos.SENSOR_IN)
         self.create_subscription(PointCloud2, "conflicts", self._on_conflicts, qos.STREAM_IN)
         self.create_subscription(LaserScan, "scan", self._on_scan, qos.SENSOR_IN)
@@ -262,6 +263,9 @@ class FuzzyController(Node):
         now = time.monotonic() if now is None else now
         self._try(now)
         cfg = self.config
+        if not self.readiness.ready and self.readiness.check():
+            self.diagnostics.update(self._outcome.level, "inputs matched: ready",
+                                    lambda: self._values_for(self._outcome))
         if cfg.lockstep:
             waiting = self.sync.waiting_since(now)
             if waiting and waiting[1] > cfg.liveness_s:
@@ -425,7 +429,7 @@ class FuzzyController(Node):
         m = self.mission
         counts = self.sync.counts()
         values = {
-            "mode": out.mode, "command": out.kind, "reason": out.reason, "stale": ",".join(out.stale),
+            "ready": str(int(self.readiness.ready)), "mode": out.mode, "command": out.kind, "reason": out.reason, "stale": ",".join(out.stale),
             "eta": f"{out.eta:.6f}", "critical": out.critical, "critical_track": str(out.track),
             "direction": cf.direction_name(out.direction),
             "active_waypoint": str(int(m.active[0])) if m else "",

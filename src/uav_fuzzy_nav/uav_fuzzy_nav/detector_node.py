@@ -32,7 +32,7 @@ from .perception import scan_angles
 from .profile import Profile, load_profile
 from .ros import convert, qos
 from .ros.detection_wire import F, conflict_table
-from .ros.diagnostics import Diagnostics
+from .ros.diagnostics import Diagnostics, Readiness
 from .ros.params import ParameterError, ParamSpec, declare, on_set, timing_specs, track_specs
 from .ros.spin import run
 from .tracks import TrackTable
@@ -115,6 +115,7 @@ class ConflictDetector(Node):
         self.pub = self.create_publisher(PointCloud2, "conflicts", qos.STREAM)
         self.pub_markers = self.create_publisher(MarkerArray, "conflict_markers", qos.DISPLAY)
         self.diagnostics = Diagnostics(self)
+        self.readiness = Readiness(self)
         self.create_subscription(Odometry, "odom", self._on_odom, qos.SENSOR_IN)
         self.create_subscription(LaserScan, "scan", self._on_scan, qos.SENSOR_IN)
         for source, topic in enumerate(cfg.intruder_topics):
@@ -197,6 +198,8 @@ class ConflictDetector(Node):
     def _on_timer(self, now: float | None = None) -> None:
         now = time.monotonic() if now is None else now
         self._try(now)
+        if not self.readiness.ready and self.readiness.check() and self._state[1] == "starting":
+            self._state = ("OK", "inputs matched: ready", ())
         waiting = self.sync.waiting_since(now)
         if self.config.lockstep and waiting and waiting[1] > self.config.liveness_s:
             missing = self.sync.stale_inputs(waiting[0])
@@ -213,7 +216,7 @@ class ConflictDetector(Node):
 
     def _diagnostic_values(self, stale: tuple[str, ...]) -> dict[str, object]:
         counts = self.sync.counts()
-        return {"stale": ",".join(stale), "published": self.published, "withheld": self.withheld,
+        return {"ready": int(self.readiness.ready), "stale": ",".join(stale), "published": self.published, "withheld": self.withheld,
                   "tracks": len(self.tracks), "id_conflicts": self.tracks.id_conflicts,
                   "skipped_steps": self.sync.skipped,
                   "rejected_odom": counts["trigger"][1], "rejected_scan": counts["scan"][1],

@@ -9,7 +9,8 @@ clouds at 1 kHz, a second odometry source, a best-effort scan publisher, odometr
 5 Hz. For each run it measures, from the sim's truth file and a probe on the topics:
 
 * the longest gap between two ``cmd_vel`` messages from the answer to the first step to the
-  end (the middleware's reception times at the probe);
+  end, at the probe (the middleware's reception times) and at the vehicle (the truth: the most
+  steps the sim flew on one command);
 * the FAILSAFE entry latency after the fault (where an input goes stale);
 * the true minimum separation and whether the UAV collided (the sim's truth, every step);
 * truth steps with no controller status, non-finite or out-of-limit commands, exit codes.
@@ -67,6 +68,7 @@ class FaultResult:
     longest_cmd_gap_s: float
     longest_cmd_gap_periods: float
     longest_cmd_gap_after_injection_s: float | None  # where it began (negative: before the fault)
+    longest_cmd_age_periods: int        # the vehicle's view (truth): most steps flown on one command
     bad_commands: int
     failsafe_entry_s: float | None      # wall time from the injection to the first FAILSAFE command
     failsafe_after_stale_periods: float | None  # the same, less the stale input's deadline, in periods
@@ -286,7 +288,9 @@ def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, 
         min_separation_m=round(min(sep), 4) if sep else math.inf, collided=any(r.collided for r in truth),
         loss_of_separation=bool(sep) and min(sep) < 1.7, commands=len(cmd),
         longest_cmd_gap_s=round(longest, 4), longest_cmd_gap_periods=round(longest / lim.dt_s, 2),
-        longest_cmd_gap_after_injection_s=round(at - injected_at, 3) if injected_at else None, bad_commands=bad,
+        longest_cmd_gap_after_injection_s=round(at - injected_at, 3) if injected_at else None,
+        longest_cmd_age_periods=max((r.cmd_age_steps for r in truth if r.cmd_source != "initial"), default=0),
+        bad_commands=bad,
         failsafe_entry_s=round(fs[0] - injected_at, 4) if fs else None,
         failsafe_after_stale_periods=(round((fs[0] - injected_at) / lim.dt_s - STALE_DEADLINE_PERIODS[fault], 2)
                                       if fs and fault in STALE_DEADLINE_PERIODS else None),
@@ -302,7 +306,8 @@ def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, 
 
 
 def table(results: list[FaultResult]) -> str:
-    lines = ["| fault | longest cmd gap s (periods) | FAILSAFE after injection s (periods after stale) | "
+    lines = ["| fault | longest cmd gap at the probe s (periods) / at the vehicle (periods) | "
+             "FAILSAFE after injection s (periods after stale) | "
              "true min sep (m) | LOS | collided | steps / odometry steps without a received status | bad cmds | "
              "respawns | "
              "exit codes | note |",
@@ -312,7 +317,8 @@ def table(results: list[FaultResult]) -> str:
         if r.failsafe_after_stale_periods is not None:
             fs += f" ({r.failsafe_after_stale_periods:.1f})"
         codes = ", ".join(f"{k.split('_')[-1]} {v}" for k, v in r.exit_codes.items())
-        lines.append(f"| {r.fault} | {r.longest_cmd_gap_s:.3f} s ({r.longest_cmd_gap_periods:.1f}) | {fs} | "
+        lines.append(f"| {r.fault} | {r.longest_cmd_gap_s:.3f} s ({r.longest_cmd_gap_periods:.1f}) / "
+                     f"{r.longest_cmd_age_periods} | {fs} | "
                      f"{r.min_separation_m:.2f} | {'yes' if r.loss_of_separation else 'no'} | "
                      f"{'**yes**' if r.collided else 'no'} | {r.steps} / {r.steps_without_status} | {r.bad_commands} | "
                      f"{r.respawns} | {codes} | {r.note} |")

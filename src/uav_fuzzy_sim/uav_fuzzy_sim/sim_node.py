@@ -23,6 +23,7 @@ import dataclasses
 import time
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point, Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
@@ -43,6 +44,7 @@ from .scenario import Scenario, load_scenario
 from .truth import TruthLog
 
 _HANDSHAKE_S = 0.25  # lockstep: the first state is sent again this often until the first command arrives
+_READY_WAIT_S = 10.0  # longest wait for the awaited nodes to report their inputs matched
 
 PARAMS = [
     ParamSpec("scenario", "s1_straight", "scenario name in config/scenarios or a YAML path", read_only=True),
@@ -140,6 +142,8 @@ class UavSim(Node):
         self.vehicle_failsafe_steps = 0
         self._sent: list = []
         self._connected_at: float | None = None
+        self._ready_warned = False
+        self._ready_at: float | None = None
         w = self.scenario.world
         self.inject = FaultInjector(cfg.faults, cfg.fault_seed, self.profile.sensing.range_m)
         self.drop_rng = np.random.default_rng(cfg.fault_seed + 1)
@@ -154,6 +158,9 @@ class UavSim(Node):
         self.pub_mission = self.create_publisher(Path, "mission", qos.LATCHED)
         self.pub_world = self.create_publisher(MarkerArray, "world_markers", qos.LATCHED)
         self.diagnostics = Diagnostics(self)
+        self._node_ready: dict[str, str] = {}  # node full name -> its 'ready' on /diagnostics
+        self._diag_sub = self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics,
+                                                  qos.DIAGNOSTICS)
         stamped = cfg.cmd_vel_stamped
         self.sub_cmd = self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", self._on_cmd, qos.STREAM)
         self.pub_mission.publish(convert.path(convert.ns_to_stamp(0), self.scenario.waypoints))
@@ -202,6 +209,14 @@ class UavSim(Node):
         if self.lockstep:
             self._advance()
 
+    def _on_diagnostics(self, msg) -> None:
+        if self.started:
+            return
+        for st in msg.status:
+            for kv in st.values:
+                if kv.key == "ready":
+                    self._node_ready[st.name] = kv.value
+
     # --- clocking ------------------------------------------------------------------------------
     def _ready(self) -> bool:
         if self.started:
@@ -212,14 +227,29 @@ class UavSim(Node):
         # every subscription the graph knows of on our streams is matched (none would miss step 0)
         matched = all(pub.get_subscription_count() >= len(self.get_subscriptions_info_by_topic(pub.topic_name))
                       for pub in (self.pub_odom, self.pub_scan, self.pub_intruders, self.pub_clock))
+        # an awaited node that reports on /diagnostics must say its own inputs are matched
+        reporting = {(i.node_name, i.node_namespace) for i in self.get_publishers_info_by_topic("/diagnostics")}
+        prefix = ns.strip("/")
+        said_ready = all(self._node_ready.get(f"{prefix}/{n}" if prefix else n) in ("1", "True")
+                         for n in names if (n, ns) in reporting)
         connected = (all((n, ns) in subs for n in names) and matched
                      and (not names or self.sub_cmd.get_publisher_count() >= 1))
+        now = time.monotonic()
         if not connected:
-            self._connected_at = None
+            self._connected_at = self._ready_at = None
             return False
         if self._connected_at is None:
-            self._connected_at = time.monotonic()
-        if time.monotonic() - self._connected_at >= self.config.start_delay_s:
+            self._connected_at = now
+        if not said_ready:
+            if now - self._connected_at < _READY_WAIT_S:
+                return False
+            if not self._ready_warned:  # e.g. a QoS-incompatible publisher that can never match
+                self._ready_warned = True
+                self.get_logger().warn(f"awaited nodes did not report their inputs matched within {_READY_WAIT_S} s "
+                                       f"({self._node_ready}); starting anyway")
+        if self._ready_at is None:
+            self._ready_at = now
+        if now - self._ready_at >= self.config.start_delay_s:
             self.started = True
             self.get_logger().info(f"graph connected ({', '.join(names) or 'no nodes awaited'}): starting")
             self._publish_state()

@@ -43,3 +43,22 @@ class Diagnostics:
         arr.header.stamp = self.node.get_clock().now().to_msg()
         arr.status = [status(self.name, level, message, values())]
         self.pub.publish(arr)
+
+
+def inputs_matched(node) -> bool:
+    """Every subscription of ``node`` is matched to every publisher the graph knows on its topic
+    (a node whose inputs are not yet connected is not ready: under load, discovery takes time)."""
+    return all(sub.get_publisher_count() >= node.count_publishers(sub.topic_name) for sub in node.subscriptions)
+
+
+class Readiness:
+    """Latches once ``inputs_matched`` holds; reported on /diagnostics as ``ready`` (the sim waits
+    for it before its first step)."""
+
+    def __init__(self, node):
+        self.node, self.ready = node, False
+
+    def check(self) -> bool:
+        if not self.ready and inputs_matched(self.node):
+            self.ready = True
+        return self.ready
