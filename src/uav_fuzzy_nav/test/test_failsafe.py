@@ -135,12 +135,12 @@ def test_dead_detector_near_an_obstacle_does_not_cruise_blindly(pair):
 def test_odd_stamps_are_rejected_without_resetting_and_a_real_jump_resets(pair):
     det, ctl, cmds = pair
     open_air = np.full(len(ANGLES), np.inf)
-    for k in (10, 11):
+    for k in (100, 101):
         feed(det, ctl, k, open_air)
     state = ctl.gstate
     for k in (0, 5):  # a zero stamp, an old one: rejected, nothing commanded, state kept
         feed(det, ctl, k, open_air)
-    assert [c[0] for c in cmds] == [k * 50_000_000 for k in (10, 11)] and ctl.gstate is state
+    assert [c[0] for c in cmds] == [k * 50_000_000 for k in (100, 101)] and ctl.gstate is state
     assert ctl.odom_check.rejected_counts()["zero"] >= 1 and ctl.odom_check.rejected_counts()["backward"] >= 1
     for k in (6, 7, 8):  # a publisher restarted on its own time base: the third resets
         feed(det, ctl, k, open_air)
@@ -215,3 +215,40 @@ def test_without_conflicts_an_intruder_known_from_the_own_tracks_is_still_resolv
     ctl._on_timer(time.monotonic() + 0.03)
     assert ctl.mode == "FAILSAFE" and ctl._outcome.critical == "intruder:4", ctl._outcome
     assert "resolving intruder 4" in ctl._outcome.reason and abs(cmds[-1][2]) > 0.1
+
+
+def test_a_frozen_odometry_sent_again_goes_stale_and_loiters(pair):
+    """Real time: the same odometry message again and again is no new state; FAILSAFE comes
+    as if it had stopped (a re-sent stamp is answered again only in lockstep)."""
+    det, ctl, cmds = pair
+    open_air = np.full(len(ANGLES), np.inf)
+    feed(det, ctl, 1, open_air)
+    frozen = convert.odometry(stamp(1), 0.1, 0.0, 0.0, 2.0, 0.0)
+    t0 = ctl.sync.trigger.last_accepted_s
+    n = len(cmds)
+    for _ in range(5):
+        ctl._on_odom(frozen)
+    assert len(cmds) == n  # nothing re-published for a repeated stamp
+    ctl._last_cmd_wall = t0
+    ctl._on_timer(t0 + 0.13)
+    assert ctl.mode == "FAILSAFE" and cmds[-1][1:] == (ctl.lim.v_min_m_s, pytest.approx(0.5 * ctl.lim.omega_max_rad_s))
+
+
+def test_one_odometry_stamp_slightly_ahead_does_not_reset_the_guidance_state(pair):
+    det, ctl, cmds = pair
+    open_air = np.full(len(ANGLES), np.inf)
+    for k in (1, 2):
+        feed(det, ctl, k, open_air)
+    ctl._on_odom(convert.odometry(convert.ns_to_stamp(2 * 50_000_000 + 150_000_000), 0.2, 0.0, 0.0, 2.0, 0.0))
+    resets = ctl.odom_check.guard.counts["RESET"]
+    for k in (3, 4, 5, 6):  # the real stream goes on
+        feed(det, ctl, k, open_air)
+    assert ctl.odom_check.guard.counts["RESET"] == resets
+
+
+def test_a_flood_of_triggers_beyond_the_buffer_never_crashes_the_step(pair):
+    det, ctl, cmds = pair
+    for k in range(1, 200):  # more odometry than the 64 kept, none of them answered yet
+        ctl._on_odom(convert.odometry(stamp(k), 0.1 * k, 0.0, 0.0, 2.0, 0.0))
+    ctl._on_timer(time.monotonic() + 0.03)
+    assert all(s in ctl.sync.trigger.messages for s in ctl.sync.pending())

@@ -210,7 +210,9 @@ class FuzzyController(Node):
         last = self.odom_check.last_ns
         verdict = self.odom_check.check(ns, state[0], state[1], self.get_clock().now().nanoseconds)
         if verdict == stamps.DUPLICATE:
-            if self._last_cmd is not None and self._last_cmd[0] == ns:  # a re-sent step: answer it again
+            # lockstep: a re-sent step is answered again; in real time a repeated stamp is no new
+            # state (a frozen odometry must go stale, not keep the last command alive)
+            if self.config.lockstep and self._last_cmd is not None and self._last_cmd[0] == ns:
                 self._publish_cmd(msg.header.stamp, self._last_cmd[1], self._last_cmd[2])
             return
         if verdict == stamps.JUMP:
@@ -225,6 +227,8 @@ class FuzzyController(Node):
             self.get_logger().warn(f"time went backward ({last} -> {ns} ns): guidance state reset")
             self.sync.reset()
             self.gstate, self.latched = GuidanceState.start(1, 0), {}
+            self.tracks.clear()
+            self.latched_own = {}
         self.sync.accept_trigger(ns, time.monotonic(), (msg, state))
         self._try()
 
@@ -234,7 +238,11 @@ class FuzzyController(Node):
         except convert.MessageError as exc:
             self.sync.reject("scan")
             return self._warn(f"rejected scan: {exc} ({self.sync.sources['scan'].rejected} so far)")
-        self.sync.accept("scan", convert.stamp_to_ns(msg.header.stamp), time.monotonic(), ranges)
+        ns = convert.stamp_to_ns(msg.header.stamp)
+        if stamps.is_future(ns, self.get_clock().now().nanoseconds):
+            self.sync.reject("scan")
+            return self._warn(f"rejected scan: stamp {ns} ns is ahead of the clock")
+        self.sync.accept("scan", ns, time.monotonic(), ranges)
         self._try()
 
     def _on_intruders(self, msg: PointCloud2, source: int = 0) -> None:
@@ -255,7 +263,11 @@ class FuzzyController(Node):
         if dropped:
             self.rows_dropped += dropped
             self._warn(f"dropped {dropped} conflict rows out of bounds ({self.rows_dropped} so far)")
-        self.sync.accept("conflicts", convert.stamp_to_ns(msg.header.stamp), time.monotonic(), rows)
+        ns = convert.stamp_to_ns(msg.header.stamp)
+        if stamps.is_future(ns, self.get_clock().now().nanoseconds):
+            self.sync.reject("conflicts")
+            return self._warn(f"rejected conflicts: stamp {ns} ns is ahead of the clock")
+        self.sync.accept("conflicts", ns, time.monotonic(), rows)
         self._try()
 
     # --- the clock of last resort ------------------------------------------------------------
@@ -307,12 +319,16 @@ class FuzzyController(Node):
             return
         while (d := self.sync.next_step(now)) is not None:
             self.sync.mark_done(d.stamp_ns)
-            msg, state = self.sync.trigger.messages[d.stamp_ns]
             try:
+                msg, state = self.sync.trigger.messages[d.stamp_ns]
                 v_c, w_c, out = self._step(d, state)
             except Exception as exc:  # noqa: BLE001 - a bug must not take the node down: hold safely
                 self.get_logger().error(f"control step failed: {exc!r}; holding v_min, straight",
                                         throttle_duration_sec=2.0)
+                msg = self.sync.trigger.messages.get(d.stamp_ns)
+                if msg is None:
+                    continue
+                msg = msg[0]
                 v_c, w_c, out = self.lim.v_min_m_s, 0.0, Outcome("degraded", "FAILSAFE", "ERROR",
                                                                  f"internal error: {exc!r}")
             if not (np.isfinite(v_c) and np.isfinite(w_c)):  # never publish a non-finite command

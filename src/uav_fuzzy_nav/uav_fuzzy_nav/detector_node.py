@@ -153,7 +153,7 @@ class ConflictDetector(Node):
         last = self.odom_check.last_ns
         verdict = self.odom_check.check(ns, state[0], state[1], self._clock_ns())
         if verdict == stamps.DUPLICATE:
-            if self._last_msg is not None and self._last_msg[0] == ns:
+            if self.config.lockstep and self._last_msg is not None and self._last_msg[0] == ns:
                 self.pub.publish(self._last_msg[1])  # a re-sent step: answer it again
             return
         if verdict in stamps.REJECTED or verdict == stamps.JUMP:
@@ -172,7 +172,11 @@ class ConflictDetector(Node):
         except convert.MessageError as exc:
             self.sync.reject("scan")
             return self._warn(f"rejected scan: {exc} ({self.sync.sources['scan'].rejected} so far)")
-        self.sync.accept("scan", convert.stamp_to_ns(msg.header.stamp), time.monotonic(), ranges)
+        ns = convert.stamp_to_ns(msg.header.stamp)
+        if stamps.is_future(ns, self._clock_ns()):
+            self.sync.reject("scan")
+            return self._warn(f"rejected scan: stamp {ns} ns is ahead of the clock")
+        self.sync.accept("scan", ns, time.monotonic(), ranges)
         self._try()
 
     def _on_intruders(self, msg: PointCloud2, source: int = 0) -> None:
@@ -191,7 +195,7 @@ class ConflictDetector(Node):
         if self.tracks.update(source, stamp, self._clock_ns(), rows):
             self._warn(f"intruder id reused inconsistently on {self.config.intruder_topics[source]}: kept as a "
                        f"separate track ({self.tracks.id_conflicts} id conflicts so far)")
-        if source == 0:
+        if source == 0 and not stamps.is_future(stamp, self._clock_ns()):
             self.sync.accept("intruders", stamp, time.monotonic(), True)
         self._try()
 

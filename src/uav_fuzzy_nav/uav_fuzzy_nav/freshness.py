@@ -51,10 +51,12 @@ class Source:
     rejected_in_a_row: int = 0  # since the last accepted message
 
     def accept(self, stamp_ns: int, now_s: float, value: Any) -> None:
+        """Keep the message; beyond ``keep`` the *earliest received* goes (by arrival, not by
+        stamp: messages with absurd stamps cannot push the real ones out)."""
+        self.messages.pop(stamp_ns, None)
         self.messages[stamp_ns] = value
-        if len(self.messages) > self.keep:
-            for s in sorted(self.messages)[: len(self.messages) - self.keep]:
-                del self.messages[s]
+        while len(self.messages) > self.keep:
+            del self.messages[next(iter(self.messages))]
         self.last_stamp_ns = stamp_ns if self.last_stamp_ns is None else max(self.last_stamp_ns, stamp_ns)
         self.last_accepted_s = now_s
         self.accepted += 1
@@ -123,6 +125,9 @@ class StepSync:
         self.trigger.accept(stamp_ns, now_s, value)
         if stamp_ns > self.done_ns:
             self._arrived[stamp_ns] = now_s
+        if len(self._arrived) > len(self.trigger.messages) or any(t not in self.trigger.messages for t in self._arrived):
+            # a step whose trigger message is no longer kept cannot run
+            self._arrived = {t: a for t, a in self._arrived.items() if t in self.trigger.messages}
 
     def accept(self, name: str, stamp_ns: int, now_s: float, value: Any) -> None:
         self.sources[name].accept(stamp_ns, now_s, value)

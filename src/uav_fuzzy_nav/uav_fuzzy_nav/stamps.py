@@ -22,18 +22,21 @@ class StampGuard:
       of the receiver's clock, when that clock is known);
     * ``DUPLICATE``: equal to the last accepted (a re-sent message);
     * ``RESET``: older, and time really went back: the receiver's clock went back with it
-      (within the tolerance of the stamp), or ``reset_after`` older stamps in a row increase
-      (a publisher restarted on its own time base);
-    * ``ZERO`` / ``FUTURE`` / ``BACKWARD``: rejected; the state is kept.
+      (within the tolerance of the stamp), or ``reset_after`` stamps in a row, each older than
+      the last accepted by more than the tolerance, increase (a publisher restarted on its own
+      time base);
+    * ``ZERO`` / ``FUTURE`` / ``BACKWARD``: rejected; the state is kept. An older stamp that
+      agrees with the clock while the last one was ahead of it replaces that outlier (``NEW``).
 
     ``clock_ns``: the receiver's clock at reception (sim time under ``use_sim_time``), or
     None / 0 when unknown.
     """
 
-    def __init__(self, future_tolerance_ns: int = 500_000_000, reset_after: int = 3):
+    def __init__(self, future_tolerance_ns: int = 250_000_000, reset_after: int = 3):
         self.tol = int(future_tolerance_ns)
         self.reset_after = int(reset_after)
         self.last_ns: int | None = None
+        self.reset_by_clock = False  # the last RESET had the receiver's clock as evidence
         self._older: deque[int] = deque(maxlen=max(1, self.reset_after))
         self.counts = {k: 0 for k in (NEW, DUPLICATE, RESET, *REJECTED)}
 
@@ -57,10 +60,16 @@ class StampGuard:
         if s > last:
             return FUTURE if clock is not None and s > clock + self.tol else NEW
         # older than the last accepted stamp
+        self.reset_by_clock = False
         if clock is not None and clock < last - self.tol and abs(clock - s) <= self.tol:
+            self.reset_by_clock = True
             return RESET  # the receiver's clock went back too: time really jumped
         if s == 0:
             return ZERO
+        if clock is not None and last > clock + self.tol // 2 and abs(clock - s) <= self.tol // 2:
+            return NEW  # the last stamp was an outlier ahead of the clock; this one agrees with it
+        if last - s <= self.tol:
+            return BACKWARD  # within the tolerance: jitter or an outlier, never a restart
         self._older.append(s)
         run = list(self._older)
         if len(run) >= self.reset_after and all(a < b for a, b in zip(run, run[1:])):
@@ -112,8 +121,8 @@ class OdometryCheck:
         verdict = self.guard.check(stamp_ns, clock_ns)
         if verdict in REJECTED or verdict == DUPLICATE:
             return verdict
-        if verdict == RESET:
-            self.gate.reset()
+        if verdict == RESET and self.guard.reset_by_clock:
+            self.gate.reset()  # a restarted sim may start anywhere; a restarted publisher may not
         if not self.gate.check(stamp_ns, x, y):
             self.guard.counts[JUMP] = self.guard.counts.get(JUMP, 0) + 1
             return JUMP
@@ -126,3 +135,8 @@ class OdometryCheck:
 
     def rejected_counts(self) -> dict[str, int]:
         return {k.lower(): self.guard.counts.get(k, 0) for k in (*REJECTED, JUMP)}
+
+
+def is_future(stamp_ns: int, clock_ns: int | None, tolerance_ns: int = 250_000_000) -> bool:
+    """A stamp ahead of the receiver's (known) clock by more than the tolerance."""
+    return bool(clock_ns) and stamp_ns > clock_ns + tolerance_ns

@@ -5,7 +5,10 @@ A track is identified by its **source** (the index of the topic it came on, in t
 another's intruder. Within one source, a report of a known id that the track cannot explain
 (an older stamp, or a position farther from the track's constant-velocity prediction than
 ``gate_m``) is an id conflict: the report starts a second track with the same id instead of
-moving the first (both are avoided until they time out), and the conflict is counted. Each
+moving the first (both are avoided until they time out), and the conflict is counted. A live
+track is never evicted: beyond ``max_per_id`` tracks of one id further reports are dropped
+(counted). Within one topic a publisher that reports an id *consistently* with its track's
+motion cannot be told from its source: give each source its own topic. Each
 track has a unique ``track`` number, which is what the controller latches its resolution on.
 
 Stored as arrays over tracks and updated vectorized in the common case (every reported id of
@@ -29,6 +32,7 @@ class TrackTable:
         self.heard_ns = np.zeros(0, dtype=np.int64)
         self._next = 0
         self.id_conflicts = 0
+        self.dropped_reports = 0  # reports of an id that already has max_per_id tracks
 
     def __len__(self) -> int:
         return len(self.track)
@@ -50,31 +54,39 @@ class TrackTable:
         return np.where(dt >= 0, err, np.inf)
 
     def update(self, source: int, stamp_ns: int, heard_ns: int, rows: np.ndarray) -> int:
-        """Fold one message's valid rows in; returns the id conflicts it caused."""
+        """Fold one message's valid rows in; returns the id conflicts it caused.
+
+        Rows whose id is unique in the message and has at most one track of this source are
+        handled vectorized; the others (a repeated id, an id with several tracks) one by one,
+        after them. New tracks are numbered in that order (deterministic for a given input)."""
         rows = np.asarray(rows, dtype=float).reshape(-1, 6)
         if not len(rows):
             return 0
         ids = rows[:, 5]
         mine = np.flatnonzero(self.source == source)
-        if len(np.unique(ids)) == len(ids) and len(np.unique(self.rows[mine, 5])) == len(mine):
-            # fast path: one track per known id, unique ids in the message
-            order = np.argsort(self.rows[mine, 5])
-            known_ids, known_idx = self.rows[mine, 5][order], mine[order]
-            pos = np.clip(np.searchsorted(known_ids, ids), 0, max(len(known_ids) - 1, 0))
-            has = (len(known_ids) > 0) & (known_ids[pos] == ids) if len(known_ids) else np.zeros(len(ids), bool)
-            idx = known_idx[pos[has]] if len(known_ids) else np.zeros(0, dtype=np.int64)
-            ok = self._errors(idx, rows[has], stamp_ns) <= self.gate_m
-            upd = idx[ok]
-            self.rows[upd], self.stamp_ns[upd], self.heard_ns[upd] = rows[has][ok], stamp_ns, heard_ns
-            conflicts = int((~ok).sum())
-            new = np.concatenate([rows[~has], rows[has][~ok]])
-            if conflicts:  # keep at most max_per_id tracks of one id: the least recently heard go
-                self._make_room(source, rows[has][~ok][:, 5])
-            self._append(source, stamp_ns, heard_ns, new)
-        else:
-            conflicts = 0
-            for row in rows:
-                conflicts += self._update_one(source, stamp_ns, heard_ns, row)
+        known_ids, counts = np.unique(self.rows[mine, 5], return_counts=True)
+        _, first, in_msg = np.unique(ids, return_index=True, return_counts=True)
+        unique_in_msg = np.zeros(len(ids), dtype=bool)
+        unique_in_msg[first[in_msg == 1]] = True
+        multi = np.isin(ids, known_ids[counts > 1])
+        fast = unique_in_msg & ~multi
+        # fast rows: match each to the one track of its id, if any
+        single = mine[np.isin(self.rows[mine, 5], known_ids[counts == 1])]
+        order = np.argsort(self.rows[single, 5])
+        s_ids, s_idx = self.rows[single, 5][order], single[order]
+        pos = np.clip(np.searchsorted(s_ids, ids), 0, max(len(s_ids) - 1, 0))
+        has = fast & (s_ids[pos] == ids) if len(s_ids) else np.zeros(len(ids), dtype=bool)
+        idx = s_idx[pos[has]] if len(s_ids) else np.zeros(0, dtype=np.int64)
+        ok = self._errors(idx, rows[has], stamp_ns) <= self.gate_m
+        upd = idx[ok]
+        self.rows[upd], self.stamp_ns[upd], self.heard_ns[upd] = rows[has][ok], stamp_ns, heard_ns
+        conflicts = int((~ok).sum())
+        matched = np.zeros(len(ids), dtype=bool)
+        matched[np.flatnonzero(has)[ok]] = True
+        create = fast & ~matched       # unknown ids, and known ids the track cannot explain
+        self._append(source, stamp_ns, heard_ns, rows[create])
+        for i in np.flatnonzero(~fast):
+            conflicts += self._update_one(source, stamp_ns, heard_ns, rows[i])
         self.id_conflicts += conflicts
         return conflicts
 
@@ -87,18 +99,11 @@ class TrackTable:
                 i = hyps[best]
                 self.rows[i], self.stamp_ns[i], self.heard_ns[i] = row, stamp_ns, heard_ns
                 return 0
-            self._make_room(source, row[5:6])
+            if len(hyps) >= self.max_per_id:  # never evict a live track for a new report: drop the report
+                self.dropped_reports += 1
+                return 1
         self._append(source, stamp_ns, heard_ns, row[None])
         return int(len(hyps) > 0)
-
-    def _make_room(self, source: int, ids: np.ndarray) -> None:
-        drop = []
-        for i in np.unique(ids):
-            hyps = np.flatnonzero((self.source == source) & (self.rows[:, 5] == i))
-            if len(hyps) >= self.max_per_id:
-                drop.extend(hyps[np.argsort(self.heard_ns[hyps])][: len(hyps) - self.max_per_id + 1])
-        if drop:
-            self._keep(~np.isin(np.arange(len(self.track)), drop))
 
     def _keep(self, mask: np.ndarray) -> None:
         self.track, self.source, self.rows = self.track[mask], self.source[mask], self.rows[mask]

@@ -45,7 +45,7 @@ class Bound:
     lo: float
     hi: float
     integer: bool = False
-    may_be_inf: bool = False  # +-inf allowed (no closest approach ahead, no intercept point)
+    may_be_inf: bool = False  # +inf allowed (no closest approach ahead, no intercept point)
 
 
 INTRUDER_BOUNDS = {
@@ -152,7 +152,7 @@ def row_ok(rows: np.ndarray, bounds: dict[str, Bound]) -> np.ndarray:
             c = rows[:, j]
             inside = (c >= b.lo) & (c <= b.hi)
             if b.may_be_inf:
-                inside |= np.isinf(c)
+                inside |= c == np.inf
             if b.integer:
                 inside &= np.floor(c) == c
             ok &= inside

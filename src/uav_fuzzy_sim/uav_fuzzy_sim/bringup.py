@@ -173,8 +173,13 @@ def rows_from_truth(truth: list[TruthRow], status: dict[int, dict[str, str]], dt
     object and waypoint statuses from the controller's nav_status of that stamp (``NO_STATUS``
     where it sent none)."""
     rows = []
+    last: dict[str, str] = {}
     for r in truth:
-        s = status.get(int(round(r.k * dt_s * 1e9)), {})
+        s = status.get(int(round(r.k * dt_s * 1e9)))
+        if s is None:  # no status for this step: the waypoint progress carries over, the mode is unknown
+            s = {"reached": last.get("reached", ""), "aborted": last.get("aborted", "")}
+        else:
+            last = s
         ints = lambda key: tuple(int(i) for i in s.get(key, "").split(",") if i)  # noqa: E731
         point = (float(s["critical_x"]), float(s["critical_y"])) if s.get("critical_x") else None
         rows.append(StepRow(t=r.t_s, x=r.x_m, y=r.y_m, psi=r.psi_rad, v=r.v_m_s, mode=s.get("mode", "NO_STATUS"),
@@ -211,8 +216,11 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
         while True:
             rclpy_mod.spin_once(recorder, timeout_sec=0.02)
             recorder.arm()
+            restarts = tail.restarts
             if tail.poll():
                 progress_at = time.monotonic()
+            if tail.restarts != restarts:  # a respawned sim: the run starts over, so do its statuses
+                recorder.status.clear()
             died = graph.dead()
             if died and respawn:
                 print(f"warning: {died}; respawning it ({graph.respawns.get(died.name, 0) + 1})", file=sys.stderr)

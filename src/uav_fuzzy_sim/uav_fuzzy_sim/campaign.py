@@ -43,7 +43,7 @@ from .truth import read_truth
 
 FAULTS = ("none", "kill:conflict_detector", "kill:fuzzy_controller", "kill:uav_sim", "stop:conflict_detector",
           "stop:fuzzy_controller", "stop:uav_sim", "conflicts_rejected", "intruder_id_reuse", "malformed_1khz",
-          "second_odometry", "scan_best_effort", "odom_10hz", "odom_5hz")
+          "second_odometry", "frozen_odometry", "scan_best_effort", "odom_10hz", "odom_5hz")
 #: the short set run inside `make test` (test/test_realtime_faults.py)
 SHORT = ("stop:conflict_detector", "conflicts_rejected", "intruder_id_reuse", "second_odometry", "scan_best_effort",
          "odom_10hz")
@@ -51,7 +51,7 @@ STOP_S = 2.0
 #: the deadline of the input each fault makes stale (periods): conflicts 2 (+ the half-period
 #: wait), odometry 2.5 (fuzzy_controller.yaml)
 STALE_DEADLINE_PERIODS = {"kill:conflict_detector": 2.5, "stop:conflict_detector": 2.5, "conflicts_rejected": 2.5,
-                          "kill:uav_sim": 2.5, "stop:uav_sim": 2.5}
+                          "kill:uav_sim": 2.5, "stop:uav_sim": 2.5, "frozen_odometry": 2.5}
 
 
 @dataclass
@@ -126,6 +126,8 @@ class Probe:
             n.create_subscription(PointCloud2, "conflicts", self._relay, qos.STREAM)
         self.sent_spam = 0
         self.spam_t0 = 0.0
+        self.last_odom = None
+        self.next_replay = 0.0
 
     def _on_clock(self, msg) -> None:
         ns = self.convert.stamp_to_ns(msg.clock)
@@ -139,6 +141,16 @@ class Probe:
         if self.active and self.fault == "second_odometry":  # a ghost 20 m away, with the sim's stamps
             self.pub_odom.publish(self.convert.odometry(msg.clock, 20.0, 5.0, 0.0, 1.0, 0.0))
 
+    def _on_odom(self, msg) -> None:
+        if not self.active:
+            self.last_odom = msg
+
+    def _replay_frozen(self) -> None:
+        """The sim stopped, its last odometry sent again at 25 Hz (a frozen driver)."""
+        if self.last_odom is not None and time.monotonic() >= self.next_replay:
+            self.pub_odom.publish(self.last_odom)
+            self.next_replay = time.monotonic() + 0.04
+
     def _relay(self, msg) -> None:
         if self.active:
             msg.fields[0].datatype = 7  # float32 over float64 data: unreadable, rejected whole
@@ -148,7 +160,7 @@ class Probe:
         """Subscribe to odom (the sim waits for that) once our recording links are matched, so
         that no command or status of the run is missed."""
         if not self._armed and all(s.get_publisher_count() >= 1 for s in self._subs):
-            self.node.create_subscription(self._odom_type, "odom", lambda m: None, self._qos_in)
+            self.node.create_subscription(self._odom_type, "odom", self._on_odom, self._qos_in)
             self._armed = True
 
     def spin(self, seconds: float) -> None:
@@ -158,6 +170,8 @@ class Probe:
             self.rclpy.spin_once(self.node, timeout_sec=0.001 if self.fault == "malformed_1khz" else 0.01)
             if self.active and self.fault == "malformed_1khz":
                 self._spam()
+            if self.active and self.fault == "frozen_odometry":
+                self._replay_frozen()
 
     def _spam(self) -> None:
         due = int((time.monotonic() - self.spam_t0) * 1000) - self.sent_spam
@@ -213,7 +227,8 @@ def run_fault(fault: str, out: Path, rclpy_mod, at_s: float = 3.8, timeout_s: fl
                 if kind == "kill":
                     os.kill(graph.procs[node].pid, signal.SIGKILL)
                     killed_sim = node == "uav_sim"
-                elif kind == "stop":
+                elif kind == "stop" or fault == "frozen_odometry":
+                    node = node or "uav_sim"
                     os.killpg(graph.procs[node].pid, signal.SIGSTOP)
                     stopped = node
                 probe.active = True
@@ -221,6 +236,8 @@ def run_fault(fault: str, out: Path, rclpy_mod, at_s: float = 3.8, timeout_s: fl
             if stopped and time.time() - injected_at >= STOP_S:
                 os.killpg(graph.procs[stopped].pid, signal.SIGCONT)
                 stopped = None
+                if fault == "frozen_odometry":
+                    probe.active = False
             died = graph.dead()
             if died and died.name != "uav_sim":
                 graph.respawn(died.name)
@@ -237,12 +254,13 @@ def run_fault(fault: str, out: Path, rclpy_mod, at_s: float = 3.8, timeout_s: fl
                     break
         else:
             note = f"no end within {timeout_s:.0f} s"
+        ended_at = time.time()
     finally:
         if stopped:
             os.killpg(graph.procs[stopped].pid, signal.SIGCONT)
         codes = graph.stop()
         probe.destroy()
-    return _measure(fault, truth_path, probe, injected_at, codes, graph.respawns, lim, note, d)
+    return _measure(fault, truth_path, probe, injected_at, codes, graph.respawns, lim, note, d, ended_at)
 
 
 def _finished(truth_path: Path, n_max: int) -> bool:
@@ -260,7 +278,7 @@ def _finished(truth_path: Path, n_max: int) -> bool:
         return False
 
 
-def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, d) -> FaultResult:
+def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, d, ended_at) -> FaultResult:
     truth = read_truth(truth_path) if truth_path.exists() else []
     answered = {int(s["stamp_ns"]) for _, s in probe.status if s.get("stamp_ns")}
     dt_ns = lim.dt_s * 1e9
@@ -268,7 +286,7 @@ def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, 
     asked = [r for r in truth if r.k % every == 0]
     no_status = sum(int(round(r.k * dt_ns)) not in answered for r in asked)
     cmd = np.array(probe.cmd).reshape(-1, 3)
-    t_end = probe.status[-1][0] if probe.status else (cmd[-1, 0] if len(cmd) else 0.0)
+    t_end = ended_at  # a silence at the end of the run counts too
     # the run starts with the controller's answer to the first step (before it, WAITING)
     t_first = min((t for t, s in probe.status if s.get("stamp_ns")), default=t_end)
     times = cmd[cmd[:, 0] >= t_first, 0]

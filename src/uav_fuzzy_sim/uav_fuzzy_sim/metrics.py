@@ -91,7 +91,7 @@ def build_metrics(scenario: Scenario, rows: list[StepRow], runner: str, wall_tim
     prev_mode, prev_key = "CRUISE", ("none", "none")
     prev_reached, prev_aborted = set(), set()
     for r in rows:
-        if r.mode != prev_mode and r.mode not in ("DONE",):
+        if r.mode != prev_mode and r.mode not in ("DONE", "NO_STATUS"):
             switches.append({"t": round(r.t, 3), "from": prev_mode, "to": r.mode})
         key = (r.critical, r.direction)
         if r.critical != "none" and key != prev_key and (r.critical != prev_key[0] or r.critical.startswith("intruder")):
@@ -105,7 +105,8 @@ def build_metrics(scenario: Scenario, rows: list[StepRow], runner: str, wall_tim
             events.append({"t": round(r.t, 3), "event": "waypoint_reached", "index": i})
         for i in sorted(set(r.aborted) - prev_aborted):
             events.append({"t": round(r.t, 3), "event": "waypoint_aborted", "index": i})
-        prev_mode, prev_key = (r.mode if r.mode != "DONE" else prev_mode), (key if r.critical != "none" else ("none", "none"))
+        prev_mode = r.mode if r.mode not in ("DONE", "NO_STATUS") else prev_mode
+        prev_key = key if r.critical != "none" else ("none", "none")
         prev_reached, prev_aborted = set(r.reached), set(r.aborted)
     last = rows[-1] if rows else None
     total = len(scenario.waypoints)

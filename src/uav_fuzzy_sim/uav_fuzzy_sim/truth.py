@@ -113,12 +113,14 @@ class TruthTail:
         self._pos = 0
         self._header: list[str] | None = None
         self.rows: list[TruthRow] = []
+        self.restarts = 0
 
     def poll(self) -> list[TruthRow]:
         if not self.path.exists():
             return []
         if self.path.stat().st_size < self._pos:  # written anew (a respawned sim restarts the scenario)
             self._pos, self._header, self.rows = 0, None, []
+            self.restarts += 1
         with open(self.path, "rb") as f:
             f.seek(self._pos)
             chunk = f.read()
