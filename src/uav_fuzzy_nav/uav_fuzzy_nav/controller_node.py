@@ -154,7 +154,8 @@ class FuzzyController(Node):
         self.pub_mode = self.create_publisher(String, "nav_mode", qos.LATCHED)
         self.pub_status = self.create_publisher(DiagnosticStatus, "nav_status", qos.STREAM)
         self.diagnostics = Diagnostics(self)
-        self.readiness = Readiness(self)
+        self.readiness = Readiness(self, ("odom", "conflicts", "mission") + (("scan",) if "scan" in cfg.sync_inputs
+                                                                            else ()))
         self.create_subscription(Odometry, "odom", self._on_odom, qos.SENSOR_IN)
         self.create_subscription(PointCloud2, "conflicts", self._on_conflicts, qos.STREAM_IN)
         self.create_subscription(LaserScan, "scan", self._on_scan, qos.SENSOR_IN)

@@ -110,12 +110,16 @@ class ConflictDetector(Node):
         self._markers_at = -float("inf")
         # one synthetic cycle (a wall ahead, an intruder head-on) so that compiled code is loaded now
         wall = np.where(np.abs(self.angles) < 0.5, 5.0, np.inf)
-        conflict_table(np.zeros(2), np.array([1.0, 0.0]), 0.0, wall, self.angles, np.zeros((1, 3)),
-                       np.array([[5.0, 0.0, -1.0, 0.0, 0.5, 0.0]]), cfg.profile)
+        _, table = conflict_table(np.zeros(2), np.array([1.0, 0.0]), 0.0, wall, self.angles, np.zeros((1, 3)),
+                                  np.array([[5.0, 0.0, -1.0, 0.0, 0.5, 0.0]]), cfg.profile)
+        stamp0 = convert.ns_to_stamp(0)  # and the output path (encoding, markers), not published
+        convert.conflict_cloud(stamp0, valid_rows(table, CONFLICT_BOUNDS)[0])
+        self._markers(stamp0, np.zeros(2), np.array([1.0, 0.0]), 0.0, table)
         self.pub = self.create_publisher(PointCloud2, "conflicts", qos.STREAM)
         self.pub_markers = self.create_publisher(MarkerArray, "conflict_markers", qos.DISPLAY)
         self.diagnostics = Diagnostics(self)
-        self.readiness = Readiness(self)
+        self.readiness = Readiness(self, ("odom",) + tuple(
+            {"scan": "scan", "intruders": cfg.intruder_topics[0]}[n] for n in cfg.sync_inputs if n != "none"))
         self.create_subscription(Odometry, "odom", self._on_odom, qos.SENSOR_IN)
         self.create_subscription(LaserScan, "scan", self._on_scan, qos.SENSOR_IN)
         for source, topic in enumerate(cfg.intruder_topics):

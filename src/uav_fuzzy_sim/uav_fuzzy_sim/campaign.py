@@ -75,7 +75,7 @@ class FaultResult:
     failsafe_commands: int
     respawns: int
     exit_codes: dict[str, int]
-    diagnostics_errors: dict[str, int] = field(default_factory=dict)  # node -> ERROR entries on /diagnostics
+    diagnostics_errors: dict[str, int] = field(default_factory=dict)  # node -> ERROR on /diagnostics after the fault
     rejected: dict[str, str] = field(default_factory=dict)
     note: str = ""
 
@@ -314,7 +314,8 @@ def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, 
                                       if fs and fault in STALE_DEADLINE_PERIODS else None),
         failsafe_commands=sum(1 for _, s in probe.status if s.get("mode") == "FAILSAFE"),
         respawns=sum(respawns.values()), exit_codes=codes,
-        diagnostics_errors={n: sum(1 for _, name, lv, _ in probe.diagnostics if name == n and lv == 2)
+        diagnostics_errors={n: sum(1 for t, name, lv, _ in probe.diagnostics
+                                   if name == n and lv == 2 and injected_at is not None and t >= injected_at)
                             for n in {name for _, name, _, _ in probe.diagnostics}},
         rejected={k: v for k, v in last.items() if k.startswith(("rejected_", "rows_dropped", "odom_", "commands_",
                                                                   "skipped"))}, note=note)

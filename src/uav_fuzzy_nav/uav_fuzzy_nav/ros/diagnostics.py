@@ -45,20 +45,23 @@ class Diagnostics:
         self.pub.publish(arr)
 
 
-def inputs_matched(node) -> bool:
-    """Every subscription of ``node`` is matched to every publisher the graph knows on its topic
-    (a node whose inputs are not yet connected is not ready: under load, discovery takes time)."""
-    return all(sub.get_publisher_count() >= node.count_publishers(sub.topic_name) for sub in node.subscriptions)
+def inputs_matched(node, required: tuple[str, ...] = ()) -> bool:
+    """Every subscription of ``node`` is matched to every publisher the graph knows on its topic,
+    and those on the ``required`` topics (relative names) to at least one (a node whose inputs
+    are not yet connected is not ready: under load, discovery takes time)."""
+    need = {node.resolve_topic_name(t) for t in required}
+    return all(sub.get_publisher_count() >= max(int(sub.topic_name in need), node.count_publishers(sub.topic_name))
+               for sub in node.subscriptions)
 
 
 class Readiness:
     """Latches once ``inputs_matched`` holds; reported on /diagnostics as ``ready`` (the sim waits
     for it before its first step)."""
 
-    def __init__(self, node):
-        self.node, self.ready = node, False
+    def __init__(self, node, required: tuple[str, ...] = ()):
+        self.node, self.required, self.ready = node, required, False
 
     def check(self) -> bool:
-        if not self.ready and inputs_matched(self.node):
+        if not self.ready and inputs_matched(self.node, self.required):
             self.ready = True
         return self.ready
