@@ -53,7 +53,7 @@ montecarlo: build
 	$(ENV) python -m uav_fuzzy_sim.montecarlo $(MC_ARGS) --out $(OUT)/montecarlo
 
 # Real-time fault campaign (issue 9): every fault injected just before the resolution of a
-# head-on encounter -> results/faults/{faults.json,faults.md} (about 6 min).
+# head-on encounter -> results/faults/{faults.json,faults.md} (about 7 min).
 FAULTS_DOMAIN ?= $(or $(ROS_DOMAIN_ID),43)
 faults: build
 	$(ENV) ROS_DOMAIN_ID=$(FAULTS_DOMAIN) python -m uav_fuzzy_sim.campaign --out $(OUT)/faults
