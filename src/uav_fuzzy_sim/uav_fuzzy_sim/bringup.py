@@ -136,7 +136,7 @@ def make_recorder(namespace: str):
     from rclpy.node import Node
     from std_msgs.msg import String
 
-    from uav_fuzzy_nav.ros import convert, qos
+    from uav_fuzzy_nav.ros import qos
 
     class Recorder(Node):
         def __init__(self):
