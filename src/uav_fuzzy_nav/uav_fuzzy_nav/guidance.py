@@ -24,8 +24,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import compiled
 from . import conflict as cf
+from .compiled.cascade import cascade_batch
 from .fuzzy import FuzzySystem
+from .fuzzy.engine import make_scratch
 from .perception import Detection
 from .profile import Profile
 
@@ -144,6 +147,36 @@ class CascadeController:
             v_lo, v_hi = _extreme_centroids(fis, "v")
             _, w_hi = _extreme_centroids(fis, "omega")
             self._maps[name] = (v_lo, v_hi, np.radians(lim.omega_max_deg_s) / w_hi)
+        self._kernel = None  # the compiled step, where both systems have compiled tables
+        tables = [getattr(f, "tables", None) for f in (oaflc, ptflc)]
+        if compiled.AVAILABLE and all(t is not None for t in tables):
+            self._kernel = (self.kernel_params(), tables[0], make_scratch(tables[0]), tables[1],
+                            make_scratch(tables[1]))
+
+    def kernel_params(self) -> np.ndarray:
+        """The profile, the release rule and the fuzzy output maps as ``compiled.cascade``'s vector."""
+        from .compiled import cascade as k
+        g, lim = self.profile.guidance, self.profile.vehicle
+        p = np.zeros(k.N_PARAMS)
+        p[[k.P_V_MIN, k.P_V_MAX, k.P_W_MAX, k.P_TAU_V, k.P_TAU_TH]] = (
+            lim.v_min_m_s, lim.v_max_m_s, lim.omega_max_rad_s, lim.tau_v_s, lim.tau_theta_s)
+        p[[k.P_HEADING_GAIN, k.P_CRUISE_SPEED, k.P_SLOWDOWN, k.P_RELEASE_DM, k.P_LOOKAHEAD, k.P_INTRUDER_RADIUS]] = (
+            g.heading_gain_1_s, g.cruise_speed_m_s, g.approach_slowdown_m, _RELEASE_FACTOR * g.d_m_m, g.lookahead_s,
+            g.intruder_radius_m)
+        p[[k.P_SB, k.P_BAND, k.P_TIE, k.P_SIDE_HOLD, k.P_TRACK, k.P_HYST, k.P_RANGE]] = (
+            g.safety_boundary_m, g.eta_band_m, g.tie_break_angle_deg, g.side_hold_deg, g.track_angle_deg,
+            g.track_hysteresis_deg, self.profile.sensing.range_m)
+        p[k.P_HEADING_MODE] = 1.0 if g.intruder_resolution == "heading" else 0.0
+        p[k.P_RES_GAIN] = g.intruder_heading_gain
+        p[[k.P_OA_VLO, k.P_OA_VHI, k.P_OA_WS]] = self._maps["oaflc"]
+        p[[k.P_PT_VLO, k.P_PT_VHI, k.P_PT_WS]] = self._maps["ptflc"]
+        p[[k.P_T_W, k.P_T_V]] = _T_RESPONSE_OMEGA_S, _T_RESPONSE_V_S
+        return p
+
+    @property
+    def compiled(self) -> bool:
+        """Whether ``step`` runs the compiled kernel (both fuzzy systems compiled, numba present)."""
+        return self._kernel is not None
 
     @classmethod
     def from_config(cls, profile: Profile, oaflc: str = "oaflc", ptflc: str = "ptflc") -> "CascadeController":
@@ -173,7 +206,41 @@ class CascadeController:
 
     def step(self, det: Detection, position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.ndarray,
              waypoint: np.ndarray, final: np.ndarray, state: GuidanceState) -> tuple[Command, GuidanceState]:
-        """One control step for B vehicles: choose the critical object, run the cascade, blend.
+        """One control step for B vehicles (``step_reference``'s rule), by the compiled kernel
+        ``compiled.cascade`` when available; inputs that are not finite go to the reference,
+        which raises the fuzzy engine's ValueError naming them."""
+        if self._kernel is None:
+            return self.step_reference(det, position, psi, v, omega, waypoint, final, state)
+        f64 = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
+        position, psi, v, omega, waypoint = (f64(a) for a in (position, psi, v, omega, waypoint))
+        if not (np.isfinite(position).all() and np.isfinite(psi).all() and np.isfinite(v).all()
+                and np.isfinite(omega).all() and np.isfinite(waypoint).all()):
+            return self.step_reference(det, position, psi, v, omega, waypoint, final, state)
+        m, res = det.intruder_metrics, det.intruder_resolution
+        B, N = det.intruder_valid.shape
+        i64 = lambda a: np.ascontiguousarray(a, dtype=np.int64)  # noqa: E731
+        b_ = lambda a: np.ascontiguousarray(a, dtype=bool)  # noqa: E731
+        v_c, w_c, eta = np.empty(B), np.empty(B), np.empty(B)
+        mode, kind, index, direction, keep = (np.empty(B, dtype=np.int64) for _ in range(5))
+        dir_out = np.empty((B, N), dtype=np.int64)
+        prm, oa, oa_work, pt, pt_work = self._kernel
+        cascade_batch(position, psi, v, omega, waypoint, b_(np.broadcast_to(final, (B,))),
+                      f64(det.static_range_m), f64(det.static_bearing_rad), i64(det.static_side), b_(det.intruder_valid),
+                      f64(m.range_m), f64(m.d_c_m), f64(m.tau_s), b_(m.conflict), i64(res.direction),
+                      f64(res.heading_cw_rad), f64(res.heading_acw_rad), b_(res.feasible_cw), b_(res.feasible_acw),
+                      f64(det.intruder_rel_bearing_rad), f64(det.intercept_rel_bearing_rad),
+                      f64(det.intercept_distance_m), i64(state.mode), i64(state.direction),
+                      i64(state.static_direction), prm, oa, oa_work, pt, pt_work,
+                      v_c, w_c, mode, eta, kind, index, direction, keep, dir_out)
+        cmd = Command(v_m_s=v_c, omega_rad_s=w_c, mode=mode, eta=eta, critical_kind=kind, critical_index=index,
+                      direction=direction)
+        return cmd, GuidanceState(mode=mode, direction=dir_out, static_direction=keep)
+
+    def step_reference(self, det: Detection, position: np.ndarray, psi: np.ndarray, v: np.ndarray,
+                       omega: np.ndarray, waypoint: np.ndarray, final: np.ndarray,
+                       state: GuidanceState) -> tuple[Command, GuidanceState]:
+        """One control step for B vehicles in numpy (the readable reference): choose the critical
+        object, run the cascade, blend.
 
         Critical object rule: the nearer of (a) the critical static point (see
         ``perception.critical_static_point``) if within the safety boundary plus the eta band,

@@ -11,7 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import compiled
 from . import conflict as cf
+from .compiled.detection import detect_batch
 from .profile import GuidanceConfig, SensingConfig
 
 
@@ -115,7 +117,44 @@ def static_objects(ranges: np.ndarray, angles: np.ndarray) -> list[np.ndarray]:
 def detect(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray, ranges: np.ndarray,
            angles: np.ndarray, intruder_p: np.ndarray, intruder_v: np.ndarray,
            sensing: SensingConfig, guidance: GuidanceConfig) -> Detection:
-    """Detection (eq. 1-10) and resolution geometry (eq. 11-13) for everything in view.
+    """Detection (eq. 1-10) and resolution geometry (eq. 11-13) for everything in view, by the
+    compiled kernel ``compiled.detection`` (``detect_reference`` is the numpy original).
+
+    Parameters
+    ----------
+    position, velocity : ndarray (B, 2)
+    psi : ndarray (B,)
+    ranges : ndarray (B, K) scan ranges (inf = no return); ``angles`` (K,) relative beams
+    intruder_p, intruder_v : ndarray (B, N, 2) intruder states (all intruders; those outside
+        the field of regard or range are masked out here)
+    """
+    if not compiled.AVAILABLE:  # pragma: no cover
+        return detect_reference(position, velocity, psi, ranges, angles, intruder_p, intruder_v, sensing, guidance)
+    f64 = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
+    position, velocity, psi, ranges, angles = (f64(a) for a in (position, velocity, psi, ranges, angles))
+    intruder_p, intruder_v = f64(intruder_p), f64(intruder_v)
+    B, N = intruder_p.shape[:2]
+    f = lambda: np.empty((B, N))  # noqa: E731
+    b_ = lambda: np.empty((B, N), dtype=bool)  # noqa: E731
+    s_range, s_bearing = np.empty(B), np.empty(B)
+    s_side, s_beam = np.empty(B, dtype=np.int64), np.empty(B, dtype=np.int64)
+    outs = (f(), f(), f(), f(), f(), f(), b_(), np.empty((B, N, 2)), f(), f(), b_(), b_(),
+            np.empty((B, N), dtype=np.int64), f(), b_(), f(), f(), f())
+    detect_batch(position, velocity, psi, ranges, angles, intruder_p, intruder_v, sensing.half_for_rad,
+                 float(sensing.range_m), float(guidance.d_m_m), float(guidance.lookahead_s),
+                 np.radians(guidance.track_angle_deg), s_range, s_bearing, s_side, s_beam, *outs)
+    (rng, bearing, theta, d_c, d_p, tau, conflict, v_r, h_cw, h_acw, f_cw, f_acw, direction, heading, valid,
+     rel, i_rel, s_u) = outs
+    metrics = cf.ConflictMetrics(rng, bearing, theta, d_c, d_p, tau, conflict, v_r)
+    res = cf.Resolution(h_cw, h_acw, f_cw, f_acw, direction, heading)
+    return Detection(s_range, s_bearing, s_side, valid, metrics, res, rel, i_rel, s_u, s_beam)
+
+
+def detect_reference(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray, ranges: np.ndarray,
+           angles: np.ndarray, intruder_p: np.ndarray, intruder_v: np.ndarray,
+           sensing: SensingConfig, guidance: GuidanceConfig) -> Detection:
+    """Detection (eq. 1-10) and resolution geometry (eq. 11-13) for everything in view: the
+    readable numpy reference of ``detect`` (same arguments, same result).
 
     Parameters
     ----------

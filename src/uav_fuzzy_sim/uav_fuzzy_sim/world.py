@@ -9,6 +9,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from uav_fuzzy_nav.compiled import AVAILABLE
+
+from .compiled import cast_batch
+
 _EPS = 1e-12
 
 
@@ -54,12 +58,24 @@ class World:
     intruders: tuple[Intruder, ...] = ()
     _edges: np.ndarray = field(init=False, repr=False, compare=False)
     _edge_owner: np.ndarray = field(init=False, repr=False, compare=False)
+    kernel_arrays: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         edges = [p.edges for p in self.polygons]
         owners = [np.full(len(p.vertices), i) for i, p in enumerate(self.polygons)]
         object.__setattr__(self, "_edges", np.concatenate(edges) if edges else np.zeros((0, 2, 2)))
         object.__setattr__(self, "_edge_owner", np.concatenate(owners) if owners else np.zeros(0, int))
+        # The compiled kernels' view (uav_fuzzy_sim.compiled): edges, edge vectors, each polygon's
+        # edge range and bounding circle (centre of its vertices, farthest vertex), circles.
+        bound = np.zeros((len(self.polygons), 3))
+        for i, p in enumerate(self.polygons):
+            c = p.vertices.mean(axis=0)
+            bound[i] = (c[0], c[1], np.linalg.norm(p.vertices - c, axis=1).max())
+        offsets = np.concatenate([[0], np.cumsum([len(p.vertices) for p in self.polygons])]).astype(np.int64)
+        circles = np.array([(c.center[0], c.center[1], c.radius_m) for c in self.circles]).reshape(-1, 3)
+        e = np.ascontiguousarray(self._edges, dtype=float)
+        object.__setattr__(self, "kernel_arrays", (e, np.ascontiguousarray(e[:, 1] - e[:, 0]), offsets, bound,
+                                                   np.ascontiguousarray(circles, dtype=float)))
 
     @property
     def obstacle_names(self) -> list[str]:
@@ -73,15 +89,31 @@ class World:
         vel = np.stack([i.velocity for i in self.intruders])
         return pos, vel
 
-    def cast(self, origin: np.ndarray, angles_rad: np.ndarray, range_max_m: float) -> np.ndarray:
-        """Range of each ray to the nearest static obstacle; inf where nothing within range.
+    def cast(self, origin: np.ndarray, angles_rad: np.ndarray, range_max_m: float,
+             quantize: bool = False) -> np.ndarray:
+        """Range of each ray to the nearest static obstacle; inf where nothing within range
+        (compiled; ``cast_reference`` is the numpy original, equal to it bit for bit).
 
         Parameters
         ----------
         origin : ndarray (B, 2)
         angles_rad : ndarray (B, K)
             World-frame ray directions.
+        quantize : bool
+            Round the ranges to float32 (as a ``sensor_msgs/LaserScan`` carries them).
         """
+        if not AVAILABLE:  # pragma: no cover
+            out = self.cast_reference(origin, angles_rad, range_max_m)
+            return out.astype(np.float32).astype(np.float64) if quantize else out
+        origin = np.ascontiguousarray(np.atleast_2d(np.asarray(origin, dtype=float)))
+        angles = np.ascontiguousarray(np.broadcast_to(np.asarray(angles_rad, dtype=float),
+                                                      (len(origin), np.shape(angles_rad)[-1])))
+        out = np.empty(angles.shape)
+        cast_batch(origin, angles, *self.kernel_arrays, float(range_max_m), bool(quantize), out)
+        return out
+
+    def cast_reference(self, origin: np.ndarray, angles_rad: np.ndarray, range_max_m: float) -> np.ndarray:
+        """``cast`` in numpy over (vehicles, beams, edges): the readable reference."""
         origin = np.atleast_2d(np.asarray(origin, dtype=float))
         d = np.stack([np.cos(angles_rad), np.sin(angles_rad)], axis=-1)  # (B, K, 2)
         best = np.full(angles_rad.shape, np.inf)

@@ -20,6 +20,9 @@ from ..configio import ConfigError, load_yaml, resolve
 #: triangle [a, b, c]; trapezoid [a, b, c, d]; gaussian [mean, sigma];
 #: gbell [width, slope, center] (1 / (1 + |(x - center) / width|^(2 slope)));
 #: sigmoid [inflection, slope] (1 / (1 + exp(-slope (x - inflection)))).
+#: defuzzification rules (``FuzzyDefinition.centroid``)
+CENTROIDS = ("sampled", "exact")
+
 SHAPES: dict[str, int] = {"triangle": 3, "trapezoid": 4, "gaussian": 2, "gbell": 3, "sigmoid": 2}
 
 
@@ -99,6 +102,9 @@ class FuzzyDefinition:
     table: tuple[tuple[tuple[str, ...], ...], ...]  # [row][column] -> (term per output)
     resolution: int
     source: str = ""
+    #: ``sampled``: centroid of the aggregate sampled on ``resolution`` points (scikit-fuzzy's
+    #: rule); ``exact``: integrated between its breakpoints (output terms triangles/trapezoids)
+    centroid: str = "sampled"
 
     @property
     def input_names(self) -> tuple[str, ...]:
@@ -177,7 +183,7 @@ def _variable(name: str, data: Any, where: str, is_output: bool) -> Variable:
 
 def definition_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> FuzzyDefinition:
     """Validate a parsed YAML mapping into a FuzzyDefinition; errors name ``source`` and the key."""
-    known = {"name", "description", "inputs", "outputs", "rules", "resolution"}
+    known = {"name", "description", "inputs", "outputs", "rules", "resolution", "centroid"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise ConfigError(f"{source}: unknown key {unknown[0]!r} (known: {', '.join(sorted(known))})")
@@ -237,11 +243,20 @@ def definition_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") 
     resolution = data.get("resolution", 1001)
     if isinstance(resolution, bool) or not isinstance(resolution, int) or not 11 <= resolution <= 100001:
         raise ConfigError(f"{source}: resolution: must be an integer in [11, 100001], got {resolution!r}")
+    centroid = data.get("centroid", "sampled")
+    if centroid not in CENTROIDS:
+        raise ConfigError(f"{source}: centroid: must be one of {', '.join(CENTROIDS)}, got {centroid!r}")
+    if centroid == "exact":
+        for out in outputs:
+            for term, mf in out.terms:
+                if mf.shape not in ("triangle", "trapezoid"):
+                    raise ConfigError(f"{source}: outputs.{out.name}.terms.{term}: centroid exact needs triangle "
+                                      f"or trapezoid output terms, got {mf.shape}")
     return FuzzyDefinition(
         name=str(data["name"]), description=str(data.get("description", "")),
         inputs=inputs, outputs=outputs, row_input=row_in, column_input=col_in,
         row_terms=row_terms, column_terms=col_terms, table=tuple(table),
-        resolution=resolution, source=source,
+        resolution=resolution, source=source, centroid=centroid,
     )
 
 
