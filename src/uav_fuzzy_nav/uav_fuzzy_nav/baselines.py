@@ -25,7 +25,9 @@ from typing import Callable
 
 import numpy as np
 
+from . import compiled
 from . import conflict as cf
+from .compiled.velocity_obstacle import worst_cpa as vo_worst_cpa
 from .guidance import AVOID, CRUISE, INTRUDER, NONE, STATIC, CascadeController, Command, GuidanceState, \
     inverse_dynamics_cruise, resolution_or_turn_away
 from .perception import Detection, scan_angles
@@ -58,11 +60,15 @@ def _command(v_c, w_c, active, kind=None, index=None, direction=None) -> Command
 
 
 def _scan_world(det_ranges: np.ndarray, angles: np.ndarray, position: np.ndarray, psi: np.ndarray):
-    """World-frame scan returns (B, K, 2) and a mask of valid returns (B, K)."""
-    a = psi[:, None] + angles[None, :]
+    """World-frame scan returns (B, K, 2) and a mask of valid returns (B, K); invalid beams sit
+    at the vehicle. Only rows with a return are computed (the others are the position)."""
     valid = np.isfinite(det_ranges)
-    r = np.where(valid, det_ranges, 0.0)
-    pts = position[:, None, :] + r[..., None] * np.stack([np.cos(a), np.sin(a)], axis=-1)
+    pts = np.repeat(position[:, None, :], len(angles), axis=1)
+    rows = np.flatnonzero(valid.any(axis=1))
+    if rows.size:
+        a = psi[rows, None] + angles[None, :]
+        r = np.where(valid[rows], det_ranges[rows], 0.0)
+        pts[rows] = position[rows, None, :] + r[..., None] * np.stack([np.cos(a), np.sin(a)], axis=-1)
     return pts, valid
 
 
@@ -184,14 +190,18 @@ class PotentialField(Baseline):
         intr = position[:, None, :] + m.range_m[..., None] * np.stack([np.cos(m.bearing_rad), np.sin(m.bearing_rad)], -1)
         sources = np.concatenate([pts, intr], axis=1)
         ok = np.concatenate([valid, det.intruder_valid], axis=1)
-        delta = position[:, None, :] - sources
-        d = np.maximum(np.linalg.norm(delta, axis=-1), 0.05)
-        mag = np.where(ok & (d < self.d0), self.gain * (1.0 / d - 1.0 / self.d0) / d ** 2, 0.0)
-        # scan returns are many points of one surface: weight them so an obstacle counts once-ish
-        n_scan = np.maximum(valid.sum(axis=1, keepdims=True), 1)
-        weight = np.concatenate([np.broadcast_to(1.0 / np.sqrt(n_scan), valid.shape), np.ones(det.intruder_valid.shape)],
-                                axis=1)
-        rep = np.sum((mag * weight)[..., None] * delta / d[..., None], axis=1)
+        # only rows with a source in view feel a repulsion (elsewhere it is exactly zero)
+        rows = np.flatnonzero(ok.any(axis=1))
+        rep = np.zeros((B, 2))
+        if rows.size:
+            delta = position[rows, None, :] - sources[rows]
+            d = np.maximum(np.linalg.norm(delta, axis=-1), 0.05)
+            mag = np.where(ok[rows] & (d < self.d0), self.gain * (1.0 / d - 1.0 / self.d0) / d ** 2, 0.0)
+            # scan returns are many points of one surface: weight them so an obstacle counts once-ish
+            n_scan = np.maximum(valid[rows].sum(axis=1, keepdims=True), 1)
+            weight = np.concatenate([np.broadcast_to(1.0 / np.sqrt(n_scan), (rows.size, valid.shape[1])),
+                                     np.ones((rows.size, det.intruder_valid.shape[1]))], axis=1)
+            rep[rows] = np.sum((mag * weight)[..., None] * delta / d[..., None], axis=1)
         total = force + rep
         active = np.linalg.norm(rep, axis=-1) > 1e-3
         psi_d = np.arctan2(total[:, 1], total[:, 0])
@@ -218,11 +228,27 @@ class VelocityObstacle(Baseline):
     def step(self, det: Detection, position, psi, v, omega, waypoint, final, state: GuidanceState):
         g = self.profile.guidance
         B = len(psi)
+        pts_all, valid_all = _scan_world(self._ranges(B)[:, ::self.stride], self.angles[::self.stride], position, psi)
+        # with nothing in view every candidate is free: not active, the cruise command
+        rows = np.flatnonzero(det.intruder_valid.any(axis=1) | valid_all.any(axis=1))
+        active = np.zeros(B, dtype=bool)
+        v_h, w_h = np.zeros(B), np.zeros(B)
+        if rows.size:
+            sub = _take_detection(det, rows)
+            active[rows], v_h[rows], w_h[rows] = self._resolve(sub, pts_all[rows], valid_all[rows], position[rows],
+                                                               psi[rows], v[rows], omega[rows], waypoint[rows])
+        v_out, w_out = self._or_cruise(active, v_h, w_h, position, psi, v, omega, waypoint, final)
+        return _command(v_out, w_out, active), GuidanceState(np.where(active, AVOID, CRUISE), state.direction,
+                                                              state.static_direction)
+
+    def _resolve(self, det, pts, valid, position, psi, v, omega, waypoint):
+        """The candidate search for the rows given: (active, v_h, w_h)."""
+        g = self.profile.guidance
+        B = len(psi)
         wp = waypoint - position
         psi_w = np.arctan2(wp[:, 1], wp[:, 0])
         m = det.intruder_metrics
         rel_i = m.range_m[..., None] * np.stack([np.cos(m.bearing_rad), np.sin(m.bearing_rad)], -1)  # (B, N, 2)
-        pts, valid = _scan_world(self._ranges(B)[:, ::self.stride], self.angles[::self.stride], position, psi)
         beams = valid.any(axis=0)  # only beams with a return somewhere in the batch
         rel_s, valid = pts[:, beams] - position[:, None, :], valid[:, beams]
         speed = np.maximum(v, self.profile.vehicle.v_min_m_s)
@@ -232,14 +258,13 @@ class VelocityObstacle(Baseline):
         v_c = speed[:, None, None] * np.stack([np.cos(cand), np.sin(cand)], -1)  # (B, C, 2)
 
         def worst_cpa(rel, v_obj, ok, sep):
-            # relative position obstacle - own, relative velocity own - obstacle, CPA within lookahead
-            vr = v_c[:, :, None, :] - v_obj[:, None, :, :]
-            r = rel[:, None, :, :]
-            vv = np.sum(vr * vr, -1)
-            t = np.clip(np.sum(r * vr, -1) / np.maximum(vv, 1e-12), 0.0, g.lookahead_s)
-            dist = np.linalg.norm(r - vr * t[..., None], axis=-1)
-            dist = np.where(ok[:, None, :], dist, np.inf)
-            return np.min(dist - sep, axis=-1) if dist.shape[-1] else np.full(dist.shape[:2], np.inf)
+            if not compiled.AVAILABLE:  # pragma: no cover
+                return self.worst_cpa_reference(v_c, rel, v_obj, ok, sep)
+            out = np.empty(v_c.shape[:2])
+            f64 = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
+            vo_worst_cpa(f64(v_c), f64(rel), f64(v_obj), np.ascontiguousarray(ok, dtype=bool), float(sep),
+                         float(g.lookahead_s), out)
+            return out
 
         margin_i = worst_cpa(rel_i, v_a, det.intruder_valid, g.d_m_m)
         margin_s = worst_cpa(rel_s, np.zeros_like(rel_s), valid, g.r_a_m + 0.3)
@@ -251,9 +276,31 @@ class VelocityObstacle(Baseline):
         straight = np.argmin(np.abs(self.cand))  # the waypoint heading itself
         active = ~free[:, straight]
         v_h, w_h = heading_command(position, psi, v, omega, psi_d, speed, self.profile)
-        v_out, w_out = self._or_cruise(active, v_h, w_h, position, psi, v, omega, waypoint, final)
-        return _command(v_out, w_out, active), GuidanceState(np.where(active, AVOID, CRUISE), state.direction,
-                                                              state.static_direction)
+        return active, v_h, w_h
+
+
+    def worst_cpa_reference(self, v_c, rel, v_obj, ok, sep):
+        """Per candidate (B, C): min over objects in view of the CPA distance within the
+        look-ahead, minus ``sep`` (numpy; ``compiled.velocity_obstacle`` runs it)."""
+        # relative position obstacle - own, relative velocity own - obstacle, CPA within lookahead
+        vr = v_c[:, :, None, :] - v_obj[:, None, :, :]
+        r = rel[:, None, :, :]
+        vv = np.sum(vr * vr, -1)
+        t = np.clip(np.sum(r * vr, -1) / np.maximum(vv, 1e-12), 0.0, self.profile.guidance.lookahead_s)
+        dist = np.linalg.norm(r - vr * t[..., None], axis=-1)
+        dist = np.where(ok[:, None, :], dist, np.inf)
+        return np.min(dist - sep, axis=-1) if dist.shape[-1] else np.full(dist.shape[:2], np.inf)
+
+
+def _take_detection(det: Detection, rows: np.ndarray) -> Detection:
+    """The rows ``rows`` of a detection (every per-vehicle array)."""
+    from dataclasses import fields, is_dataclass
+
+    def take(x):
+        if is_dataclass(x):
+            return type(x)(**{f.name: take(getattr(x, f.name)) for f in fields(x)})
+        return None if x is None else np.asarray(x)[rows]
+    return take(det)
 
 
 class Orca(Baseline):
@@ -280,7 +327,10 @@ class Orca(Baseline):
         m = det.intruder_metrics
         pts, valid = _scan_world(self._ranges(B)[:, ::self.stride], self.angles[::self.stride], position, psi)
         psi_d, speed_d, active = psi.copy(), v.copy(), np.zeros(B, dtype=bool)
-        for b in range(B):
+        # With no neighbour ORCA returns the preferred velocity (when within the agent's max
+        # speed): not active, and the command is the cruise command; skip the simulator there.
+        alone = ~(det.intruder_valid.any(axis=1) | valid.any(axis=1)) & (g.cruise_speed_m_s <= lim.v_max_m_s)
+        for b in np.flatnonzero(~alone):
             sim = self._rvo.RVOSimulator()
             sim.set_time_step(lim.dt_s)
             sim.set_agent_defaults(self.profile.sensing.range_m, 16, g.lookahead_s, 2.0, self.radius, lim.v_max_m_s,

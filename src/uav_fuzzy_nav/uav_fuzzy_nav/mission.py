@@ -12,6 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import compiled
+from .compiled.mission import advance_batch
+
 PENDING, REACHED, ABORTED = 0, 1, 2
 
 
@@ -43,6 +46,26 @@ class MissionState:
 
     def is_final(self) -> np.ndarray:
         return self.active >= self.waypoints.shape[1] - 1
+
+
+def advance_scan(mission: MissionState, position: np.ndarray, psi: np.ndarray, angles: np.ndarray,
+                 ranges: np.ndarray, waypoint_radius_m: float,
+                 abort_radius_m: float) -> tuple[MissionState, np.ndarray, np.ndarray]:
+    """``advance`` with the obstacle points given as the scan itself (B, K) at (position, psi),
+    compiled (``compiled.mission``); the same result as ``advance(..., scan_points(...))``."""
+    if not compiled.AVAILABLE:  # pragma: no cover
+        from .perception import scan_points
+        return advance(mission, position, scan_points(position, psi, angles, ranges), waypoint_radius_m,
+                       abort_radius_m)
+    status = np.array(mission.status, dtype=np.int64, order="C")
+    active = np.array(mission.active, dtype=np.int64, order="C")
+    B = len(active)
+    reached, aborted = np.empty(B, dtype=bool), np.empty(B, dtype=bool)
+    advance_batch(np.ascontiguousarray(mission.waypoints, dtype=float), status, active,
+                  np.ascontiguousarray(position, dtype=float), np.ascontiguousarray(psi, dtype=float),
+                  np.ascontiguousarray(angles, dtype=float), np.ascontiguousarray(ranges, dtype=float),
+                  float(waypoint_radius_m), float(abort_radius_m), reached, aborted)
+    return MissionState(mission.waypoints, status, active), reached, aborted
 
 
 def advance(mission: MissionState, position: np.ndarray, obstacle_points: np.ndarray,

@@ -43,6 +43,14 @@ def cast_row(ox, oy, psi, rel, edges, e_vec, poly_off, poly_bound, circles, rang
         cx, cy, rad = poly_bound[p, 0], poly_bound[p, 1], poly_bound[p, 2]
         near[p] = math.sqrt((cx - ox) ** 2 + (cy - oy) ** 2) - rad <= range_max + _SKIP_MARGIN_M
         any_poly = any_poly or near[p]
+    any_circle = False
+    for c in range(circles.shape[0]):
+        cx, cy = circles[c, 0] - ox, circles[c, 1] - oy
+        any_circle = any_circle or math.sqrt(cx * cx + cy * cy) - circles[c, 2] <= range_max + _SKIP_MARGIN_M
+    if not (any_poly or any_circle):  # nothing within range: no beam can return
+        for k in range(rel.shape[0]):
+            out[k] = np.inf
+        return
     for k in range(rel.shape[0]):
         a = psi + rel[k]
         dx, dy = math.cos(a), math.sin(a)

@@ -71,9 +71,13 @@ def closed_loop_step(state: LoopState, world: World, controller: CascadeControll
     if perceive is not None:
         ranges, intruder_p, intruder_v = perceive(ranges, intruder_p, intruder_v)
     position, velocity = uav.position, uav.velocity
-    points = scan_points(position, uav.psi_rad, rel, ranges)
-    mission, _, _ = ms.advance(state.mission, position, points,
-                                           profile.guidance.waypoint_radius_m, profile.guidance.abort_radius_m)
+    g = profile.guidance
+    if reference:
+        mission, _, _ = ms.advance(state.mission, position, scan_points(position, uav.psi_rad, rel, ranges),
+                                   g.waypoint_radius_m, g.abort_radius_m)
+    else:
+        mission, _, _ = ms.advance_scan(state.mission, position, uav.psi_rad, rel, ranges, g.waypoint_radius_m,
+                                        g.abort_radius_m)
     observe = getattr(controller, "observe_scan", None)  # baselines that use every return
     if observe is not None:
         observe(ranges)

@@ -21,7 +21,7 @@ import json
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, replace
 from pathlib import Path
 
@@ -35,7 +35,8 @@ from uav_fuzzy_nav.profile import Profile, load_profile
 from . import encounters as enc
 from .dynamics import UAVState
 from .faults import FaultInjector, SensorFaults
-from .loop import closed_loop_step, start_state
+from . import compiled
+from .loop import FusedLoop, closed_loop_step, start_state
 from .world import World
 
 PER_ENCOUNTER = ("min_sep_m", "min_static_m", "alerted", "path_m", "progress_m", "rejoin_s")
@@ -48,8 +49,15 @@ def _subset(es: enc.EncounterSet, idx: np.ndarray) -> enc.EncounterSet:
 
 
 def run_chunk(es: enc.EncounterSet, controller: str, profile: Profile, faults: SensorFaults, seed: int,
-              route_tol_m: float = 0.5) -> dict[str, np.ndarray]:
-    """Fly one chunk (every encounter in one static field) as one batch; per-encounter results."""
+              route_tol_m: float = 0.5, engine: str = "compiled") -> dict[str, np.ndarray]:
+    """Fly one chunk (every encounter in one static field) as one batch; per-encounter results.
+
+    ``engine``: ``compiled`` flies the cascade's encounters whole in one compiled call
+    (``compiled.fly_encounters``) when it can (a cascade controller, no sensor faults), and every
+    other case through ``closed_loop_step``'s compiled stages; ``reference`` runs the numpy
+    reference of every stage. The results are the same (a test checks it on a saved set)."""
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     fields = set(es.field.tolist())
     if len(fields) != 1:
         raise ValueError("a chunk must share one static field")
@@ -61,6 +69,8 @@ def run_chunk(es: enc.EncounterSet, controller: str, profile: Profile, faults: S
     steps = int(round(es.duration_s / dt))
     state = start_state(UAVState.make(np.zeros(B), np.zeros(B), np.zeros(B), np.full(B, es.own_speed_m_s)),
                         es.route_end[None], N)
+    if engine == "compiled" and not faults.active and getattr(ctrl, "compiled", False):
+        return _fly_compiled(es, state, world, ctrl, steps, f >= 0, route_tol_m)
     inject = FaultInjector(faults, seed, profile.sensing.range_m) if faults.active else None
     min_sep = np.full(B, np.inf)
     min_static = np.full(B, np.inf)
@@ -75,7 +85,8 @@ def run_chunk(es: enc.EncounterSet, controller: str, profile: Profile, faults: S
         min_sep = np.minimum(min_sep, np.linalg.norm(p - pos[:, None, :], axis=-1).min(axis=1))
         if f >= 0:
             min_static = np.minimum(min_static, world.static_separation(pos).min(axis=1))
-        state, rec = closed_loop_step(state, world, ctrl, p, es.intruder_v, perceive=inject)
+        state, rec = closed_loop_step(state, world, ctrl, p, es.intruder_v, perceive=inject,
+                                      reference=engine == "reference")
         alert = rec.command.mode != CRUISE
         alerted |= alert
         last_alert = np.where(alert, k, last_alert)
@@ -83,15 +94,38 @@ def run_chunk(es: enc.EncounterSet, controller: str, profile: Profile, faults: S
         path += np.linalg.norm(new - pos, axis=-1)
         on_route = (np.abs(new[:, 1]) < route_tol_m) & (np.abs(state.uav.psi_rad) < np.radians(10.0))
         rejoined = np.where(alert, -1, np.where((rejoined < 0) & (last_alert >= 0) & on_route, k, rejoined))
+    return _results(min_sep, min_static, alerted, path, state.uav.x_m, last_alert, rejoined, dt)
+
+
+ENGINES = ("compiled", "reference")
+
+
+def _results(min_sep, min_static, alerted, path, progress, last_alert, rejoined, dt) -> dict[str, np.ndarray]:
     rejoin = np.where(last_alert < 0, 0.0, np.where(rejoined >= 0, (rejoined - last_alert) * dt, np.nan))
     return {"min_sep_m": min_sep, "min_static_m": min_static, "alerted": alerted, "path_m": path,
-            "progress_m": state.uav.x_m, "rejoin_s": rejoin}
+            "progress_m": progress, "rejoin_s": rejoin}
+
+
+def _fly_compiled(es, state, world, ctrl, steps, has_static, route_tol_m) -> dict[str, np.ndarray]:
+    """The whole chunk in one compiled call: the fused step plus run_chunk's bookkeeping."""
+    fl = FusedLoop(state, world, ctrl)
+    B = len(fl.x)
+    p0 = np.ascontiguousarray(es.intruder_p0, dtype=float)
+    iv = np.ascontiguousarray(es.intruder_v, dtype=float)
+    min_sep, min_static, path = np.full(B, np.inf), np.full(B, np.inf), np.zeros(B)
+    alerted = np.zeros(B, dtype=bool)
+    last_alert, rejoined = np.full(B, -1, dtype=np.int64), np.full(B, -1, dtype=np.int64)
+    compiled.fly_encounters(steps, fl.x, fl.y, fl.psi, fl.v, fl.w, fl.waypoints, fl.status, fl.active,
+                            fl.g_mode, fl.g_dir, fl.g_sdir, p0, iv, fl.rel, *fl.kernel_args, *fl.scratch, fl.cmd,
+                            np.empty_like(p0), bool(has_static), float(route_tol_m), float(np.radians(10.0)),
+                            min_sep, min_static, alerted, path, last_alert, rejoined)
+    return _results(min_sep, min_static, alerted, path, fl.x, last_alert, rejoined, ctrl.profile.vehicle.dt_s)
 
 
 def _task(args):
-    """Picklable wrapper for process pools and Dask: (index array, kwargs) -> (index array, results)."""
-    idx, es, controller, profile, faults, seed = args
-    return idx, run_chunk(_subset(es, idx), controller, profile, faults, seed)
+    """Picklable wrapper for process pools and Dask: (index array, chunk, ...) -> (index array, results)."""
+    idx, sub, controller, profile, faults, seed, engine = args
+    return idx, run_chunk(sub, controller, profile, faults, seed, engine=engine)
 
 
 def chunks(es: enc.EncounterSet, size: int) -> list[np.ndarray]:
@@ -105,10 +139,17 @@ def chunks(es: enc.EncounterSet, size: int) -> list[np.ndarray]:
 
 def run_set(es: enc.EncounterSet, controller: str, profile: Profile, faults: SensorFaults = SensorFaults(),
             workers: int = 1, scheduler: str | None = None, chunk: int = 250, seed: int = 0,
-            progress: bool = True, label: str = "") -> dict[str, np.ndarray]:
-    """Every encounter of ``es`` under ``controller``; results in the order of ``es``."""
+            progress: bool = True, label: str = "", engine: str = "compiled") -> dict[str, np.ndarray]:
+    """Every encounter of ``es`` under ``controller``; results in the order of ``es``.
+
+    Chunks are handed out lazily, a few per worker at a time, each carrying only its own
+    encounters: memory stays flat however large the set (results are 6 numbers per encounter)."""
     parts = chunks(es, chunk)
-    tasks = [(idx, es, controller, profile, faults, seed + i) for i, idx in enumerate(parts)]
+
+    def tasks():
+        for i, idx in enumerate(parts):
+            yield (idx, _subset(es, idx), controller, profile, faults, seed + i, engine)
+
     results: dict[str, np.ndarray] = {}
 
     def collect(idx, res):
@@ -116,30 +157,41 @@ def run_set(es: enc.EncounterSet, controller: str, profile: Profile, faults: Sen
             if k not in results:
                 results[k] = np.empty(len(es), dtype=v.dtype)
             results[k][idx] = v
+        bar.update(len(idx))
 
     bar = _progress(len(es), f"{label or controller}", progress)
     if scheduler:
-        from dask.distributed import Client, as_completed as dask_completed
+        from dask.distributed import Client, wait
         with Client(scheduler) as client:
-            futures = client.map(_task, tasks, pure=False)
-            for fut in dask_completed(futures):
-                idx, res = fut.result()
-                collect(idx, res)
-                bar.update(len(idx))
-    elif workers > 1 and len(tasks) > 1:
+            window = 4 * max(1, sum(client.nthreads().values()))
+            _windowed(tasks(), window, lambda t: client.submit(_task, t, pure=False),
+                      lambda fs: wait(fs, return_when="FIRST_COMPLETED"), collect)
+    elif workers > 1 and len(parts) > 1:
         import multiprocessing as mp
+        from concurrent.futures import FIRST_COMPLETED, wait
         with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")) as pool:
-            for fut in as_completed([pool.submit(_task, t) for t in tasks]):
-                idx, res = fut.result()
-                collect(idx, res)
-                bar.update(len(idx))
+            _windowed(tasks(), 2 * workers, lambda t: pool.submit(_task, t),
+                      lambda fs: wait(fs, return_when=FIRST_COMPLETED), collect)
     else:
-        for t in tasks:
-            idx, res = _task(t)
-            collect(idx, res)
-            bar.update(len(idx))
+        for t in tasks():
+            collect(*_task(t))
     bar.close()
     return results
+
+
+def _windowed(tasks, window: int, submit, wait_some, collect) -> None:
+    """Keep at most ``window`` tasks in flight; collect each result as it completes."""
+    pending = set()
+    for t in tasks:
+        pending.add(submit(t))
+        if len(pending) >= window:
+            done, pending = wait_some(pending)
+            for fut in done:
+                collect(*fut.result())
+    while pending:
+        done, pending = wait_some(pending)
+        for fut in done:
+            collect(*fut.result())
 
 
 def _progress(total: int, desc: str, enabled: bool):

@@ -36,3 +36,16 @@ def advance_row(waypoints, status, active, px, py, psi, angles, ranges, waypoint
         status[active] = ABORTED
         return active + 1
     return active
+
+
+@kernel
+def advance_batch(waypoints, status, active, position, psi, angles, ranges, waypoint_radius, abort_radius,
+                  reached, aborted):
+    """advance_row over B vehicles, in place; ``reached`` / ``aborted`` (B,) flag this call's events."""
+    for b in range(position.shape[0]):
+        before = active[b]
+        after = advance_row(waypoints[b], status[b], before, position[b, 0], position[b, 1], psi[b], angles,
+                            ranges[b], waypoint_radius, abort_radius)
+        active[b] = after
+        reached[b] = after > before and status[b, before] == REACHED
+        aborted[b] = after > before and status[b, before] == ABORTED
