@@ -191,16 +191,18 @@ class PotentialField(Baseline):
         sources = np.concatenate([pts, intr], axis=1)
         ok = np.concatenate([valid, det.intruder_valid], axis=1)
         # only rows with a source in view feel a repulsion (elsewhere it is exactly zero)
+        # (and only the sources in view in one of those rows: the others add exact zeros)
         rows = np.flatnonzero(ok.any(axis=1))
         rep = np.zeros((B, 2))
         if rows.size:
-            delta = position[rows, None, :] - sources[rows]
+            cols = np.flatnonzero(ok[rows].any(axis=0))
+            ok_rc = ok[np.ix_(rows, cols)]
+            delta = position[rows, None, :] - sources[np.ix_(rows, cols)]
             d = np.maximum(np.linalg.norm(delta, axis=-1), 0.05)
-            mag = np.where(ok[rows] & (d < self.d0), self.gain * (1.0 / d - 1.0 / self.d0) / d ** 2, 0.0)
+            mag = np.where(ok_rc & (d < self.d0), self.gain * (1.0 / d - 1.0 / self.d0) / d ** 2, 0.0)
             # scan returns are many points of one surface: weight them so an obstacle counts once-ish
             n_scan = np.maximum(valid[rows].sum(axis=1, keepdims=True), 1)
-            weight = np.concatenate([np.broadcast_to(1.0 / np.sqrt(n_scan), (rows.size, valid.shape[1])),
-                                     np.ones((rows.size, det.intruder_valid.shape[1]))], axis=1)
+            weight = np.where(cols < valid.shape[1], 1.0 / np.sqrt(n_scan), 1.0)
             rep[rows] = np.sum((mag * weight)[..., None] * delta / d[..., None], axis=1)
         total = force + rep
         active = np.linalg.norm(rep, axis=-1) > 1e-3

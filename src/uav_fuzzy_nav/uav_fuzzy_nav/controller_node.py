@@ -50,10 +50,11 @@ from .ros import convert, qos
 from .ros.detection_wire import detection_from_rows
 from .ros.diagnostics import LEVELS, Diagnostics, Readiness
 from .ros.params import ParamSpec, declare, on_set, timing_specs, track_specs
-from .ros.spin import run
+from .ros.spin import executor_spec, run
 from .tracks import TrackTable
 
 PARAMS = [
+    executor_spec(),
     ParamSpec("profile", "agile", "vehicle/sensing/guidance profile (config/profiles)", read_only=True),
     ParamSpec("oaflc", "oaflc", "obstacle-avoidance FLC definition (config/fuzzy)", read_only=True),
     ParamSpec("ptflc", "ptflc", "path-tracking FLC definition (config/fuzzy)", read_only=True),

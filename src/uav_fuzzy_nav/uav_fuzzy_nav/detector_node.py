@@ -34,11 +34,12 @@ from .ros import convert, qos
 from .ros.detection_wire import F, conflict_table
 from .ros.diagnostics import Diagnostics, Readiness
 from .ros.params import ParameterError, ParamSpec, declare, on_set, timing_specs, track_specs
-from .ros.spin import run
+from .ros.spin import executor_spec, run
 from .tracks import TrackTable
 from .wire import CONFLICT_BOUNDS, valid_rows
 
 PARAMS = [
+    executor_spec(),
     ParamSpec("profile", "agile", "vehicle/sensing/guidance profile (config/profiles)", read_only=True),
     ParamSpec("d_m_m", 3.0, "minimum separation of the conflict test, eq. 10 (m)", 0.1, 50.0),
     ParamSpec("lookahead_s", 10.0, "look-ahead time T of eq. 10 (s)", 0.1, 120.0),

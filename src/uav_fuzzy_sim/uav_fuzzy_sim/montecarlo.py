@@ -143,7 +143,11 @@ def run_set(es: enc.EncounterSet, controller: str, profile: Profile, faults: Sen
     """Every encounter of ``es`` under ``controller``; results in the order of ``es``.
 
     Chunks are handed out lazily, a few per worker at a time, each carrying only its own
-    encounters: memory stays flat however large the set (results are 6 numbers per encounter)."""
+    encounters: memory stays flat however large the set (results are 6 numbers per encounter).
+    With several workers a small set is cut finer (at least two chunks per worker) so that no
+    worker idles while another flies one large chunk; ``chunk`` stays the upper bound."""
+    if workers > 1 and not scheduler:
+        chunk = min(chunk, max(16, -(-len(es) // (2 * workers))))
     parts = chunks(es, chunk)
 
     def tasks():

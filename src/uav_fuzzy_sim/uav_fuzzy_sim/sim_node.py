@@ -35,7 +35,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from uav_fuzzy_nav.ros import convert, qos
 from uav_fuzzy_nav.ros.diagnostics import Diagnostics
 from uav_fuzzy_nav.ros.params import ParameterError, ParamSpec, declare, on_set
-from uav_fuzzy_nav.ros.spin import run
+from uav_fuzzy_nav.ros.spin import executor_spec, run
 
 from .dynamics import UAVState, clamp_command, step
 from .faults import FaultInjector, SensorFaults
@@ -47,6 +47,7 @@ _HANDSHAKE_S = 0.25  # lockstep: the first state is sent again this often until 
 _READY_WAIT_S = 10.0  # longest wait for the awaited nodes to report their inputs matched
 
 PARAMS = [
+    executor_spec(),
     ParamSpec("scenario", "s1_straight", "scenario name in config/scenarios or a YAML path", read_only=True),
     ParamSpec("profile", "", "override the scenario's profile ('' = the scenario's)", read_only=True),
     ParamSpec("clock_mode", "lockstep", "lockstep or realtime", read_only=True, choices=("lockstep", "realtime")),

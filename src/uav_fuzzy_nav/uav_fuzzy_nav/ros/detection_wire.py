@@ -106,11 +106,24 @@ def conflict_table(position: np.ndarray, velocity: np.ndarray, psi: float, range
     # static rows: the critical point first, then the nearest point of every obstacle
     beams = static_objects(ranges[None], angles)[0]
     rows = []
-    if np.isfinite(det.static_range_m[0]):
-        crit = describe_static(position, velocity, psi, ranges, angles, det.static_beam, profile.guidance)
-        rows.append(static_rows(crit, 0, int(det.static_side[0])))
-    if len(beams):
-        rows.append(static_rows(describe_static(position, velocity, psi, ranges, angles, beams, profile.guidance),
-                                None, 0))
+    critical = np.isfinite(det.static_range_m[0])
+    if critical or len(beams):  # one describe_static for the critical point and every obstacle
+        chosen = np.concatenate([det.static_beam[:1] if critical else np.zeros(0, dtype=int), beams])
+        view = describe_static(position, velocity, psi, ranges, angles, chosen, profile.guidance)
+        if critical:
+            rows.append(static_rows(_take_view(view, slice(0, 1)), 0, int(det.static_side[0])))
+        if len(beams):
+            rows.append(static_rows(_take_view(view, slice(1 if critical else 0, None)), None, 0))
     rows.append(intruder_rows(det, intruder_meta, intruders[:, 0:2], intruders[:, 2:4]))
     return det, np.concatenate(rows)
+
+
+def _take_view(view: StaticView, part: slice) -> StaticView:
+    """Some of the beams of a StaticView (every array sliced alike)."""
+    from dataclasses import fields, is_dataclass
+
+    def take(x):
+        if is_dataclass(x):
+            return type(x)(**{f.name: take(getattr(x, f.name)) for f in fields(x)})
+        return np.asarray(x)[part]
+    return take(view)

@@ -1,4 +1,12 @@
-"""The node skeleton of ros2/demos (Jazzy): init, spin, clean shutdown, exit code 2 on bad config."""
+"""The node skeleton of ros2/demos (Jazzy): init, spin, clean shutdown, exit code 2 on bad config.
+
+Executor: ``rclpy.experimental.EventsExecutor`` by default (about half the per-message overhead
+of the single-threaded executor here), driven by ``while rclpy.ok(): executor.spin_once(0.1)``
+because its ``spin()`` in this rclpy (7.1.6) runs no timer, takes no message and ignores
+SIGINT/SIGTERM (platform notes). A node's read-only ``executor`` parameter (``EXECUTORS``)
+falls back to the ``SingleThreadedExecutor`` with the same loop; a node without that parameter
+(the bench's trivial chain) takes ``$UAV_FUZZY_EXECUTOR`` or the default.
+"""
 from __future__ import annotations
 
 import faulthandler
@@ -9,11 +17,39 @@ import threading
 from typing import Callable
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from ..configio import ConfigError
-from .params import ParameterError
+from .params import ParameterError, ParamSpec
+
+#: executors a node can be spun with (its ``executor`` parameter)
+EXECUTORS = ("events", "single_threaded")
+DEFAULT_EXECUTOR = "events"
+#: how long one spin_once waits for work; also the worst-case reaction to a stop request (s)
+SPIN_TIMEOUT_S = 0.1
+
+
+def executor_spec() -> ParamSpec:
+    """The ``executor`` parameter every node declares (read-only: it is chosen before spinning)."""
+    return ParamSpec("executor", DEFAULT_EXECUTOR, "executor: events (rclpy.experimental.EventsExecutor, "
+                     "the default) or single_threaded (the fallback)", read_only=True, choices=EXECUTORS)
+
+
+def make_executor(name: str):
+    """An executor by ``EXECUTORS`` name."""
+    if name == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    if name == "single_threaded":
+        return SingleThreadedExecutor()
+    raise ParameterError(f"executor: {name!r} is not one of {', '.join(EXECUTORS)}")
+
+
+def executor_choice(node: Node) -> str:
+    if node.has_parameter("executor"):
+        return str(node.get_parameter("executor").value)
+    return os.environ.get("UAV_FUZZY_EXECUTOR", DEFAULT_EXECUTOR)
 
 
 #: wall time allowed for tearing the node down once it has been asked to stop (s)
@@ -35,10 +71,14 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
         signal.signal(sig, on_stop)
     rclpy.init(args=args)
     node = None
+    executor = None
     code = 0
     try:
         node = make_node()
-        rclpy.spin(node)
+        executor = make_executor(executor_choice(node))
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterError, ConfigError) as exc:
@@ -62,6 +102,8 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
         deadline = threading.Timer(TEARDOWN_DEADLINE_S, abandon)
         deadline.daemon = True
         deadline.start()
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
