@@ -1,4 +1,6 @@
 """The Mamdani engine against scikit-fuzzy (the reference) and its documented edge semantics."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from uav_fuzzy_nav.fuzzy import FuzzySystem, load_definition
@@ -26,16 +28,18 @@ def random_inputs(defn, n, seed):
 
 @pytest.mark.parametrize("name", ["oaflc", "ptflc"])
 def test_agrees_with_skfuzzy_on_10000_random_inputs(name):
+    """Both centroid rules (sampled, exact) within 1e-3 of the output range of scikit-fuzzy."""
     defn = load_definition(name)
     x = random_inputs(defn, N_RANDOM, seed=7)
-    ours = FuzzySystem(defn)(**x)
     sim = skfuzzy_system(defn)
     for k, v in x.items():
         sim.input[k] = v
     sim.compute()
-    for out in defn.outputs:
-        err = np.abs(ours[out.name] - sim.output[out.name]) / out.span
-        assert err.max() <= 1e-3, (name, out.name, err.max(), {k: v[err.argmax()] for k, v in x.items()})
+    for centroid in ("sampled", "exact"):
+        ours = FuzzySystem(replace(defn, centroid=centroid))(**x)
+        for out in defn.outputs:
+            err = np.abs(ours[out.name] - sim.output[out.name]) / out.span
+            assert err.max() <= 1e-3, (name, centroid, out.name, err.max(), {k: v[err.argmax()] for k, v in x.items()})
 
 
 SHAPES_SYSTEM = {

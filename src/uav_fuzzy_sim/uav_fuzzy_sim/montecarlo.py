@@ -144,9 +144,11 @@ def run_set(es: enc.EncounterSet, controller: str, profile: Profile, faults: Sen
 
     Chunks are handed out lazily, a few per worker at a time, each carrying only its own
     encounters: memory stays flat however large the set (results are 6 numbers per encounter).
-    With several workers a small set is cut finer (at least two chunks per worker) so that no
-    worker idles while another flies one large chunk; ``chunk`` stays the upper bound."""
-    if workers > 1 and not scheduler:
+    With several workers and no sensor faults a small set is cut finer (at least two chunks per
+    worker) so that no worker idles while another flies one large chunk; ``chunk`` stays the
+    upper bound. With faults the chunks stay as given: each chunk's noise is seeded
+    ``seed + chunk index``, so the partition is part of what makes a faulted run reproducible."""
+    if workers > 1 and not scheduler and not faults.active:
         chunk = min(chunk, max(16, -(-len(es) // (2 * workers))))
     parts = chunks(es, chunk)
 

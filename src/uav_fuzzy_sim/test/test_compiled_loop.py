@@ -1,0 +1,157 @@
+"""The compiled closed loop against the numpy reference: ray cast, dynamics, static separation,
+the fused step on recorded states of all six scenarios, and the Monte Carlo on a saved set."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uav_fuzzy_nav import compiled as nav_compiled
+from uav_fuzzy_nav.guidance import CascadeController
+from uav_fuzzy_nav.profile import load_profile
+from uav_fuzzy_sim import compiled
+from uav_fuzzy_sim import encounters as enc
+from uav_fuzzy_sim import montecarlo as mc
+from uav_fuzzy_sim.dynamics import UAVState, step
+from uav_fuzzy_sim.loop import FusedLoop, closed_loop_step, start_state
+from uav_fuzzy_sim.scenario import load_scenario, scenario_names
+from uav_fuzzy_sim.world import Circle, Polygon, World
+
+pytestmark = pytest.mark.skipif(not nav_compiled.AVAILABLE, reason="numba not installed")
+DATA = Path(__file__).resolve().parent / "data"
+
+
+def random_world(rng, n_poly=6, n_circles=4):
+    polys = []
+    for i in range(n_poly):
+        c = rng.uniform(-15, 15, 2)
+        k = rng.integers(3, 8)
+        a = np.sort(rng.uniform(0, 2 * np.pi, k))
+        polys.append(Polygon(f"p{i}", c + rng.uniform(0.5, 3, k)[:, None] * np.stack([np.cos(a), np.sin(a)], 1)))
+    circles = tuple(Circle(f"c{i}", rng.uniform(-15, 15, 2), rng.uniform(0.3, 2.5)) for i in range(n_circles))
+    return World(polygons=tuple(polys), circles=circles)
+
+
+def test_ray_cast_kernel_is_bit_identical_to_the_numpy_reference():
+    rng = np.random.default_rng(1)
+    for trial in range(5):
+        world = random_world(rng)
+        origin = rng.uniform(-18, 18, (64, 2))
+        angles = rng.uniform(-np.pi, np.pi, (64, 1)) + np.linspace(-2.36, 2.36, 271)[None]
+        a = world.cast(origin, angles, 10.0)
+        b = world.cast_reference(origin, angles, 10.0)
+        np.testing.assert_array_equal(a, b)
+        assert np.isfinite(b).mean() > 0.05  # the rays hit things
+        q = world.cast(origin, angles, 10.0, quantize=True)
+        np.testing.assert_array_equal(q, b.astype(np.float32).astype(np.float64))
+    # through a vertex, from inside a circle, and an empty world
+    square = World(polygons=(Polygon("sq", np.array([[1.0, -1.0], [3.0, -1.0], [3.0, 1.0], [1.0, 1.0]])),),
+                   circles=(Circle("c", np.array([0.0, 0.0]), 0.5),))
+    rays = np.array([[np.arctan2(1.0, 1.0), 0.0, np.pi]])
+    np.testing.assert_array_equal(square.cast(np.array([[0.0, 0.0]]), rays, 10.0),
+                                  square.cast_reference(np.array([[0.0, 0.0]]), rays, 10.0))
+    assert np.isinf(World().cast(np.zeros((2, 2)), np.zeros((2, 5)), 10.0)).all()
+
+
+def test_dynamics_and_static_separation_kernels_equal_the_reference():
+    rng = np.random.default_rng(2)
+    for name in ("agile", "paper"):
+        lim = load_profile(name).vehicle
+        dp = compiled.dynamics_params(lim)
+        n = 500
+        st = UAVState.make(rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(-np.pi, np.pi, n),
+                           rng.uniform(1, 2, n), rng.uniform(-0.6, 0.6, n))
+        v_c, w_c = rng.uniform(0, 3, n), rng.uniform(-1, 1, n)
+        v_c[:5], w_c[5:10] = np.nan, np.inf  # non-finite commands: v_min and 0
+        ref = step(st, v_c, w_c, lim)
+        for b in range(n):
+            got = compiled.dynamics_row(st.x_m[b], st.y_m[b], st.psi_rad[b], st.v_m_s[b], st.omega_rad_s[b],
+                                        v_c[b], w_c[b], dp)
+            want = (ref.x_m[b], ref.y_m[b], ref.psi_rad[b], ref.v_m_s[b], ref.omega_rad_s[b])
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    world = random_world(rng)
+    pts = rng.uniform(-18, 18, (400, 2))
+    ref = world.static_separation(pts).min(axis=1)
+    got = [compiled.static_separation_row(p[0], p[1], *world.kernel_arrays[:3], world.kernel_arrays[4]) for p in pts]
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+    assert (ref < 0).any()  # some points inside an obstacle
+
+
+def _recorded(name):
+    """The reference loop over the whole scenario: every state and step record."""
+    sc = load_scenario(name)
+    ctrl = CascadeController.from_config(sc.profile)
+    s0 = sc.start
+    st = start_state(UAVState.make(s0.x_m, s0.y_m, np.radians(s0.psi_deg), s0.v_m_s), sc.waypoints,
+                     len(sc.world.intruders))
+    out = []
+    for _ in range(int(round(sc.duration_s / sc.profile.vehicle.dt_s))):
+        new, rec = closed_loop_step(st, sc.world, ctrl, reference=True)
+        out.append((st, new, rec))
+        st = new
+    return sc, ctrl, out
+
+
+@pytest.mark.parametrize("name", scenario_names())
+def test_compiled_steps_equal_the_reference_on_every_recorded_state_of_each_scenario(name):
+    sc, ctrl, recorded = _recorded(name)
+    modes = set()
+    for k, (before, after, rec) in enumerate(recorded):
+        c = rec.command
+        modes.add(int(c.mode[0]))
+        if k % 3 == 0:  # the compiled stages (what run.py and the baselines use)
+            new, rec2 = closed_loop_step(before, sc.world, ctrl)
+            for field in ("x_m", "y_m", "psi_rad", "v_m_s", "omega_rad_s"):
+                np.testing.assert_allclose(getattr(new.uav, field), getattr(after.uav, field), rtol=0, atol=1e-9)
+            for field in ("mode", "critical_kind", "critical_index", "direction"):
+                np.testing.assert_array_equal(getattr(rec2.command, field), getattr(c, field))
+        fused = FusedLoop(before, sc.world, ctrl)  # the fused step (FusedLoop, the Monte Carlo)
+        cmd = fused.step()
+        new = fused.state()
+        np.testing.assert_allclose(cmd[:, [0, 1, 3]], np.stack([c.v_m_s, c.omega_rad_s, c.eta], 1), rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(cmd[:, [2, 4, 5, 6]],
+                                      np.stack([c.mode, c.critical_kind, c.critical_index, c.direction], 1))
+        for field in ("x_m", "y_m", "psi_rad", "v_m_s", "omega_rad_s"):
+            np.testing.assert_allclose(getattr(new.uav, field), getattr(after.uav, field), rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(new.mission.status, after.mission.status)
+        np.testing.assert_array_equal(new.mission.active, after.mission.active)
+        np.testing.assert_array_equal(new.guidance.mode, after.guidance.mode)
+        np.testing.assert_array_equal(new.guidance.direction, after.guidance.direction)
+        np.testing.assert_array_equal(new.guidance.static_direction, after.guidance.static_direction)
+    assert len(modes) >= 2  # the scenario left cruise
+
+
+def test_fused_loop_flies_a_scenario_like_the_reference_to_the_end():
+    sc, ctrl, recorded = _recorded("s6_fast_uav_intruder")
+    fused = FusedLoop(recorded[0][0], sc.world, ctrl)
+    for _ in recorded:
+        fused.step()
+    end = fused.state().uav
+    ref = recorded[-1][1].uav
+    np.testing.assert_allclose([end.x_m[0], end.y_m[0]], [ref.x_m[0], ref.y_m[0]], rtol=0, atol=1e-6)
+
+
+def test_monte_carlo_results_are_unchanged_by_the_compiled_path_on_a_saved_set():
+    """A saved set (tests/data, with static fields) through both engines and several controllers:
+    the same per-encounter results, so the same p_los and p_nmac."""
+    es = enc.load(DATA / "mc_saved_set.yaml")
+    prof = load_profile("agile")
+    from dataclasses import replace
+    prof = replace(prof, guidance=replace(prof.guidance, cruise_speed_m_s=es.own_speed_m_s))
+    for ctrl in ("fuzzy", "fuzzy_tuned", "velocity_obstacle"):
+        a = mc.run_set(es, ctrl, prof, chunk=40, progress=False)
+        b = mc.run_set(es, ctrl, prof, chunk=40, progress=False, engine="reference")
+        for key in a:
+            x, y = a[key], b[key]
+            np.testing.assert_array_equal(np.isnan(x.astype(float)), np.isnan(y.astype(float)), err_msg=f"{ctrl} {key}")
+            ok = ~np.isnan(x.astype(float))
+            np.testing.assert_allclose(x[ok].astype(float), y[ok].astype(float), rtol=0, atol=1e-9,
+                                       err_msg=f"{ctrl} {key}")
+        for thr in (prof.guidance.r_a_m, 0.5):
+            assert (a["min_sep_m"] < thr).mean() == (b["min_sep_m"] < thr).mean()
+    assert np.isfinite(a["min_static_m"]).any()
+
+
+def test_bad_engine_is_refused():
+    es = enc.generate(2, 0, load_profile("agile"))
+    with pytest.raises(ValueError, match="engine"):
+        mc.run_chunk(es, "fuzzy", load_profile("agile"), mc.SensorFaults(), 0, engine="fast")
