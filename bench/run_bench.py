@@ -3,7 +3,8 @@ measured in the same run and the ratio; written to results/bench.json.
 
 Rows (issue 4 numbering): 1 scalar inference, 2 batch inference, 3 accuracy, 4 in-process
 closed loop, 5 batched Monte Carlo, 6 ROS graph in lockstep, 7 ROS graph latency in real time,
-8 detector cost against the number of intruders, 9 memory (rows 6, 7, 9: bench/graph_bench.py).
+8 detector cost against the number of intruders, 9 memory (rows 6, 7, 9: bench/graph_bench.py),
+10 the montecarlo command end to end at 10,000 and 100,000 encounters (issue 10).
 ``--smoke`` runs every row with tiny sizes (used by make test); ``--long`` runs the real-time
 graph for 10 minutes.
 """
@@ -29,9 +30,10 @@ from uav_fuzzy_nav.guidance import CascadeController  # noqa: E402
 from uav_fuzzy_nav.perception import detect, scan_angles  # noqa: E402
 from uav_fuzzy_nav.profile import load_profile  # noqa: E402
 from uav_fuzzy_sim.dynamics import UAVState  # noqa: E402
-from uav_fuzzy_sim.loop import closed_loop_step, start_state  # noqa: E402
+from uav_fuzzy_sim import encounters as enc  # noqa: E402
+from uav_fuzzy_sim import montecarlo as mc  # noqa: E402
+from uav_fuzzy_sim.loop import FusedLoop, closed_loop_step, start_state  # noqa: E402
 from uav_fuzzy_sim.scenario import load_scenario, scenario_names  # noqa: E402
-from uav_fuzzy_sim.world import Circle, World  # noqa: E402
 
 
 def median_time(fn, repeats: int, number: int) -> float:
@@ -82,10 +84,16 @@ def row_scalar(name, s):
 
 
 def row_batch(name, s):
+    """Batch inference per row: the exact-centroid kernel (``centroid: exact``), with the default
+    sampled kernel beside it, against scikit-fuzzy and pyfuzzylite on arrays."""
+    from dataclasses import replace as _replace
     fis = FuzzySystem.load(name)
+    exact = FuzzySystem(_replace(fis.definition, centroid="exact"))
     n = s["batch_n"]
     x = inputs(fis.definition, n, seed=1)
-    ours = median_time(lambda: fis(**x), s["repeats"], 1) / n
+    exact(**x)  # load the compiled kernel
+    ours = median_time(lambda: exact(**x), s["repeats"], 1) / n
+    sampled = median_time(lambda: fis(**x), s["repeats"], 1) / n
     n_ref = min(n, s["skfuzzy_batch_n"])
     xr = {k: v[:n_ref] for k, v in x.items()}
     sim = skfuzzy_simulation(fis.definition)
@@ -94,9 +102,11 @@ def row_batch(name, s):
     n_fll = min(n, s["fuzzylite_batch_n"])
     xf = {k: v[:n_fll] for k, v in x.items()}
     ref_fll = median_time(lambda: fuzzylite_call(eng, xf), max(1, s["repeats"] // 2), 1) / n_fll
-    return {"row": 2, "what": f"{name} batch of {n} (skfuzzy on {n_ref}, fuzzylite on {n_fll})", "value_us": ours * 1e6,
-            "references_us": {"skfuzzy_arrays": ref_skf * 1e6, "pyfuzzylite_vectorized": ref_fll * 1e6},
-            "ratios": {"skfuzzy/ours": ref_skf / ours, "pyfuzzylite/ours": ref_fll / ours},
+    return {"row": 2, "what": f"{name} batch of {n}, exact centroid, one core (skfuzzy on {n_ref}, fuzzylite on {n_fll})",
+            "value_us": ours * 1e6,
+            "references_us": {"sampled_kernel": sampled * 1e6, "skfuzzy_arrays": ref_skf * 1e6,
+                              "pyfuzzylite_vectorized": ref_fll * 1e6},
+            "ratios": {"sampled/ours": sampled / ours, "skfuzzy/ours": ref_skf / ours, "pyfuzzylite/ours": ref_fll / ours},
             "target": "<= 0.2 us per inference, >= 100x pyfuzzylite vectorized"}
 
 
@@ -134,35 +144,27 @@ def row_detector(s):
             "target": "1,000 intruders <= 5 ms; growth no worse than linear"}
 
 
-class SkfuzzyStage:
-    """scikit-fuzzy ControlSystemSimulation as the fuzzy stage of the loop (one scalar call per row, no cache)."""
-
-    def __init__(self, fis: FuzzySystem):
-        self.definition = fis.definition
-        # no result cache: in cruise the inputs repeat exactly and a cache would hide the cost
-        self.sim = skfuzzy_simulation(fis.definition, cache=False)
-
-    def __call__(self, **inputs):
-        arrays = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in inputs.items()}
-        n = len(next(iter(arrays.values())))
-        out = {o: np.empty(n) for o in self.definition.output_names}
-        for i in range(n):
-            for k, v in arrays.items():
-                lo, hi = self.definition.variable(k).universe
-                self.sim.input[k] = float(np.clip(v[i], lo, hi))
-            self.sim.compute()
-            for o in out:
-                out[o][i] = self.sim.output[o]
-        return out
-
-
-def loop_time(scenario, controller, steps):
+def _start(scenario):
     s0 = scenario.start
-    state = start_state(UAVState.make(s0.x_m, s0.y_m, np.radians(s0.psi_deg), s0.v_m_s), scenario.waypoints,
-                        len(scenario.world.intruders))
+    return start_state(UAVState.make(s0.x_m, s0.y_m, np.radians(s0.psi_deg), s0.v_m_s), scenario.waypoints,
+                       len(scenario.world.intruders))
+
+
+def loop_time(scenario, controller, steps, reference=False):
+    """Seconds per step of ``closed_loop_step`` (compiled stages, or the numpy reference)."""
+    state = _start(scenario)
     t0 = time.perf_counter()
     for _ in range(steps):
-        state, _ = closed_loop_step(state, scenario.world, controller)
+        state, _ = closed_loop_step(state, scenario.world, controller, reference=reference)
+    return (time.perf_counter() - t0) / steps
+
+
+def fused_time(scenario, controller, steps):
+    """Seconds per step of the fused compiled step (``FusedLoop``), Python call included."""
+    fused = FusedLoop(_start(scenario), scenario.world, controller)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        fused.step()
     return (time.perf_counter() - t0) / steps
 
 
@@ -171,21 +173,24 @@ def row_loop(s):
     for name in scenario_names():
         sc = load_scenario(name)
         ours = CascadeController.from_config(sc.profile)
-        ref = CascadeController(SkfuzzyStage(ours.oaflc), SkfuzzyStage(ours.ptflc), sc.profile)
-        steps = min(int(round(sc.duration_s / sc.profile.vehicle.dt_s)), s["loop_steps"])
-        t_ours = statistics.median(loop_time(sc, ours, steps) for _ in range(s["repeats"]))
-        t_ref = loop_time(sc, ref, s["loop_ref_steps"])
+        steps = int(round(sc.duration_s / sc.profile.vehicle.dt_s)) if s["loop_steps"] is None else s["loop_steps"]
+        fused_time(sc, ours, 2)
+        t_ours = statistics.median(fused_time(sc, ours, steps) for _ in range(s["repeats"]))
+        t_stages = loop_time(sc, ours, min(steps, s["loop_stage_steps"]))
+        t_ref = loop_time(sc, ours, min(steps, s["loop_ref_steps"]), reference=True)
         dt = sc.profile.vehicle.dt_s
-        out.append({"scenario": name, "us_per_step": t_ours * 1e6, "x_real_time": dt / t_ours,
+        out.append({"scenario": name, "steps": steps, "us_per_step": t_ours * 1e6, "x_real_time": dt / t_ours,
+                    "stages_us_per_step": t_stages * 1e6,
                     "reference_us_per_step": t_ref * 1e6, "ratio": t_ref / t_ours})
-    return {"row": 4, "what": "in-process closed loop per step (first steps of each scenario)", "points": out,
-            "reference": "the same loop with skfuzzy ControlSystemSimulation as the fuzzy stage",
+    return {"row": 4, "what": "in-process closed loop per step, fused compiled step (whole scenario)", "points": out,
+            "reference": "the numpy reference of every stage (closed_loop_step(reference=True)); "
+                         "'stages' = closed_loop_step with its compiled stages",
             "target": ">= 1,000x real time (<= 50 us per step)"}
 
 
 def encounters(n, seed):
     """Own-ship eastbound from the origin at 1.5 m/s; one intruder on a collision course with a
-    random crossing angle and speed, meeting it 20-40 s in; 60 s each."""
+    random crossing angle and speed, meeting it 20-40 s in (row 9's memory batch)."""
     rng = np.random.default_rng(seed)
     t_meet = rng.uniform(20, 40, n)
     meet = np.stack([1.5 * t_meet, np.zeros(n)], 1)
@@ -196,6 +201,7 @@ def encounters(n, seed):
 
 
 def run_batch(p0, vel, world, controller, steps):
+    """``steps`` steps of a batch of those encounters through closed_loop_step."""
     b = len(p0)
     state = start_state(UAVState.make(np.zeros(b), np.zeros(b), np.zeros(b), np.full(b, 1.5)),
                         np.array([[120.0, 0.0]]), 1)
@@ -206,40 +212,65 @@ def run_batch(p0, vel, world, controller, steps):
 
 
 def row_monte_carlo(s):
+    """The Monte Carlo runner itself (montecarlo.run_set, the cascade, both cores) on generated
+    60 s encounters; reference: the same runner with the numpy reference engine (same cores)."""
+    from dataclasses import replace as _replace
     prof = load_profile("agile")
-    ctrl = CascadeController.from_config(prof)
-    steps = int(round(s["mc_seconds"] / prof.vehicle.dt_s))
-    fields = {"open air": World(),
-              "static field (5 circles)": World(circles=tuple(
-                  Circle(f"c{i}", np.array([20.0 + 18 * i, (-1) ** i * 4.0]), 2.0) for i in range(5)))}
     out = []
-    for label, world in fields.items():
-        p0, vel = encounters(s["mc_batch"], seed=4)
+    for label, n_fields in (("open air", 0), ("static fields (4 polygons each)", 8)):
+        es = enc.generate(s["mc_batch"], 4, prof, fields=n_fields, t_cpa_s=(15.0, 45.0))
+        pc = _replace(prof, guidance=_replace(prof.guidance, cruise_speed_m_s=es.own_speed_m_s))
+        mc.run_set(es.take(slice(0, 2)), "fuzzy", pc, progress=False)  # load the compiled kernels
         t0 = time.perf_counter()
-        batch = run_batch(p0, vel, world, ctrl, steps)
-        t_batch = time.perf_counter() - t0
-        n_one = s["mc_single"]
+        res = mc.run_set(es, "fuzzy", pc, workers=2, progress=False)
+        t_ours = time.perf_counter() - t0
+        n_ref = s["mc_reference"]
         t0 = time.perf_counter()
-        singles = [run_batch(p0[i:i + 1], vel[i:i + 1], world, ctrl, steps) for i in range(n_one)]
-        t_one = (time.perf_counter() - t0) / n_one
-        equal = all(sg.uav.x_m[0] == batch.uav.x_m[i] and sg.uav.y_m[0] == batch.uav.y_m[i]
-                    for i, sg in enumerate(singles))
-        out.append({"field": label, "encounters": s["mc_batch"], "encounters_per_s": s["mc_batch"] / t_batch,
-                    "reference_encounters_per_s": 1.0 / t_one, "ratio": (s["mc_batch"] / t_batch) * t_one,
-                    "batched_equals_single": equal})
-    return {"row": 5, "what": f"batched Monte Carlo, {s['mc_seconds']:.0f} s of sim time per encounter",
-            "points": out, "reference": "one encounter at a time through the same loop",
-            "target": ">= 500 encounters per second"}
+        ref = mc.run_set(es.take(slice(0, n_ref)), "fuzzy", pc, workers=2, progress=False, engine="reference")
+        t_ref = time.perf_counter() - t0
+        same = bool(np.allclose(res["min_sep_m"][:n_ref], ref["min_sep_m"], rtol=0, atol=1e-9))
+        out.append({"field": label, "encounters": len(es), "seconds_per_encounter": es.duration_s,
+                    "encounters_per_s": len(es) / t_ours, "reference_encounters_per_s": n_ref / t_ref,
+                    "ratio": (len(es) / t_ours) / (n_ref / t_ref), "compiled_equals_reference": same})
+    return {"row": 5, "what": "batched Monte Carlo (montecarlo.run_set, fuzzy, 2 workers), 60 s encounters",
+            "points": out, "reference": "the same runner and workers with engine='reference' (numpy stages)",
+            "target": ">= 500 encounters/s open air, >= 150 with the static field"}
+
+
+def row_monte_carlo_scale(s):
+    """``python -m uav_fuzzy_sim.montecarlo`` end to end (fuzzy and the unequipped reference,
+    profile agile, 2 workers) at two sizes: wall time and the peak memory of the largest
+    process, each size in a fresh parent so the peaks are separate."""
+    import subprocess
+    import tempfile
+    out = []
+    for n in s["mc_scale"]:
+        with tempfile.TemporaryDirectory() as tmp:
+            code = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
+                    "r = subprocess.run([sys.executable, '-m', 'uav_fuzzy_sim.montecarlo', '--generate', sys.argv[1], "
+                    "'--seed', '3', '--controller', 'fuzzy', '--profile', 'agile', '--no-plot', '--quiet', "
+                    "'--out', sys.argv[2]], stdout=subprocess.DEVNULL); "
+                    "print(r.returncode, time.perf_counter() - t, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+            res = subprocess.run([sys.executable, "-c", code, str(n), tmp], capture_output=True, text=True, check=True)
+            rc, wall, kib = res.stdout.split()
+            report = json.loads((Path(tmp) / "montecarlo.json").read_text()) if rc == "0" else {}
+        out.append({"encounters": n, "exit_code": int(rc), "wall_s": float(wall), "peak_rss_mib": int(kib) / 1024,
+                    "p_los_fuzzy": report.get("results", {}).get("agile", {}).get("fuzzy", {}).get("p_los")})
+    big = out[-1]
+    return {"row": 10, "what": "montecarlo command end to end (fuzzy + none, agile, 2 workers)", "points": out,
+            "extrapolated_1e6_encounters_h": big["wall_s"] * 1e6 / big["encounters"] / 3600,
+            "memory_ratio_largest_to_smallest": out[-1]["peak_rss_mib"] / out[0]["peak_rss_mib"],
+            "target": "wall time printed; memory flat"}
 
 
 SIZES = {
     "full": {"repeats": 5, "scalar_n": 300, "batch_n": 100_000, "skfuzzy_batch_n": 2_000, "fuzzylite_batch_n": 10_000, "accuracy_n": 10_000,
-             "intruders": [1, 10, 100, 1000, 10000], "detector_number": 20, "loop_steps": 400, "loop_ref_steps": 20,
-             "mc_batch": 1000, "mc_single": 5, "mc_seconds": 60.0,
+             "intruders": [1, 10, 100, 1000, 10000], "detector_number": 20, "loop_steps": None, "loop_stage_steps": 400,
+             "loop_ref_steps": 100, "mc_batch": 2000, "mc_reference": 40, "mc_scale": [10_000, 100_000],
              "lockstep_s": 10.0, "realtime_s": 30.0, "mem_batch": 10_000, "mem_batch_steps": 20},
     "smoke": {"repeats": 1, "scalar_n": 4, "batch_n": 200, "skfuzzy_batch_n": 50, "fuzzylite_batch_n": 100, "accuracy_n": 100,
-              "intruders": [1, 10], "detector_number": 2, "loop_steps": 5, "loop_ref_steps": 2,
-              "mc_batch": 4, "mc_single": 2, "mc_seconds": 0.5,
+              "intruders": [1, 10], "detector_number": 2, "loop_steps": 5, "loop_stage_steps": 3, "loop_ref_steps": 2,
+              "mc_batch": 6, "mc_reference": 2, "mc_scale": [20, 40],
               "lockstep_s": 2.0, "realtime_s": 3.0, "mem_batch": 20, "mem_batch_steps": 2},
 }
 
@@ -256,7 +287,7 @@ def main(argv=None) -> int:
     rows = []
     for name in ("oaflc", "ptflc"):
         rows += [row_scalar(name, s), row_batch(name, s), row_accuracy(name, s)]
-    rows += [row_loop(s), row_monte_carlo(s), row_detector(s)]
+    rows += [row_loop(s), row_monte_carlo(s), row_detector(s), row_monte_carlo_scale(s)]
     rows += graph_bench.graph_rows(s)
     report = {"machine": {"python": platform.python_version(), "machine": platform.machine(),
                           "processor": platform.processor(), "cpus": __import__("os").cpu_count()},
@@ -275,14 +306,22 @@ def main(argv=None) -> int:
         elif r["row"] == 4:
             print(f"{r['row']:>3}  {r['what']:72}  [target {r['target']}; reference: {r['reference']}]")
             for p in r["points"]:
-                print(f"       {p['scenario']:70} {p['us_per_step']:9.0f} us/step = {p['x_real_time']:6.0f}x real time;"
-                      f" reference {p['reference_us_per_step']:9.0f} us/step; ratio {p['ratio']:.0f}x")
+                print(f"       {p['scenario']:70} {p['us_per_step']:9.1f} us/step = {p['x_real_time']:6.0f}x real time;"
+                      f" stages {p['stages_us_per_step']:6.0f} us/step; reference {p['reference_us_per_step']:6.0f} us/step;"
+                      f" ratio {p['ratio']:.0f}x")
         elif r["row"] == 5:
             print(f"{r['row']:>3}  {r['what']:72}  [target {r['target']}; reference: {r['reference']}]")
             for p in r["points"]:
                 print(f"       {p['field'] + ', ' + str(p['encounters']) + ' encounters':70} {p['encounters_per_s']:9.1f} enc/s;"
                       f" reference {p['reference_encounters_per_s']:.2f} enc/s; ratio {p['ratio']:.0f}x;"
-                      f" batched == one at a time: {p['batched_equals_single']}")
+                      f" compiled == reference: {p['compiled_equals_reference']}")
+        elif r["row"] == 10:
+            print(f"{r['row']:>3}  {r['what']:72}  [target {r['target']}]")
+            for p in r["points"]:
+                print(f"       {str(p['encounters']) + ' encounters':70} {p['wall_s']:9.1f} s wall; peak "
+                      f"{p['peak_rss_mib']:.0f} MiB (largest process); exit {p['exit_code']}; p_los fuzzy {p['p_los_fuzzy']}")
+            print(f"       1,000,000 encounters extrapolated (linear): {r['extrapolated_1e6_encounters_h']:.2f} h here; "
+                  f"memory largest/smallest run {r['memory_ratio_largest_to_smallest']:.2f}")
         elif r["row"] == 8:
             pts = "; ".join(f"{p['intruders']}: {p['ms']:.3f} ms ({p['ratio_to_first']:.1f}x)" for p in r["points"])
             print(f"{r['row']:>3}  {r['what']:72}  {pts}  [target {r['target']}]")

@@ -143,6 +143,8 @@ def make_recorder(namespace: str):
             super().__init__("bringup_recorder", namespace=namespace or "")
             self.status: dict[int, dict[str, str]] = {}
             self.mode = ""
+            self.received = 0  # messages taken (the drain loop stops when this stops growing)
+            self.done_ns: int | None = None  # stamp of the first DONE status
             self.status_sub = self.create_subscription(DiagnosticStatus, "nav_status", self._on_status, qos.RECORD)
             self.create_subscription(String, "nav_mode", self._on_mode, qos.LATCHED)
             self.odom_sub = None
@@ -155,12 +157,26 @@ def make_recorder(namespace: str):
             return self.odom_sub is not None
 
         def _on_odom(self, msg):
-            pass
+            self.received += 1
 
         def _on_status(self, msg):
+            self.received += 1
             values = {kv.key: kv.value for kv in msg.values}
             if values.get("stamp_ns"):  # commands from the timer (hold, loiter, waiting) answer no stamp
-                self.status.setdefault(int(values["stamp_ns"]), values)
+                ns = int(values["stamp_ns"])
+                self.status.setdefault(ns, values)
+                if values.get("mode") == "DONE" and (self.done_ns is None or ns < self.done_ns):
+                    self.done_ns = ns
+
+        def drain(self, executor, wait_s: float, max_calls: int = 1000) -> None:
+            """Take every message waiting (one spin_once takes one): a recorder that falls behind
+            the graph must not lose the statuses still queued when the run ends."""
+            executor.spin_once(timeout_sec=wait_s)
+            for _ in range(max_calls):
+                before = self.received
+                executor.spin_once(timeout_sec=0.0)
+                if self.received == before:
+                    break
 
         def _on_mode(self, msg):
             self.mode = msg.data
@@ -210,11 +226,14 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     dt = scenario.profile.vehicle.dt_s
     n_max = int(round(scenario.duration_s / dt))
     tail = TruthTail(truth_path)
+    from rclpy.executors import SingleThreadedExecutor
+    executor = SingleThreadedExecutor()
+    executor.add_node(recorder)
     try:
         deadline = time.monotonic() + timeout_s
         progress_at = time.monotonic()
         while True:
-            rclpy_mod.spin_once(recorder, timeout_sec=0.02)
+            recorder.drain(executor, 0.02)
             recorder.arm()
             restarts = tail.restarts
             if tail.poll():
@@ -230,7 +249,7 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
             rows = tail.rows
             if rows and (rows[-1].collided or len(rows) >= n_max):
                 break
-            k_done = first_done_step(recorder.status, dt)
+            k_done = None if recorder.done_ns is None else int(round(recorder.done_ns / (dt * 1e9)))
             if k_done is not None and len(rows) > k_done:
                 break
             if rows and time.monotonic() - progress_at > stall_s:
@@ -238,12 +257,20 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
                               f"(see {d / 'logs'})")
             if time.monotonic() > deadline:
                 raise TimeoutError(f"{scenario.name}: no end within {timeout_s:.0f} s of wall time")
-        # let the last statuses in
-        end = time.monotonic() + 0.2
-        while time.monotonic() < end:
-            rclpy_mod.spin_once(recorder, timeout_sec=0.02)
+        # let the last statuses in: until the status of the last step has come (or 5 s)
+        # (or until nothing more arrives for 0.2 s, at most 5 s)
+        last_ns = int(round((len(tail.rows) - 1) * dt * 1e9)) if tail.rows else 0
+        start = now = time.monotonic()
+        heard_at, count = now, recorder.received
+        while now < start + 5.0 and now < heard_at + 0.2 and not (last_ns in recorder.status and now > start + 0.2):
+            recorder.drain(executor, 0.02)
+            now = time.monotonic()
+            if recorder.received != count:
+                heard_at, count = now, recorder.received
     finally:
         codes = graph.stop()
+        executor.remove_node(recorder)
+        executor.shutdown(timeout_sec=1.0)
         recorder.destroy_node()
     truth = read_truth(truth_path)  # every step the sim took, checked contiguous
     k_done = first_done_step(recorder.status, dt)

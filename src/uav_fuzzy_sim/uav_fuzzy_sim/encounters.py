@@ -15,7 +15,7 @@ sensing range on the unmitigated paths, keeps the separation at or above a thres
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +58,12 @@ class EncounterSet:
 
     def __len__(self) -> int:
         return len(self.kind)
+
+    def take(self, idx) -> "EncounterSet":
+        """The encounters ``idx`` (index array or slice), same fields and settings."""
+        return replace(self, kind=self.kind[idx], angle_deg=self.angle_deg[idx], speed_ratio=self.speed_ratio[idx],
+                       miss_m=self.miss_m[idx], t_cpa_s=self.t_cpa_s[idx], intruder_p0=self.intruder_p0[idx],
+                       intruder_v=self.intruder_v[idx], field=self.field[idx])
 
     @property
     def route_end(self) -> np.ndarray:
@@ -219,11 +225,17 @@ def manoeuvre_family(profile: Profile) -> list[tuple[float, float, float]]:
     return fam
 
 
-def classify(es: EncounterSet, profile: Profile, threshold_m: float) -> dict[str, np.ndarray]:
+def classify(es: EncounterSet, profile: Profile, threshold_m: float, block: int = 2000) -> dict[str, np.ndarray]:
     """Per encounter: ``t_seen_s`` (first intruder seen), ``unmitigated_min_sep_m`` and
     ``resolvable`` (some manoeuvre of ``manoeuvre_family`` started at t_seen keeps every
     intruder at >= ``threshold_m`` until the last CPA + 5 s). Static obstacles are not
-    considered. Vectorized over encounters x manoeuvres."""
+    considered. Vectorized over encounters x manoeuvres, ``block`` encounters at a time (memory
+    stays flat; each encounter's result does not depend on the others)."""
+    parts = [_classify_block(es.take(slice(i, i + block)), profile, threshold_m) for i in range(0, len(es), block)]
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def _classify_block(es: EncounterSet, profile: Profile, threshold_m: float) -> dict[str, np.ndarray]:
     seen = first_seen(es, profile)
     t_seen = seen.min(axis=1)
     fam = manoeuvre_family(profile)

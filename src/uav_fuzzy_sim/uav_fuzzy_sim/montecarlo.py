@@ -43,9 +43,7 @@ PER_ENCOUNTER = ("min_sep_m", "min_static_m", "alerted", "path_m", "progress_m",
 
 
 def _subset(es: enc.EncounterSet, idx: np.ndarray) -> enc.EncounterSet:
-    return replace(es, kind=es.kind[idx], angle_deg=es.angle_deg[idx], speed_ratio=es.speed_ratio[idx],
-                   miss_m=es.miss_m[idx], t_cpa_s=es.t_cpa_s[idx], intruder_p0=es.intruder_p0[idx],
-                   intruder_v=es.intruder_v[idx], field=es.field[idx])
+    return es.take(idx)
 
 
 def run_chunk(es: enc.EncounterSet, controller: str, profile: Profile, faults: SensorFaults, seed: int,
@@ -166,23 +164,50 @@ def run_set(es: enc.EncounterSet, controller: str, profile: Profile, faults: Sen
         bar.update(len(idx))
 
     bar = _progress(len(es), f"{label or controller}", progress)
+    map_tasks(_task, tasks(), workers if len(parts) > 1 else 1, scheduler, collect)
+    bar.close()
+    return results
+
+
+def map_tasks(fn, tasks, workers: int, scheduler: str | None, collect) -> None:
+    """``collect(*fn(t))`` for every task: on a Dask cluster, on ``workers`` forked local
+    processes, or in this process; at most a few tasks in flight per worker."""
     if scheduler:
         from dask.distributed import Client, wait
         with Client(scheduler) as client:
             window = 4 * max(1, sum(client.nthreads().values()))
-            _windowed(tasks(), window, lambda t: client.submit(_task, t, pure=False),
+            _windowed(tasks, window, lambda t: client.submit(fn, t, pure=False),
                       lambda fs: wait(fs, return_when="FIRST_COMPLETED"), collect)
-    elif workers > 1 and len(parts) > 1:
+    elif workers > 1:
         import multiprocessing as mp
         from concurrent.futures import FIRST_COMPLETED, wait
         with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")) as pool:
-            _windowed(tasks(), 2 * workers, lambda t: pool.submit(_task, t),
+            _windowed(tasks, 2 * workers, lambda t: pool.submit(fn, t),
                       lambda fs: wait(fs, return_when=FIRST_COMPLETED), collect)
     else:
-        for t in tasks():
-            collect(*_task(t))
-    bar.close()
-    return results
+        for t in tasks:
+            collect(*fn(t))
+
+
+def _classify_task(args):
+    start, sub, profile, threshold_m = args
+    return start, enc.classify(sub, profile, threshold_m)
+
+
+def classify_set(es: enc.EncounterSet, profile: Profile, threshold_m: float, workers: int = 1,
+                 scheduler: str | None = None, block: int = 2000) -> dict[str, np.ndarray]:
+    """``encounters.classify`` in blocks on the same workers as the encounters (identical result)."""
+    out: dict[str, np.ndarray] = {}
+
+    def collect(start, res):
+        for k, v in res.items():
+            if k not in out:
+                out[k] = np.empty(len(es), dtype=v.dtype)
+            out[k][start:start + len(v)] = v
+
+    tasks = ((i, es.take(slice(i, i + block)), profile, threshold_m) for i in range(0, len(es), block))
+    map_tasks(_classify_task, tasks, workers if len(es) > block else 1, scheduler, collect)
+    return out
 
 
 def _windowed(tasks, window: int, submit, wait_some, collect) -> None:
@@ -210,8 +235,12 @@ def bootstrap_ratio(num: np.ndarray, den: np.ndarray, reps: int = 2000, seed: in
     """95 % percentile interval of mean(num) / mean(den), resampling encounters jointly."""
     rng = np.random.default_rng(seed)
     n = len(num)
-    idx = rng.integers(0, n, (reps, n))
-    a, b = num[idx].mean(axis=1), den[idx].mean(axis=1)
+    # resamples in blocks of about 10^7 draws: memory stays flat for a million encounters
+    per = max(1, min(reps, 10_000_000 // max(n, 1)))
+    a, b = np.empty(reps), np.empty(reps)
+    for start in range(0, reps, per):
+        idx = rng.integers(0, n, (min(per, reps - start), n))
+        a[start:start + len(idx)], b[start:start + len(idx)] = num[idx].mean(axis=1), den[idx].mean(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         r = np.where(b > 0, a / b, np.nan)
     r = r[np.isfinite(r)]
@@ -422,7 +451,7 @@ def main(argv: list[str] | None = None) -> int:
               "classification": {}, "by_angle_p_los": {}, "sweeps": {}}
     for pname, prof in profiles.items():
         prof = replace(prof, guidance=replace(prof.guidance, cruise_speed_m_s=es.own_speed_m_s))
-        cls = enc.classify(es, prof, args.nmac_m)
+        cls = classify_set(es, prof, args.nmac_m, args.workers, args.scheduler)
         report["classification"][pname] = {"resolvable": int(cls["resolvable"].sum()),
                                            "never_seen": int(np.sum(~np.isfinite(cls["t_seen_s"])))}
         raw = {n: run_set(es, n, prof, faults, args.workers, args.scheduler, args.chunk, args.seed,
