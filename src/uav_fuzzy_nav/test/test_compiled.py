@@ -193,3 +193,18 @@ def _minimal():
         "outputs": {"y": {"universe": [0, 1], "default": 0.5,
                           "terms": {"u": {"shape": "triangle", "params": [0, 0.5, 1]}}}},
         "rules": {"rows": "a", "columns": "b", "outputs": ["y"], "column_terms": ["u"], "table": {"u": ["u"]}}}
+
+
+def test_describe_static_kernel_equals_the_numpy_reference():
+    from uav_fuzzy_nav.perception import describe_static, describe_static_reference
+    prof = load_profile("agile")
+    rng = np.random.default_rng(12)
+    for _ in range(50):
+        pos, vel, psi, _, ranges, angles, _, _ = random_scene(rng, 1, 0, prof)
+        beams = np.flatnonzero(np.isfinite(ranges[0]))
+        if not len(beams):
+            continue
+        a = describe_static(pos[0], vel[0], float(psi[0]), ranges[0], angles, beams, prof.guidance)
+        pts = scan_points(pos, psi, angles[beams], ranges[:, beams])[0]
+        b = describe_static_reference(pos[0], vel[0], float(psi[0]), pts, angles[beams], beams, prof.guidance)
+        assert_same(a, b)

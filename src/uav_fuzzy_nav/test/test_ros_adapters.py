@@ -169,6 +169,7 @@ def test_runtime_parameter_updates_are_checked(ros):
     ("uav_fuzzy_nav.detector_node", ["-p", "lookahead_s:=fast"], "lookahead_s"),
     ("uav_fuzzy_nav.controller_node", ["-p", "profile:=nope"], "no profiles named 'nope'"),
     ("uav_fuzzy_nav.controller_node", ["-p", "sync_inputs:=[odom]"], "sync_inputs"),
+    ("uav_fuzzy_nav.controller_node", ["-p", "executor:=multi"], "executor"),
 ])
 def test_bad_parameters_at_start_exit_2_naming_them(module, args, message):
     proc = subprocess.run([sys.executable, "-m", module, "--ros-args", *args], capture_output=True, text=True,
@@ -187,3 +188,36 @@ def test_laser_scan_geometry_is_validated(field, value, what):
     setattr(msg, field, value)
     with pytest.raises(convert.MessageError, match=what):
         convert.scan_ranges(msg, ANGLES)
+
+
+@pytest.mark.parametrize("executor", ["events", "single_threaded"])
+def test_each_executor_runs_the_node_and_stops_it_cleanly_on_sigint(ros, executor):
+    """The shared spin loop with either executor: the controller (a separate process) comes up
+    and publishes WAITING on nav_mode, and SIGINT stops it with exit 0 within 3 s."""
+    import signal
+    import time
+
+    import rclpy
+    from std_msgs.msg import String
+
+    from uav_fuzzy_nav.ros import qos
+    ns = f"/executor_{executor}_{os.getpid()}"
+    proc = subprocess.Popen([sys.executable, "-m", "uav_fuzzy_nav.controller_node", "--ros-args", "-r", f"__ns:={ns}",
+                             "-p", f"executor:={executor}"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    node = rclpy.create_node(f"probe_{executor}")
+    modes = []
+    node.create_subscription(String, f"{ns}/nav_mode", lambda m: modes.append(m.data), qos.LATCHED)
+    try:
+        deadline = time.monotonic() + 30
+        while "WAITING" not in modes and time.monotonic() < deadline and proc.poll() is None:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        assert "WAITING" in modes, (modes, proc.poll())
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        rc = proc.wait(timeout=10)
+        assert rc == 0 and time.monotonic() - t0 < 3.0, (rc, time.monotonic() - t0, proc.stdout.read()[-500:])
+    finally:
+        node.destroy_node()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

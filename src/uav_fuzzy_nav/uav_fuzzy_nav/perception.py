@@ -193,7 +193,20 @@ def describe_static(position: np.ndarray, velocity: np.ndarray, psi: float, rang
     """Metrics of the static points at ``beams`` of one scan (K,), for reporting them one by one."""
     beams = np.asarray(beams, dtype=int)
     pts = scan_points(position[None], np.array([psi]), angles[beams], ranges[None, beams])[0]
+    if not compiled.AVAILABLE:  # pragma: no cover
+        return describe_static_reference(position, velocity, psi, pts, angles[beams], beams, guidance)
+    # the intruder kernel of ``detect`` with zero velocities is exactly eq. 7-13 for static points
+    det = detect(np.asarray(position, float)[None], np.asarray(velocity, float)[None], np.array([float(psi)]),
+                 np.full((1, 1), np.inf), np.zeros(1), pts[None], np.zeros((1,) + pts.shape),
+                 SensingConfig(), guidance)
+    take = lambda x: type(x)(*(np.asarray(getattr(x, f))[0] for f in x.__dataclass_fields__))  # noqa: E731
+    return StaticView(beams, pts, angles[beams], take(det.intruder_metrics), take(det.intruder_resolution))
+
+
+def describe_static_reference(position: np.ndarray, velocity: np.ndarray, psi: float, pts: np.ndarray,
+                              rel_bearing: np.ndarray, beams: np.ndarray, guidance: GuidanceConfig) -> StaticView:
+    """``describe_static`` in numpy (the reference), from the points already computed."""
     zeros = np.zeros_like(pts)
     m = cf.conflict_metrics(position[None], velocity[None], pts, zeros, guidance.d_m_m, guidance.lookahead_s)
     res = cf.resolve(m, zeros, np.full(len(beams), np.linalg.norm(velocity)), np.full(len(beams), psi), guidance.d_m_m)
-    return StaticView(beams, pts, angles[beams], m, res)
+    return StaticView(beams, pts, rel_bearing, m, res)

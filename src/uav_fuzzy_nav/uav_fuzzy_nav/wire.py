@@ -143,19 +143,28 @@ def decode(layout: Layout, data: bytes, names: tuple[str, ...]) -> np.ndarray:
     return out
 
 
+_BOUND_ARRAYS: dict[int, tuple[np.ndarray, ...]] = {}
+
+
+def _bound_arrays(bounds: dict[str, Bound]) -> tuple[np.ndarray, ...]:
+    """The bounds as column vectors (lo, hi, may_be_inf, integer), built once per bounds table."""
+    key = id(bounds)
+    if key not in _BOUND_ARRAYS:
+        b = list(bounds.values())
+        _BOUND_ARRAYS[key] = (np.array([x.lo for x in b], dtype=float), np.array([x.hi for x in b], dtype=float),
+                              np.array([x.may_be_inf for x in b]), np.array([x.integer for x in b]))
+    return _BOUND_ARRAYS[key]
+
+
 def row_ok(rows: np.ndarray, bounds: dict[str, Bound]) -> np.ndarray:
     """(N,) bool: the rows that satisfy every bound (NaN never does)."""
     rows = np.asarray(rows, dtype=float).reshape(-1, len(bounds))
-    ok = np.ones(len(rows), dtype=bool)
+    lo, hi, may_be_inf, integer = _bound_arrays(bounds)
     with np.errstate(invalid="ignore"):
-        for j, b in enumerate(bounds.values()):
-            c = rows[:, j]
-            inside = (c >= b.lo) & (c <= b.hi)
-            if b.may_be_inf:
-                inside |= c == np.inf
-            if b.integer:
-                inside &= np.floor(c) == c
-            ok &= inside
+        inside = (rows >= lo) & (rows <= hi)
+        inside |= may_be_inf & (rows == np.inf)
+        inside &= ~integer | (np.floor(rows) == rows)
+    ok = inside.all(axis=1)
     if bounds is INTRUDER_BOUNDS and len(rows):
         ok &= np.hypot(rows[:, 2], rows[:, 3]) <= MAX_SPEED_M_S
     return ok

@@ -73,10 +73,16 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     node = None
     executor = None
     code = 0
+    profile_dir = os.environ.get("UAV_FUZZY_PROFILE")  # developer aid: cProfile of the spin loop
+    profiler = None
     try:
         node = make_node()
         executor = make_executor(executor_choice(node))
         executor.add_node(node)
+        if profile_dir:
+            import cProfile
+            profiler = cProfile.Profile()
+            profiler.enable()
         while rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -99,6 +105,9 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
                   file=sys.stderr, flush=True)
             os._exit(code)
 
+        if profiler is not None:
+            profiler.disable()
+            profiler.dump_stats(os.path.join(profile_dir, f"{node.get_name()}.{os.getpid()}.prof"))
         deadline = threading.Timer(TEARDOWN_DEADLINE_S, abandon)
         deadline.daemon = True
         deadline.start()
