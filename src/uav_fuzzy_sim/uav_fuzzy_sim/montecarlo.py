@@ -3,8 +3,10 @@
 Runs an encounter set (``--encounters FILE`` or ``--generate N --seed S``) through the batched
 in-process core for each controller (``--controller``, default all of
 ``uav_fuzzy_nav.baselines.CONTROLLERS``) and profile, in chunks, on ``--workers K`` local
-processes or on a Dask cluster (``--scheduler ADDRESS``), with a progress bar. Writes
-``DIR/montecarlo.json``, ``DIR/report.md`` and plots.
+processes or on a Dask cluster (``--scheduler ADDRESS``), with a progress bar. The core is the
+compiled one (the cascade's chunks fly whole in one kernel call); ``--engine reference`` runs
+the numpy reference stages instead, with the same results. Writes ``DIR/montecarlo.json``,
+``DIR/report.md`` and plots.
 
 Metrics per controller and profile (separation is centre to centre, own-ship to intruder):
 ``p_los`` (min separation < r_a), ``p_nmac`` (< ``--nmac-m``), ``risk_ratio`` (p_nmac / p_nmac of
@@ -22,7 +24,7 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -121,9 +123,9 @@ def _fly_compiled(es, state, world, ctrl, steps, has_static, route_tol_m) -> dic
 
 
 def _task(args):
-    """Picklable wrapper for process pools and Dask: (index array, chunk, ...) -> (index array, results)."""
-    idx, sub, controller, profile, faults, seed, engine = args
-    return idx, run_chunk(sub, controller, profile, faults, seed, engine=engine)
+    """Picklable wrapper for process pools and Dask: (key, index array, chunk, ...) -> (key, index array, results)."""
+    key, idx, sub, controller, profile, faults, seed, engine = args
+    return key, idx, run_chunk(sub, controller, profile, faults, seed, engine=engine)
 
 
 def chunks(es: enc.EncounterSet, size: int) -> list[np.ndarray]:
@@ -138,33 +140,61 @@ def chunks(es: enc.EncounterSet, size: int) -> list[np.ndarray]:
 def run_set(es: enc.EncounterSet, controller: str, profile: Profile, faults: SensorFaults = SensorFaults(),
             workers: int = 1, scheduler: str | None = None, chunk: int = 250, seed: int = 0,
             progress: bool = True, label: str = "", engine: str = "compiled") -> dict[str, np.ndarray]:
-    """Every encounter of ``es`` under ``controller``; results in the order of ``es``.
+    """Every encounter of ``es`` under ``controller``; results in the order of ``es``."""
+    job = Job(es, controller, profile, faults, seed, engine)
+    return run_jobs({label or controller: job}, workers, scheduler, chunk, progress)[label or controller]
+
+
+@dataclass(frozen=True)
+class Job:
+    """One encounter set under one controller, profile and fault setting."""
+
+    es: enc.EncounterSet
+    controller: str
+    profile: Profile
+    faults: SensorFaults = SensorFaults()
+    seed: int = 0
+    engine: str = "compiled"
+
+
+def run_jobs(jobs: dict[str, Job], workers: int = 1, scheduler: str | None = None, chunk: int = 250,
+             progress: bool = True) -> dict[str, dict[str, np.ndarray]]:
+    """Every job's encounters, all chunks of all jobs through one stream of tasks (so no worker
+    waits for the last chunk of one job before the next starts); results per job key, in the
+    order of its set.
 
     Chunks are handed out lazily, a few per worker at a time, each carrying only its own
     encounters: memory stays flat however large the set (results are 6 numbers per encounter).
     With several workers and no sensor faults a small set is cut finer (at least two chunks per
-    worker) so that no worker idles while another flies one large chunk; ``chunk`` stays the
-    upper bound. With faults the chunks stay as given: each chunk's noise is seeded
-    ``seed + chunk index``, so the partition is part of what makes a faulted run reproducible."""
-    if workers > 1 and not scheduler and not faults.active:
-        chunk = min(chunk, max(16, -(-len(es) // (2 * workers))))
-    parts = chunks(es, chunk)
+    worker); ``chunk`` stays the upper bound. With faults the chunks stay as given: each chunk's
+    noise is seeded ``seed + chunk index``, so the partition is part of what makes a faulted run
+    reproducible."""
+    parts = {}
+    for key, job in jobs.items():
+        size = chunk
+        if workers > 1 and not scheduler and not job.faults.active:
+            size = min(chunk, max(16, -(-len(job.es) // (2 * workers))))
+        parts[key] = chunks(job.es, size)
 
     def tasks():
-        for i, idx in enumerate(parts):
-            yield (idx, _subset(es, idx), controller, profile, faults, seed + i, engine)
+        for key, job in jobs.items():
+            for i, idx in enumerate(parts[key]):
+                yield (key, idx, _subset(job.es, idx), job.controller, job.profile, job.faults, job.seed + i,
+                       job.engine)
 
-    results: dict[str, np.ndarray] = {}
+    results: dict[str, dict[str, np.ndarray]] = {key: {} for key in jobs}
 
-    def collect(idx, res):
+    def collect(key, idx, res):
         for k, v in res.items():
-            if k not in results:
-                results[k] = np.empty(len(es), dtype=v.dtype)
-            results[k][idx] = v
+            if k not in results[key]:
+                results[key][k] = np.empty(len(jobs[key].es), dtype=v.dtype)
+            results[key][k][idx] = v
         bar.update(len(idx))
 
-    bar = _progress(len(es), f"{label or controller}", progress)
-    map_tasks(_task, tasks(), workers if len(parts) > 1 else 1, scheduler, collect)
+    total = sum(len(j.es) for j in jobs.values())
+    bar = _progress(total, ", ".join(jobs) if len(jobs) == 1 else f"{len(jobs)} runs", progress)
+    n_parts = sum(len(p) for p in parts.values())
+    map_tasks(_task, tasks(), workers if n_parts > 1 else 1, scheduler, collect)
     bar.close()
     return results
 
@@ -179,14 +209,27 @@ def map_tasks(fn, tasks, workers: int, scheduler: str | None, collect) -> None:
             _windowed(tasks, window, lambda t: client.submit(fn, t, pure=False),
                       lambda fs: wait(fs, return_when="FIRST_COMPLETED"), collect)
     elif workers > 1:
-        import multiprocessing as mp
         from concurrent.futures import FIRST_COMPLETED, wait
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")) as pool:
-            _windowed(tasks, 2 * workers, lambda t: pool.submit(fn, t),
-                      lambda fs: wait(fs, return_when=FIRST_COMPLETED), collect)
+        pool = _pool(workers)
+        _windowed(tasks, 2 * workers, lambda t: pool.submit(fn, t),
+                  lambda fs: wait(fs, return_when=FIRST_COMPLETED), collect)
     else:
         for t in tasks:
             collect(*fn(t))
+
+
+_POOLS: dict[int, ProcessPoolExecutor] = {}
+
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    """One pool of forked workers per size, kept for the whole command: the workers load the
+    compiled kernels once, not once per controller and fault level (tasks carry all they need)."""
+    if workers not in _POOLS:
+        import atexit
+        import multiprocessing as mp
+        _POOLS[workers] = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork"))
+        atexit.register(_POOLS[workers].shutdown)
+    return _POOLS[workers]
 
 
 def _classify_task(args):
@@ -414,6 +457,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sweep-n", type=int, default=500, help="encounters per sweep point")
     parser.add_argument("--sweep-controllers", nargs="+", default=["fuzzy", "fuzzy_tuned", "orca"],
                         choices=list(CONTROLLERS))
+    parser.add_argument("--engine", default="compiled", choices=ENGINES,
+                        help="compiled (default) or reference: the numpy stages (same results, slower)")
     parser.add_argument("--no-plot", action="store_true")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
@@ -447,6 +492,7 @@ def main(argv: list[str] | None = None) -> int:
     wall0 = time.perf_counter()
     names = list(dict.fromkeys(["none"] + args.controller))  # none is the reference of risk_ratio
     report = {"encounters": len(es), "seed": es.seed, "source": args.encounters or f"--generate {args.generate}",
+              "engine": args.engine,
               "nmac_m": args.nmac_m, "faults": asdict(faults), "workers": args.workers, "results": {},
               "classification": {}, "by_angle_p_los": {}, "sweeps": {}}
     for pname, prof in profiles.items():
@@ -454,8 +500,9 @@ def main(argv: list[str] | None = None) -> int:
         cls = classify_set(es, prof, args.nmac_m, args.workers, args.scheduler)
         report["classification"][pname] = {"resolvable": int(cls["resolvable"].sum()),
                                            "never_seen": int(np.sum(~np.isfinite(cls["t_seen_s"])))}
-        raw = {n: run_set(es, n, prof, faults, args.workers, args.scheduler, args.chunk, args.seed,
-                          not args.quiet, f"{pname}/{n}") for n in names}
+        runs = run_jobs({n: Job(es, n, prof, faults, args.seed, args.engine) for n in names}, args.workers,
+                        args.scheduler, args.chunk, not args.quiet)
+        raw = {n: runs[n] for n in names}
         rows = {n: summarize(raw[n], raw["none"] if n != "none" else None, cls, es, prof, args.nmac_m)
                 for n in names}
         report["results"][pname] = rows
@@ -468,9 +515,11 @@ def main(argv: list[str] | None = None) -> int:
             what, levels, make = SWEEPS[key]
             sub = _subset(es, np.arange(min(args.sweep_n, len(es))))
             p_los, p_nmac = {}, {}
+            sweep = run_jobs({f"{n}/{key}={lv}": Job(sub, n, prof, make(lv), args.seed, args.engine)
+                              for n in args.sweep_controllers for lv in levels},
+                             args.workers, args.scheduler, args.chunk, not args.quiet)
             for n in args.sweep_controllers:
-                vals = [run_set(sub, n, prof, make(lv), args.workers, args.scheduler, args.chunk, args.seed,
-                                not args.quiet, f"{pname}/{n}/{key}={lv}")["min_sep_m"] for lv in levels]
+                vals = [sweep[f"{n}/{key}={lv}"]["min_sep_m"] for lv in levels]
                 p_los[n] = [float((v < prof.guidance.r_a_m).mean()) for v in vals]
                 p_nmac[n] = [float((v < args.nmac_m).mean()) for v in vals]
             report["sweeps"][f"{pname}/{key}"] = {"what": what, "profile": pname, "levels": list(levels),
