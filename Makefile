@@ -25,6 +25,7 @@ $(VENV_STAMP): requirements.txt constraints.txt
 build: $(BUILD_STAMP)
 $(BUILD_STAMP): $(VENV_STAMP) $(BUILD_INPUTS)
 	source $(VENV)/bin/activate && colcon build --symlink-install --event-handlers console_cohesion- summary-
+	$(ENV) python -m uav_fuzzy_sim.compiled  # numba kernels into the on-disk cache, once
 	touch $@
 
 # The six paper scenarios through the ROS graph (three node processes, lockstep) into

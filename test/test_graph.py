@@ -217,7 +217,9 @@ def test_a_foreign_vehicle_replaces_the_sim_and_is_steered(ros, tmp_path):
         probe.spin_until(lambda: probe.node.count_subscribers("odom") >= 2, 30.0, "detector and controller")
         deadline = time.monotonic() + 30.0
         next_pub = time.monotonic()
-        while time.monotonic() < deadline and len(probe.cmd) < 60:
+        # fly 4 s of vehicle time (80 odometry steps) with at least 50 commands received: counting
+        # commands alone ended the flight early when WAITING commands came before the first step
+        while time.monotonic() < deadline and (state["k"] < 80 or len(probe.cmd) < 50):
             if time.monotonic() >= next_pub:  # a real-time vehicle at 20 Hz flying the latest command
                 next_pub += 0.05
                 if probe.cmd:
