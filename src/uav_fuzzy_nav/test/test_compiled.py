@@ -109,6 +109,20 @@ def test_cascade_kernel_sends_non_finite_inputs_to_the_reference_which_names_the
         ctrl.step(det, pos, psi, v, np.zeros(2), wp, np.zeros(2, bool), GuidanceState.start(2, 1))
 
 
+def test_a_detection_with_nan_goes_to_the_reference_which_names_the_input():
+    """A vehicle at zero speed has no intercept heading (NaN): the compiled step must not
+    return a command from it; the reference raises naming the fuzzy input."""
+    prof = load_profile("agile")
+    ctrl = CascadeController.from_config(prof)
+    angles = scan_angles(prof.sensing)
+    det = detect(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros(1), np.full((1, len(angles)), np.inf), angles,
+                 np.array([[[3.0, 0.0]]]), np.array([[[-1.0, 0.0]]]), prof.sensing, prof.guidance)
+    assert np.isnan(det.intercept_rel_bearing_rad).any()
+    with pytest.raises(ValueError, match="not finite"):
+        ctrl.step(det, np.zeros((1, 2)), np.zeros(1), np.zeros(1), np.zeros(1), np.array([[20.0, 0.0]]),
+                  np.zeros(1, bool), GuidanceState.start(1, 1))
+
+
 def test_mission_kernel_equals_the_numpy_reference():
     prof = load_profile("agile")
     rng = np.random.default_rng(5)

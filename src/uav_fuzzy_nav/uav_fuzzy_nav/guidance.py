@@ -213,10 +213,14 @@ class CascadeController:
             return self.step_reference(det, position, psi, v, omega, waypoint, final, state)
         f64 = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
         position, psi, v, omega, waypoint = (f64(a) for a in (position, psi, v, omega, waypoint))
-        if not (np.isfinite(position).all() and np.isfinite(psi).all() and np.isfinite(v).all()
-                and np.isfinite(omega).all() and np.isfinite(waypoint).all()):
-            return self.step_reference(det, position, psi, v, omega, waypoint, final, state)
         m, res = det.intruder_metrics, det.intruder_resolution
+        if not (np.isfinite(position).all() and np.isfinite(psi).all() and np.isfinite(v).all()
+                and np.isfinite(omega).all() and np.isfinite(waypoint).all()) or any(
+                np.isnan(a).any() for a in (det.static_range_m, det.static_bearing_rad, m.range_m, m.d_c_m, m.tau_s,
+                                            det.intruder_rel_bearing_rad, det.intercept_rel_bearing_rad,
+                                            det.intercept_distance_m, res.heading_cw_rad, res.heading_acw_rad)):
+            # (e.g. a vehicle at zero speed has no intercept heading): the reference names it
+            return self.step_reference(det, position, psi, v, omega, waypoint, final, state)
         B, N = det.intruder_valid.shape
         i64 = lambda a: np.ascontiguousarray(a, dtype=np.int64)  # noqa: E731
         b_ = lambda a: np.ascontiguousarray(a, dtype=bool)  # noqa: E731

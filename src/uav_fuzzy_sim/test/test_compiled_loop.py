@@ -50,6 +50,10 @@ def test_ray_cast_kernel_is_bit_identical_to_the_numpy_reference():
     np.testing.assert_array_equal(square.cast(np.array([[0.0, 0.0]]), rays, 10.0),
                                   square.cast_reference(np.array([[0.0, 0.0]]), rays, 10.0))
     assert np.isinf(World().cast(np.zeros((2, 2)), np.zeros((2, 5)), 10.0)).all()
+    # a 10 km edge: the reference's 1e-9-of-an-edge tolerance must survive the bounding-circle skip
+    long = World(polygons=(Polygon("s", np.array([[0.0, 0.0], [1e4, 1.0], [1e4, -1.0]])),))
+    o, a = np.array([[-5e-6, -5.0]]), np.array([[np.pi / 2]])
+    np.testing.assert_array_equal(long.cast(o, a, 10.0), long.cast_reference(o, a, 10.0))
 
 
 def test_dynamics_and_static_separation_kernels_equal_the_reference():

@@ -70,7 +70,9 @@ class World:
         bound = np.zeros((len(self.polygons), 3))
         for i, p in enumerate(self.polygons):
             c = p.vertices.mean(axis=0)
-            bound[i] = (c[0], c[1], np.linalg.norm(p.vertices - c, axis=1).max())
+            # the cast accepts hits up to 1e-9 of an edge's length past its ends: so does the circle
+            longest = np.linalg.norm(p.edges[:, 1] - p.edges[:, 0], axis=1).max()
+            bound[i] = (c[0], c[1], np.linalg.norm(p.vertices - c, axis=1).max() + 2e-9 * longest)
         offsets = np.concatenate([[0], np.cumsum([len(p.vertices) for p in self.polygons])]).astype(np.int64)
         circles = np.array([(c.center[0], c.center[1], c.radius_m) for c in self.circles]).reshape(-1, 3)
         e = np.ascontiguousarray(self._edges, dtype=float)
