@@ -30,7 +30,7 @@ from . import conflict as cf
 from .compiled.velocity_obstacle import worst_cpa as vo_worst_cpa
 from .guidance import AVOID, CRUISE, INTRUDER, NONE, STATIC, CascadeController, Command, GuidanceState, \
     inverse_dynamics_cruise, resolution_or_turn_away
-from .perception import Detection, scan_angles
+from .perception import Detection, scan_angles, take_rows
 from .profile import Profile
 
 _RELEASE_FACTOR = 1.2
@@ -236,7 +236,7 @@ class VelocityObstacle(Baseline):
         active = np.zeros(B, dtype=bool)
         v_h, w_h = np.zeros(B), np.zeros(B)
         if rows.size:
-            sub = _take_detection(det, rows)
+            sub = take_rows(det, rows)
             active[rows], v_h[rows], w_h[rows] = self._resolve(sub, pts_all[rows], valid_all[rows], position[rows],
                                                                psi[rows], v[rows], omega[rows], waypoint[rows])
         v_out, w_out = self._or_cruise(active, v_h, w_h, position, psi, v, omega, waypoint, final)
@@ -292,17 +292,6 @@ class VelocityObstacle(Baseline):
         dist = np.linalg.norm(r - vr * t[..., None], axis=-1)
         dist = np.where(ok[:, None, :], dist, np.inf)
         return np.min(dist - sep, axis=-1) if dist.shape[-1] else np.full(dist.shape[:2], np.inf)
-
-
-def _take_detection(det: Detection, rows: np.ndarray) -> Detection:
-    """The rows ``rows`` of a detection (every per-vehicle array)."""
-    from dataclasses import fields, is_dataclass
-
-    def take(x):
-        if is_dataclass(x):
-            return type(x)(**{f.name: take(getattr(x, f.name)) for f in fields(x)})
-        return None if x is None else np.asarray(x)[rows]
-    return take(det)
 
 
 class Orca(Baseline):

@@ -7,7 +7,7 @@ ranges are metres with ``inf`` for no return within range.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, is_dataclass
 
 import numpy as np
 
@@ -15,6 +15,14 @@ from . import compiled
 from . import conflict as cf
 from .compiled.detection import detect_batch
 from .profile import GuidanceConfig, SensingConfig
+
+
+def take_rows(obj, index):
+    """The same dataclass (Detection, StaticView, ConflictMetrics, ...) with every array indexed
+    by ``index`` along its first axis (None stays None); nested dataclasses likewise."""
+    if is_dataclass(obj):
+        return type(obj)(**{f.name: take_rows(getattr(obj, f.name), index) for f in fields(obj)})
+    return None if obj is None else np.asarray(obj)[index]
 
 
 def scan_angles(sensing: SensingConfig) -> np.ndarray:
@@ -154,16 +162,7 @@ def detect_reference(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray
            angles: np.ndarray, intruder_p: np.ndarray, intruder_v: np.ndarray,
            sensing: SensingConfig, guidance: GuidanceConfig) -> Detection:
     """Detection (eq. 1-10) and resolution geometry (eq. 11-13) for everything in view: the
-    readable numpy reference of ``detect`` (same arguments, same result).
-
-    Parameters
-    ----------
-    position, velocity : ndarray (B, 2)
-    psi : ndarray (B,)
-    ranges : ndarray (B, K) scan ranges (inf = no return); ``angles`` (K,) relative beams
-    intruder_p, intruder_v : ndarray (B, N, 2) intruder states (all intruders; those outside
-        the field of regard or range are masked out here)
-    """
+    readable numpy reference of ``detect`` (same arguments, same result)."""
     s_range, s_bearing, k_crit = critical_static_point(ranges, angles, np.radians(guidance.track_angle_deg))
     side = free_side(ranges, angles, k_crit)
     speed = np.linalg.norm(velocity, axis=-1)
@@ -199,8 +198,8 @@ def describe_static(position: np.ndarray, velocity: np.ndarray, psi: float, rang
     det = detect(np.asarray(position, float)[None], np.asarray(velocity, float)[None], np.array([float(psi)]),
                  np.full((1, 1), np.inf), np.zeros(1), pts[None], np.zeros((1,) + pts.shape),
                  SensingConfig(), guidance)
-    take = lambda x: type(x)(*(np.asarray(getattr(x, f))[0] for f in x.__dataclass_fields__))  # noqa: E731
-    return StaticView(beams, pts, angles[beams], take(det.intruder_metrics), take(det.intruder_resolution))
+    return StaticView(beams, pts, angles[beams], take_rows(det.intruder_metrics, 0),
+                      take_rows(det.intruder_resolution, 0))
 
 
 def describe_static_reference(position: np.ndarray, velocity: np.ndarray, psi: float, pts: np.ndarray,

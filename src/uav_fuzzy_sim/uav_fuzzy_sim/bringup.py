@@ -168,6 +168,10 @@ def make_recorder(namespace: str):
                 if values.get("mode") == "DONE" and (self.done_ns is None or ns < self.done_ns):
                     self.done_ns = ns
 
+        def done_step(self, dt_s: float) -> int | None:
+            """The step of the first DONE status, or None."""
+            return None if self.done_ns is None else int(round(self.done_ns / (dt_s * 1e9)))
+
         def drain(self, executor, wait_s: float, max_calls: int = 1000) -> None:
             """Take every message waiting (one spin_once takes one): a recorder that falls behind
             the graph must not lose the statuses still queued when the run ends."""
@@ -203,11 +207,6 @@ def rows_from_truth(truth: list[TruthRow], status: dict[int, dict[str, str]], dt
                             cmd_v=r.cmd_v_m_s, cmd_omega=r.cmd_omega_rad_s, reached=ints("reached"),
                             aborted=ints("aborted")))
     return rows
-
-
-def first_done_step(status: dict[int, dict[str, str]], dt_s: float) -> int | None:
-    done = [ns for ns, s in status.items() if s.get("mode") == "DONE"]
-    return int(round(min(done) / (dt_s * 1e9))) if done else None
 
 
 def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, namespace: str,
@@ -249,7 +248,7 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
             rows = tail.rows
             if rows and (rows[-1].collided or len(rows) >= n_max):
                 break
-            k_done = None if recorder.done_ns is None else int(round(recorder.done_ns / (dt * 1e9)))
+            k_done = recorder.done_step(dt)
             if k_done is not None and len(rows) > k_done:
                 break
             if rows and time.monotonic() - progress_at > stall_s:
@@ -273,7 +272,7 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
         executor.shutdown(timeout_sec=1.0)
         recorder.destroy_node()
     truth = read_truth(truth_path)  # every step the sim took, checked contiguous
-    k_done = first_done_step(recorder.status, dt)
+    k_done = recorder.done_step(dt)
     cut = len(truth) if k_done is None else min(len(truth), k_done + 1)
     truth = truth[:cut]
     rows = rows_from_truth(truth, recorder.status, dt)

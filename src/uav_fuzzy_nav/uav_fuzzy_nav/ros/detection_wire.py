@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import conflict as cf
-from ..perception import Detection, StaticView, describe_static, detect, static_objects
+from ..perception import Detection, StaticView, describe_static, detect, static_objects, take_rows
 from ..profile import Profile
 from ..wire import CONFLICT_FIELDS
 
@@ -111,19 +111,9 @@ def conflict_table(position: np.ndarray, velocity: np.ndarray, psi: float, range
         chosen = np.concatenate([det.static_beam[:1] if critical else np.zeros(0, dtype=int), beams])
         view = describe_static(position, velocity, psi, ranges, angles, chosen, profile.guidance)
         if critical:
-            rows.append(static_rows(_take_view(view, slice(0, 1)), 0, int(det.static_side[0])))
+            rows.append(static_rows(take_rows(view, slice(0, 1)), 0, int(det.static_side[0])))
         if len(beams):
-            rows.append(static_rows(_take_view(view, slice(1 if critical else 0, None)), None, 0))
+            rows.append(static_rows(take_rows(view, slice(1 if critical else 0, None)), None, 0))
     rows.append(intruder_rows(det, intruder_meta, intruders[:, 0:2], intruders[:, 2:4]))
     return det, np.concatenate(rows)
 
-
-def _take_view(view: StaticView, part: slice) -> StaticView:
-    """Some of the beams of a StaticView (every array sliced alike)."""
-    from dataclasses import fields, is_dataclass
-
-    def take(x):
-        if is_dataclass(x):
-            return type(x)(**{f.name: take(getattr(x, f.name)) for f in fields(x)})
-        return np.asarray(x)[part]
-    return take(view)
