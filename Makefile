@@ -9,7 +9,7 @@ BUILD_STAMP := install/.built
 OUT ?= results
 # Sources whose change needs a new colcon build (python code is symlinked).
 BUILD_INPUTS := $(wildcard src/*/package.xml src/*/setup.py src/*/setup.cfg) colcon.meta \
-                $(shell find config -name '*.yaml' 2>/dev/null)
+                $(shell find src/*/config -name '*.yaml' 2>/dev/null)
 ENV := source $(VENV)/bin/activate && source install/setup.bash &&
 
 .PHONY: all venv build demo test bench montecarlo faults clean distclean

@@ -30,6 +30,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
+from uav_fuzzy_nav.configio import kind_dir  # noqa: E402
 from uav_fuzzy_nav.profile import load_profile, profile_to_mapping  # noqa: E402
 from uav_fuzzy_nav.ros import convert, qos  # noqa: E402
 from uav_fuzzy_sim.bringup import Graph  # noqa: E402
@@ -437,7 +438,7 @@ def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp
 def test_a_collision_through_the_graph_is_reported_from_the_sims_truth(ros, tmp_path):
     """An intruder overtaking from the blind sector astern: the controller cannot see it, the
     UAV is hit, and metrics.json must say so (it is built from the sim's truth, every step)."""
-    scenario = Path(__file__).resolve().parents[1] / "config" / "faults" / "overtaken_blind.yaml"
+    scenario = kind_dir("faults") / "overtaken_blind.yaml"
     proc = bringup("--scenario", str(scenario), "--out", str(tmp_path))
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err

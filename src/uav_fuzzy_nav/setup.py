@@ -5,18 +5,13 @@ from glob import glob
 from setuptools import find_packages, setup
 
 PACKAGE = "uav_fuzzy_nav"
-HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def config_files():
-    """Install the workspace's top-level config/ into share/<pkg>/config (see README)."""
+    """Install this package's config/ into share/<pkg>/config (found through the ament index)."""
     out = []
-    root = os.path.relpath(os.path.join(HERE, "..", "..", "config"), HERE)
-    for sub in sorted({os.path.dirname(p) for p in glob(os.path.join(root, "**", "*.yaml"), recursive=True)}):
-        # one data_files entry per config sub-folder (fuzzy, profiles, scenarios, params)
-        rel = os.path.relpath(sub, root)
-        dest = os.path.normpath(os.path.join("share", PACKAGE, "config", rel))
-        out.append((dest, sorted(glob(os.path.join(sub, "*.yaml")))))
+    for sub in sorted({os.path.dirname(p) for p in glob(os.path.join("config", "**", "*.yaml"), recursive=True)}):
+        out.append((os.path.join("share", PACKAGE, sub), sorted(glob(os.path.join(sub, "*.yaml")))))
     return out
 
 

@@ -1,7 +1,19 @@
 """ament_python package: point-mass simulation, scenarios and the fast-time runner."""
+import os
+from glob import glob
+
 from setuptools import find_packages, setup
 
 PACKAGE = "uav_fuzzy_sim"
+
+
+def config_files():
+    """Install this package's config/ into share/<pkg>/config (found through the ament index)."""
+    out = []
+    for sub in sorted({os.path.dirname(p) for p in glob(os.path.join("config", "**", "*.yaml"), recursive=True)}):
+        out.append((os.path.join("share", PACKAGE, sub), sorted(glob(os.path.join(sub, "*.yaml")))))
+    return out
+
 
 setup(
     name=PACKAGE,
@@ -10,7 +22,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
-    ],
+    ] + config_files(),
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="uav_fuzzy_nav maintainers",

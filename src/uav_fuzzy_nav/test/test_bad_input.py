@@ -126,7 +126,7 @@ def pair():
     rclpy.init()
     from uav_fuzzy_nav.controller_node import FuzzyController
     from uav_fuzzy_nav.detector_node import ConflictDetector
-    det, ctl = ConflictDetector(), FuzzyController()
+    det, ctl = ConflictDetector().started(), FuzzyController().started()
     sent = []
     ctl.pub_cmd.publish = lambda m: sent.append(m)
     real = det.pub.publish
@@ -196,7 +196,7 @@ def test_each_kind_of_bad_message_is_counted(pair):
 
 def test_sim_command_handler_and_fuzzy_entry_points(pair):
     from uav_fuzzy_sim.sim_node import UavSim
-    sim = UavSim()
+    sim = UavSim().started()
     try:
         rng = np.random.default_rng(0)
         specials = [math.nan, math.inf, -math.inf, 1e300, -1e300, -5.0, 0.0]

@@ -36,7 +36,7 @@ def pair(ros):
     """A detector feeding a controller directly; the controller's commands are recorded."""
     from uav_fuzzy_nav.controller_node import FuzzyController
     from uav_fuzzy_nav.detector_node import ConflictDetector
-    det, ctl = ConflictDetector(), FuzzyController()
+    det, ctl = ConflictDetector().started(), FuzzyController().started()
     cmds = []
     ctl._publish_cmd = lambda st, v, w: (cmds.append((convert.stamp_to_ns(st), v, w)),
                                          setattr(ctl, "_last_cmd_wall", time.monotonic()))
@@ -168,7 +168,7 @@ def test_a_second_odometry_source_far_away_is_rejected(pair):
 
 def test_detector_withholds_conflicts_when_a_required_input_is_stale(ros):
     from uav_fuzzy_nav.detector_node import ConflictDetector
-    node = ConflictDetector()
+    node = ConflictDetector().started()
     out = []
     node.pub.publish = lambda m: out.append(convert.conflicts_from_cloud(m)[0])
     try:
@@ -183,7 +183,7 @@ def test_detector_withholds_conflicts_when_a_required_input_is_stale(ros):
 
 def test_detector_drops_intruder_tracks_after_the_timeout(ros):
     from uav_fuzzy_nav.detector_node import ConflictDetector
-    node = ConflictDetector()
+    node = ConflictDetector().started()
     out = []
     node.pub.publish = lambda m: out.append(convert.conflicts_from_cloud(m)[0])
     try:

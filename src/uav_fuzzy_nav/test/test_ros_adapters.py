@@ -92,7 +92,7 @@ def ros():
 
 def test_detector_node_publishes_metrics_and_rejects_garbage(ros):
     from uav_fuzzy_nav.detector_node import ConflictDetector
-    node = ConflictDetector()
+    node = ConflictDetector().started()
     out = []
     node.pub.publish = lambda m: out.append((convert.stamp_to_ns(m.header.stamp), convert.conflicts_from_cloud(m)[0]))
     try:
@@ -123,7 +123,7 @@ def test_detector_node_publishes_metrics_and_rejects_garbage(ros):
 def test_controller_node_commands_within_limits_from_crafted_inputs(ros):
     from uav_fuzzy_nav.controller_node import FuzzyController
     from uav_fuzzy_nav.detector_node import ConflictDetector
-    det, ctl = ConflictDetector(), FuzzyController()
+    det, ctl = ConflictDetector().started(), FuzzyController().started()
     cmds = []
     ctl._publish_cmd = lambda stamp, v, w: cmds.append((v, w))
     det.pub.publish = lambda m: ctl._on_conflicts(m)
@@ -150,7 +150,7 @@ def test_controller_node_commands_within_limits_from_crafted_inputs(ros):
 
 def test_runtime_parameter_updates_are_checked(ros):
     from uav_fuzzy_nav.detector_node import ConflictDetector
-    node = ConflictDetector()
+    node = ConflictDetector().started()
     try:
         bad = node.set_parameters([Parameter("d_m_m", value=-1.0)])[0]
         assert not bad.successful

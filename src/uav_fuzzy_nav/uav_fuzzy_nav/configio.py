@@ -1,14 +1,22 @@
-"""Configuration as data: locating ``config/``, loading YAML, validating it into frozen dataclasses.
+"""Configuration as data: locating each package's ``config/``, loading YAML, validating it into
+frozen dataclasses.
 
 Every error names the file and the dotted key (``ConfigError: agile.yaml: omega_max_deg_s:
 must be > 0, got -1``) so that a wrong value can be found without reading code.
 
-Where ``config/`` is found (first match wins):
+Each package owns its configuration (README "Configuration"): ``uav_fuzzy_nav`` the fuzzy
+systems (``fuzzy/``), the profiles (``profiles/``) and the detector's and controller's
+parameter files (``params/``); ``uav_fuzzy_sim`` the scenarios (``scenarios/``), the fault
+campaign (``faults/``) and the sim's parameter file. A package's ``config/`` is found by the
+first match of:
 
-1. the environment variable ``UAV_FUZZY_NAV_CONFIG`` (a directory);
-2. ``share/uav_fuzzy_nav/config`` of the installed package (ament index), which
-   ``colcon build`` fills from the workspace's top-level ``config/``;
-3. the top-level ``config/`` of the source tree this module lives in.
+1. the environment variable ``UAV_FUZZY_NAV_CONFIG`` (one directory holding every kind's
+   sub-folder, for both packages);
+2. ``share/<package>/config`` of the installed package, through the ament index
+   (``colcon build`` installs it there from ``src/<package>/config``);
+3. ``src/<package>/config`` of the source tree this module lives in.
+
+So two packages copied alone into any workspace find their configuration once built.
 """
 from __future__ import annotations
 
@@ -30,8 +38,16 @@ class ConfigError(ValueError):
     """A configuration file or value is invalid; the message names file and key."""
 
 
-def config_dir() -> Path:
-    """Return the configuration directory by the documented search rule."""
+#: which package's share directory holds each kind of configuration
+KIND_PACKAGE = {"fuzzy": "uav_fuzzy_nav", "profiles": "uav_fuzzy_nav", "scenarios": "uav_fuzzy_sim",
+                "faults": "uav_fuzzy_sim"}
+#: which package holds each node's parameter file (``params/<node>.yaml``)
+NODE_PACKAGE = {"conflict_detector": "uav_fuzzy_nav", "fuzzy_controller": "uav_fuzzy_nav",
+                "uav_sim": "uav_fuzzy_sim"}
+
+
+def config_dir(package: str = "uav_fuzzy_nav") -> Path:
+    """Return ``package``'s configuration directory by the documented search rule."""
     env = os.environ.get(ENV_CONFIG_DIR)
     if env:
         path = Path(env)
@@ -41,18 +57,27 @@ def config_dir() -> Path:
     try:
         from ament_index_python.packages import get_package_share_directory
 
-        share = Path(get_package_share_directory("uav_fuzzy_nav")) / "config"
+        share = Path(get_package_share_directory(package)) / "config"
         if share.is_dir():
             return share
     except Exception:  # noqa: BLE001 - not installed through colcon; fall through
         pass
-    for parent in Path(__file__).resolve().parents:
-        candidate = parent / "config"
-        if (candidate / "fuzzy").is_dir():
-            return candidate
+    source = Path(__file__).resolve().parents[2] / package / "config"
+    if source.is_dir():
+        return source
     raise ConfigError(
-        f"cannot find config/: set {ENV_CONFIG_DIR} or build the workspace with colcon"
+        f"cannot find the config/ of package {package}: set {ENV_CONFIG_DIR} or build the workspace with colcon"
     )
+
+
+def kind_dir(kind: str) -> Path:
+    """The directory of one kind of configuration (``fuzzy``, ``profiles``, ``scenarios``, ``faults``)."""
+    return config_dir(KIND_PACKAGE[kind]) / kind
+
+
+def params_file(node: str) -> Path:
+    """The parameter file of one of our nodes (``params/<node>.yaml`` of its package)."""
+    return config_dir(NODE_PACKAGE[node]) / "params" / f"{node}.yaml"
 
 
 def resolve(kind: str, name_or_path: str | os.PathLike[str]) -> Path:
@@ -60,10 +85,10 @@ def resolve(kind: str, name_or_path: str | os.PathLike[str]) -> Path:
     path = Path(name_or_path)
     if path.suffix in (".yaml", ".yml") and path.is_file():
         return path
-    candidate = config_dir() / kind / f"{name_or_path}.yaml"
+    candidate = kind_dir(kind) / f"{name_or_path}.yaml"
     if candidate.is_file():
         return candidate
-    available = sorted(p.stem for p in (config_dir() / kind).glob("*.yaml"))
+    available = sorted(p.stem for p in kind_dir(kind).glob("*.yaml"))
     raise ConfigError(f"no {kind} named {str(name_or_path)!r}; available: {', '.join(available)}")
 
 

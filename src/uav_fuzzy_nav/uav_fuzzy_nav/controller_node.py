@@ -35,7 +35,6 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import String
 
@@ -49,6 +48,7 @@ from .profile import Profile, load_profile
 from .ros import convert, qos
 from .ros.detection_wire import detection_from_rows
 from .ros.diagnostics import LEVELS, Diagnostics, Readiness
+from .ros.managed import ManagedNode
 from .ros.params import ParamSpec, declare, on_set, timing_specs, track_specs
 from .ros.spin import executor_spec, run
 from .tracks import TrackTable
@@ -120,9 +120,12 @@ class Outcome:
     answers_step: bool = True  # False for the timer's commands (hold, loiter, waiting)
 
 
-class FuzzyController(Node):
+class FuzzyController(ManagedNode):
     def __init__(self, **kwargs):
         super().__init__("fuzzy_controller", **kwargs)
+
+    def configure(self) -> None:
+        """Parameters, the cascade, state, publishers (lifecycle configure)."""
         self._values = declare(self, PARAMS)
         self.config = cfg = make_config(self._values)
         self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
@@ -157,6 +160,10 @@ class FuzzyController(Node):
         self.diagnostics = Diagnostics(self)
         self.readiness = Readiness(self, ("odom", "conflicts", "mission") + (("scan",) if "scan" in cfg.sync_inputs
                                                                             else ()))
+
+    def activate(self) -> None:
+        """Subscriptions and the steady command timer (lifecycle activate; destroyed on deactivate)."""
+        cfg = self.config
         self.create_subscription(Odometry, "odom", self._on_odom, qos.SENSOR_IN)
         self.create_subscription(PointCloud2, "conflicts", self._on_conflicts, qos.STREAM_IN)
         self.create_subscription(LaserScan, "scan", self._on_scan, qos.SENSOR_IN)
@@ -166,8 +173,8 @@ class FuzzyController(Node):
         # steady time: the deadlines must fire when /clock stops too (use_sim_time and a dead sim)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(cfg.period_s / 5 if not cfg.lockstep else 0.1, self._on_timer, clock=steady)
-        self.get_logger().info("mode WAITING: no mission yet")
-        self.pub_mode.publish(String(data="WAITING"))
+        self.get_logger().info(f"mode {self.mode}: active")
+        self.pub_mode.publish(String(data=self.mode))
 
     def _update(self, updates: dict) -> None:
         values = {**self._values, **updates}

@@ -21,7 +21,6 @@ import numpy as np
 from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
@@ -33,6 +32,7 @@ from .profile import Profile, load_profile
 from .ros import convert, qos
 from .ros.detection_wire import F, conflict_table
 from .ros.diagnostics import Diagnostics, Readiness
+from .ros.managed import ManagedNode
 from .ros.params import ParameterError, ParamSpec, declare, on_set, timing_specs, track_specs
 from .ros.spin import executor_spec, run
 from .tracks import TrackTable
@@ -86,9 +86,12 @@ def make_config(values: dict) -> DetectorConfig:
                           values["publish_markers"], values["markers_period_s"])
 
 
-class ConflictDetector(Node):
+class ConflictDetector(ManagedNode):
     def __init__(self, **kwargs):
         super().__init__("conflict_detector", **kwargs)
+
+    def configure(self) -> None:
+        """Parameters, core state, publishers (lifecycle configure)."""
         self._values = declare(self, PARAMS)
         try:
             self.config = make_config(self._values)
@@ -121,6 +124,10 @@ class ConflictDetector(Node):
         self.diagnostics = Diagnostics(self)
         self.readiness = Readiness(self, ("odom",) + tuple(
             {"scan": "scan", "intruders": cfg.intruder_topics[0]}[n] for n in cfg.sync_inputs if n != "none"))
+
+    def activate(self) -> None:
+        """Subscriptions and the deadline timer (lifecycle activate; destroyed on deactivate)."""
+        cfg = self.config
         self.create_subscription(Odometry, "odom", self._on_odom, qos.SENSOR_IN)
         self.create_subscription(LaserScan, "scan", self._on_scan, qos.SENSOR_IN)
         for source, topic in enumerate(cfg.intruder_topics):

@@ -18,7 +18,7 @@ from uav_fuzzy_sim.sim_node import UavSim  # noqa: E402
 @pytest.fixture
 def sim():
     rclpy.init()
-    node = UavSim(parameter_overrides=[Parameter("scenario", value="s6_fast_uav_intruder")])
+    node = UavSim(parameter_overrides=[Parameter("scenario", value="s6_fast_uav_intruder")]).started()
     sent = {}
     for name in ("pub_clock", "pub_odom", "pub_scan", "pub_intruders"):
         getattr(node, name).publish = lambda m, name=name: sent.setdefault(name, []).append(m)
@@ -64,7 +64,7 @@ def test_lockstep_takes_only_the_command_stamped_for_the_current_state_and_logs_
     node = UavSim(parameter_overrides=[Parameter("scenario", value="s6_fast_uav_intruder"),
                                        Parameter("cmd_vel_stamped", value=True),
                                        Parameter("lockstep_resend_s", value=0.01),
-                                       Parameter("truth_file", value=str(truth))])
+                                       Parameter("truth_file", value=str(truth))]).started()
     sent = []
     for name in ("pub_clock", "pub_odom", "pub_scan", "pub_intruders"):
         getattr(node, name).publish = lambda m, name=name: sent.append(name)

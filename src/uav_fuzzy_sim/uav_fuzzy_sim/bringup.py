@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from uav_fuzzy_nav.configio import ConfigError, config_dir
+from uav_fuzzy_nav.configio import ConfigError, params_file
 from uav_fuzzy_nav.profile import profile_to_mapping
 
 from .metrics import StepRow, build_metrics, write_trajectory_csv
@@ -32,9 +32,9 @@ from .run import summary_table
 from .scenario import Scenario, load_scenario, scenario_names
 from .truth import TruthRow, TruthTail, read_truth
 
-NODES = (("uav_sim", "uav_fuzzy_sim.sim_node", "uav_sim.yaml"),
-         ("conflict_detector", "uav_fuzzy_nav.detector_node", "conflict_detector.yaml"),
-         ("fuzzy_controller", "uav_fuzzy_nav.controller_node", "fuzzy_controller.yaml"))
+NODES = (("uav_sim", "uav_fuzzy_sim.sim_node"),
+         ("conflict_detector", "uav_fuzzy_nav.detector_node"),
+         ("fuzzy_controller", "uav_fuzzy_nav.controller_node"))
 
 
 class Stalled(RuntimeError):
@@ -58,11 +58,10 @@ class Graph:
         self.respawns: dict[str, int] = {}
         self.log_dir = log_dir
         self.logs = []
-        params = config_dir() / "params"
-        for name, module, params_file in NODES:
+        for name, module in NODES:
             if only is not None and name not in only:
                 continue
-            cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params / params_file),
+            cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file(name)),
                    "-p", f"profile:={profile_path}"]
             if namespace:
                 ns = namespace.strip("/")

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from uav_fuzzy_nav.configio import config_dir
+from uav_fuzzy_nav.configio import kind_dir
 from uav_fuzzy_nav.profile import profile_to_mapping
 
 from .bringup import Graph
@@ -81,7 +81,7 @@ class FaultResult:
 
 
 def _scenario_path() -> Path:
-    return config_dir() / "faults" / "head_on.yaml"
+    return kind_dir("faults") / "head_on.yaml"
 
 
 class Probe:

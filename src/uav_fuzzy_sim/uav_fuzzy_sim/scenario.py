@@ -14,7 +14,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from uav_fuzzy_nav.configio import ConfigError, config_dir, from_mapping, load_yaml, resolve
+from uav_fuzzy_nav.configio import ConfigError, from_mapping, kind_dir, load_yaml, resolve
 from uav_fuzzy_nav.profile import Profile
 
 from .world import Circle, Intruder, Polygon, World
@@ -169,4 +169,4 @@ def load_scenario(name_or_path: str, profile: str | None = None) -> Scenario:
 
 def scenario_names() -> list[str]:
     """All scenarios in config/scenarios, sorted."""
-    return sorted(p.stem for p in (config_dir() / "scenarios").glob("*.yaml"))
+    return sorted(p.stem for p in kind_dir("scenarios").glob("*.yaml"))

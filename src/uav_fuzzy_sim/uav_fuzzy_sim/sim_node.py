@@ -27,13 +27,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point, Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan, PointCloud2
 from visualization_msgs.msg import Marker, MarkerArray
 
 from uav_fuzzy_nav.ros import convert, qos
 from uav_fuzzy_nav.ros.diagnostics import Diagnostics
+from uav_fuzzy_nav.ros.managed import ManagedNode
 from uav_fuzzy_nav.ros.params import ParameterError, ParamSpec, declare, on_set
 from uav_fuzzy_nav.ros.spin import executor_spec, run
 
@@ -115,9 +115,13 @@ def make_config(values: dict) -> SimConfig:
                      values["fault_scan_best_effort"])
 
 
-class UavSim(Node):
+class UavSim(ManagedNode):
     def __init__(self, **kwargs):
+        self.truth = None
         super().__init__("uav_sim", **kwargs)
+
+    def configure(self) -> None:
+        """Parameters, scenario, vehicle state, truth log, publishers (lifecycle configure)."""
         self.config = cfg = make_config(declare(self, PARAMS))
         self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
         self.lockstep = cfg.clock_mode == "lockstep"
@@ -160,6 +164,11 @@ class UavSim(Node):
         self.pub_world = self.create_publisher(MarkerArray, "world_markers", qos.LATCHED)
         self.diagnostics = Diagnostics(self)
         self._node_ready: dict[str, str] = {}  # node full name -> its 'ready' on /diagnostics
+
+    def activate(self) -> None:
+        """Command and diagnostics subscriptions, the latched mission and world, the step timers
+        (lifecycle activate; the timers are destroyed on deactivate, which pauses the vehicle)."""
+        cfg = self.config
         self._diag_sub = self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics,
                                                   qos.DIAGNOSTICS)
         stamped = cfg.cmd_vel_stamped
@@ -182,9 +191,21 @@ class UavSim(Node):
         keep = ("lockstep_resend_s", "start_delay_s", "cmd_timeout_s")
         self.config = dataclasses.replace(self.config, **{k: v for k, v in updates.items() if k in keep})
 
-    def destroy_node(self):
+    def on_cleanup(self, state):
+        self._close_truth()
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state):
+        self._close_truth()
+        return super().on_shutdown(state)
+
+    def _close_truth(self) -> None:
         if self.truth is not None:
             self.truth.close()
+            self.truth = None
+
+    def destroy_node(self):
+        self._close_truth()
         return super().destroy_node()
 
     def _stamp_ns(self, k: int) -> int:

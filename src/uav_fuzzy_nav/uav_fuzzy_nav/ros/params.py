@@ -51,11 +51,15 @@ class ParamSpec:
 
 
 def declare(node: Node, specs: list[ParamSpec]) -> dict[str, Any]:
-    """Declare every parameter (values from --params-file or -p override) and return their values."""
+    """Declare every parameter (values from --params-file or -p override) and return their values
+    (already declared ones, on a managed node's second configure, are read back)."""
     values = {}
     for spec in specs:
         try:
-            value = node.declare_parameter(spec.name, spec.default, spec.descriptor()).value
+            if node.has_parameter(spec.name):  # a managed node configured again: re-read and re-check
+                value = node.get_parameter(spec.name).value
+            else:
+                value = node.declare_parameter(spec.name, spec.default, spec.descriptor()).value
         except ParameterException as exc:  # wrong type or out of range in the params file
             raise ParameterError(f"parameter {spec.name}: {exc}") from exc
         if isinstance(spec.default, str) and not isinstance(value, str):

@@ -47,6 +47,9 @@ def make_executor(name: str):
 
 
 def executor_choice(node: Node) -> str:
+    if not node.has_parameter("executor") and hasattr(node, "autostart"):
+        from .params import declare  # a managed node not configured yet: its executor is chosen now
+        declare(node, [executor_spec()])
     if node.has_parameter("executor"):
         return str(node.get_parameter("executor").value)
     return os.environ.get("UAV_FUZZY_EXECUTOR", DEFAULT_EXECUTOR)
@@ -77,13 +80,15 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     profiler = None
     try:
         node = make_node()
+        if getattr(node, "autostart", False):
+            node.start()  # a managed node without a supervisor: configure + activate now
         executor = make_executor(executor_choice(node))
         executor.add_node(node)
         if profile_dir:
             import cProfile
             profiler = cProfile.Profile()
             profiler.enable()
-        while rclpy.ok():
+        while rclpy.ok() and not getattr(node, "finalized", False):  # lifecycle shutdown ends the process
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -1,0 +1,153 @@
+"""Managed (lifecycle) shell of our three nodes, the nav2 way (REP-2002 / ``rclpy.lifecycle``).
+
+A node subclasses :class:`ManagedNode` and splits its start into two methods:
+
+* ``configure()``: declare and validate the parameters, build the core, create the
+  publishers (lifecycle publishers: they send only while the node is active). A bad parameter
+  (``ParameterError``/``ConfigError``/``ValueError``) fails the transition with the reason
+  logged; the node stays *unconfigured* and can be configured again.
+* ``activate()``: create the subscriptions and timers and publish the latched state. They are
+  destroyed on deactivate, so an inactive node takes no input and sends nothing; on the next
+  activate the latched topics (mission) are received again.
+
+``cleanup`` drops the publishers and the parameter callback (the parameters stay declared and
+are re-read by the next configure); ``shutdown`` finalizes the node and its process exits 0.
+The standard services (``<node>/change_state``, ``get_state``, ``get_available_transitions``...)
+let any supervisor drive this. With the read-only ``autostart`` parameter (default true, like
+nav2's lifecycle manager) the node configures and activates itself at start, so a node started
+alone or by a foreign stack works without a supervisor; a configure that fails then ends the
+process with exit code 2 naming the parameter.
+"""
+from __future__ import annotations
+
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rcl_interfaces.msg import ParameterDescriptor
+
+from ..configio import ConfigError
+from .params import ParameterError
+
+#: errors of configuration that fail ``configure`` (anything else is a bug: rclpy's on_error)
+CONFIG_ERRORS = (ParameterError, ConfigError, ValueError)
+
+
+class ManagedNode(LifecycleNode):
+    """Lifecycle node whose entities are owned by the transition that created them."""
+
+    def __init__(self, node_name: str, **kwargs):
+        self._phase: str | None = None
+        self._owned: dict[str, list] = {"configure": [], "activate": []}
+        self._param_callback = None
+        super().__init__(node_name, **kwargs)
+        self.autostart = bool(self.declare_parameter(
+            "autostart", True, ParameterDescriptor(
+                description="configure and activate at start (false: wait for a lifecycle supervisor)",
+                read_only=True)).value)
+        self.config_error: Exception | None = None
+        self.finalized = False
+
+    # --- what a node provides ---------------------------------------------------------------
+    def configure(self) -> None:  # pragma: no cover - every node overrides it
+        raise NotImplementedError
+
+    def activate(self) -> None:  # pragma: no cover - every node overrides it
+        raise NotImplementedError
+
+    # --- entity ownership -------------------------------------------------------------------
+    def create_publisher(self, *args, **kwargs):
+        if self._phase is None:  # rclpy's own publishers (rosout, parameter events)
+            return super().create_publisher(*args, **kwargs)
+        pub = self.create_lifecycle_publisher(*args, **kwargs)
+        self._owned[self._phase].append(pub)
+        return pub
+
+    def create_subscription(self, *args, **kwargs):
+        sub = super().create_subscription(*args, **kwargs)
+        if self._phase is not None:
+            self._owned[self._phase].append(sub)
+        return sub
+
+    def create_timer(self, *args, **kwargs):
+        timer = super().create_timer(*args, **kwargs)
+        if self._phase is not None:
+            self._owned[self._phase].append(timer)
+        return timer
+
+    def add_on_set_parameters_callback(self, callback):
+        self._param_callback = callback
+        return super().add_on_set_parameters_callback(callback)
+
+    def _release(self, phase: str) -> None:
+        for entity in reversed(self._owned[phase]):
+            if hasattr(entity, "cancel"):
+                entity.cancel()
+                self.destroy_timer(entity)
+            elif hasattr(entity, "publish"):
+                self.destroy_lifecycle_publisher(entity)
+            else:
+                self.destroy_subscription(entity)
+        self._owned[phase] = []
+        if phase == "configure" and self._param_callback is not None:
+            self.remove_on_set_parameters_callback(self._param_callback)
+            self._param_callback = None
+
+    def _run(self, phase: str, body) -> TransitionCallbackReturn:
+        self._phase = phase
+        try:
+            body()
+        except CONFIG_ERRORS as exc:
+            self._phase = None
+            self._release(phase)
+            self.config_error = exc
+            self.get_logger().error(f"{phase} failed: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        finally:
+            self._phase = None
+        return TransitionCallbackReturn.SUCCESS
+
+    # --- transitions ------------------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.config_error = None
+        return self._run("configure", self.configure)
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        result = super().on_activate(state)  # enables the lifecycle publishers: activate() may publish
+        if result != TransitionCallbackReturn.SUCCESS:
+            return result
+        result = self._run("activate", self.activate)
+        if result != TransitionCallbackReturn.SUCCESS:
+            super().on_deactivate(state)
+        return result
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release("activate")
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release("configure")
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release("activate")
+        self._release("configure")
+        self.finalized = True
+        return super().on_shutdown(state)
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.get_logger().error(f"error in a transition from {state.label}: entities released, back to unconfigured")
+        self._release("activate")
+        self._release("configure")
+        return TransitionCallbackReturn.SUCCESS
+
+    def start(self) -> None:
+        """``autostart``: configure, then activate; a configure that fails raises its error."""
+        self.trigger_configure()
+        if self.config_error is not None:
+            raise self.config_error
+        self.trigger_activate()
+        if self.config_error is not None:
+            raise self.config_error
+
+    def started(self):
+        """``start()`` and return the node (in-process use: ``ConflictDetector().started()``)."""
+        self.start()
+        return self
