@@ -52,7 +52,9 @@ class Graph:
 
     def __init__(self, scenario: str, profile_path: Path, clock: str, namespace: str, log_dir: Path,
                  extra: dict[str, list[str]] | None = None, only: tuple[str, ...] | None = None,
-                 truth: Path | None = None, wait_for: tuple[str, ...] = ()):
+                 truth: Path | None = None, wait_for: tuple[str, ...] = (), managed: bool = False):
+        """``managed``: start the nodes unconfigured (``autostart:=false``) for a lifecycle
+        supervisor (:func:`bring_up`) to configure and activate; else they autostart."""
         self.procs: dict[str, subprocess.Popen] = {}
         self.cmds: dict[str, list[str]] = {}
         self.respawns: dict[str, int] = {}
@@ -80,6 +82,7 @@ class Graph:
                     cmd += ["-p", "lockstep:=true"]
                 if name != "conflict_detector":
                     cmd += ["-p", "cmd_vel_stamped:=true"]
+            cmd += ["-p", f"autostart:={'false' if managed else 'true'}"]
             cmd += (extra or {}).get(name, [])
             self.cmds[name] = cmd
             self._start(name, "w")
@@ -93,6 +96,9 @@ class Graph:
     def respawn(self, name: str) -> None:
         """Start ``name`` again (same command line; its log is appended to)."""
         self.respawns[name] = self.respawns.get(name, 0) + 1
+        cmd = self.cmds[name]
+        if "autostart:=false" in cmd:  # no supervisor steps in mid-run: the new process starts itself
+            self.cmds[name] = [("autostart:=true" if a == "autostart:=false" else a) for a in cmd]
         self._start(name, "a")
 
     def dead(self) -> NodeDied | None:
@@ -125,6 +131,74 @@ class Graph:
         for log in self.logs:
             log.close()
         return {name: p.returncode for name, p in self.procs.items()}
+
+
+class ConfigureFailed(RuntimeError):
+    """A node refused its configure transition (a bad parameter: the reason is in its log)."""
+
+
+def _last_error(log: Path) -> str:
+    try:
+        lines = [ln for ln in log.read_text(errors="replace").splitlines() if "failed" in ln or "error" in ln]
+    except OSError:
+        return ""
+    return lines[-1].strip() if lines else ""
+
+
+def lifecycle_call(node, executor, service: str, transition_id: int, timeout_s: float) -> bool:
+    """One ``lifecycle_msgs/srv/ChangeState`` call; True when the transition succeeded."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
+    client = node.create_client(ChangeState, service)
+    try:
+        deadline = time.monotonic() + timeout_s
+        while not client.service_is_ready():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"lifecycle service {service} did not come up within {timeout_s:.0f} s")
+            executor.spin_once(timeout_sec=0.05)
+        future = client.call_async(ChangeState.Request(transition=Transition(id=transition_id)))
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"lifecycle service {service} did not answer within {timeout_s:.0f} s")
+            executor.spin_once(timeout_sec=0.05)
+        return bool(future.result().success)
+    finally:
+        node.destroy_client(client)
+
+
+def bring_up(graph: Graph, node, executor, namespace: str, timeout_s: float = 60.0) -> None:
+    """Drive the graph's lifecycle as a supervisor does: configure every node, then activate the
+    detector and the controller before the sim (which starts stepping once they are active)."""
+    from lifecycle_msgs.msg import Transition
+
+    prefix = f"/{namespace.strip('/')}" if namespace.strip("/") else ""
+    names = [n for n, _ in NODES if n in graph.procs]
+    for transition, label, order in ((Transition.TRANSITION_CONFIGURE, "configure", names),
+                                     (Transition.TRANSITION_ACTIVATE, "activate", names[1:] + names[:1])):
+        for name in order:
+            if not lifecycle_call(node, executor, f"{prefix}/{name}/change_state", transition, timeout_s):
+                reason = _last_error(graph.log_dir / f"{name}.log")
+                raise ConfigureFailed(f"node {name} refused to {label}" + (f": {reason}" if reason else ""))
+
+
+def bring_down(graph: Graph, node, executor, namespace: str, timeout_s: float = 3.0) -> None:
+    """Deactivate, then shut down every node through its lifecycle services (the process exits 0);
+    ``Graph.stop`` after it signals whatever did not stop."""
+    from lifecycle_msgs.msg import Transition
+
+    prefix = f"/{namespace.strip('/')}" if namespace.strip("/") else ""
+    for name, _ in NODES:  # the sim first: no step is taken by a half-stopped graph
+        proc = graph.procs.get(name)
+        if proc is None or proc.poll() is not None:
+            continue
+        service = f"{prefix}/{name}/change_state"
+        try:
+            lifecycle_call(node, executor, service, Transition.TRANSITION_DEACTIVATE, timeout_s)
+            if lifecycle_call(node, executor, service, Transition.TRANSITION_INACTIVE_SHUTDOWN, timeout_s):
+                proc.wait(timeout=timeout_s)  # finalized: the process exits by itself
+        except (TimeoutError, subprocess.TimeoutExpired):
+            continue
 
 
 def make_recorder(namespace: str):
@@ -220,7 +294,7 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     truth_path.unlink(missing_ok=True)
     recorder = make_recorder(namespace)
     graph = Graph(scenario_ref, profile_path.resolve(), clock, namespace, d / "logs", truth=truth_path,
-                  wait_for=("bringup_recorder",))
+                  wait_for=("bringup_recorder",), managed=True)
     dt = scenario.profile.vehicle.dt_s
     n_max = int(round(scenario.duration_s / dt))
     tail = TruthTail(truth_path)
@@ -228,6 +302,7 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     executor = SingleThreadedExecutor()
     executor.add_node(recorder)
     try:
+        bring_up(graph, recorder, executor, namespace)
         deadline = time.monotonic() + timeout_s
         progress_at = time.monotonic()
         while True:
@@ -266,6 +341,7 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
             if recorder.received != count:
                 heard_at, count = now, recorder.received
     finally:
+        bring_down(graph, recorder, executor, namespace)
         codes = graph.stop()
         executor.remove_node(recorder)
         executor.shutdown(timeout_sec=1.0)
@@ -325,7 +401,7 @@ def main(argv: list[str] | None = None) -> int:
             all_metrics.append(m)
             print(f"{sc.name}: goal={m['goal_reached']} min_sep={m['min_separation_m']:.2f} m "
                   f"collided={m['collided']} steps={m['steps']} wall={m['wall_time_s']:.1f} s -> {out / sc.name}")
-    except NodeDied as exc:
+    except (NodeDied, ConfigureFailed) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     except (TimeoutError, Stalled) as exc:

@@ -65,10 +65,12 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     # Record a stop request. rclpy's own handler (installed by init) chains to this one.
     stopping = threading.Event()
+    tearing_down = threading.Event()
 
     def on_stop(signum, frame):
         stopping.set()
-        raise KeyboardInterrupt
+        if not tearing_down.is_set():  # never inside the teardown (an exception in a C++ destructor aborts)
+            raise KeyboardInterrupt
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, on_stop)
@@ -105,6 +107,8 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
         # DDS teardown (destroy_node) has been seen to hang under load (stack in the log from
         # SIGUSR1: rclpy Node.destroy_node -> destroy_when_not_in_use). The node has stopped
         # working by now; do not let the library's teardown keep the process alive.
+        tearing_down.set()
+
         def abandon():
             print(f"warning: node teardown did not finish within {TEARDOWN_DEADLINE_S} s; exiting",
                   file=sys.stderr, flush=True)
