@@ -1,0 +1,130 @@
+"""Managed nodes driven by an external supervisor: a plain rclpy client calls the standard
+lifecycle services (lifecycle_msgs/srv/ChangeState, GetState) of the controller, started as a
+separate process with ``autostart:=false``, and checks what each state means on the wire."""
+import os
+import subprocess
+import sys
+import time
+
+os.environ["ROS_DOMAIN_ID"] = str(140 + os.getpid() % 20)
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+import pytest  # noqa: E402
+import rclpy  # noqa: E402
+from geometry_msgs.msg import Twist  # noqa: E402
+from lifecycle_msgs.msg import State, Transition  # noqa: E402
+from lifecycle_msgs.srv import ChangeState, GetState  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@pytest.fixture
+def client():
+    rclpy.init()
+    node = rclpy.create_node(f"supervisor_{os.getpid()}")
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def _start(ns: str, *params: str) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "uav_fuzzy_nav.controller_node", "--ros-args", "-r", f"__ns:={ns}",
+           "-p", "autostart:=false"]
+    for p in params:
+        cmd += ["-p", p]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _call(node, srv_type, name, request, timeout_s=30.0):
+    cli = node.create_client(srv_type, name)
+    try:
+        assert cli.wait_for_service(timeout_sec=timeout_s), f"{name} never came up"
+        future = cli.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
+        assert future.done(), f"{name} did not answer within {timeout_s} s"
+        return future.result()
+    finally:
+        node.destroy_client(cli)
+
+
+def _state(node, ns):
+    return _call(node, GetState, f"{ns}/fuzzy_controller/get_state", GetState.Request()).current_state.id
+
+
+def _change(node, ns, transition):
+    return _call(node, ChangeState, f"{ns}/fuzzy_controller/change_state",
+                 ChangeState.Request(transition=Transition(id=transition))).success
+
+
+def _commands_within(node, box, seconds):
+    n0 = len(box)
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    return len(box) - n0
+
+
+def test_a_plain_client_drives_every_transition(client):
+    ns = f"/lc_{os.getpid()}"
+    proc = _start(ns)
+    cmds, modes = [], []
+    client.create_subscription(Twist, f"{ns}/cmd_vel", cmds.append, 10)
+    client.create_subscription(String, f"{ns}/nav_mode", lambda m: modes.append(m.data), LATCHED)
+    try:
+        assert _state(client, ns) == State.PRIMARY_STATE_UNCONFIGURED
+        assert _commands_within(client, cmds, 1.0) == 0  # unconfigured: nothing on the wire
+
+        assert _change(client, ns, Transition.TRANSITION_CONFIGURE)
+        assert _state(client, ns) == State.PRIMARY_STATE_INACTIVE
+        assert _commands_within(client, cmds, 1.0) == 0  # inactive: configured, silent
+
+        assert _change(client, ns, Transition.TRANSITION_ACTIVATE)
+        assert _state(client, ns) == State.PRIMARY_STATE_ACTIVE
+        assert _commands_within(client, cmds, 1.5) >= 5  # active: the steady WAITING commands
+        assert "WAITING" in modes
+
+        assert _change(client, ns, Transition.TRANSITION_DEACTIVATE)
+        assert _state(client, ns) == State.PRIMARY_STATE_INACTIVE
+        _commands_within(client, cmds, 0.3)  # what was in flight
+        assert _commands_within(client, cmds, 1.0) == 0
+
+        assert _change(client, ns, Transition.TRANSITION_CLEANUP)
+        assert _state(client, ns) == State.PRIMARY_STATE_UNCONFIGURED
+        assert _change(client, ns, Transition.TRANSITION_CONFIGURE)  # configured again: parameters re-read
+        assert _change(client, ns, Transition.TRANSITION_ACTIVATE)
+        assert _commands_within(client, cmds, 1.5) >= 5
+
+        assert _change(client, ns, Transition.TRANSITION_DEACTIVATE)
+        assert _change(client, ns, Transition.TRANSITION_INACTIVE_SHUTDOWN)
+        assert proc.wait(timeout=10) == 0  # finalized: the process ends by itself, exit 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        out = proc.communicate(timeout=10)[0]
+    assert "Traceback" not in out, out
+
+
+def test_a_bad_parameter_fails_configure_and_the_node_stays_unconfigured(client):
+    ns = f"/lc_bad_{os.getpid()}"
+    proc = _start(ns, "profile:=no_such_profile")
+    try:
+        assert _state(client, ns) == State.PRIMARY_STATE_UNCONFIGURED
+        assert not _change(client, ns, Transition.TRANSITION_CONFIGURE)
+        assert _state(client, ns) == State.PRIMARY_STATE_UNCONFIGURED
+        assert proc.poll() is None  # alive, waiting for a supervisor to fix it or shut it down
+        assert _change(client, ns, Transition.TRANSITION_UNCONFIGURED_SHUTDOWN)
+        assert proc.wait(timeout=10) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        out = proc.communicate(timeout=10)[0]
+    assert "configure failed" in out and "no_such_profile" in out, out
+
+
+def test_autostart_with_a_bad_parameter_exits_2_naming_it():
+    proc = subprocess.run([sys.executable, "-m", "uav_fuzzy_nav.controller_node", "--ros-args", "-r",
+                           f"__ns:=/lc_auto_{os.getpid()}", "-p", "profile:=no_such_profile"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "no_such_profile" in proc.stderr, proc.stderr
