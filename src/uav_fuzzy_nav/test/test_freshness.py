@@ -134,15 +134,22 @@ def test_wire_layout_mismatch_rejects_the_cloud_and_bad_rows_are_dropped():
     layout = wire.Layout(fields, step, step * 4, 4, 1, False, len(data))
     good, bad = wire.valid_rows(wire.decode(layout, data, wire.INTRUDER_FIELDS), wire.INTRUDER_BOUNDS)
     assert good[:, 5].tolist() == [7.0, 1e8] and bad == 2  # NaN and a fractional id dropped; 1e8 is an id
-    f32 = tuple((n, o, 7, c) for n, o, _, c in fields)  # float32 fields over float64 data
-    with pytest.raises(wire.WireError, match="must be one FLOAT64"):
-        wire.decode(wire.Layout(f32, step, step * 4, 4, 1, False, len(data)), data, wire.INTRUDER_FIELDS)
+    assert [f[0] for f in fields[:3]] == ["x", "y", "z"] and {f[2] for f in fields[:3]} == {wire.FLOAT32}
+    assert ("x_f64", 16, wire.FLOAT64, 1) in fields  # the position a viewer draws, and at full precision
+    i8 = tuple((n, o, 1 if n == "radius" else d, c) for n, o, d, c in fields)  # an INT8 radius
+    with pytest.raises(wire.WireError, match="'radius' must be one FLOAT64"):
+        wire.decode(wire.Layout(i8, step, step * 4, 4, 1, False, len(data)), data, wire.INTRUDER_FIELDS)
+    # a foreign float32 x, y, z cloud (a radar driver's) is read: without x_f64 / y_f64, x and y come
+    # from the float32 fields
+    plain = tuple(f for f in fields if f[0] not in ("x_f64", "y_f64"))
+    got = wire.decode(wire.Layout(plain, step, step * 4, 4, 1, False, len(data)), data, wire.INTRUDER_FIELDS)
+    assert got[0, :2].tolist() == [1.0, 2.0]
     for broken, what in (
             (wire.Layout(fields, step, step * 4, 4, 1, False, len(data) - 1), "bytes"),
             (wire.Layout(fields, step - 8, (step - 8) * 4, 4, 1, False, (step - 8) * 4), "outside point_step"),
             (wire.Layout(fields, step, step * 3, 4, 1, False, len(data)), "row_step"),
             (wire.Layout(fields[:-1], step, step * 4, 4, 1, False, len(data)), "'id' is missing"),
-            (wire.Layout(fields + (("z", 4, 8, 1),), step, step * 4, 4, 1, False, len(data)), "overlap"),
+            (wire.Layout(fields + (("w", 4, 8, 1),), step, step * 4, 4, 1, False, len(data)), "overlap"),
             (wire.Layout(fields, step, step * 4, 4, 1, True, len(data)), "big-endian")):
         with pytest.raises(wire.WireError, match=what):
             wire.check_layout(broken, wire.INTRUDER_FIELDS)

@@ -53,12 +53,18 @@ def test_scan_round_trip_is_float32_and_validated():
     assert np.isinf(out[5]) and np.isinf(out[6])
 
 
-def test_point_clouds_carry_named_float64_fields():
+def test_point_clouds_carry_float32_xyz_for_viewers_and_named_float64_fields():
     p = np.array([[1.0, 2.0], [3.0, 4.0]])
     v = np.array([[0.5, 0.0], [0.0, -1.0]])
     msg = convert.intruder_cloud(STAMP, p, v, np.array([0.5, 0.7]), np.array([7.0, 9.0]))
-    assert [f.name for f in msg.fields] == list(convert.INTRUDER_FIELDS)
-    assert all(f.datatype == PointField.FLOAT64 for f in msg.fields) and msg.width == 2
+    names = [f.name for f in msg.fields]
+    assert names == ["x", "y", "z", "x_f64", "y_f64"] + list(convert.INTRUDER_FIELDS[2:])
+    # what RViz2's PointCloud2 display and Foxglove need: float32 x, y, z at offsets 0, 4, 8
+    assert [(f.offset, f.datatype) for f in msg.fields[:3]] == [(0, PointField.FLOAT32), (4, PointField.FLOAT32),
+                                                                (8, PointField.FLOAT32)]
+    assert all(f.datatype == PointField.FLOAT64 and f.offset % 8 == 0 for f in msg.fields[3:]) and msg.width == 2
+    xyz = np.frombuffer(bytes(msg.data), dtype=np.float32).reshape(2, -1)[:, :3]
+    assert xyz.tolist() == [[1.0, 2.0, 0.0], [3.0, 4.0, 0.0]]
     rows, dropped = convert.intruders_from_cloud(msg)
     assert rows.tolist() == [[1.0, 2.0, 0.5, 0.0, 0.5, 7.0], [3.0, 4.0, 0.0, -1.0, 0.7, 9.0]] and dropped == 0
     assert convert.intruders_from_cloud(convert.intruder_cloud(STAMP, np.zeros((0, 2)), np.zeros((0, 2)),
@@ -67,11 +73,16 @@ def test_point_clouds_carry_named_float64_fields():
     with pytest.raises(convert.MessageError, match="data has 10 bytes"):
         convert.intruders_from_cloud(msg)
     bad = convert.intruder_cloud(STAMP, p, v, np.array([0.5, 0.7]), np.array([7.0, 9.0]))
-    bad.header.frame_id = "odom"
-    with pytest.raises(convert.MessageError, match="frame 'map'"):
+    bad.header.frame_id = "uav1/map"
+    with pytest.raises(convert.MessageError, match="frame 'map' or 'odom'"):
         convert.intruders_from_cloud(bad)
+    assert convert.intruders_from_cloud(bad, convert.Frames(map="uav1/map"))[0].shape == (2, 6)  # namespaced
+    bad.header.frame_id = "odom"
+    assert convert.intruders_from_cloud(bad)[0].shape == (2, 6)  # REP 105 odom ...
+    with pytest.raises(convert.MessageError, match="but the odometry in 'map'"):
+        convert.intruders_from_cloud(bad, world="map")  # ... but only with the odometry in odom too
     bad.header.frame_id = "map"
-    bad.fields = bad.fields[:3]
+    bad.fields = bad.fields[:6]
     with pytest.raises(convert.MessageError, match="field 'vy' is missing"):
         convert.intruders_from_cloud(bad)
 

@@ -49,7 +49,7 @@ from .ros import convert, qos
 from .ros.detection_wire import detection_from_rows
 from .ros.diagnostics import LEVELS, Diagnostics, Readiness
 from .ros.managed import ManagedNode
-from .ros.params import ParamSpec, declare, on_set, timing_specs, track_specs
+from .ros.params import ParamSpec, declare, frame_specs, frames_of, on_set, timing_specs, track_specs
 from .ros.spin import executor_spec, run
 from .tracks import TrackTable
 
@@ -66,6 +66,7 @@ PARAMS = [
     ParamSpec("failsafe_turn_fraction", 0.5, "loiter turn rate as a fraction of omega_max (left turn)", 0.0, 1.0),
     *timing_specs(),
     *track_specs(),
+    *frame_specs(),
 ]
 
 
@@ -134,6 +135,9 @@ class FuzzyController(ManagedNode):
         self.core = CascadeController.from_config(profile, cfg.oaflc, cfg.ptflc)
         self.core.warm_up()  # compiled code loaded now, not in the first control period
         self.angles = scan_angles(profile.sensing)
+        self.frames = frames_of(self._values)
+        self.world_frame: str | None = None    # the frame of the newest accepted odometry
+        self.mission_frame: str | None = None  # ... and of the mission, which must be the same
         self.sync = StepSync([InputSpec("conflicts", cfg.input_deadline_periods),
                               InputSpec("scan", cfg.input_deadline_periods, "scan" in cfg.sync_inputs)],
                              cfg.period_s, cfg.sync_wait_periods * cfg.period_s, cfg.lockstep,
@@ -201,20 +205,24 @@ class FuzzyController(ManagedNode):
     # --- inputs ---------------------------------------------------------------------------
     def _on_mission(self, msg: Path) -> None:
         try:
-            wps = convert.waypoints_from_path(msg)
+            wps = convert.waypoints_from_path(msg, self.frames, self.world_frame)
         except convert.MessageError as exc:
             self.rejected_mission += 1
             return self._warn(f"rejected mission: {exc} ({self.rejected_mission} so far)")
+        self.mission_frame = msg.header.frame_id or self.world_frame or self.frames.map
         self.mission = ms.MissionState.start(wps, 1)
         self.get_logger().info(f"mission of {len(wps)} waypoints")
         self._try()
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
-            state = convert.odometry_state(msg)
+            state = convert.odometry_state(msg, self.frames)
+            if self.mission_frame is not None:
+                self.frames.world("odometry", msg.header.frame_id, self.mission_frame)
         except convert.MessageError as exc:
             self.sync.reject("trigger")
             return self._warn(f"rejected odom: {exc} ({self.sync.trigger.rejected} so far)")
+        self.world_frame = msg.header.frame_id or self.frames.map
         ns = convert.stamp_to_ns(msg.header.stamp)
         last = self.odom_check.last_ns
         verdict = self.odom_check.check(ns, state[0], state[1], self.get_clock().now().nanoseconds)
@@ -243,7 +251,7 @@ class FuzzyController(ManagedNode):
 
     def _on_scan(self, msg: LaserScan) -> None:
         try:
-            ranges = convert.scan_ranges(msg, self.angles)
+            ranges = convert.scan_ranges(msg, self.angles, self.frames)
         except convert.MessageError as exc:
             self.sync.reject("scan")
             return self._warn(f"rejected scan: {exc} ({self.sync.sources['scan'].rejected} so far)")
@@ -257,7 +265,7 @@ class FuzzyController(ManagedNode):
     def _on_intruders(self, msg: PointCloud2, source: int = 0) -> None:
         """Own intruder tracks (the same core as the detector's), used only when conflicts are stale."""
         try:
-            rows, _ = convert.intruders_from_cloud(msg)
+            rows, _ = convert.intruders_from_cloud(msg, self.frames, self.world_frame)
         except convert.MessageError:
             self.rejected_intruders += 1
             return
@@ -265,7 +273,7 @@ class FuzzyController(ManagedNode):
 
     def _on_conflicts(self, msg: PointCloud2) -> None:
         try:
-            rows, dropped = convert.conflicts_from_cloud(msg)
+            rows, dropped = convert.conflicts_from_cloud(msg, self.frames, self.world_frame)
         except convert.MessageError as exc:
             self.sync.reject("conflicts")
             return self._warn(f"rejected conflicts: {exc} ({self.sync.sources['conflicts'].rejected} so far)")
@@ -443,7 +451,7 @@ class FuzzyController(ManagedNode):
         self._last_cmd_wall = time.monotonic()
         if self.config.cmd_vel_stamped:
             msg = TwistStamped()
-            msg.header.stamp, msg.header.frame_id = stamp, "base_link"
+            msg.header.stamp, msg.header.frame_id = stamp, self.frames.base
             msg.twist.linear.x, msg.twist.angular.z = v_c, w_c
         else:
             msg = Twist()

@@ -33,7 +33,7 @@ from .ros import convert, qos
 from .ros.detection_wire import F, conflict_table
 from .ros.diagnostics import Diagnostics, Readiness
 from .ros.managed import ManagedNode
-from .ros.params import ParameterError, ParamSpec, declare, on_set, timing_specs, track_specs
+from .ros.params import ParameterError, ParamSpec, declare, frame_specs, frames_of, on_set, timing_specs, track_specs
 from .ros.spin import executor_spec, run
 from .tracks import TrackTable
 from .wire import CONFLICT_BOUNDS, valid_rows
@@ -48,6 +48,7 @@ PARAMS = [
               read_only=True),
     *timing_specs(),
     *track_specs(),
+    *frame_specs(),
     ParamSpec("publish_markers", True, "publish conflict_markers for RViz / Foxglove"),
     ParamSpec("markers_period_s", 0.1, "least wall time between two conflict_markers messages (s; 0 = every cycle)",
               0.0, 10.0),
@@ -100,6 +101,8 @@ class ConflictDetector(ManagedNode):
         self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
         cfg = self.config
         self.angles = scan_angles(cfg.profile.sensing)
+        self.frames = frames_of(self._values)
+        self.world_frame: str | None = None  # the frame of the newest accepted odometry
         self.sync = StepSync([InputSpec(n, cfg.input_deadline_periods, n in cfg.sync_inputs)
                               for n in ("scan", "intruders")],
                              cfg.period_s, cfg.sync_wait_periods * cfg.period_s, cfg.lockstep)
@@ -157,10 +160,11 @@ class ConflictDetector(ManagedNode):
     # --- inputs ---------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
         try:
-            state = convert.odometry_state(msg)
+            state = convert.odometry_state(msg, self.frames)
         except convert.MessageError as exc:
             self.sync.reject("trigger")
             return self._warn(f"rejected odom: {exc} ({self.sync.trigger.rejected} so far)")
+        self.world_frame = msg.header.frame_id or self.frames.map
         ns = convert.stamp_to_ns(msg.header.stamp)
         last = self.odom_check.last_ns
         verdict = self.odom_check.check(ns, state[0], state[1], self._clock_ns())
@@ -180,7 +184,7 @@ class ConflictDetector(ManagedNode):
 
     def _on_scan(self, msg: LaserScan) -> None:
         try:
-            ranges = convert.scan_ranges(msg, self.angles)
+            ranges = convert.scan_ranges(msg, self.angles, self.frames)
         except convert.MessageError as exc:
             self.sync.reject("scan")
             return self._warn(f"rejected scan: {exc} ({self.sync.sources['scan'].rejected} so far)")
@@ -193,7 +197,7 @@ class ConflictDetector(ManagedNode):
 
     def _on_intruders(self, msg: PointCloud2, source: int = 0) -> None:
         try:
-            rows, dropped = convert.intruders_from_cloud(msg)
+            rows, dropped = convert.intruders_from_cloud(msg, self.frames, self.world_frame)
         except convert.MessageError as exc:
             topic = self.config.intruder_topics[source]
             if source == 0:
@@ -274,7 +278,8 @@ class ConflictDetector(ManagedNode):
         if bad:
             self.rows_dropped["conflicts_out"] += bad
             self._warn(f"{bad} conflict rows outside the wire bounds not sent")
-        out = convert.conflict_cloud(msg.header.stamp, table)
+        world = msg.header.frame_id or self.frames.map  # outputs in the odometry's frame
+        out = convert.conflict_cloud(msg.header.stamp, table, world)
         self.pub.publish(out)
         self.published += 1
         self._last_msg = (d.stamp_ns, out)
@@ -283,9 +288,9 @@ class ConflictDetector(ManagedNode):
         wall = time.monotonic()
         if cfg.publish_markers and wall - self._markers_at >= cfg.markers_period_s:
             self._markers_at = wall
-            self.pub_markers.publish(self._markers(msg.header.stamp, pos, vel, psi, table))
+            self.pub_markers.publish(self._markers(msg.header.stamp, pos, vel, psi, table, world))
 
-    def _markers(self, stamp, pos, vel, psi, table) -> MarkerArray:
+    def _markers(self, stamp, pos, vel, psi, table, frame: str = "map") -> MarkerArray:
         """Field of regard (line), objects (spheres, red in conflict), CPA points (cubes: where the
         UAV will be at the closest point of approach of each object approaching within T)."""
         sens, lookahead = self.config.profile.sensing, self.config.profile.guidance.lookahead_s
@@ -293,18 +298,19 @@ class ConflictDetector(ManagedNode):
         outline = [pos] + [pos + sens.range_m * np.array([np.cos(psi + a), np.sin(psi + a)]) for a in arc] + [pos]
         taus = table[:, F["tau"]]
         cpa = [pos + vel * tau for tau in taus if 0.0 <= tau < lookahead]
-        objects = _marker(stamp, "objects", 1, Marker.SPHERE_LIST, 0.3, table[:, [F["x"], F["y"]]], (1.0, 0.7, 0.0))
+        objects = _marker(stamp, frame, "objects", 1, Marker.SPHERE_LIST, 0.3, table[:, [F["x"], F["y"]]],
+                          (1.0, 0.7, 0.0))
         objects.colors = [ColorRGBA(r=1.0, g=0.0 if c else 0.7, b=0.0, a=0.9) for c in table[:, F["conflict"]]]
         return MarkerArray(markers=[
-            _marker(stamp, "field_of_regard", 0, Marker.LINE_STRIP, 0.05, outline, (0.0, 0.8, 0.0)),
+            _marker(stamp, frame, "field_of_regard", 0, Marker.LINE_STRIP, 0.05, outline, (0.0, 0.8, 0.0)),
             objects,
-            _marker(stamp, "cpa_points", 2, Marker.CUBE_LIST, 0.2, cpa, (0.0, 0.0, 1.0)),
+            _marker(stamp, frame, "cpa_points", 2, Marker.CUBE_LIST, 0.2, cpa, (0.0, 0.0, 1.0)),
         ])
 
 
-def _marker(stamp, ns: str, mid: int, kind: int, scale: float, points, rgb) -> Marker:
+def _marker(stamp, frame: str, ns: str, mid: int, kind: int, scale: float, points, rgb) -> Marker:
     m = Marker(ns=ns, id=mid, type=kind, action=Marker.ADD)
-    m.header.stamp, m.header.frame_id = stamp, "map"
+    m.header.stamp, m.header.frame_id = stamp, frame
     m.pose.orientation.w = 1.0
     m.scale.x = m.scale.y = m.scale.z = scale
     m.color = ColorRGBA(r=rgb[0], g=rgb[1], b=rgb[2], a=0.9)

@@ -16,7 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+FLOAT32 = 7  #: sensor_msgs/PointField.FLOAT32
 FLOAT64 = 8  #: sensor_msgs/PointField.FLOAT64
+#: what a viewer draws (RViz2, Foxglove): float32 x, y, z first; z is 0 (planar navigation)
+VIEW_FIELDS = ("x", "y", "z")
+#: the full-precision twin of a viewer coordinate (what our nodes read when it is there)
+PRECISE = {"x": "x_f64", "y": "y_f64"}
+_VIEW_STEP = 16  # x, y, z float32 and 4 bytes of padding: the float64 fields stay 8-byte aligned
 _SIZES = {1: 1, 2: 1, 3: 2, 4: 2, 5: 4, 6: 4, 7: 4, 8: 8}  # PointField datatype -> bytes
 
 INTRUDER_FIELDS = ("x", "y", "vx", "vy", "radius", "id")
@@ -87,14 +93,28 @@ class Layout:
 
 
 def encode(rows: np.ndarray, names: tuple[str, ...]) -> tuple[tuple[tuple[str, int, int, int], ...], int, bytes]:
-    """(fields, point_step, data) of the contract layout: float64 fields in ``names`` order."""
-    rows = np.ascontiguousarray(np.asarray(rows, dtype="<f8").reshape(-1, len(names)))
-    fields = tuple((n, 8 * i, FLOAT64, 1) for i, n in enumerate(names))
-    return fields, 8 * len(names), rows.tobytes()
+    """(fields, point_step, data) of the contract layout: ``x, y, z`` float32 for viewers, then
+    every named field as float64 in ``names`` order (``x``/``y`` as ``x_f64``/``y_f64``)."""
+    rows = np.asarray(rows, dtype="<f8").reshape(-1, len(names))
+    n = len(rows)
+    dtype = np.dtype({"names": [*VIEW_FIELDS, *(PRECISE.get(m, m) for m in names)],
+                      "formats": ["<f4"] * 3 + ["<f8"] * len(names),
+                      "offsets": [0, 4, 8] + [_VIEW_STEP + 8 * i for i in range(len(names))],
+                      "itemsize": _VIEW_STEP + 8 * len(names)})
+    out = np.zeros(n, dtype=dtype)
+    for i, m in enumerate(names):
+        out[PRECISE.get(m, m)] = rows[:, i]
+    with np.errstate(over="ignore", invalid="ignore"):  # the view may round; the float64 twins do not
+        out["x"], out["y"] = rows[:, names.index("x")], rows[:, names.index("y")]
+    fields = tuple((f, o, FLOAT32, 1) for f, o in zip(VIEW_FIELDS, (0, 4, 8))) + tuple(
+        (PRECISE.get(m, m), _VIEW_STEP + 8 * i, FLOAT64, 1) for i, m in enumerate(names))
+    return fields, dtype.itemsize, out.tobytes()
 
 
-def check_layout(layout: Layout, names: tuple[str, ...]) -> dict[str, int]:
-    """Offsets of ``names`` if the layout matches the contract; raises WireError naming what does not."""
+def check_layout(layout: Layout, names: tuple[str, ...]) -> dict[str, tuple[int, str]]:
+    """(offset, numpy dtype) of each of ``names`` if the layout matches the contract; raises
+    WireError naming what does not. A field may be FLOAT32 or FLOAT64 (a foreign stack's usual
+    float32 ``x, y, z`` cloud is read); ``x``/``y`` are read from ``x_f64``/``y_f64`` when present."""
     if layout.is_bigendian:
         raise WireError("big-endian clouds are not supported")
     if layout.point_step <= 0 or layout.width < 0 or layout.height < 0:
@@ -122,12 +142,14 @@ def check_layout(layout: Layout, names: tuple[str, ...]) -> dict[str, int]:
             raise WireError(f"fields {an!r} and {bn!r} overlap")
     offsets = {}
     for name in names:
-        if name not in by_name:
+        field = PRECISE.get(name) if PRECISE.get(name) in by_name else name
+        if field not in by_name:
             raise WireError(f"field {name!r} is missing")
-        offset, datatype, count = by_name[name]
-        if datatype != FLOAT64 or count != 1:
-            raise WireError(f"field {name!r} must be one FLOAT64 (datatype 8), got datatype {datatype} count {count}")
-        offsets[name] = offset
+        offset, datatype, count = by_name[field]
+        if datatype not in (FLOAT32, FLOAT64) or count != 1:
+            raise WireError(f"field {field!r} must be one FLOAT64 (datatype 8) or FLOAT32 (7), got datatype "
+                            f"{datatype} count {count}")
+        offsets[name] = (offset, "<f8" if datatype == FLOAT64 else "<f4")
     return offsets
 
 
@@ -138,8 +160,9 @@ def decode(layout: Layout, data: bytes, names: tuple[str, ...]) -> np.ndarray:
     raw = np.frombuffer(data, dtype=np.uint8, count=n * layout.point_step).reshape(n, layout.point_step)
     out = np.empty((n, len(names)))
     for j, name in enumerate(names):
-        o = offsets[name]
-        out[:, j] = np.ascontiguousarray(raw[:, o:o + 8]).view("<f8").reshape(n)
+        o, dtype = offsets[name]
+        size = np.dtype(dtype).itemsize
+        out[:, j] = np.ascontiguousarray(raw[:, o:o + size]).view(dtype).reshape(n)
     return out
 
 

@@ -34,7 +34,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from uav_fuzzy_nav.ros import convert, qos
 from uav_fuzzy_nav.ros.diagnostics import Diagnostics
 from uav_fuzzy_nav.ros.managed import ManagedNode
-from uav_fuzzy_nav.ros.params import ParameterError, ParamSpec, declare, on_set
+from uav_fuzzy_nav.ros.params import ParameterError, ParamSpec, declare, frame_specs, frames_of, on_set
 from uav_fuzzy_nav.ros.spin import executor_spec, run
 
 from .dynamics import UAVState, clamp_command, step
@@ -61,6 +61,8 @@ PARAMS = [
               0.01, 600.0),
     ParamSpec("truth_file", "", "write the ground truth of every step to this CSV file ('' = none)", read_only=True),
     ParamSpec("stop_on_collision", True, "end the run at the first step with a collision", read_only=True),
+    # the one world frame everything is published in (set it to odom to feed a REP 105 odom stack)
+    *frame_specs(odom=False),
     # sensor faults (faults.SensorFaults): on what is published, never on the truth the sim flies
     ParamSpec("fault_intruder_pos_sigma_m", 0.0, "Gaussian noise on published intruder positions (m)", 0.0, 100.0,
               read_only=True),
@@ -122,7 +124,9 @@ class UavSim(ManagedNode):
 
     def configure(self) -> None:
         """Parameters, scenario, vehicle state, truth log, publishers (lifecycle configure)."""
-        self.config = cfg = make_config(declare(self, PARAMS))
+        values = declare(self, PARAMS)
+        self.config = cfg = make_config(values)
+        self.frames = frames_of(values)
         self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
         self.lockstep = cfg.clock_mode == "lockstep"
         self.scenario = cfg.scenario
@@ -173,7 +177,7 @@ class UavSim(ManagedNode):
                                                   qos.DIAGNOSTICS)
         stamped = cfg.cmd_vel_stamped
         self.sub_cmd = self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", self._on_cmd, qos.STREAM)
-        self.pub_mission.publish(convert.path(convert.ns_to_stamp(0), self.scenario.waypoints))
+        self.pub_mission.publish(convert.path(convert.ns_to_stamp(0), self.scenario.waypoints, self.frames.map))
         self.pub_world.publish(self._world_markers())
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep:
@@ -340,11 +344,13 @@ class UavSim(ManagedNode):
         if not self.lockstep and self.config.fault_drop_rate and self.drop_rng.random() < self.config.fault_drop_rate:
             self.dropped += 1
         else:
-            sent += [(self.pub_intruders, convert.intruder_cloud(stamp, p[0], v[0], self.radii, self.ids)),
-                     (self.pub_scan, convert.laser_scan(stamp, rel, ranges[0], self.profile.sensing.range_m))]
+            sent += [(self.pub_intruders, convert.intruder_cloud(stamp, p[0], v[0], self.radii, self.ids,
+                                                                      self.frames.map)),
+                     (self.pub_scan, convert.laser_scan(stamp, rel, ranges[0], self.profile.sensing.range_m,
+                                                           self.frames.base))]
         if self.lockstep or self.k % self.config.fault_odom_every_steps == 0:
             sent.append((self.pub_odom, convert.odometry(stamp, u.x_m[0], u.y_m[0], u.psi_rad[0], u.v_m_s[0],
-                                                         u.omega_rad_s[0])))
+                                                         u.omega_rad_s[0], self.frames.map, self.frames.base)))
         for pub, m in sent:
             pub.publish(m)
         self._sent = sent
@@ -371,13 +377,13 @@ class UavSim(ManagedNode):
         w = self.scenario.world
         for i, poly in enumerate(w.polygons):
             m = Marker(ns="obstacles", id=i, type=Marker.LINE_STRIP, action=Marker.ADD)
-            m.header.frame_id = "map"
+            m.header.frame_id = self.frames.map
             m.pose.orientation.w, m.scale.x, m.color.a = 1.0, 0.1, 1.0
             m.points = [Point(x=float(x), y=float(y)) for x, y in np.vstack([poly.vertices, poly.vertices[:1]])]
             arr.markers.append(m)
         for j, c in enumerate(w.circles):
             m = Marker(ns="obstacles", id=len(w.polygons) + j, type=Marker.CYLINDER, action=Marker.ADD)
-            m.header.frame_id = "map"
+            m.header.frame_id = self.frames.map
             m.pose.position.x, m.pose.position.y = float(c.center[0]), float(c.center[1])
             m.pose.orientation.w = 1.0
             m.scale.x = m.scale.y = 2 * c.radius_m

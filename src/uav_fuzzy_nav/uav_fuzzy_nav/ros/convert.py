@@ -7,6 +7,7 @@ Wire formats (README "Topics"): the two point clouds' layout and row bounds live
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -20,6 +21,38 @@ from ..wire import (CONFLICT_BOUNDS, CONFLICT_FIELDS, INTRUDER_BOUNDS, INTRUDER_
 
 class MessageError(ValueError):
     """A message that cannot be used (malformed, non-finite, wrong frame...)."""
+
+
+@dataclass(frozen=True)
+class Frames:
+    """The frames a node accepts: its ``map_frame``, ``odom_frame`` and ``base_frame`` parameters.
+
+    Positions (odometry pose, intruders, conflicts, mission) may be in ``map`` or ``odom``
+    (REP 105), but all in the one frame the odometry is in: there is no tf here to transform
+    between them. The scan and the odometry's twist are in ``base``. An empty frame_id means
+    "the expected one"."""
+
+    map: str = "map"
+    odom: str = "odom"
+    base: str = "base_link"
+
+    def world(self, kind: str, frame: str, current: str | None = None) -> str:
+        """The position frame of a message of ``kind``, checked (``current``: the odometry's)."""
+        if not frame:
+            return current or self.map
+        if frame not in (self.map, self.odom):
+            raise MessageError(f"{kind} must be in frame {self.map!r} or {self.odom!r}, got {frame!r}")
+        if current is not None and frame != current:
+            raise MessageError(f"{kind} is in frame {frame!r} but the odometry in {current!r}: no transform "
+                               f"between them here (publish both in one frame)")
+        return frame
+
+    def body(self, kind: str, frame: str) -> None:
+        if frame not in (self.base, ""):
+            raise MessageError(f"{kind} must be in frame {self.base!r}, got {frame!r}")
+
+
+FRAMES = Frames()
 
 
 def stamp_to_ns(stamp: Time) -> int:
@@ -51,13 +84,14 @@ def odometry(stamp: Time, x: float, y: float, psi: float, v: float, omega: float
     return msg
 
 
-def odometry_state(msg: Odometry) -> tuple[float, float, float, float, float]:
-    """(x, y, psi, v, omega) from an Odometry; speed from the twist's planar norm."""
+def odometry_state(msg: Odometry, frames: Frames = FRAMES) -> tuple[float, float, float, float, float]:
+    """(x, y, psi, v, omega) from an Odometry (pose in map or odom, twist in base); speed from
+    the twist's planar norm."""
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
     t = msg.twist.twist
     vals = (p.x, p.y, q.x, q.y, q.z, q.w, t.linear.x, t.linear.y, t.angular.z)
-    if msg.header.frame_id not in ("map", "") or msg.child_frame_id not in ("base_link", ""):
-        raise MessageError(f"odometry must be map -> base_link, got {msg.header.frame_id!r} -> {msg.child_frame_id!r}")
+    frames.world("odometry", msg.header.frame_id)
+    frames.body("odometry child", msg.child_frame_id)
     if not all(math.isfinite(v) for v in vals):
         raise MessageError("odometry has non-finite values")
     if max(abs(p.x), abs(p.y)) > MAX_POSITION_M or math.hypot(t.linear.x, t.linear.y) > MAX_SPEED_M_S \
@@ -81,15 +115,14 @@ def laser_scan(stamp: Time, angles: np.ndarray, ranges: np.ndarray, range_max: f
     return msg
 
 
-def scan_ranges(msg: LaserScan, expected_angles: np.ndarray) -> np.ndarray:
+def scan_ranges(msg: LaserScan, expected_angles: np.ndarray, frames: Frames = FRAMES) -> np.ndarray:
     """Ranges as float64 with inf for no return (REP 117: NaN, inf or > range_max).
 
     The scan's geometry is validated: finite angles, a positive finite ``angle_increment``
     that spans ``angle_min..angle_max`` in ``len(ranges) - 1`` steps, ``0 <= range_min <
     range_max`` (finite), and the beams of the configured field of regard.
     """
-    if msg.header.frame_id not in ("base_link", ""):
-        raise MessageError(f"scan must be in frame 'base_link', got {msg.header.frame_id!r}")
+    frames.body("scan", msg.header.frame_id)
     a0, a1, inc = msg.angle_min, msg.angle_max, msg.angle_increment
     if not all(math.isfinite(v) for v in (a0, a1, inc, msg.range_min, msg.range_max)):
         raise MessageError("scan geometry (angles, increment, range limits) has non-finite values")
@@ -140,10 +173,11 @@ def intruder_cloud(stamp: Time, positions: np.ndarray, velocities: np.ndarray, r
     return _cloud(stamp, frame, INTRUDER_FIELDS, rows)
 
 
-def intruders_from_cloud(msg: PointCloud2) -> tuple[np.ndarray, int]:
-    """(rows (N, 6) x y vx vy radius id within the wire bounds, rows dropped)."""
-    if msg.header.frame_id not in ("map", ""):
-        raise MessageError(f"intruders must be in frame 'map', got {msg.header.frame_id!r}")
+def intruders_from_cloud(msg: PointCloud2, frames: Frames = FRAMES, world: str | None = None
+                         ) -> tuple[np.ndarray, int]:
+    """(rows (N, 6) x y vx vy radius id within the wire bounds, rows dropped); ``world``: the
+    odometry's frame, which the cloud must share."""
+    frames.world("intruders", msg.header.frame_id, world)
     return valid_rows(_uncloud(msg, INTRUDER_FIELDS), INTRUDER_BOUNDS)
 
 
@@ -151,10 +185,10 @@ def conflict_cloud(stamp: Time, rows: np.ndarray, frame: str = "map") -> PointCl
     return _cloud(stamp, frame, CONFLICT_FIELDS, rows)
 
 
-def conflicts_from_cloud(msg: PointCloud2) -> tuple[np.ndarray, int]:
+def conflicts_from_cloud(msg: PointCloud2, frames: Frames = FRAMES, world: str | None = None
+                         ) -> tuple[np.ndarray, int]:
     """(rows (N, len(CONFLICT_FIELDS)) within the wire bounds, rows dropped)."""
-    if msg.header.frame_id not in ("map", ""):
-        raise MessageError(f"conflicts must be in frame 'map', got {msg.header.frame_id!r}")
+    frames.world("conflicts", msg.header.frame_id, world)
     return valid_rows(_uncloud(msg, CONFLICT_FIELDS), CONFLICT_BOUNDS)
 
 
@@ -170,9 +204,8 @@ def path(stamp: Time, waypoints: np.ndarray, frame: str = "map") -> Path:
     return msg
 
 
-def waypoints_from_path(msg: Path) -> np.ndarray:
-    if msg.header.frame_id not in ("map", ""):
-        raise MessageError(f"mission must be in frame 'map', got {msg.header.frame_id!r}")
+def waypoints_from_path(msg: Path, frames: Frames = FRAMES, world: str | None = None) -> np.ndarray:
+    frames.world("mission", msg.header.frame_id, world)
     wps = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses], dtype=float).reshape(-1, 2)
     if not len(wps):
         raise MessageError("mission has no waypoints")

@@ -120,3 +120,22 @@ def track_specs() -> list[ParamSpec]:
         ParamSpec("track_gate_m", 2.0, "a report of a known id farther than this from its track's prediction starts "
                   "a second track (m)", 0.01, 1000.0, read_only=True),
     ]
+
+
+def frame_specs(odom: bool = True) -> list[ParamSpec]:
+    """The frame parameters (README "Frames"); the sim, which publishes in one world frame, takes
+    no ``odom_frame``."""
+    specs = [ParamSpec("map_frame", "map", "world frame of positions (odometry pose, intruders, conflicts, "
+                       "mission); namespaced names welcome (uav1/map)", read_only=True)]
+    if odom:
+        specs.append(ParamSpec("odom_frame", "odom", "REP 105 odometry frame, accepted as the world frame too "
+                               "(every position input must then be in it: no tf here)", read_only=True))
+    specs.append(ParamSpec("base_frame", "base_link", "body frame of the scan and the odometry twist "
+                           "(uav1/base_link under a namespace)", read_only=True))
+    return specs
+
+
+def frames_of(values: dict[str, Any]):
+    """The ``convert.Frames`` of a node's frame parameters."""
+    from .convert import Frames
+    return Frames(values["map_frame"], values.get("odom_frame", "odom"), values["base_frame"])
