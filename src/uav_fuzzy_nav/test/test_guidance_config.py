@@ -115,3 +115,30 @@ def test_fuzzy_definition_validation_names_the_key():
         with pytest.raises(ConfigError, match=message):
             definition_from_mapping(d, "oaflc.yaml")
     assert load_definition("oaflc").name == "oaflc"
+
+
+def test_a_profile_extends_another_with_base_and_errors_name_the_file(tmp_path):
+    """``base:`` lays a file's keys over the named profile, section by section; the shipped
+    variants state only what they change (agile over paper, agile_tuned over agile)."""
+    from uav_fuzzy_nav.configio import ConfigError
+    from uav_fuzzy_nav.profile import load_profile, profile_mapping
+    paper, agile, tuned = load_profile("paper"), load_profile("agile"), load_profile("agile_tuned")
+    assert agile.vehicle.omega_max_deg_s == 30.0 and agile.vehicle.v_max_m_s == paper.vehicle.v_max_m_s
+    assert tuned.vehicle == agile.vehicle and tuned.sensing == agile.sensing
+    assert tuned.guidance.intruder_resolution == "heading" and tuned.guidance.lookahead_s == agile.guidance.lookahead_s
+    assert "base" not in profile_mapping("agile_tuned")[0] and tuned.name == "agile_tuned"
+    child = tmp_path / "child.yaml"
+    child.write_text("base: agile\nname: child\nguidance:\n  d_m_m: 4.5\n")
+    c = load_profile(str(child))
+    assert c.guidance.d_m_m == 4.5 and c.guidance.lookahead_s == 10.0 and c.vehicle == agile.vehicle
+    child.write_text("base: agile\nname: child\nguidance:\n  d_m_m: -1\n")
+    with pytest.raises(ConfigError, match=r"child.yaml \(base agile.yaml \(base paper.yaml\)\).guidance.d_m_m"):
+        load_profile(str(child))
+    child.write_text("base: no_such\nname: child\n")
+    with pytest.raises(ConfigError, match="child.yaml: base: no profiles named 'no_such'"):
+        load_profile(str(child))
+    other = tmp_path / "other.yaml"
+    other.write_text(f"base: {child}\nname: other\n")
+    child.write_text(f"base: {other}\nname: child\n")
+    with pytest.raises(ConfigError, match="cycle"):
+        load_profile(str(child))

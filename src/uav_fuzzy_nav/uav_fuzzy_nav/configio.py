@@ -20,6 +20,7 @@ So two packages copied alone into any workspace find their configuration once bu
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import os
@@ -192,3 +193,17 @@ def from_mapping(cls: type[T], data: Any, where: str) -> T:
         if isinstance(exc, ConfigError):
             raise
         raise ConfigError(f"{where}: {exc}") from exc
+
+
+def merge_sections(base: Mapping[str, Any], over: Mapping[str, Any], where: str) -> dict[str, Any]:
+    """``base`` with ``over`` laid on it, section by section (a profile's ``base:``, a scenario's
+    ``profile_overrides``); a mapping where ``base`` has none is refused naming the key."""
+    out = copy.deepcopy(dict(base))
+    for k, v in over.items():
+        if isinstance(v, Mapping):
+            if not isinstance(out.get(k), dict):
+                raise ConfigError(f"{where}.{k}: not a section of the base")
+            out[k] = merge_sections(out[k], v, f"{where}.{k}")
+        else:
+            out[k] = v
+    return out

@@ -41,8 +41,9 @@ from .wire import CONFLICT_BOUNDS, valid_rows
 PARAMS = [
     executor_spec(),
     ParamSpec("profile", "agile", "vehicle/sensing/guidance profile (config/profiles)", read_only=True),
-    ParamSpec("d_m_m", 3.0, "minimum separation of the conflict test, eq. 10 (m)", 0.1, 50.0),
-    ParamSpec("lookahead_s", 10.0, "look-ahead time T of eq. 10 (s)", 0.1, 120.0),
+    ParamSpec("d_m_m", 0.0, "minimum separation of the conflict test, eq. 10 (m; 0 = the profile's, its one "
+              "home: the controller's degraded mode uses the profile's too)", 0.0, 50.0),
+    ParamSpec("lookahead_s", 0.0, "look-ahead time T of eq. 10 (s; 0 = the profile's)", 0.0, 120.0),
     ParamSpec("sync_inputs", ["scan", "intruders"], "inputs a conflicts message needs, fresh ([none]: odometry "
               "alone, e.g. a foreign vehicle without scan or traffic)", choices=("scan", "intruders", "none"),
               read_only=True),
@@ -77,7 +78,8 @@ class DetectorConfig:
 
 def make_config(values: dict) -> DetectorConfig:
     prof = load_profile(values["profile"])
-    g = dataclasses.replace(prof.guidance, d_m_m=values["d_m_m"], lookahead_s=values["lookahead_s"])
+    g = dataclasses.replace(prof.guidance, d_m_m=values["d_m_m"] or prof.guidance.d_m_m,
+                            lookahead_s=values["lookahead_s"] or prof.guidance.lookahead_s)
     topics = tuple(values["intruder_topics"])
     if not topics or any(not t for t in topics):
         raise ValueError("intruder_topics: at least one non-empty topic name")

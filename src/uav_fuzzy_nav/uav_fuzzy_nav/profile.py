@@ -9,7 +9,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .configio import ConfigError, bounded, from_mapping, load_yaml, resolve
+from .configio import ConfigError, bounded, from_mapping, load_yaml, merge_sections, resolve
 
 
 @dataclass(frozen=True)
@@ -100,13 +100,38 @@ class Profile:
             )
 
 
+def profile_mapping(name_or_path: str, _seen: tuple[str, ...] = ()) -> tuple[dict, str]:
+    """The profile file as a mapping with its ``base:`` chain applied, and a label naming the files.
+
+    ``base: agile`` makes a profile the named one with this file's keys laid over it, section by
+    section (``name`` and ``description`` are this file's own), so a variant states only what it
+    changes and every other value keeps one home."""
+    path = resolve("profiles", name_or_path)
+    label = Path(path).name
+    data = load_yaml(path)
+    base = data.pop("base", None)
+    if base is None:
+        return data, label
+    if not isinstance(base, str) or not base:
+        raise ConfigError(f"{label}: base: must be a profile name, got {base!r}")
+    if label in _seen:
+        raise ConfigError(f"{label}: base: cycle through {' -> '.join(_seen + (label,))}")
+    try:
+        base_data, base_label = profile_mapping(base, _seen + (label,))
+    except ConfigError as exc:
+        raise ConfigError(f"{label}: base: {exc}") from exc
+    base_data.pop("description", None)
+    return merge_sections(base_data, data, label), f"{label} (base {base_label})"
+
+
 def load_profile(name_or_path: str) -> Profile:
     """Load ``config/profiles/<name>.yaml`` (or a path), validated; errors name file and key."""
-    path = resolve("profiles", name_or_path)
-    return from_mapping(Profile, load_yaml(path), Path(path).name)
+    data, label = profile_mapping(name_or_path)
+    return from_mapping(Profile, data, label)
 
 
-__all__ = ["VehicleLimits", "SensingConfig", "GuidanceConfig", "Profile", "load_profile", "ConfigError"]
+__all__ = ["VehicleLimits", "SensingConfig", "GuidanceConfig", "Profile", "load_profile", "profile_mapping",
+           "ConfigError"]
 
 
 def profile_to_mapping(profile: Profile) -> dict:

@@ -119,3 +119,17 @@ def test_every_config_file_error_exits_2_naming_file_and_key(tmp_path, kind, tex
                               env={**os.environ, "ROS_DOMAIN_ID": str(100 + os.getpid() % 100),
                                    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
         assert node.returncode == 2 and message in node.stderr, node.stderr[-800:]
+
+
+def test_the_detector_and_controller_files_agree_on_every_shared_value(tmp_path):
+    """One value per shared parameter: the shipped files agree; a differing one is refused at
+    bringup naming both files and the key."""
+    from uav_fuzzy_nav.configio import ConfigError, params_file
+    from uav_fuzzy_sim.bringup import check_shared_parameters
+    files = {n: params_file(n) for n in ("conflict_detector", "fuzzy_controller")}
+    check_shared_parameters(files)
+    text = files["fuzzy_controller"].read_text().replace("intruder_timeout_s: 1.0", "intruder_timeout_s: 2.0")
+    assert "intruder_timeout_s: 2.0" in text
+    (tmp_path / "fuzzy_controller.yaml").write_text(text)
+    with pytest.raises(ConfigError, match="intruder_timeout_s: 1.0 and 2.0 differ"):
+        check_shared_parameters({**files, "fuzzy_controller": tmp_path / "fuzzy_controller.yaml"})

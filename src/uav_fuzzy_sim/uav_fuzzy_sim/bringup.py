@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from uav_fuzzy_nav.configio import ConfigError, params_file
+from uav_fuzzy_nav.configio import ConfigError, load_yaml, params_file
 from uav_fuzzy_nav.profile import profile_to_mapping
 
 from .metrics import StepRow, build_metrics, write_trajectory_csv
@@ -131,6 +131,29 @@ class Graph:
         for log in self.logs:
             log.close()
         return {name: p.returncode for name, p in self.procs.items()}
+
+
+#: parameters that mean one thing for the detector and the controller (``sync_inputs`` and the
+#: deadlines do not: each node's own)
+SHARED_PARAMETERS = ("use_sim_time", "profile", "rate_hz", "lockstep", "intruder_topics", "intruder_timeout_s",
+                     "track_gate_m", "map_frame", "odom_frame", "base_frame")
+
+
+def check_shared_parameters(files: dict[str, Path]) -> None:
+    """A shared parameter (``SHARED_PARAMETERS``) that both the detector's and the controller's
+    file set must have one value: raise ConfigError naming both files and the key if not."""
+    values = {}
+    for name, path in files.items():
+        data = load_yaml(path)
+        section = next((v for k, v in data.items() if str(k).rstrip("/").split("/")[-1] == name), None)
+        if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
+            raise ConfigError(f"{path}: no '/**/{name}: ros__parameters:' section")
+        values[name] = section["ros__parameters"]
+    (a, va), (b, vb) = values.items()
+    for key in sorted(set(va) & set(vb) & set(SHARED_PARAMETERS)):
+        if va[key] != vb[key]:
+            raise ConfigError(f"{files[a]} and {files[b]}: {key}: {va[key]!r} and {vb[key]!r} differ; a value "
+                              f"shared by the detector and the controller must be the same in both")
 
 
 class ConfigureFailed(RuntimeError):
@@ -381,6 +404,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         refs = scenario_names() if args.scenario == "all" else [args.scenario]
         scenarios = [(load_scenario(r), r) for r in refs]
+        check_shared_parameters({n: params_file(n) for n in ("conflict_detector", "fuzzy_controller")})
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -6,7 +6,6 @@ center, size_m = side, rotation_deg; or explicit ``vertices``), ``polygon`` (ver
 """
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,8 +13,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from uav_fuzzy_nav.configio import ConfigError, from_mapping, kind_dir, load_yaml, resolve
-from uav_fuzzy_nav.profile import Profile
+from uav_fuzzy_nav.configio import ConfigError, from_mapping, kind_dir, load_yaml, merge_sections, resolve
+from uav_fuzzy_nav.profile import Profile, profile_mapping
 
 from .world import Circle, Intruder, Polygon, World
 
@@ -103,18 +102,6 @@ def _obstacle(d: Any, where: str) -> Polygon | Circle:
     return Polygon(name, center + _rotate(base, rot))
 
 
-def _merge(base: dict, over: Mapping, where: str) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        if isinstance(v, Mapping):
-            if not isinstance(out.get(k), dict):
-                raise ConfigError(f"{where}.{k}: not a section of the profile")
-            out[k] = _merge(out[k], v, f"{where}.{k}")
-        else:
-            out[k] = v
-    return out
-
-
 def scenario_from_mapping(data: Mapping[str, Any], source: str, profile_name: str | None = None) -> Scenario:
     """Validate a scenario mapping; ``profile_name`` overrides the file's ``profile``."""
     unknown = sorted(set(data) - SCENARIO_KEYS)
@@ -124,13 +111,12 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str, profile_name: st
         if key not in data:
             raise ConfigError(f"{source}: {key}: missing required key")
     prof_name = profile_name or data["profile"]
-    prof_path = resolve("profiles", prof_name)
-    prof_data = load_yaml(prof_path)
+    prof_data, prof_label = profile_mapping(prof_name)
     overrides = data.get("profile_overrides") or {}
     if not isinstance(overrides, Mapping):
         raise ConfigError(f"{source}: profile_overrides: must be a mapping")
-    profile = from_mapping(Profile, _merge(prof_data, overrides, f"{source}: profile_overrides"),
-                           f"{Path(prof_path).name} + {source} profile_overrides" if overrides else Path(prof_path).name)
+    profile = from_mapping(Profile, merge_sections(prof_data, overrides, f"{source}: profile_overrides"),
+                           f"{prof_label} + {source} profile_overrides" if overrides else prof_label)
     duration = _number(data, "duration_s", source, True)
     start = from_mapping(Start, data["start"], f"{source}: start")
     wps = data["waypoints"]

@@ -4,8 +4,7 @@
   ros__parameters:
     use_sim_time: true
     profile: agile
-    d_m_m: 3.0
-    lookahead_s: 10.0
+    # d_m_m, lookahead_s: 0 (the default) takes the profile's, their one home
     sync_inputs: [scan, intruders]
     rate_hz: 20.0
     sync_wait_periods: 0.5

@@ -15,8 +15,8 @@
     lockstep: false
     liveness_s: 2.0
     failsafe_turn_fraction: 0.5
-    # degraded mode (no usable conflicts): the controller's own intruder tracks; keep these
-    # equal to the detector's
+    # degraded mode (no usable conflicts): the controller's own intruder tracks; these must
+    # equal the detector's (bringup refuses to start when a value shared by the two files differs)
     intruder_topics: [intruders]
     intruder_timeout_s: 1.0
     track_gate_m: 2.0

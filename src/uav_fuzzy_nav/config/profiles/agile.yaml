@@ -1,31 +1,11 @@
 # Table 3 with a realistic turn rate for a small UAV at 1-2 m/s: 30 deg/s (a coordinated
-# turn at 2 m/s needs only ~3 deg of bank for it). Every other value as Table 3.
+# turn at 2 m/s needs only ~3 deg of bank for it). Every other Table 3 value is paper's; the
+# guidance engages a little later (8 m) and looks 10 s ahead, as the faster turn allows.
+base: paper
 name: agile
 description: Table 3 with omega_max 30 deg/s (realistic small-UAV turn rate).
 vehicle:
-  v_min_m_s: 1.0
-  v_max_m_s: 2.0
-  a_max_m_s2: 0.6
   omega_max_deg_s: 30.0
-  tau_v_s: 3.0
-  tau_theta_s: 0.3
-  dt_s: 0.05
-sensing:
-  range_m: 10.0
-  field_of_regard_deg: 270.0
-  beams: 271
 guidance:
-  r_a_m: 1.7
   safety_boundary_m: 8.0
-  eta_band_m: 1.0
-  d_m_m: 3.0
   lookahead_s: 10.0
-  side_hold_deg: 45.0
-  track_angle_deg: 90.0
-  track_hysteresis_deg: 10.0
-  waypoint_radius_m: 1.0
-  abort_radius_m: 2.5
-  heading_gain_1_s: 1.5
-  speed_gain_1_s: 1.0
-  cruise_speed_m_s: 2.0
-  approach_slowdown_m: 4.0
