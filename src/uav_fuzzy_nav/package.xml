@@ -7,10 +7,19 @@
   <maintainer email="maintainers@uav-fuzzy-nav.org">uav_fuzzy_nav maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- rosdep keys follow rosdistro's rosdep/python.yaml names (python3-<pkg>); a dependency with
+       no key there is pip-only: requirements.txt pins it (make venv installs it), and a comment
+       says so here. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <!-- the fis command plots membership functions with it -->
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- pip-only: pyrvo (RVO2's ORCA, the Monte Carlo peer baseline; imported only when used) -->
+  <!-- pip-only: scikit-fuzzy (fuzzy/reference.py, the independent reference engine), with networkx -->
+  <exec_depend>python3-networkx</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -22,6 +31,9 @@
   <exec_depend>ament_index_python</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <!-- pip-only (test): scikit-fuzzy and pyfuzzylite (GPL-3.0, tests only), the oracles the engine
+       is checked against -->
 
   <export>
     <build_type>ament_python</build_type>
