@@ -115,3 +115,19 @@ def test_the_two_packages_vendored_alone_into_an_empty_workspace_build_and_run(t
              f"--out {tmp_path / 'out'}", 600)
     assert run.returncode == 0, run.stdout + run.stderr
     assert "s6_fast_uav_intruder: goal=True" in run.stdout and "collided=False" in run.stdout, run.stdout
+
+
+def test_bringup_names_a_node_that_refuses_to_configure(tmp_path):
+    """A bad value in a node's params file fails that node's configure transition: bringup stops
+    the graph, exits 1 naming the node and the parameter, and leaves no process behind."""
+    cfg = tmp_path / "config"
+    shutil.copytree(REPO / "config", cfg, symlinks=False)  # UAV_FUZZY_NAV_CONFIG: both packages' folders
+    path = cfg / "params" / "conflict_detector.yaml"
+    path.write_text(path.read_text().replace("markers_period_s: 0.1", "markers_period_s: -1.0"))
+    env = {**os.environ, "UAV_FUZZY_NAV_CONFIG": str(cfg)}
+    proc = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.bringup", "--scenario", "s1_straight",
+                           "--out", str(tmp_path / "out")], env=env, capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "conflict_detector refused to configure" in proc.stderr and "markers_period_s" in proc.stderr, proc.stderr
+    left = subprocess.run(["pgrep", "-f", f"truth_file:={tmp_path}"], capture_output=True, text=True).stdout
+    assert not left.strip(), left
