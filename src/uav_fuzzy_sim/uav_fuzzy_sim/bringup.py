@@ -168,39 +168,60 @@ def _last_error(log: Path) -> str:
     return lines[-1].strip() if lines else ""
 
 
-def lifecycle_call(node, executor, service: str, transition_id: int, timeout_s: float) -> bool:
-    """One ``lifecycle_msgs/srv/ChangeState`` call; True when the transition succeeded."""
+def lifecycle_call(node, executor, service: str, transition_id: int, timeout_s: float,
+                   proc: subprocess.Popen | None = None, name: str = "") -> bool:
+    """One ``lifecycle_msgs/srv/ChangeState`` call; True when the transition succeeded. Raises
+    NodeDied as soon as ``proc`` (the node's process) is found dead while waiting."""
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState
+
+    def check(what: str) -> None:
+        if proc is not None and proc.poll() is not None:
+            raise NodeDied(name or service, proc.returncode)
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"lifecycle service {service} {what} within {timeout_s:.0f} s")
 
     client = node.create_client(ChangeState, service)
     try:
         deadline = time.monotonic() + timeout_s
         while not client.service_is_ready():
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"lifecycle service {service} did not come up within {timeout_s:.0f} s")
+            check("did not come up")
             executor.spin_once(timeout_sec=0.05)
         future = client.call_async(ChangeState.Request(transition=Transition(id=transition_id)))
         while not future.done():
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"lifecycle service {service} did not answer within {timeout_s:.0f} s")
+            check("did not answer")
             executor.spin_once(timeout_sec=0.05)
         return bool(future.result().success)
     finally:
         node.destroy_client(client)
 
 
-def bring_up(graph: Graph, node, executor, namespace: str, timeout_s: float = 60.0) -> None:
+def bring_up(graph: Graph, node, executor, namespace: str, respawn: bool = False, timeout_s: float = 60.0) -> None:
     """Drive the graph's lifecycle as a supervisor does: configure every node, then activate the
-    detector and the controller before the sim (which starts stepping once they are active)."""
+    detector and the controller before the sim (which starts stepping once they are active).
+    A node that dies meanwhile ends the run (NodeDied) or, with ``respawn``, is started again
+    with autostart (no supervisor steps in for it mid-run)."""
     from lifecycle_msgs.msg import Transition
 
     prefix = f"/{namespace.strip('/')}" if namespace.strip("/") else ""
     names = [n for n, _ in NODES if n in graph.procs]
+    respawned: set[str] = set()
     for transition, label, order in ((Transition.TRANSITION_CONFIGURE, "configure", names),
                                      (Transition.TRANSITION_ACTIVATE, "activate", names[1:] + names[:1])):
         for name in order:
-            if not lifecycle_call(node, executor, f"{prefix}/{name}/change_state", transition, timeout_s):
+            if name in respawned:
+                continue
+            try:
+                ok = lifecycle_call(node, executor, f"{prefix}/{name}/change_state", transition, timeout_s,
+                                    graph.procs[name], name)
+            except NodeDied as died:
+                if not respawn:
+                    raise
+                print(f"warning: {died}; respawning it ({graph.respawns.get(name, 0) + 1})", file=sys.stderr)
+                graph.respawn(name)
+                respawned.add(name)
+                continue
+            if not ok:
                 reason = _last_error(graph.log_dir / f"{name}.log")
                 raise ConfigureFailed(f"node {name} refused to {label}" + (f": {reason}" if reason else ""))
 
@@ -325,7 +346,7 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     executor = SingleThreadedExecutor()
     executor.add_node(recorder)
     try:
-        bring_up(graph, recorder, executor, namespace)
+        bring_up(graph, recorder, executor, namespace, respawn)
         deadline = time.monotonic() + timeout_s
         progress_at = time.monotonic()
         while True:
