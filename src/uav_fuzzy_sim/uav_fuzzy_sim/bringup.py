@@ -41,6 +41,10 @@ class Stalled(RuntimeError):
     """The run made no progress (no new truth step) for too long."""
 
 
+class RecordingIncomplete(RuntimeError):
+    """The bag lacks the odometry of a step the sim took (``--record``)."""
+
+
 class NodeDied(RuntimeError):
     def __init__(self, name: str, code: int):
         super().__init__(f"node {name} exited with code {code}")
@@ -148,11 +152,16 @@ def make_recorder(namespace: str):
             self.status_sub = self.create_subscription(DiagnosticStatus, "nav_status", self._on_status, qos.RECORD)
             self.create_subscription(String, "nav_mode", self._on_mode, qos.LATCHED)
             self.odom_sub = None
+            self.gate = None  # --record: the bag recorder's ready(now), which must hold too
+
+        def heard(self) -> None:
+            self.received += 1
 
         def arm(self) -> bool:
             """Subscribe to odom (which the sim counts before its first step) only once nav_status
             is matched to the controller, so that no step's status can be missed."""
-            if self.odom_sub is None and self.status_sub.get_publisher_count() >= 1:
+            if self.odom_sub is None and self.status_sub.get_publisher_count() >= 1 and \
+                    (self.gate is None or self.gate(time.monotonic())):
                 self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, qos.RECORD)
             return self.odom_sub is not None
 
@@ -210,8 +219,10 @@ def rows_from_truth(truth: list[TruthRow], status: dict[int, dict[str, str]], dt
 
 
 def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, namespace: str,
-              timeout_s: float, rclpy_mod, respawn: bool = False, stall_s: float = 30.0) -> dict:
-    """One scenario through the graph; returns its metrics (and writes its files)."""
+              timeout_s: float, rclpy_mod, respawn: bool = False, stall_s: float = 30.0,
+              record: Path | None = None) -> dict:
+    """One scenario through the graph; returns its metrics (and writes its files); ``record``:
+    also a bag of every topic (``bag.BagRecorder``), checked against the truth afterwards."""
     wall0 = time.perf_counter()
     d = out / scenario.name
     (d / "logs").mkdir(parents=True, exist_ok=True)
@@ -220,6 +231,12 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     truth_path = (d / "truth.csv").resolve()
     truth_path.unlink(missing_ok=True)
     recorder = make_recorder(namespace)
+    bag = None
+    if record is not None:
+        from .bag import BagRecorder
+        bag = BagRecorder(recorder, record, run_info(scenario, scenario_ref, clock, namespace, profile_path),
+                          on_message=recorder.heard)
+        recorder.gate = bag.ready
     graph = Graph(scenario_ref, profile_path.resolve(), clock, namespace, d / "logs", truth=truth_path,
                   wait_for=("bringup_recorder",))
     dt = scenario.profile.vehicle.dt_s
@@ -268,6 +285,14 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
                 heard_at, count = now, recorder.received
     finally:
         codes = graph.stop()
+        if bag is not None:  # what the graph sent before it stopped is still queued: take it all
+            quiet_at = time.monotonic()
+            count = recorder.received
+            while time.monotonic() - quiet_at < 0.3:
+                recorder.drain(executor, 0.02)
+                if recorder.received != count:
+                    quiet_at, count = time.monotonic(), recorder.received
+            bag.close()
         executor.remove_node(recorder)
         executor.shutdown(timeout_sec=1.0)
         recorder.destroy_node()
@@ -288,7 +313,25 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     write_trajectory_csv(trace, d / "trajectory.csv")
     from .plots import plot_trajectory
     plot_trajectory(scenario, trace, metrics, d / "trajectory.png")
+    if bag is not None:
+        from .bag import check_against_truth, read_bag
+        check = check_against_truth(read_bag(bag.path), read_truth(truth_path), dt, bag.odom_topic)
+        metrics["bag"] = {"path": str(bag.mcap), "messages": dict(bag.counts), **check,
+                          "warnings": bag.warnings}
+        (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        if not check["ok"]:
+            raise RecordingIncomplete(f"{scenario.name}: bag {bag.mcap} does not match the truth: {check}")
     return metrics
+
+
+def run_info(scenario: Scenario, scenario_ref: str, clock: str, namespace: str, profile_path: Path) -> dict:
+    """What a bag records about its run (``replay`` starts the nodes from it)."""
+    params = config_dir() / "params"
+    return {"scenario": scenario.name, "scenario_ref": scenario_ref, "clock": clock, "namespace": namespace,
+            "dt_s": scenario.profile.vehicle.dt_s, "profile_name": scenario.profile.name,
+            "profile_yaml": profile_path.read_text(),
+            "params": {f: (params / f).read_text() for _, _, f in NODES if (params / f).is_file()},
+            "stamps": "sim time"}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -302,11 +345,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--respawn", action="store_true",
                         help="restart a node that dies instead of stopping the run (a respawned controller "
                              "restarts the mission from its first waypoint; a respawned sim restarts the scenario)")
+    parser.add_argument("--record", metavar="BAG",
+                        help="also record every topic (and /tf from odometry) into a rosbag2 MCAP bag: the "
+                             "directory BAG with metadata.yaml and BAG/<name>.mcap (a .mcap suffix on BAG is "
+                             "dropped for the directory: --record out/s1.mcap writes out/s1/s1.mcap). With several "
+                             "scenarios: one bag per scenario, BAG/<scenario>, or BAG as a template with "
+                             "{scenario}. An earlier bag there is replaced. The run fails (exit 1) if the bag "
+                             "lacks the odometry of a step the sim took")
     args = parser.parse_args(argv)
     try:
         refs = scenario_names() if args.scenario == "all" else [args.scenario]
         scenarios = [(load_scenario(r), r) for r in refs]
-    except ConfigError as exc:
+        bags = {sc.name: None for sc, _ in scenarios}
+        if args.record:
+            from .bag import BagError, bag_path, prepare_path
+            bags = {sc.name: bag_path(args.record, sc.name, len(scenarios) > 1) for sc, _ in scenarios}
+            if len(set(bags.values())) < len(bags):
+                raise BagError(f"--record {args.record}: one bag path for several scenarios (use {{scenario}})")
+            for p in bags.values():
+                prepare_path(p)
+    except (ConfigError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if not args.network:
@@ -322,14 +380,19 @@ def main(argv: list[str] | None = None) -> int:
     all_metrics = []
     try:
         for sc, ref in scenarios:
-            m = run_graph(sc, ref, args.clock, out, args.namespace, args.timeout_s, rclpy, args.respawn)
+            m = run_graph(sc, ref, args.clock, out, args.namespace, args.timeout_s, rclpy, args.respawn,
+                          record=bags[sc.name])
             all_metrics.append(m)
             print(f"{sc.name}: goal={m['goal_reached']} min_sep={m['min_separation_m']:.2f} m "
                   f"collided={m['collided']} steps={m['steps']} wall={m['wall_time_s']:.1f} s -> {out / sc.name}")
+            if "bag" in m:
+                b = m["bag"]
+                print(f"  bag {b['path']}: odometry of all {b['truth_steps']} truth steps "
+                      f"({b['odom_messages']} messages, {b['resent']} re-sent), {b['tf_messages']} /tf")
     except NodeDied as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    except (TimeoutError, Stalled) as exc:
+    except (TimeoutError, Stalled, RecordingIncomplete) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -29,3 +29,10 @@ SENSOR_IN = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST, reliability=Re
 #: /diagnostics, as diagnostic_updater publishes it.
 DIAGNOSTICS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
+#: Recorders (the bag) on a latched topic: reliable, transient-local, so that the message sent
+#: before the recorder subscribed comes too; keeps every later one.
+RECORD_LATCHED = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Recorders on a topic with a best-effort publisher (a reliable reader would never match it).
+RECORD_BEST_EFFORT = QoSProfile(depth=10000, history=HistoryPolicy.KEEP_LAST,
+                                reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
