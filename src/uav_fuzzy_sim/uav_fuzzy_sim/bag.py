@@ -1,7 +1,8 @@
 """Recording the node graph into a rosbag2 MCAP bag (``BagRecorder``) and reading it back.
 
 ``BagRecorder`` takes an rclpy node and subscribes with ``raw=True`` to every topic of the
-graph's contract (README "Topics"): ``/clock`` (or the namespace's clock), ``odom``, ``scan``,
+graph's contract (README "Topics"): ``/clock`` (``/<ns>/clock`` in a namespace, as bringup
+remaps it), ``odom``, ``scan``,
 ``intruders``, ``mission``, ``world_markers``, ``conflicts``, ``conflict_markers``,
 ``cmd_vel``, ``nav_mode``, ``nav_status`` and ``/diagnostics``. A topic is subscribed once a
 publisher of it is seen (its type is the publisher's, so ``cmd_vel`` is TwistStamped in
@@ -147,8 +148,8 @@ class BagRecorder:
         self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.set_custom_data(RUN_INFO_KEY, json.dumps(run_info, sort_keys=True))
         self.writer.open()
-        self.topics = {node.resolve_topic_name(name): kind for name, kind in TOPICS}
-        self.core = {node.resolve_topic_name(name) for name in CORE}
+        self.topics = {self._resolve(name): kind for name, kind in TOPICS}
+        self.core = {self._resolve(name) for name in CORE}
         self.odom_topic = node.resolve_topic_name("odom")
         self.subs: dict[str, object] = {}
         self.counts: Counter = Counter()
@@ -159,6 +160,14 @@ class BagRecorder:
         self._odom_cls = None
         self._status_cls = None
         self._since = None
+
+    def _resolve(self, name: str) -> str:
+        """A contract topic's name in this graph: relative names in the node's namespace, and
+        /clock as bringup remaps it for a namespaced graph (/<ns>/clock)."""
+        ns = self.node.get_namespace().rstrip("/")
+        if name == "/clock" and ns:
+            return f"{ns}/clock"
+        return self.node.resolve_topic_name(name)
 
     @property
     def mcap(self) -> Path:

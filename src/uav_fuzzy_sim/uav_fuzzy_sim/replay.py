@@ -249,7 +249,9 @@ def make_node(plan: Plan):
             subs = {(i.node_name, i.node_namespace) for i in self.get_subscriptions_info_by_topic(plan.topics["odom"])}
             if not all((n, ns) in subs for n in NODES):
                 return False
-            if not all(p.get_subscription_count() >= max(1, len(self.get_subscriptions_info_by_topic(p.topic_name)))
+            # as the sim: every subscription the graph knows of on our streams is matched (a node
+            # without use_sim_time has none on the clock)
+            if not all(p.get_subscription_count() >= len(self.get_subscriptions_info_by_topic(p.topic_name))
                        for p in self.pubs.values()):
                 return False
             return all(s.get_publisher_count() >= 1 for s in self.subs.values())
