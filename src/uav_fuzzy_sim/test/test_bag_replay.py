@@ -111,15 +111,17 @@ def test_rosbags_reads_every_topic_and_the_run_info(recorded):
         counts = {c.topic: c.msgcount for c in reader.connections}
         for name, typ in GRAPH_TOPICS.items():
             assert topics.get(name) == typ, (name, topics.get(name))
-        for name in PER_STEP:  # one per step, none lost (no state was re-sent in a clean run: not needed)
-            assert counts[name] >= STEPS, (name, counts[name])
-        assert counts["/mission"] == 1 and counts["/world_markers"] == 1
-        odom = [reader.deserialize(raw, c.msgtype) for c, _, raw in
-                reader.messages(connections=[c for c in reader.connections if c.topic == "/odom"])]
-        stamps = sorted({o.header.stamp.sec * 10**9 + o.header.stamp.nanosec for o in odom})
-        assert stamps[:STEPS] == [round(r.k * 0.05 * 1e9) for r in truth]  # the odometry of every truth step
-        for o, r in zip(sorted(odom, key=lambda o: (o.header.stamp.sec, o.header.stamp.nanosec)), truth):
-            assert (o.pose.pose.position.x, o.pose.pose.position.y) == (r.x_m, r.y_m)
+        for name in PER_STEP:  # at least one per step (a re-sent state adds some)
+            assert counts[name] >= STEPS, counts
+        assert counts["/mission"] == 1 and counts["/world_markers"] == 1, counts
+        odom = {}  # stamp -> the first odometry of it (a re-sent state repeats it)
+        for c, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic == "/odom"]):
+            o = reader.deserialize(raw, c.msgtype)
+            odom.setdefault(o.header.stamp.sec * 10**9 + o.header.stamp.nanosec, o)
+        assert sorted(odom)[:STEPS] == [round(r.k * 0.05 * 1e9) for r in truth]  # the odometry of every truth step
+        for r in truth:
+            o = odom[round(r.k * 0.05 * 1e9)]
+            assert (o.pose.pose.position.x, o.pose.pose.position.y) == (r.x_m, r.y_m), r.k
         # log time = sim time: each odometry message's own stamp
         for c, t, raw in reader.messages(connections=[c for c in reader.connections if c.topic == "/odom"]):
             o = reader.deserialize(raw, c.msgtype)
@@ -179,6 +181,10 @@ def tampered_copy(bag: Path, dst: Path, step: int) -> float:
     changed = None
     with Reader(bag) as reader, Writer(dst, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         for k, v in custom_data(bag).items():
+            if k == "uav_fuzzy_nav.run_info":  # and a params file that is not the current one
+                info = json.loads(v)
+                info["params"]["conflict_detector.yaml"] += "# changed\n"
+                v = json.dumps(info)
             writer.set_custom_data(k, v)
         conns = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data, rihs01=c.digest,
                                              offered_qos_profiles=c.ext.offered_qos_profiles)
@@ -201,6 +207,7 @@ def test_replay_finds_one_changed_command(recorded):
     assert "result: MISMATCH (1)" in r.stdout, r.stdout
     line = next(ln for ln in r.stdout.splitlines() if "step 50 " in ln)
     assert "/cmd_vel" in line and "twist.linear.x" in line and repr(new) in line, line
+    assert "conflict_detector.yaml differs from the one recorded" in r.stderr, r.stderr
 
 
 def test_replay_refuses_what_is_not_a_bag(tmp_path):
@@ -230,3 +237,34 @@ def test_record_paths_one_bag_per_scenario(tmp_path):
     with pytest.raises(BagError, match="not a bag directory"):
         prepare_path(tmp_path / "results")  # anything else is not touched
     assert (tmp_path / "results" / "metrics.json").exists()
+    r = run([sys.executable, "-m", "uav_fuzzy_sim.bringup", "--scenario", "s1_straight", "--out", str(tmp_path),
+             "--record", str(tmp_path / "results")], 30.0, str(tmp_path))
+    assert r.returncode == 2 and "not a bag directory" in r.stderr, r.stderr  # before any node is started
+
+
+def test_the_truth_check_counts_resent_states_and_names_missing_steps():
+    from rclpy.serialization import serialize_message
+
+    from uav_fuzzy_nav.ros import convert
+    from uav_fuzzy_sim.bag import BagContents, BagMessage, check_against_truth
+    from uav_fuzzy_sim.truth import TruthRow
+
+    def odom(k, x):
+        return BagMessage("/odom", "nav_msgs/msg/Odometry", 0, serialize_message(
+            convert.odometry(convert.ns_to_stamp(k * 50_000_000), x, 0.0, 0.0, 1.0, 0.0)))
+
+    def tf():
+        return BagMessage("/tf", "tf2_msgs/msg/TFMessage", 0, b"")
+
+    truth = [TruthRow(k, k * 0.05, float(k), 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0, "controller", 5.0, False, {})
+             for k in range(3)]
+    # steps 0, 0 again (re-sent), 1, 2 and the pending state 3: complete
+    msgs = [odom(0, 0.0), odom(0, 0.0), odom(1, 1.0), odom(2, 2.0), odom(3, 3.0)]
+    c = check_against_truth(BagContents(Path("b"), {}, msgs + [tf() for _ in msgs]), truth, 0.05)
+    assert c["ok"] and c["resent"] == 1 and c["pending_state"] and c["odom_steps"] == 3, c
+    c = check_against_truth(BagContents(Path("b"), {}, [msgs[0], msgs[3], tf(), tf()]), truth, 0.05)
+    assert not c["ok"] and c["missing_steps"] == [1], c  # a lost step
+    c = check_against_truth(BagContents(Path("b"), {}, [msgs[0], odom(1, 1.5), msgs[3]] + [tf()] * 3), truth, 0.05)
+    assert not c["ok"] and c["position_mismatch_steps"] == [1], c  # not the state the sim flew
+    c = check_against_truth(BagContents(Path("b"), {}, msgs[:4] + [odom(7, 7.0)] + [tf()] * 5), truth, 0.05)
+    assert not c["ok"] and c["unexpected_stamps_ns"] == [350_000_000], c
