@@ -226,6 +226,7 @@ def test_record_paths_one_bag_per_scenario(tmp_path):
     assert bag_path("out/bags", "s1_straight", False) == Path("out/bags")
     assert bag_path("out/bags", "s2_zigzag", True) == Path("out/bags/s2_zigzag")
     assert bag_path("out/{scenario}.mcap", "s2_zigzag", True) == Path("out/s2_zigzag")
+    assert bag_path("out/bags.mcap", "s2_zigzag", True) == Path("out/bags/s2_zigzag")
     old = tmp_path / "old"
     old.mkdir()
     (old / "metadata.yaml").write_text("x")

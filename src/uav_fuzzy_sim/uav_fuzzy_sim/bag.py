@@ -88,11 +88,10 @@ def bag_path(arg: str | Path, scenario: str, several: bool) -> Path:
     in; without ``{scenario}``, ARG itself for one scenario, ``ARG/<scenario>`` for several.
     A ``.mcap`` suffix names the file: the directory is ARG without it."""
     text = str(arg)
+    strip = lambda p: p.with_suffix("") if p.suffix == ".mcap" else p  # noqa: E731
     if "{scenario}" in text:
-        p = Path(text.format(scenario=scenario))
-    else:
-        p = Path(text) / scenario if several else Path(text)
-    return p.with_suffix("") if p.suffix == ".mcap" else p
+        return strip(Path(text.format(scenario=scenario)))
+    return strip(Path(text)) / scenario if several else strip(Path(text))
 
 
 def prepare_path(path: Path) -> None:

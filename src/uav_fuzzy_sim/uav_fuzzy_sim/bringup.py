@@ -27,6 +27,7 @@ import yaml
 from uav_fuzzy_nav.configio import ConfigError, config_dir
 from uav_fuzzy_nav.profile import profile_to_mapping
 
+from .bag import BagError
 from .metrics import StepRow, build_metrics, write_trajectory_csv
 from .run import summary_table
 from .scenario import Scenario, load_scenario, scenario_names
@@ -358,13 +359,13 @@ def main(argv: list[str] | None = None) -> int:
         scenarios = [(load_scenario(r), r) for r in refs]
         bags = {sc.name: None for sc, _ in scenarios}
         if args.record:
-            from .bag import BagError, bag_path, prepare_path
+            from .bag import bag_path, prepare_path
             bags = {sc.name: bag_path(args.record, sc.name, len(scenarios) > 1) for sc, _ in scenarios}
             if len(set(bags.values())) < len(bags):
                 raise BagError(f"--record {args.record}: one bag path for several scenarios (use {{scenario}})")
             for p in bags.values():
                 prepare_path(p)
-    except (ConfigError, ValueError) as exc:
+    except (ConfigError, BagError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if not args.network:

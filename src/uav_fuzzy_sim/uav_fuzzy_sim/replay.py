@@ -273,7 +273,6 @@ _DEFAULT_TYPES = {"conflicts": "sensor_msgs/msg/PointCloud2", "cmd_vel": "geomet
 
 def run_replay(plan: Plan, log_dir: Path, step_timeout_s: float, ready_timeout_s: float) -> tuple[dict, dict]:
     """Feed the plan to fresh nodes; returns (the outputs they sent, run facts)."""
-    import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
     from .bringup import Graph
@@ -366,7 +365,8 @@ def compare(plan: Plan, got: dict[str, dict[int, set[bytes]]]) -> tuple[int, lis
             elif not rec:
                 bad.append(f"{where}: sent by the replayed nodes, not in the recording")
             elif len(rec) == 1 and len(rep) == 1:
-                bad.append(f"{where}: differs: {describe(plan.types[r], next(iter(rec.values())), next(iter(rep.values())))}")
+                a, b = next(iter(rec.values())), next(iter(rep.values()))
+                bad.append(f"{where}: differs: {describe(plan.types[r], a, b)}")
             else:
                 bad.append(f"{where}: {len(rec)} distinct recorded, {len(rep)} replayed, not the same")
     fed = set(plan.steps)
@@ -433,9 +433,9 @@ def main(argv: list[str] | None = None) -> int:
     per_topic = {r: sum(1 for s in plan.steps if s in plan.expected[r]) for r in OUTPUTS}
     print(f"replay {contents.path}: scenario {info['scenario']} (profile {info.get('profile_name', '?')}, lockstep, "
           f"namespace {info['namespace'] or '/'})")
+    topics = ", ".join(f"{plan.topics[r]} {n}" for r, n in per_topic.items())
     print(f"  {len(plan.steps)} steps fed ({facts.get('wall_s', 0.0):.1f} s, {facts['stalls']} re-sent), "
-          f"{compared} outputs compared, values exact (" + ", ".join(f"{plan.topics[r]} {n}" for r, n in per_topic.items())
-          + ")")
+          f"{compared} outputs compared, values exact ({topics})")
     if plan.dropped:
         print(f"  {len(plan.dropped)} trailing step not fed: the recording stopped while it was answered "
               f"(t={plan.dropped[0] / 1e9:.3f} s)")
