@@ -128,7 +128,8 @@ def test_rosbags_reads_every_topic_and_the_run_info(recorded):
             assert t == o.header.stamp.sec * 10**9 + o.header.stamp.nanosec
     info = json.loads(custom_data(bag)["uav_fuzzy_nav.run_info"])  # rosbags' Reader does not expose it
     assert info["scenario"] == "s1_short" and info["clock"] == "lockstep" and info["profile_name"] == "agile"
-    assert "conflict_detector.yaml" in info["params"] and info["stamps"] == "sim time"
+    assert set(info["params"]) == {"uav_sim", "conflict_detector", "fuzzy_controller"} and info["stamps"] == "sim time"
+    assert "use_sim_time" in info["params"]["fuzzy_controller"]
 
 
 def test_mcap_reads_it_too_with_tf_from_odometry(recorded):
@@ -183,7 +184,7 @@ def tampered_copy(bag: Path, dst: Path, step: int) -> float:
         for k, v in custom_data(bag).items():
             if k == "uav_fuzzy_nav.run_info":  # and a params file that is not the current one
                 info = json.loads(v)
-                info["params"]["conflict_detector.yaml"] += "# changed\n"
+                info["params"]["conflict_detector"] += "# changed\n"
                 v = json.dumps(info)
             writer.set_custom_data(k, v)
         conns = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data, rihs01=c.digest,
@@ -207,7 +208,8 @@ def test_replay_finds_one_changed_command(recorded):
     assert "result: MISMATCH (1)" in r.stdout, r.stdout
     line = next(ln for ln in r.stdout.splitlines() if "step 50 " in ln)
     assert "/cmd_vel" in line and "twist.linear.x" in line and repr(new) in line, line
-    assert "conflict_detector.yaml differs from the one recorded" in r.stderr, r.stderr
+    assert "the params file of conflict_detector" in r.stderr and "differs from the one recorded" in r.stderr, \
+        r.stderr
 
 
 def test_replay_refuses_what_is_not_a_bag(tmp_path):

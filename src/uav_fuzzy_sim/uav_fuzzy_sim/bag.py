@@ -26,7 +26,8 @@ base_link``) with the odometry's pose and stamp, so that a viewer can place the 
 
 **Run info.** The bag's ``custom_data`` (metadata.yaml, and the MCAP's own ``rosbag2``
 metadata record) holds ``RUN_INFO_KEY``: JSON with the scenario, the effective profile (YAML),
-the clock mode, the namespace and the params files, which is what ``replay`` starts the nodes with.
+the clock mode, the namespace and each node's params file, which is what ``replay`` starts the
+nodes with.
 
 **Layout.** A bag is a directory (as ``ros2 bag record -o DIR``): ``DIR/metadata.yaml`` and
 ``DIR/<DIR name>.mcap``; the MCAP file alone is a complete bag for Foxglove, the ``mcap``
@@ -104,6 +105,16 @@ def prepare_path(path: Path) -> None:
         shutil.rmtree(path)
         return
     raise BagError(f"{path}: exists and is not a bag directory (only metadata.yaml and .mcap files); not overwriting")
+
+
+def params_files(graph) -> dict[str, Path]:
+    """The params file each node of a ``bringup.Graph`` was started with (from its command line)."""
+    out = {}
+    for name, cmd in graph.cmds.items():
+        for flag, value in zip(cmd, cmd[1:]):
+            if flag == "--params-file":
+                out[name] = Path(value)
+    return out
 
 
 def mcap_file(path: str | Path) -> Path:

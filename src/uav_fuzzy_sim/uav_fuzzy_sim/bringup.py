@@ -232,14 +232,14 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     truth_path = (d / "truth.csv").resolve()
     truth_path.unlink(missing_ok=True)
     recorder = make_recorder(namespace)
-    bag = None
-    if record is not None:
-        from .bag import BagRecorder
-        bag = BagRecorder(recorder, record, run_info(scenario, scenario_ref, clock, namespace, profile_path),
-                          on_message=recorder.heard)
-        recorder.gate = bag.ready
     graph = Graph(scenario_ref, profile_path.resolve(), clock, namespace, d / "logs", truth=truth_path,
                   wait_for=("bringup_recorder",))
+    bag = None
+    if record is not None:  # the sim cannot start before the bag's readers are matched (recorder.gate)
+        from .bag import BagRecorder
+        bag = BagRecorder(recorder, record, run_info(scenario, scenario_ref, clock, namespace, profile_path, graph),
+                          on_message=recorder.heard)
+        recorder.gate = bag.ready
     dt = scenario.profile.vehicle.dt_s
     n_max = int(round(scenario.duration_s / dt))
     tail = TruthTail(truth_path)
@@ -325,14 +325,14 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     return metrics
 
 
-def run_info(scenario: Scenario, scenario_ref: str, clock: str, namespace: str, profile_path: Path) -> dict:
+def run_info(scenario: Scenario, scenario_ref: str, clock: str, namespace: str, profile_path: Path,
+             graph: Graph) -> dict:
     """What a bag records about its run (``replay`` starts the nodes from it)."""
-    params = config_dir() / "params"
+    from .bag import params_files
     return {"scenario": scenario.name, "scenario_ref": scenario_ref, "clock": clock, "namespace": namespace,
             "dt_s": scenario.profile.vehicle.dt_s, "profile_name": scenario.profile.name,
             "profile_yaml": profile_path.read_text(),
-            "params": {f: (params / f).read_text() for _, _, f in NODES if (params / f).is_file()},
-            "stamps": "sim time"}
+            "params": {name: p.read_text() for name, p in params_files(graph).items()}, "stamps": "sim time"}
 
 
 def main(argv: list[str] | None = None) -> int:

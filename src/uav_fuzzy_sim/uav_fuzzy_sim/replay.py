@@ -1,8 +1,8 @@
 """``python -m uav_fuzzy_sim.replay BAG``: feed a recorded run to fresh nodes and compare their outputs.
 
 Reads a bag written by ``bringup --record`` (the directory or its .mcap file), starts
-``conflict_detector`` and ``fuzzy_controller`` as bringup does (the params files of
-config/params, the profile the bag's run info recorded, its namespace, lockstep), but no sim.
+``conflict_detector`` and ``fuzzy_controller`` as bringup does (its params files, the profile
+the bag's run info recorded, its namespace, lockstep), but no sim.
 It then plays the sim's part of lockstep with the recorded inputs: the mission (latched) once,
 then for every recorded step (odometry stamp, in recorded order) ``/clock``, ``intruders``,
 ``scan`` and ``odom`` of that stamp, in the sim's order, and it waits until the nodes have
@@ -36,7 +36,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .bag import BagContents, BagError, cdr_stamp_ns, msg_class, read_bag
+from .bag import BagContents, BagError, cdr_stamp_ns, msg_class, params_files, read_bag
 
 INPUTS = ("clock", "intruders", "scan", "odom")     # what the sim publishes per step, in its order
 OUTPUTS = ("conflicts", "cmd_vel", "nav_status")   # what is compared
@@ -283,6 +283,11 @@ def run_replay(plan: Plan, log_dir: Path, step_timeout_s: float, ready_timeout_s
     executor.add_node(node)
     graph = Graph(plan.info.get("scenario_ref", plan.info["scenario"]), prof.resolve(), "lockstep",
                   plan.info["namespace"], log_dir, only=NODES)
+    recorded = plan.info.get("params", {})
+    for name, path in params_files(graph).items():
+        if name in recorded and path.read_text() != recorded[name]:
+            print(f"warning: the params file of {name} ({path}) differs from the one recorded; replaying with "
+                  "the current one", file=sys.stderr)
     facts = {"stalls": 0, "unanswered": []}
 
     def spin(t: float) -> None:
@@ -396,11 +401,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     info = plan.info
-    from uav_fuzzy_nav.configio import config_dir
-    for f, text in info.get("params", {}).items():
-        current = config_dir() / "params" / f
-        if current.is_file() and current.read_text() != text:
-            print(f"warning: {current} differs from the one recorded; replaying with the current one", file=sys.stderr)
     if not args.network:
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     import rclpy
