@@ -234,18 +234,19 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     recorder = make_recorder(namespace)
     graph = Graph(scenario_ref, profile_path.resolve(), clock, namespace, d / "logs", truth=truth_path,
                   wait_for=("bringup_recorder",))
-    bag = None
-    if record is not None:  # the sim cannot start before the bag's readers are matched (recorder.gate)
-        from .bag import BagRecorder
-        bag = BagRecorder(recorder, record, run_info(scenario, scenario_ref, clock, namespace, profile_path, graph),
-                          on_message=recorder.heard)
-        recorder.gate = bag.ready
     dt = scenario.profile.vehicle.dt_s
     n_max = int(round(scenario.duration_s / dt))
     tail = TruthTail(truth_path)
     from rclpy.executors import SingleThreadedExecutor
     executor = SingleThreadedExecutor()
     executor.add_node(recorder)
+    bag = None
+    if record is not None:  # the sim cannot start before the bag's readers are matched (recorder.gate)
+        from .bag import BagRecorder
+        bag = BagRecorder(recorder, record, run_info(scenario, scenario_ref, clock, namespace, profile_path, graph),
+                          on_message=recorder.heard)
+        recorder.gate = bag.ready
+
     try:
         deadline = time.monotonic() + timeout_s
         progress_at = time.monotonic()
@@ -322,6 +323,8 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
         (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
         if not check["ok"]:
             raise RecordingIncomplete(f"{scenario.name}: bag {bag.mcap} does not match the truth: {check}")
+        print(f"{scenario.name}: bag {bag.mcap}: odometry of all {check['truth_steps']} truth steps "
+              f"({check['odom_messages']} messages, {check['resent']} re-sent), {check['tf_messages']} /tf")
     return metrics
 
 
@@ -333,6 +336,19 @@ def run_info(scenario: Scenario, scenario_ref: str, clock: str, namespace: str, 
             "dt_s": scenario.profile.vehicle.dt_s, "profile_name": scenario.profile.name,
             "profile_yaml": profile_path.read_text(),
             "params": {name: p.read_text() for name, p in params_files(graph).items()}, "stamps": "sim time"}
+
+
+def record_paths(record: str | None, names: list[str]) -> dict[str, Path | None]:
+    """``--record``: the bag of each scenario (earlier bags there removed), or None each."""
+    if not record:
+        return {n: None for n in names}
+    from .bag import bag_path, prepare_path
+    bags = {n: bag_path(record, n, len(names) > 1) for n in names}
+    if len(set(bags.values())) < len(bags):
+        raise BagError(f"--record {record}: one bag path for several scenarios (use {{scenario}})")
+    for p in bags.values():
+        prepare_path(p)
+    return bags
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -357,15 +373,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         refs = scenario_names() if args.scenario == "all" else [args.scenario]
         scenarios = [(load_scenario(r), r) for r in refs]
-        bags = {sc.name: None for sc, _ in scenarios}
-        if args.record:
-            from .bag import bag_path, prepare_path
-            bags = {sc.name: bag_path(args.record, sc.name, len(scenarios) > 1) for sc, _ in scenarios}
-            if len(set(bags.values())) < len(bags):
-                raise BagError(f"--record {args.record}: one bag path for several scenarios (use {{scenario}})")
-            for p in bags.values():
-                prepare_path(p)
-    except (ConfigError, BagError) as exc:
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        bags = record_paths(args.record, [sc.name for sc, _ in scenarios])
+    except BagError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if not args.network:
@@ -386,10 +399,6 @@ def main(argv: list[str] | None = None) -> int:
             all_metrics.append(m)
             print(f"{sc.name}: goal={m['goal_reached']} min_sep={m['min_separation_m']:.2f} m "
                   f"collided={m['collided']} steps={m['steps']} wall={m['wall_time_s']:.1f} s -> {out / sc.name}")
-            if "bag" in m:
-                b = m["bag"]
-                print(f"  bag {b['path']}: odometry of all {b['truth_steps']} truth steps "
-                      f"({b['odom_messages']} messages, {b['resent']} re-sent), {b['tf_messages']} /tf")
     except NodeDied as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
