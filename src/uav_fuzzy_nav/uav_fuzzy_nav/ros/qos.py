@@ -29,3 +29,13 @@ SENSOR_IN = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST, reliability=Re
 #: /diagnostics, as diagnostic_updater publishes it.
 DIAGNOSTICS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
+#: The live view's subscriptions (uav_fuzzy_sim.liveview) to streams: best effort, so that both
+#: reliable and best-effort publishers are received; keep last 100, so that a view briefly
+#: behind loses nothing (what it does lose shows as a gap in the publisher's sequence numbers).
+VIEW_IN = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT,
+                     durability=DurabilityPolicy.VOLATILE)
+#: The live view's subscriptions to latched topics: transient local (the last message of a
+#: latched publisher reaches a view that subscribes late), reliable, keep last 100 (a burst of
+#: mode changes is not collapsed to the newest).
+VIEW_LATCHED_IN = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
