@@ -302,6 +302,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--respawn", action="store_true",
                         help="restart a node that dies instead of stopping the run (a respawned controller "
                              "restarts the mission from its first waypoint; a respawned sim restarts the scenario)")
+    parser.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
+                        help="serve a live Foxglove view on ws://127.0.0.1:PORT (default 8765) during the run "
+                             "(uav_fuzzy_sim.liveview, its own process; log in OUT/liveview.log)")
     args = parser.parse_args(argv)
     try:
         refs = scenario_names() if args.scenario == "all" else [args.scenario]
@@ -320,6 +323,11 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(args=[], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     out = Path(args.out)
     all_metrics = []
+    view = None
+    if args.foxglove is not None:  # live Foxglove view (README "Live view (Foxglove)")
+        from . import liveview
+        out.mkdir(parents=True, exist_ok=True)
+        view = liveview.spawn(args.foxglove, args.namespace, out / "liveview.log")
     try:
         for sc, ref in scenarios:
             m = run_graph(sc, ref, args.clock, out, args.namespace, args.timeout_s, rclpy, args.respawn)
@@ -336,6 +344,8 @@ def main(argv: list[str] | None = None) -> int:
         print("interrupted: graph stopped", file=sys.stderr)
         return 130
     finally:
+        if view is not None:
+            liveview.stop(view)
         rclpy.try_shutdown()
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.md").write_text(f"# Scenario summary (ROS graph, {args.clock})\n\n" + summary_table(all_metrics))
