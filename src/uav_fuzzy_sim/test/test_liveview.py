@@ -271,8 +271,11 @@ def test_liveview_serves_the_contract(fake_graph_and_view, monkeypatch):
     probe = rclpy.create_node("liveview_probe", context=ctx)
 
     async def scenario():
+        import websockets
         c = Client(port)
         await c.connect(timeout_s=20.0)
+        with pytest.raises(websockets.exceptions.InvalidStatus):  # the SDK's server refuses the old subprotocol
+            await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.websocket.v1"])
         assert await c.pump(lambda c: set(EXPECTED_TYPES) <= set(c.channels), 20.0), (
             f"advertised {sorted(c.channels)}, expected {sorted(EXPECTED_TYPES)}; log: "
             f"{(tmp / 'liveview.log').read_text()}")
@@ -475,3 +478,69 @@ def test_layout_is_valid_and_uses_served_topics():
     from ament_index_python.packages import get_package_share_directory
     installed = Path(get_package_share_directory("uav_fuzzy_sim")) / "foxglove" / LAYOUT.name
     assert json.loads(installed.read_text()) == layout
+
+
+class _FakeChannel:
+    def __init__(self):
+        self.logged = []
+
+    def log(self, data, log_time=None):
+        self.logged.append((data, log_time))
+
+    def has_sinks(self):
+        return True
+
+
+class _FakeNode:
+    class _Clock:
+        def now(self):
+            class T:
+                nanoseconds = 42
+            return T()
+
+    def __init__(self):
+        self.warnings = []
+
+    def get_clock(self):
+        return self._Clock()
+
+    def get_logger(self):
+        node = self
+
+        class L:
+            def warning(self, text, **kw):
+                node.warnings.append(text)
+        return L()
+
+
+class _FakeServer:
+    def __init__(self):
+        self.statuses = []
+
+    def publish_status(self, text, level, id=None):
+        self.statuses.append((text, level, id))
+
+
+def test_sequence_gaps_are_counted_and_reported():
+    """A gap in a publisher's sequence numbers (messages the view's reader queue lost) is counted,
+    logged and sent to the clients as a WARNING status; with two publishers it cannot be told
+    from interleaving and is not counted."""
+    from foxglove import StatusLevel
+    view = liveview.LiveView.__new__(liveview.LiveView)
+    view.node, view.server, view.tf_channel = _FakeNode(), _FakeServer(), None
+    scan = liveview._Served(liveview.TOPICS[1], "/scan", publishers=1, channel=_FakeChannel())
+    odom = liveview._Served(liveview.TOPICS[0], "/odom", publishers=2, channel=_FakeChannel())
+    view.served = {"scan": scan, "odom": odom}
+    for seq in (1, 2, 5, 6):
+        view._on_message(scan, b"s%d" % seq, {"publication_sequence_number": seq})
+    for seq in (1, 7, 2, 8):
+        view._on_message(odom, b"o", {"publication_sequence_number": seq})
+    assert scan.dropped == 2 and odom.dropped == 0
+    assert [d for d, _ in scan.channel.logged] == [b"s1", b"s2", b"s5", b"s6"] and scan.forwarded == 4
+    assert all(t == 42 for _, t in scan.channel.logged)  # log time = the node's clock
+    view._report_drops()
+    assert view.server.statuses == [("live view: 2 message(s) on /scan lost before forwarding (reader queue full)",
+                                      StatusLevel.Warning, "dropped:/scan")]
+    assert len(view.node.warnings) == 1
+    view._report_drops()  # reported once per new loss
+    assert len(view.server.statuses) == 1
