@@ -173,6 +173,7 @@ class Client:
         self.frames: dict[str, list[tuple[int, bytes]]] = {}
         self.text: list[dict] = []
         self.ws = None
+        self.closed_at = None
 
     async def connect(self, timeout_s: float) -> None:
         import websockets
@@ -189,6 +190,7 @@ class Client:
 
     async def pump(self, until, timeout_s: float) -> bool:
         """Read messages until ``until(self)`` or the timeout; True if reached."""
+        import websockets
         deadline = time.monotonic() + timeout_s
         while not until(self):
             left = deadline - time.monotonic()
@@ -198,6 +200,9 @@ class Client:
                 msg = await asyncio.wait_for(self.ws.recv(), timeout=min(left, 0.5))
             except asyncio.TimeoutError:
                 continue
+            except websockets.exceptions.ConnectionClosed:  # the server went away: what came is all
+                self.closed_at = time.monotonic()
+                return until(self)
             if isinstance(msg, str):
                 j = json.loads(msg)
                 self.text.append(j)
@@ -359,7 +364,7 @@ def test_liveview_serves_the_contract(fake_graph_and_view, monkeypatch):
     assert matched >= 3
     # the advertised schema decodes every channel's payload (independent ros2msg decoder) to the same values
     for topic, ch in c.channels.items():
-        lt, payload = c.frames[topic][-1]
+        _, payload = c.frames[topic][-1]
         d = decode_with_schema(ch, payload)
         m = decoded[topic][-1][1]
         if topic == "/odom":
@@ -404,7 +409,7 @@ def test_bringup_foxglove_serves_the_real_graph(tmp_path):
     from uav_fuzzy_nav.configio import config_dir
     from uav_fuzzy_sim.liveview import msg_class
     sc = yaml.safe_load((config_dir() / "scenarios" / "s1_straight.yaml").read_text())
-    sc["name"], sc["duration_s"] = "s1_live", 6.0
+    sc["name"], sc["duration_s"] = "s1_live", 10.0
     (tmp_path / "s1_live.yaml").write_text(yaml.safe_dump(sc))
     port = free_port()
     out = tmp_path / "out"
@@ -420,8 +425,10 @@ def test_bringup_foxglove_serves_the_real_graph(tmp_path):
             assert await c.pump(lambda c: set(topics) <= set(c.channels), 20.0), sorted(c.channels)
             assert c.channels["/cmd_vel"]["schemaName"] == "geometry_msgs/msg/Twist"  # real time: unstamped
             await c.subscribe(topics)
+            t_sub = time.monotonic()
             assert await c.pump(lambda c: all(len(c.frames.get(t, [])) >= (1 if t in LATCHED else 3) for t in topics), 20.0), \
-                {t: len(c.frames.get(t, [])) for t in topics}
+                ({t: len(c.frames.get(t, [])) for t in topics}, "server closed after",
+                 None if c.closed_at is None else c.closed_at - t_sub, (out / "liveview.log").read_text())
             await c.close()
             return c
         c = asyncio.run(watch())

@@ -43,7 +43,7 @@ import os
 import signal
 import subprocess
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 DEFAULT_PORT = 8765
@@ -138,7 +138,6 @@ class _Served:
     forwarded: int = 0
     dropped: int = 0
     reported_drops: int = 0
-    extra: dict = field(default_factory=dict)
 
 
 class LiveView:
