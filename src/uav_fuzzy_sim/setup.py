@@ -22,6 +22,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
+        ("share/" + PACKAGE + "/foxglove", ["foxglove/uav_fuzzy_nav.layout.json"]),
     ] + config_files(),
     install_requires=["setuptools"],
     zip_safe=True,
