@@ -35,6 +35,7 @@
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-websockets</test_depend>
   <test_depend>python3-catkin-pkg</test_depend>
+  <test_depend>ament_index_python</test_depend>
   <!-- pip-only (test): scikit-fuzzy (the reference engine some tests compare against) -->
 
   <export>

@@ -406,9 +406,9 @@ def test_bringup_foxglove_serves_the_real_graph(tmp_path):
     """bringup --foxglove PORT: the real graph (short real-time scenario) through the view."""
     from rclpy.serialization import deserialize_message
 
-    from uav_fuzzy_nav.configio import config_dir
+    from uav_fuzzy_nav.configio import kind_dir
     from uav_fuzzy_sim.liveview import msg_class
-    sc = yaml.safe_load((config_dir() / "scenarios" / "s1_straight.yaml").read_text())
+    sc = yaml.safe_load((kind_dir("scenarios") / "s1_straight.yaml").read_text())
     sc["name"], sc["duration_s"] = "s1_live", 10.0
     (tmp_path / "s1_live.yaml").write_text(yaml.safe_dump(sc))
     port = free_port()
