@@ -410,9 +410,13 @@ def test_the_graph_flies_through_sensor_faults(ros, tmp_path):
 def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp_path, busy_machine):
     """All six scenarios, twice at once in two other domains, with both cores kept busy: the
     sim's truth files are identical byte for byte, and every trajectory equals the in-process
-    runner's. No wall-clock timeout decides what a lockstep step computes."""
-    procs = [bringup("--scenario", "all", "--out", str(tmp_path / str(d)), env={**os.environ, "ROS_DOMAIN_ID": str(d)})
-             for d in (DOMAIN - 50, DOMAIN - 60)]
+    runner's. No wall-clock timeout decides what a lockstep step computes. The first run also
+    records a bag per scenario (as make demo does): each opens with rosbags and with mcap,
+    holds the odometry of every truth step, and replays to the recorded outputs."""
+    bags = tmp_path / "bags"
+    procs = [bringup("--scenario", "all", "--out", str(tmp_path / str(d)), *(("--record", str(bags)) if i == 0 else ()),
+                     env={**os.environ, "ROS_DOMAIN_ID": str(d)})
+             for i, d in enumerate((DOMAIN - 50, DOMAIN - 60))]
     outs = [p.communicate(timeout=900) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], [o[1][-1000:] for o in outs]
     inproc = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.run", "--scenario", "all", "--out",
@@ -433,6 +437,33 @@ def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp
         assert dev <= 1e-6, (name, dev)
         m = json.loads((tmp_path / str(DOMAIN - 50) / name / "metrics.json").read_text())
         assert m["steps_without_status"] == 0 and m["steps_without_fresh_command"] == 0, name
+        check_bag(bags / name, read_truth(tmp_path / str(DOMAIN - 50) / name / "truth.csv"))
+        replay = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.replay", str(bags / name)],
+                                env={**os.environ, "ROS_DOMAIN_ID": str(DOMAIN - 60)}, capture_output=True, text=True,
+                                timeout=300)
+        assert replay.returncode == 0, (name, replay.stdout[-2000:], replay.stderr[-2000:])
+
+
+def check_bag(bag: Path, truth) -> None:
+    """Both readers open the bag; the odometry of every truth step is in it, with its stamp."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    stamps = {int(round(t.k * AGILE.dt_s * 1e9)) for t in truth}
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        topics = {c.topic for c in reader.connections}
+        assert {"/odom", "/scan", "/intruders", "/conflicts", "/cmd_vel", "/nav_status", "/tf"} <= topics, topics
+        odom = [c for c in reader.connections if c.topic == "/odom"]
+        seen = {reader.deserialize(raw, c.msgtype).header.stamp.sec * 10**9
+                + reader.deserialize(raw, c.msgtype).header.stamp.nanosec
+                for c, _, raw in reader.messages(connections=odom)}
+    assert stamps <= seen, (bag, len(stamps - seen))
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        count = sum(1 for _, channel, _, _ in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()
+                    if channel.topic == "/odom")
+    assert count >= len(stamps), (bag, count, len(stamps))
 
 
 def test_a_collision_through_the_graph_is_reported_from_the_sims_truth(ros, tmp_path):

@@ -158,9 +158,9 @@ class FuzzyController(ManagedNode):
         self._last_cmd_wall = -float("inf")
         self._outcome = Outcome("waiting", "WAITING", "OK", "no mission yet")
         stamped = cfg.cmd_vel_stamped
-        self.pub_cmd = self.create_publisher(TwistStamped if stamped else Twist, "cmd_vel", qos.STREAM)
+        self.pub_cmd = self.create_publisher(TwistStamped if stamped else Twist, "cmd_vel", qos.STREAM_OUT)
         self.pub_mode = self.create_publisher(String, "nav_mode", qos.LATCHED)
-        self.pub_status = self.create_publisher(DiagnosticStatus, "nav_status", qos.STREAM)
+        self.pub_status = self.create_publisher(DiagnosticStatus, "nav_status", qos.STREAM_OUT)
         self.diagnostics = Diagnostics(self)
         self.readiness = Readiness(self, ("odom", "conflicts", "mission") + (("scan",) if "scan" in cfg.sync_inputs
                                                                             else ()))

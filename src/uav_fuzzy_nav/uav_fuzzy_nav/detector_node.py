@@ -124,7 +124,7 @@ class ConflictDetector(ManagedNode):
         stamp0 = convert.ns_to_stamp(0)  # and the output path (encoding, markers), not published
         convert.conflict_cloud(stamp0, valid_rows(table, CONFLICT_BOUNDS)[0])
         self._markers(stamp0, np.zeros(2), np.array([1.0, 0.0]), 0.0, table)
-        self.pub = self.create_publisher(PointCloud2, "conflicts", qos.STREAM)
+        self.pub = self.create_publisher(PointCloud2, "conflicts", qos.STREAM_OUT)
         self.pub_markers = self.create_publisher(MarkerArray, "conflict_markers", qos.DISPLAY)
         self.diagnostics = Diagnostics(self)
         self.readiness = Readiness(self, ("odom",) + tuple(

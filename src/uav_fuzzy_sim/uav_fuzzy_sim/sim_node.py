@@ -159,11 +159,11 @@ class UavSim(ManagedNode):
         self.ids = np.arange(len(w.intruders), dtype=float)
         self.radii = np.array([i.radius_m for i in w.intruders])
         self.truth = TruthLog(cfg.truth_file, self.scenario) if cfg.truth_file else None
-        self.pub_clock = self.create_publisher(Clock, "/clock", qos.CLOCK)
-        self.pub_odom = self.create_publisher(Odometry, "odom", qos.STREAM)
+        self.pub_clock = self.create_publisher(Clock, "/clock", qos.CLOCK_OUT)
+        self.pub_odom = self.create_publisher(Odometry, "odom", qos.STREAM_OUT)
         self.pub_scan = self.create_publisher(LaserScan, "scan", qos.SENSOR_IN if cfg.fault_scan_best_effort
-                                              else qos.STREAM)
-        self.pub_intruders = self.create_publisher(PointCloud2, "intruders", qos.STREAM)
+                                              else qos.STREAM_OUT)
+        self.pub_intruders = self.create_publisher(PointCloud2, "intruders", qos.STREAM_OUT)
         self.pub_mission = self.create_publisher(Path, "mission", qos.LATCHED)
         self.pub_world = self.create_publisher(MarkerArray, "world_markers", qos.LATCHED)
         self.diagnostics = Diagnostics(self)

@@ -4,6 +4,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 #: Streams that the control loop consumes step by step (odom, scan, intruders, conflicts, cmd_vel).
 STREAM = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
+#: The same streams as our nodes publish them: keep last 1000 on the writer, so that a reliable
+#: reader that falls behind for a while (a recorder on a busy machine: ``bringup --record``) is
+#: sent what it missed instead of losing it; a reliable keep-last writer otherwise overwrites
+#: what a slow reader has not acknowledged. Matching is unchanged (depth is not part of it).
+STREAM_OUT = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
 #: The conflicts stream as the controller subscribes to it: reliable, keep last 50 (a flood of
 #: garbage on the topic cannot displace the detector's messages).
 STREAM_IN = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
@@ -11,7 +17,10 @@ STREAM_IN = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST, reliability=Re
 #: Latched state that a late subscriber must get: mission, mode, world markers.
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: /clock, as rosgraph expects it.
+#: /clock, as rosgraph expects it (reliable, volatile); as the sim publishes it, keep last 1000
+#: for a recorder that falls behind (as STREAM_OUT).
+CLOCK_OUT = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
 CLOCK = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE)
 #: Display-only markers.
