@@ -104,7 +104,8 @@ def test_every_conflicts_message_rejected_fails_safe_like_a_dead_detector(pair):
     det, ctl, cmds = pair
     open_air = np.full(len(ANGLES), np.inf)
     feed(det, ctl, 1, open_air)
-    det.pub.publish = lambda m: (setattr(m.fields[5], "datatype", 2), ctl._on_conflicts(m))  # uint8 over float64
+    det.pub.publish = lambda m: (setattr(next(f for f in m.fields if f.name == "vx"), "datatype", 2),
+                                 ctl._on_conflicts(m))  # uint8 over float64
     for k in (2, 3, 4):
         feed(det, ctl, k, open_air)
         ctl._on_timer(time.monotonic() + 0.03)

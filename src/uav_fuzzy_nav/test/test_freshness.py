@@ -137,13 +137,24 @@ def test_wire_layout_mismatch_rejects_the_cloud_and_bad_rows_are_dropped():
     assert [f[0] for f in fields[:3]] == ["x", "y", "z"] and {f[2] for f in fields[:3]} == {wire.FLOAT32}
     assert ("x_f64", 16, wire.FLOAT64, 1) in fields  # the position a viewer draws, and at full precision
     i8 = tuple((n, o, 1 if n == "radius" else d, c) for n, o, d, c in fields)  # an INT8 radius
-    with pytest.raises(wire.WireError, match="'radius' must be one FLOAT64"):
+    with pytest.raises(wire.WireError, match="'radius' must be one FLOAT64 .datatype 8. or FLOAT32"):
         wire.decode(wire.Layout(i8, step, step * 4, 4, 1, False, len(data)), data, wire.INTRUDER_FIELDS)
     # a foreign float32 x, y, z cloud (a radar driver's) is read: without x_f64 / y_f64, x and y come
     # from the float32 fields
     plain = tuple(f for f in fields if f[0] not in ("x_f64", "y_f64"))
     got = wire.decode(wire.Layout(plain, step, step * 4, 4, 1, False, len(data)), data, wire.INTRUDER_FIELDS)
     assert got[0, :2].tolist() == [1.0, 2.0]
+    # integer fields (id) in any PointField integer type; a float32 id beyond 2^24 was rounded: row dropped
+    u32 = tuple((n, o, 6 if n == "id" else d, c) for n, o, d, c in plain)
+    ids = np.frombuffer(data, dtype=np.uint8).reshape(4, step).copy()
+    off = dict((f[0], f[1]) for f in fields)["id"]
+    ids[:, off:off + 4] = np.array([7, 8, 2**31 - 1, 3], "<u4").view(np.uint8).reshape(4, 4)
+    got = wire.decode(wire.Layout(u32, step, step * 4, 4, 1, False, len(data)), ids.tobytes(), wire.INTRUDER_FIELDS)
+    assert got[:, 5].tolist() == [7, 8, 2**31 - 1, 3]
+    f32 = tuple((n, o, 7 if n == "id" else d, c) for n, o, d, c in plain)
+    ids[:, off:off + 4] = np.array([7, 2**24 + 2, 1, 2], "<f4").view(np.uint8).reshape(4, 4)
+    got = wire.decode(wire.Layout(f32, step, step * 4, 4, 1, False, len(data)), ids.tobytes(), wire.INTRUDER_FIELDS)
+    assert got[0, 5] == 7 and np.isnan(got[1, 5])
     for broken, what in (
             (wire.Layout(fields, step, step * 4, 4, 1, False, len(data) - 1), "bytes"),
             (wire.Layout(fields, step - 8, (step - 8) * 4, 4, 1, False, (step - 8) * 4), "outside point_step"),

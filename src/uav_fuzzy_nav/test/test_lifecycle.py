@@ -128,3 +128,64 @@ def test_autostart_with_a_bad_parameter_exits_2_naming_it():
                            f"__ns:=/lc_auto_{os.getpid()}", "-p", "profile:=no_such_profile"],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "no_such_profile" in proc.stderr, proc.stderr
+
+
+def test_an_invalid_topic_name_fails_configure_and_autostart_exits_2():
+    """Not a silent unconfigured node: an invalid topic name fails configure with the reason and
+    the process exits 2 (autostart)."""
+    proc = subprocess.run([sys.executable, "-m", "uav_fuzzy_nav.detector_node", "--ros-args", "-r",
+                           f"__ns:=/lc_topic_{os.getpid()}", "-p", "intruder_topics:=['bad topic']"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "intruder_topics: 'bad topic' is not a valid topic name" in proc.stderr, \
+        proc.stderr
+
+
+def test_deactivate_and_activate_keep_the_mission_progress():
+    """Re-activation receives the latched mission again: the same waypoints must not restart it."""
+    import numpy as np
+    from nav_msgs.msg import Path
+
+    from uav_fuzzy_nav.controller_node import FuzzyController
+    from uav_fuzzy_nav.ros import convert
+    rclpy.init()
+    try:
+        ctl = FuzzyController().started()
+        wps = np.array([[10.0, 0.0], [20.0, 0.0], [30.0, 0.0]])
+        msg: Path = convert.path(convert.ns_to_stamp(0), wps)
+        ctl._on_mission(msg)
+        ctl.mission.active[:] = 2  # two waypoints reached
+        ctl.trigger_deactivate()
+        ctl.trigger_activate()
+        ctl._on_mission(msg)  # what the new transient-local subscription receives
+        assert int(ctl.mission.active[0]) == 2
+        ctl._on_mission(convert.path(convert.ns_to_stamp(0), wps[::-1]))  # a new mission does restart
+        assert int(ctl.mission.active[0]) == 0
+        ctl.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+
+
+def test_a_bug_in_a_transition_is_logged_and_start_raises_it():
+    """An exception that is no configuration error (a bug) fails the transition with its traceback
+    logged, releases what the transition created, and ``start()`` raises it (the process ends)."""
+    from std_msgs.msg import String as Str
+
+    from uav_fuzzy_nav.ros.managed import ManagedNode
+
+    class Broken(ManagedNode):
+        def configure(self):
+            self.pub = self.create_publisher(Str, "broken_out", 10)
+
+        def activate(self):
+            self.create_subscription(Str, "broken_in", lambda m: None, 10)
+            raise RuntimeError("a bug in activate")
+
+    rclpy.init()
+    try:
+        node = Broken("broken_node")
+        with pytest.raises(RuntimeError, match="a bug in activate"):
+            node.start()
+        assert not [s for s in node.subscriptions if s.topic_name.endswith("broken_in")]
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

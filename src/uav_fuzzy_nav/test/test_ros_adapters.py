@@ -51,6 +51,12 @@ def test_scan_round_trip_is_float32_and_validated():
     msg.ranges[6] = 99.0  # beyond range_max: no return (REP 117)
     out = convert.scan_ranges(msg, ANGLES)
     assert np.isinf(out[5]) and np.isinf(out[6])
+    msg.header.frame_id = "laser"  # a scan in its own frame: refused unless scan_frame names it
+    with pytest.raises(convert.MessageError, match="set scan_frame"):
+        convert.scan_ranges(msg, ANGLES)
+    assert np.isinf(convert.scan_ranges(msg, ANGLES, convert.Frames(scan="laser"))[5])
+    msg.header.frame_id = "uav1/base_link"  # a namespaced body frame
+    assert np.isinf(convert.scan_ranges(msg, ANGLES, convert.Frames(base="uav1/base_link"))[5])
 
 
 def test_point_clouds_carry_float32_xyz_for_viewers_and_named_float64_fields():

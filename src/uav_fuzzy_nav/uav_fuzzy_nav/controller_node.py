@@ -49,7 +49,7 @@ from .ros import convert, qos
 from .ros.detection_wire import detection_from_rows
 from .ros.diagnostics import LEVELS, Diagnostics, Readiness
 from .ros.managed import ManagedNode
-from .ros.params import ParamSpec, declare, frame_specs, frames_of, on_set, timing_specs, track_specs
+from .ros.params import ParamSpec, check_topics, declare, frame_specs, frames_of, on_set, timing_specs, track_specs
 from .ros.spin import executor_spec, run
 from .tracks import TrackTable
 
@@ -100,7 +100,7 @@ def make_config(values: dict) -> ControllerConfig:
                             values["cmd_vel_stamped"], tuple(values["sync_inputs"]), values["rate_hz"],
                             values["sync_wait_periods"], values["input_deadline_periods"],
                             values["odom_deadline_periods"], values["lockstep"], values["liveness_s"],
-                            values["failsafe_turn_fraction"], tuple(values["intruder_topics"]),
+                            values["failsafe_turn_fraction"], check_topics("intruder_topics", values["intruder_topics"]),
                             values["intruder_timeout_s"], values["track_gate_m"])
 
 
@@ -158,9 +158,9 @@ class FuzzyController(ManagedNode):
         self._last_cmd_wall = -float("inf")
         self._outcome = Outcome("waiting", "WAITING", "OK", "no mission yet")
         stamped = cfg.cmd_vel_stamped
-        self.pub_cmd = self.create_publisher(TwistStamped if stamped else Twist, "cmd_vel", qos.STREAM_OUT)
+        self.pub_cmd = self.create_publisher(TwistStamped if stamped else Twist, "cmd_vel", qos.stream_out(cfg.lockstep))
         self.pub_mode = self.create_publisher(String, "nav_mode", qos.LATCHED)
-        self.pub_status = self.create_publisher(DiagnosticStatus, "nav_status", qos.STREAM_OUT)
+        self.pub_status = self.create_publisher(DiagnosticStatus, "nav_status", qos.stream_out(cfg.lockstep))
         self.diagnostics = Diagnostics(self)
         self.readiness = Readiness(self, ("odom", "conflicts", "mission") + (("scan",) if "scan" in cfg.sync_inputs
                                                                             else ()))
@@ -209,7 +209,10 @@ class FuzzyController(ManagedNode):
         except convert.MessageError as exc:
             self.rejected_mission += 1
             return self._warn(f"rejected mission: {exc} ({self.rejected_mission} so far)")
-        self.mission_frame = msg.header.frame_id or self.world_frame or self.frames.map
+        frame = msg.header.frame_id or self.world_frame or self.frames.map
+        if self.mission is not None and frame == self.mission_frame and np.array_equal(self.mission.waypoints[0], wps):
+            return  # the same mission again (re-activated: the latched Path is delivered anew): progress kept
+        self.mission_frame = frame
         self.mission = ms.MissionState.start(wps, 1)
         self.get_logger().info(f"mission of {len(wps)} waypoints")
         self._try()

@@ -33,7 +33,8 @@ from .ros import convert, qos
 from .ros.detection_wire import F, conflict_table
 from .ros.diagnostics import Diagnostics, Readiness
 from .ros.managed import ManagedNode
-from .ros.params import ParameterError, ParamSpec, declare, frame_specs, frames_of, on_set, timing_specs, track_specs
+from .ros.params import (ParameterError, ParamSpec, check_topics, declare, frame_specs, frames_of, on_set,
+                         timing_specs, track_specs)
 from .ros.spin import executor_spec, run
 from .tracks import TrackTable
 from .wire import CONFLICT_BOUNDS, valid_rows
@@ -80,9 +81,7 @@ def make_config(values: dict) -> DetectorConfig:
     prof = load_profile(values["profile"])
     g = dataclasses.replace(prof.guidance, d_m_m=values["d_m_m"] or prof.guidance.d_m_m,
                             lookahead_s=values["lookahead_s"] or prof.guidance.lookahead_s)
-    topics = tuple(values["intruder_topics"])
-    if not topics or any(not t for t in topics):
-        raise ValueError("intruder_topics: at least one non-empty topic name")
+    topics = check_topics("intruder_topics", values["intruder_topics"])
     return DetectorConfig(dataclasses.replace(prof, guidance=g), tuple(values["sync_inputs"]), values["rate_hz"],
                           values["sync_wait_periods"], values["input_deadline_periods"], values["lockstep"],
                           values["liveness_s"], topics, values["intruder_timeout_s"], values["track_gate_m"],
@@ -124,7 +123,7 @@ class ConflictDetector(ManagedNode):
         stamp0 = convert.ns_to_stamp(0)  # and the output path (encoding, markers), not published
         convert.conflict_cloud(stamp0, valid_rows(table, CONFLICT_BOUNDS)[0])
         self._markers(stamp0, np.zeros(2), np.array([1.0, 0.0]), 0.0, table)
-        self.pub = self.create_publisher(PointCloud2, "conflicts", qos.STREAM_OUT)
+        self.pub = self.create_publisher(PointCloud2, "conflicts", qos.stream_out(cfg.lockstep))
         self.pub_markers = self.create_publisher(MarkerArray, "conflict_markers", qos.DISPLAY)
         self.diagnostics = Diagnostics(self)
         self.readiness = Readiness(self, ("odom",) + tuple(

@@ -24,6 +24,9 @@ VIEW_FIELDS = ("x", "y", "z")
 PRECISE = {"x": "x_f64", "y": "y_f64"}
 _VIEW_STEP = 16  # x, y, z float32 and 4 bytes of padding: the float64 fields stay 8-byte aligned
 _SIZES = {1: 1, 2: 1, 3: 2, 4: 2, 5: 4, 6: 4, 7: 4, 8: 8}  # PointField datatype -> bytes
+_DTYPES = {1: "i1", 2: "u1", 3: "<i2", 4: "<u2", 5: "<i4", 6: "<u4", 7: "<f4", 8: "<f8"}
+#: float32 holds every integer up to 2^24 exactly; an integer field beyond it was rounded
+_F32_EXACT = 2.0 ** 24
 
 INTRUDER_FIELDS = ("x", "y", "vx", "vy", "radius", "id")
 #: kind: 0 static obstacle (nearest point of a scan run), 1 intruder. id: the intruder's id as
@@ -73,6 +76,8 @@ CONFLICT_BOUNDS = {
     "intercept_distance": Bound(0.0, 4 * MAX_POSITION_M, may_be_inf=True),
 }
 assert tuple(INTRUDER_BOUNDS) == INTRUDER_FIELDS and tuple(CONFLICT_BOUNDS) == CONFLICT_FIELDS
+#: fields that hold integers (ids, flags): a foreign cloud may send them as any PointField integer type
+INTEGER_FIELDS = frozenset(n for b in (INTRUDER_BOUNDS, CONFLICT_BOUNDS) for n, x in b.items() if x.integer)
 
 
 class WireError(ValueError):
@@ -114,7 +119,8 @@ def encode(rows: np.ndarray, names: tuple[str, ...]) -> tuple[tuple[tuple[str, i
 def check_layout(layout: Layout, names: tuple[str, ...]) -> dict[str, tuple[int, str]]:
     """(offset, numpy dtype) of each of ``names`` if the layout matches the contract; raises
     WireError naming what does not. A field may be FLOAT32 or FLOAT64 (a foreign stack's usual
-    float32 ``x, y, z`` cloud is read); ``x``/``y`` are read from ``x_f64``/``y_f64`` when present."""
+    float32 ``x, y, z`` cloud is read), an integer field (``INTEGER_FIELDS``: ids, flags) any
+    integer type as well; ``x``/``y`` are read from ``x_f64``/``y_f64`` when present."""
     if layout.is_bigendian:
         raise WireError("big-endian clouds are not supported")
     if layout.point_step <= 0 or layout.width < 0 or layout.height < 0:
@@ -146,10 +152,11 @@ def check_layout(layout: Layout, names: tuple[str, ...]) -> dict[str, tuple[int,
         if field not in by_name:
             raise WireError(f"field {name!r} is missing")
         offset, datatype, count = by_name[field]
-        if datatype not in (FLOAT32, FLOAT64) or count != 1:
-            raise WireError(f"field {field!r} must be one FLOAT64 (datatype 8) or FLOAT32 (7), got datatype "
-                            f"{datatype} count {count}")
-        offsets[name] = (offset, "<f8" if datatype == FLOAT64 else "<f4")
+        allowed = _DTYPES if name in INTEGER_FIELDS else (FLOAT32, FLOAT64)
+        if datatype not in allowed or count != 1:
+            kinds = "a FLOAT64, FLOAT32 or integer type" if name in INTEGER_FIELDS else "FLOAT64 (datatype 8) or FLOAT32 (7)"
+            raise WireError(f"field {field!r} must be one {kinds}, got datatype {datatype} count {count}")
+        offsets[name] = (offset, _DTYPES[datatype])
     return offsets
 
 
@@ -163,6 +170,8 @@ def decode(layout: Layout, data: bytes, names: tuple[str, ...]) -> np.ndarray:
         o, dtype = offsets[name]
         size = np.dtype(dtype).itemsize
         out[:, j] = np.ascontiguousarray(raw[:, o:o + size]).view(dtype).reshape(n)
+        if dtype == "<f4" and name in INTEGER_FIELDS:  # beyond 2^24 the integer was rounded: drop the row
+            out[np.abs(out[:, j]) > _F32_EXACT, j] = np.nan
     return out
 
 

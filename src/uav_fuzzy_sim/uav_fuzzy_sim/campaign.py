@@ -153,7 +153,7 @@ class Probe:
 
     def _relay(self, msg) -> None:
         if self.active:
-            next(f for f in msg.fields if f.name == "kind").datatype = 2  # uint8 over float64: rejected whole
+            next(f for f in msg.fields if f.name == "vx").datatype = 2  # uint8 over float64: rejected whole
         self.pub_relay.publish(msg)
 
     def arm(self) -> None:

@@ -35,6 +35,9 @@ class Frames:
     map: str = "map"
     odom: str = "odom"
     base: str = "base_link"
+    #: the scan's frame when it is not ``base`` (a ``laser`` frame): taken as coincident with
+    #: ``base`` (mounted at its origin, aligned with it); "" = ``base`` only
+    scan: str = ""
 
     def world(self, kind: str, frame: str, current: str | None = None) -> str:
         """The position frame of a message of ``kind``, checked (``current``: the odometry's)."""
@@ -50,6 +53,11 @@ class Frames:
     def body(self, kind: str, frame: str) -> None:
         if frame not in (self.base, ""):
             raise MessageError(f"{kind} must be in frame {self.base!r}, got {frame!r}")
+
+    def sensor(self, kind: str, frame: str) -> None:
+        """The scan: in ``scan`` (when set) or ``base``."""
+        if frame not in (self.base, self.scan or self.base, ""):
+            raise MessageError(f"{kind} must be in frame {self.scan or self.base!r}, got {frame!r} (set scan_frame)")
 
 
 FRAMES = Frames()
@@ -122,7 +130,7 @@ def scan_ranges(msg: LaserScan, expected_angles: np.ndarray, frames: Frames = FR
     that spans ``angle_min..angle_max`` in ``len(ranges) - 1`` steps, ``0 <= range_min <
     range_max`` (finite), and the beams of the configured field of regard.
     """
-    frames.body("scan", msg.header.frame_id)
+    frames.sensor("scan", msg.header.frame_id)
     a0, a1, inc = msg.angle_min, msg.angle_max, msg.angle_increment
     if not all(math.isfinite(v) for v in (a0, a1, inc, msg.range_min, msg.range_max)):
         raise MessageError("scan geometry (angles, increment, range limits) has non-finite values")

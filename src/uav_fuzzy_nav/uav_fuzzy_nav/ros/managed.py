@@ -5,7 +5,9 @@ A node subclasses :class:`ManagedNode` and splits its start into two methods:
 * ``configure()``: declare and validate the parameters, build the core, create the
   publishers (lifecycle publishers: they send only while the node is active). A bad parameter
   (``ParameterError``/``ConfigError``/``ValueError``) fails the transition with the reason
-  logged; the node stays *unconfigured* and can be configured again.
+  logged (any other exception with its traceback); the node stays *unconfigured* and can be
+  configured again (a read-only parameter is fixed for the process's life: a bad one needs a
+  restart).
 * ``activate()``: create the subscriptions and timers and publish the latched state. They are
   destroyed on deactivate, so an inactive node takes no input and sends nothing; on the next
   activate the latched topics (mission) are received again.
@@ -19,6 +21,8 @@ alone or by a foreign stack works without a supervisor; a configure that fails t
 process with exit code 2 naming the parameter.
 """
 from __future__ import annotations
+
+import traceback
 
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rcl_interfaces.msg import ParameterDescriptor
@@ -94,11 +98,14 @@ class ManagedNode(LifecycleNode):
         self._phase = phase
         try:
             body()
-        except CONFIG_ERRORS as exc:
+        except Exception as exc:  # noqa: BLE001 - a failed transition is reported, never swallowed
             self._phase = None
             self._release(phase)
             self.config_error = exc
-            self.get_logger().error(f"{phase} failed: {exc}")
+            if isinstance(exc, CONFIG_ERRORS):
+                self.get_logger().error(f"{phase} failed: {exc}")
+            else:  # a bug, not a bad value: the whole traceback
+                self.get_logger().error(f"{phase} failed:\n{traceback.format_exc()}")
             return TransitionCallbackReturn.FAILURE
         finally:
             self._phase = None
@@ -139,13 +146,14 @@ class ManagedNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def start(self) -> None:
-        """``autostart``: configure, then activate; a configure that fails raises its error."""
-        self.trigger_configure()
-        if self.config_error is not None:
-            raise self.config_error
-        self.trigger_activate()
-        if self.config_error is not None:
-            raise self.config_error
+        """``autostart``: configure, then activate; a transition that fails raises its error
+        (a node that cannot start must end its process, not live on unconfigured and silent)."""
+        for trigger, label in ((self.trigger_configure, "configure"), (self.trigger_activate, "activate")):
+            result = trigger()
+            if self.config_error is not None:
+                raise self.config_error
+            if result != TransitionCallbackReturn.SUCCESS:
+                raise RuntimeError(f"{self.get_name()}: {label} returned {result.name}")
 
     def started(self):
         """``start()`` and return the node (in-process use: ``ConflictDetector().started()``)."""

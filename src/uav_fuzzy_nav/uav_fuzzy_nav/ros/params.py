@@ -132,10 +132,30 @@ def frame_specs(odom: bool = True) -> list[ParamSpec]:
                                "(every position input must then be in it: no tf here)", read_only=True))
     specs.append(ParamSpec("base_frame", "base_link", "body frame of the scan and the odometry twist "
                            "(uav1/base_link under a namespace)", read_only=True))
+    if odom:
+        specs.append(ParamSpec("scan_frame", "", "the scan's frame if not base_frame (e.g. laser): taken as "
+                               "mounted at base_frame's origin, aligned with it (no tf here); '' = base_frame",
+                               read_only=True))
     return specs
 
 
 def frames_of(values: dict[str, Any]):
     """The ``convert.Frames`` of a node's frame parameters."""
     from .convert import Frames
-    return Frames(values["map_frame"], values.get("odom_frame", "odom"), values["base_frame"])
+    return Frames(values["map_frame"], values.get("odom_frame", "odom"), values["base_frame"],
+                  values.get("scan_frame", ""))
+
+
+def check_topics(key: str, names) -> tuple[str, ...]:
+    """Topic names of a list parameter, each valid for ROS (else ValueError naming it)."""
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.validate_topic_name import validate_topic_name
+    names = tuple(names)
+    if not names or any(not t for t in names):
+        raise ValueError(f"{key}: at least one non-empty topic name")
+    for t in names:
+        try:
+            validate_topic_name(t)
+        except InvalidTopicNameException as exc:
+            raise ValueError(f"{key}: {t!r} is not a valid topic name ({exc})") from exc
+    return names

@@ -10,6 +10,15 @@ STREAM = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=Relia
 #: what a slow reader has not acknowledged. Matching is unchanged (depth is not part of it).
 STREAM_OUT = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
+
+
+def stream_out(lockstep: bool) -> QoSProfile:
+    """The detector's and controller's output streams: STREAM_OUT in lockstep (simulation: a
+    recorder must get every step), STREAM in real time (a shallow history: on a lossy link a
+    reliable writer never holds fresh commands behind a long backlog of old ones)."""
+    return STREAM_OUT if lockstep else STREAM
+
+
 #: The conflicts stream as the controller subscribes to it: reliable, keep last 50 (a flood of
 #: garbage on the topic cannot displace the detector's messages).
 STREAM_IN = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
