@@ -407,13 +407,19 @@ def test_the_graph_flies_through_sensor_faults(ros, tmp_path):
     assert sep.min() > 1.0, sep.min()
 
 
-def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp_path, busy_machine):
+@pytest.fixture(scope="module")
+def demo_bags(tmp_path_factory):
+    """Where the determinism test records one bag per scenario (as make demo does)."""
+    return tmp_path_factory.mktemp("demo_bags")
+
+
+def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp_path, busy_machine, demo_bags):
     """All six scenarios, twice at once in two other domains, with both cores kept busy: the
     sim's truth files are identical byte for byte, and every trajectory equals the in-process
     runner's. No wall-clock timeout decides what a lockstep step computes. The first run also
-    records a bag per scenario (as make demo does): each opens with rosbags and with mcap,
-    holds the odometry of every truth step, and replays to the recorded outputs."""
-    bags = tmp_path / "bags"
+    records a bag per scenario (as make demo does): each opens with rosbags and with mcap and
+    holds the odometry of every truth step (replayed by the next test)."""
+    bags = demo_bags
     procs = [bringup("--scenario", "all", "--out", str(tmp_path / str(d)), *(("--record", str(bags)) if i == 0 else ()),
                      env={**os.environ, "ROS_DOMAIN_ID": str(d)})
              for i, d in enumerate((DOMAIN - 50, DOMAIN - 60))]
@@ -438,10 +444,28 @@ def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp
         m = json.loads((tmp_path / str(DOMAIN - 50) / name / "metrics.json").read_text())
         assert m["steps_without_status"] == 0 and m["steps_without_fresh_command"] == 0, name
         check_bag(bags / name, read_truth(tmp_path / str(DOMAIN - 50) / name / "truth.csv"))
-        replay = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.replay", str(bags / name)],
-                                env={**os.environ, "ROS_DOMAIN_ID": str(DOMAIN - 60)}, capture_output=True, text=True,
-                                timeout=300)
-        assert replay.returncode == 0, (name, replay.stdout[-2000:], replay.stderr[-2000:])
+
+
+def test_every_recorded_scenario_replays_to_the_same_outputs(ros, tmp_path, demo_bags):
+    """The bags of the six scenarios (recorded by the determinism test, or here if it did not
+    run) fed back into fresh detector and controller nodes give the recorded outputs, step by
+    step; three replays at a time, each in its own domain."""
+    names = sorted(p.name for p in demo_bags.iterdir() if p.is_dir())
+    if len(names) < 6:
+        proc = bringup("--scenario", "all", "--record", str(demo_bags), "--out", str(tmp_path))
+        _, err = proc.communicate(timeout=600)
+        assert proc.returncode == 0, err[-2000:]
+        names = sorted(p.name for p in demo_bags.iterdir() if p.is_dir())
+    assert len(names) == 6, names
+    for batch in (names[:3], names[3:]):
+        procs = [(name, subprocess.Popen([sys.executable, "-m", "uav_fuzzy_sim.replay", str(demo_bags / name)],
+                                         env={**os.environ, "ROS_DOMAIN_ID": str(DOMAIN - 70 - i)},
+                                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+                 for i, name in enumerate(batch)]
+        for name, proc in procs:
+            out, err = proc.communicate(timeout=300)
+            assert proc.returncode == 0, (name, out[-2000:], err[-2000:])
+            assert "result: MATCH" in out, out[-1000:]
 
 
 def check_bag(bag: Path, truth) -> None:

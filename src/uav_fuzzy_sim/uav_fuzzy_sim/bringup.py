@@ -173,62 +173,75 @@ def _last_error(log: Path) -> str:
     return lines[-1].strip() if lines else ""
 
 
-def lifecycle_call(node, executor, service: str, transition_id: int, timeout_s: float,
-                   proc: subprocess.Popen | None = None, name: str = "") -> bool:
-    """One ``lifecycle_msgs/srv/ChangeState`` call; True when the transition succeeded. Raises
-    NodeDied as soon as ``proc`` (the node's process) is found dead while waiting."""
+def lifecycle_calls(node, executor, calls: dict[str, tuple[str, int, subprocess.Popen | None]],
+                    timeout_s: float) -> dict[str, bool | NodeDied]:
+    """``lifecycle_msgs/srv/ChangeState`` calls to several nodes at once (name -> (service,
+    transition id, process)): True/False per transition's success, or NodeDied for a node whose
+    process is found dead while waiting. Concurrent, so that the nodes configure side by side."""
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState
 
-    def check(what: str) -> None:
-        if proc is not None and proc.poll() is not None:
-            raise NodeDied(name or service, proc.returncode)
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"lifecycle service {service} {what} within {timeout_s:.0f} s")
-
-    client = node.create_client(ChangeState, service)
+    clients = {name: node.create_client(ChangeState, service) for name, (service, _, _) in calls.items()}
+    results: dict[str, bool | NodeDied] = {}
+    futures = {}
     try:
         deadline = time.monotonic() + timeout_s
-        while not client.service_is_ready():
-            check("did not come up")
-            executor.spin_once(timeout_sec=0.05)
-        future = client.call_async(ChangeState.Request(transition=Transition(id=transition_id)))
-        while not future.done():
-            check("did not answer")
-            executor.spin_once(timeout_sec=0.05)
-        return bool(future.result().success)
+        while len(results) < len(calls):
+            for name, (service, transition, proc) in calls.items():
+                if name in results:
+                    continue
+                if proc is not None and proc.poll() is not None:
+                    results[name] = NodeDied(name, proc.returncode)
+                elif name not in futures and clients[name].service_is_ready():
+                    futures[name] = clients[name].call_async(ChangeState.Request(transition=Transition(id=transition)))
+                elif name in futures and futures[name].done():
+                    results[name] = bool(futures[name].result().success)
+            if len(results) == len(calls):
+                break
+            if time.monotonic() > deadline:
+                late = [calls[n][0] for n in calls if n not in results]
+                raise TimeoutError(f"lifecycle service {', '.join(late)} did not answer within {timeout_s:.0f} s")
+            executor.spin_once(timeout_sec=0.02)
+        return results
     finally:
-        node.destroy_client(client)
+        for client in clients.values():
+            node.destroy_client(client)
+
+
+def lifecycle_call(node, executor, service: str, transition_id: int, timeout_s: float,
+                   proc: subprocess.Popen | None = None, name: str = "") -> bool:
+    """One ChangeState call; True when the transition succeeded (NodeDied if ``proc`` dies)."""
+    result = lifecycle_calls(node, executor, {name or service: (service, transition_id, proc)}, timeout_s)
+    value = next(iter(result.values()))
+    if isinstance(value, NodeDied):
+        raise value
+    return value
 
 
 def bring_up(graph: Graph, node, executor, namespace: str, respawn: bool = False, timeout_s: float = 60.0) -> None:
-    """Drive the graph's lifecycle as a supervisor does: configure every node, then activate the
-    detector and the controller before the sim (which starts stepping once they are active).
-    A node that dies meanwhile ends the run (NodeDied) or, with ``respawn``, is started again
-    with autostart (no supervisor steps in for it mid-run)."""
+    """Drive the graph's lifecycle as a supervisor does: configure every node (side by side),
+    then activate the detector and the controller, then the sim (which starts stepping once
+    they are active). A node that dies meanwhile ends the run (NodeDied) or, with ``respawn``,
+    is started again with autostart (no supervisor steps in for it mid-run)."""
     from lifecycle_msgs.msg import Transition
 
     prefix = f"/{namespace.strip('/')}" if namespace.strip("/") else ""
     names = [n for n, _ in NODES if n in graph.procs]
     respawned: set[str] = set()
-    for transition, label, order in ((Transition.TRANSITION_CONFIGURE, "configure", names),
-                                     (Transition.TRANSITION_ACTIVATE, "activate", names[1:] + names[:1])):
-        for name in order:
-            if name in respawned:
-                continue
-            try:
-                ok = lifecycle_call(node, executor, f"{prefix}/{name}/change_state", transition, timeout_s,
-                                    graph.procs[name], name)
-            except NodeDied as died:
-                if not respawn:
-                    raise
-                print(f"warning: {died}; respawning it ({graph.respawns.get(name, 0) + 1})", file=sys.stderr)
-                graph.respawn(name)
-                respawned.add(name)
-                continue
-            if not ok:
-                reason = _last_error(graph.log_dir / f"{name}.log")
-                raise ConfigureFailed(f"node {name} refused to {label}" + (f": {reason}" if reason else ""))
+    for transition, label, groups in ((Transition.TRANSITION_CONFIGURE, "configure", [names]),
+                                      (Transition.TRANSITION_ACTIVATE, "activate", [names[1:], names[:1]])):
+        for group in groups:
+            calls = {n: (f"{prefix}/{n}/change_state", transition, graph.procs[n]) for n in group if n not in respawned}
+            for name, result in lifecycle_calls(node, executor, calls, timeout_s).items():
+                if isinstance(result, NodeDied):
+                    if not respawn:
+                        raise result
+                    print(f"warning: {result}; respawning it ({graph.respawns.get(name, 0) + 1})", file=sys.stderr)
+                    graph.respawn(name)
+                    respawned.add(name)
+                elif not result:
+                    reason = _last_error(graph.log_dir / f"{name}.log")
+                    raise ConfigureFailed(f"node {name} refused to {label}" + (f": {reason}" if reason else ""))
 
 
 def bring_down(graph: Graph, node, executor, namespace: str, timeout_s: float = 3.0) -> None:
