@@ -243,12 +243,14 @@ def resolution_heading(theta_m: np.ndarray, v_a: np.ndarray, speed_u: np.ndarray
 
 
 def resolve(metrics: ConflictMetrics, v_a: np.ndarray, speed_u: np.ndarray, psi: np.ndarray,
-            d_m: float) -> Resolution:
+            d_m: float, sense: str = "smaller_turn") -> Resolution:
     """Both resolution solutions (eq. 11-13), their feasibility, and the chosen direction.
 
-    Rule: of the feasible solutions, take the one needing the smaller heading change from
-    the current heading ``psi``; ties go to ``cw``. With v_u < v_a only the solution that
-    passes behind the intruder is feasible; with v_u > v_a both are, and the smaller turn wins.
+    Rule (``sense``, ``RESOLUTION_SENSES``): ``smaller_turn`` takes, of the feasible solutions,
+    the one needing the smaller heading change from the current heading ``psi``, ties to
+    ``cw``; with v_u < v_a only the solution that passes behind the intruder is feasible, with
+    v_u > v_a both are and the smaller turn wins. ``right`` takes ``cw`` whenever it is
+    feasible (the reciprocity rule, ``cw_preferred``).
     """
     out = {}
     for name, sign in (("cw", CW), ("acw", ACW)):
@@ -257,11 +259,30 @@ def resolve(metrics: ConflictMetrics, v_a: np.ndarray, speed_u: np.ndarray, psi:
     (h_cw, f_cw), (h_acw, f_acw) = out["cw"], out["acw"]
     turn_cw = np.abs(wrap_angle(h_cw - psi))
     turn_acw = np.abs(wrap_angle(h_acw - psi))
-    pick_cw = f_cw & (~f_acw | (turn_cw <= turn_acw))
+    pick_cw = f_cw & (~f_acw | (turn_cw <= turn_acw) | cw_preferred(sense))
     pick_acw = f_acw & ~pick_cw
     direction = np.where(pick_cw, CW, np.where(pick_acw, ACW, 0))
     heading = np.where(pick_cw, h_cw, np.where(pick_acw, h_acw, psi))
     return Resolution(h_cw, h_acw, f_cw, f_acw, direction, heading)
+
+
+#: how the resolution sense is chosen (``resolve``); see ``cw_preferred``
+RESOLUTION_SENSES = ("smaller_turn", "right")
+
+
+def cw_preferred(sense: str) -> bool:
+    """The reciprocity rule: with ``right``, every UAV takes the cw solution (deviate right, as
+    the rules of the air ask of two aircraft meeting) whenever it is feasible.
+
+    Why it cannot mirror into a dance: cw rotates v_r clockwise off the sightline (eq. 11). For
+    the other UAV both the sightline and v_r are negated, so *its* cw rotates the same v_r the
+    same way. Two equipped UAVs that both take cw therefore push their relative velocity to the
+    same side, each doing part of the deviation; mixed choices (one cw, one acw) would cancel.
+    Only where cw is infeasible (a faster intruder that can only be passed behind) does a UAV
+    take acw."""
+    if sense not in RESOLUTION_SENSES:
+        raise ValueError(f"resolution sense must be one of {', '.join(RESOLUTION_SENSES)}, got {sense!r}")
+    return sense == "right"
 
 
 def direction_name(direction: int) -> str:

@@ -150,7 +150,8 @@ def detect(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray, ranges: 
             np.empty((B, N), dtype=np.int64), f(), b_(), f(), f(), f())
     detect_batch(position, velocity, psi, ranges, angles, intruder_p, intruder_v, sensing.half_for_rad,
                  float(sensing.range_m), float(guidance.d_m_m), float(guidance.lookahead_s),
-                 np.radians(guidance.track_angle_deg), s_range, s_bearing, s_side, s_beam, *outs)
+                 np.radians(guidance.track_angle_deg), cf.cw_preferred(guidance.resolution_sense), s_range,
+                 s_bearing, s_side, s_beam, *outs)
     (rng, bearing, theta, d_c, d_p, tau, conflict, v_r, h_cw, h_acw, f_cw, f_acw, direction, heading, valid,
      rel, i_rel, s_u) = outs
     metrics = cf.ConflictMetrics(rng, bearing, theta, d_c, d_p, tau, conflict, v_r)
@@ -170,7 +171,7 @@ def detect_reference(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray
                                   guidance.d_m_m, guidance.lookahead_s)
     rel = cf.wrap_angle(metrics.bearing_rad - psi[:, None])
     valid = in_field_of_regard(rel, metrics.range_m, sensing)
-    res = cf.resolve(metrics, intruder_v, speed[:, None], psi[:, None], guidance.d_m_m)
+    res = cf.resolve(metrics, intruder_v, speed[:, None], psi[:, None], guidance.d_m_m, guidance.resolution_sense)
     psi_i, s_u, _ = cf.collision_heading(intruder_p - position[:, None, :], intruder_v, speed[:, None])
     return Detection(s_range, s_bearing, side, valid, metrics, res, rel, cf.wrap_angle(psi_i - psi[:, None]), s_u,
                      k_crit)

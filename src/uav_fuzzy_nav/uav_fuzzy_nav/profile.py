@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .conflict import RESOLUTION_SENSES
 from .configio import ConfigError, bounded, from_mapping, load_yaml, merge_sections, resolve
 
 
@@ -73,10 +74,17 @@ class GuidanceConfig:
     #: eq. 4-6 intercept point presented to the OAFLC) or ``heading`` (the tuned variant: the
     #: PTFLC steers onto the eq. 11-13 resolution heading; README "Safety")
     intruder_resolution: str = "virtual_obstacle"
+    #: the reciprocity rule (``conflict.cw_preferred``): ``smaller_turn`` (the default: the
+    #: solution needing the smaller heading change) or ``right`` (cw whenever feasible: two
+    #: equipped UAVs then always share one sense; the multi-UAV scenarios use it)
+    resolution_sense: str = "smaller_turn"
     #: ``heading`` only: input scaling factor on theta_w (the classic fuzzy-controller tuning knob)
     intruder_heading_gain: float = field(default=1.0, metadata=bounded(0.0, 10.0, lo_open=True))
 
     def __post_init__(self) -> None:
+        if self.resolution_sense not in RESOLUTION_SENSES:
+            raise ValueError(f"resolution_sense must be one of {', '.join(RESOLUTION_SENSES)}, "
+                             f"got {self.resolution_sense!r}")
         if self.intruder_resolution not in INTRUDER_RESOLUTIONS:
             raise ValueError(f"intruder_resolution must be one of {', '.join(INTRUDER_RESOLUTIONS)}, "
                              f"got {self.intruder_resolution!r}")

@@ -74,7 +74,7 @@ def test_runner_writes_metrics_plot_and_summary_and_is_deterministic(tmp_path):
             "waypoints_reached", "waypoints_aborted", "goal_reached", "min_separation_m",
             "separation_violations", "collided", "path_length_m", "resolutions", "mode_switches"}
     assert keys <= set(m) and m["runner"] == "in_process"
-    assert all(set(r) == {"t", "obstacle", "direction"} and r["direction"] in ("cw", "acw") for r in m["resolutions"])
+    assert all(set(r) == {"t", "obstacle", "direction", "kind"} and r["direction"] in ("cw", "acw") for r in m["resolutions"])
     assert all(set(s) == {"t", "from", "to"} for s in m["mode_switches"])
     m2 = json.loads((tmp_path / "b" / "s5_slow_uav_intruder" / "metrics.json").read_text())
     m.pop("wall_time_s"), m2.pop("wall_time_s")

@@ -69,11 +69,14 @@ def collided_at(scenario: Scenario, t_s: float, x: float, y: float) -> bool:
 
 
 def build_metrics(scenario: Scenario, rows: list[StepRow], runner: str, wall_time_s: float,
-                  seed: int = 0, truth: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[dict[str, Any], Trace]:
+                  seed: int = 0, truth: tuple[np.ndarray, np.ndarray] | None = None,
+                  intruder_names: list[str] | None = None) -> tuple[dict[str, Any], Trace]:
     """metrics.json content and the plotting trace from the step rows of one run.
 
     ``truth``: the simulator's own per-step (min separation, collided) for these rows (the ROS
     graph's sim logs them); without it they are computed here from the rows' positions.
+    ``intruder_names``: what the rows' ``intruder:<k>`` refer to (default: the world's intruders;
+    a multi-UAV vehicle also senses the other vehicles, ``fleet.traffic_names``).
     """
     prof = scenario.profile
     t = np.array([r.t for r in rows])
@@ -86,7 +89,8 @@ def build_metrics(scenario: Scenario, rows: list[StepRow], runner: str, wall_tim
     below = sep < prof.guidance.r_a_m
     violations = int(np.sum(below[1:] & ~below[:-1]) + (below[0] if len(below) else 0))
     names = scenario.world.obstacle_names
-    int_names = {str(i): it.name for i, it in enumerate(scenario.world.intruders)}
+    int_names = {str(i): n for i, n in enumerate(intruder_names if intruder_names is not None
+                                                 else [it.name for it in scenario.world.intruders])}
     resolutions, switches, events = [], [], []
     prev_mode, prev_key = "CRUISE", ("none", "none")
     prev_reached, prev_aborted = set(), set()
@@ -100,7 +104,8 @@ def build_metrics(scenario: Scenario, rows: list[StepRow], runner: str, wall_tim
                 obstacle = names[int(np.argmin(sep_pt))] if names else "?"
             else:
                 obstacle = int_names.get(r.critical.split(":", 1)[-1], r.critical)
-            resolutions.append({"t": round(r.t, 3), "obstacle": obstacle, "direction": r.direction})
+            resolutions.append({"t": round(r.t, 3), "obstacle": obstacle, "direction": r.direction,
+                                "kind": "static" if r.critical == "static" else "intruder"})
         for i in sorted(set(r.reached) - prev_reached):
             events.append({"t": round(r.t, 3), "event": "waypoint_reached", "index": i})
         for i in sorted(set(r.aborted) - prev_aborted):

@@ -83,7 +83,7 @@ def check_expected(metrics: dict[str, Any]) -> list[str]:
     if "aborted_waypoints" in exp and metrics["aborted_waypoints"] != exp["aborted_waypoints"]:
         misses.append(f"aborted_waypoints = {metrics['aborted_waypoints']}, expected {exp['aborted_waypoints']}")
     if "resolution_direction" in exp:
-        dirs = [r["direction"] for r in metrics["resolutions"] if r["obstacle"].startswith("intruder")]
+        dirs = [r["direction"] for r in metrics["resolutions"] if r.get("kind") == "intruder"]
         if not dirs or dirs[0] != exp["resolution_direction"]:
             misses.append(f"intruder resolution {dirs[:1]}, expected {exp['resolution_direction']}")
     return misses

@@ -19,7 +19,12 @@ from uav_fuzzy_nav.profile import Profile, profile_mapping
 from .world import Circle, Intruder, Polygon, World
 
 SCENARIO_KEYS = {"name", "description", "paper", "profile", "profile_overrides", "duration_s",
-                 "start", "waypoints", "obstacles", "intruders", "expected"}
+                 "start", "waypoints", "obstacles", "intruders", "expected", "vehicles"}
+VEHICLE_KEYS = {"name", "start", "waypoints", "profile", "profile_overrides", "controller", "radius_m", "expected"}
+#: who flies a vehicle: our graph (``fuzzy``: detector + cascade), a Monte Carlo resolution stage
+#: by name (in-process only), or ``external``: a foreign stack publishes its cmd_vel (the graph
+#: waits for it; in-process it flies its waypoints with no avoidance, as ``none``)
+EXTERNAL = "external"
 
 
 @dataclass(frozen=True)
@@ -28,6 +33,23 @@ class Start:
     y_m: float = 0.0
     psi_deg: float = 0.0
     v_m_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """One own-ship of a multi-UAV scenario: its mission, its profile and who flies it."""
+
+    name: str
+    profile: Profile
+    start: Start
+    waypoints: np.ndarray  # (W, 2)
+    controller: str = "fuzzy"  # ``fuzzy``, a baselines.CONTROLLERS name, or EXTERNAL
+    radius_m: float = 0.5      # collision radius as seen by the others
+    expected: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def equipped(self) -> bool:
+        return self.controller != EXTERNAL
 
 
 @dataclass(frozen=True)
@@ -42,6 +64,14 @@ class Scenario:
     world: World
     expected: dict[str, Any] = field(default_factory=dict)
     source: str = ""
+    #: the own-ships: one unnamed vehicle (start, waypoints, profile above) for a single-UAV
+    #: scenario; for a multi-UAV one (``vehicles:`` in the file) every vehicle, the first also
+    #: giving ``profile``, ``start`` and ``waypoints`` above
+    vehicles: tuple[Vehicle, ...] = ()
+
+    @property
+    def multi(self) -> bool:
+        return len(self.vehicles) > 1 or any(v.name for v in self.vehicles)
 
 
 def _vec2(value: Any, where: str) -> np.ndarray:
@@ -107,22 +137,92 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str, profile_name: st
     unknown = sorted(set(data) - SCENARIO_KEYS)
     if unknown:
         raise ConfigError(f"{source}: unknown key {unknown[0]!r} (known: {', '.join(sorted(SCENARIO_KEYS))})")
-    for key in ("name", "profile", "duration_s", "start", "waypoints"):
+    for key in ("name", "profile", "duration_s") + (() if "vehicles" in data else ("start", "waypoints")):
         if key not in data:
             raise ConfigError(f"{source}: {key}: missing required key")
-    prof_name = profile_name or data["profile"]
-    prof_data, prof_label = profile_mapping(prof_name)
-    overrides = data.get("profile_overrides") or {}
-    if not isinstance(overrides, Mapping):
-        raise ConfigError(f"{source}: profile_overrides: must be a mapping")
-    profile = from_mapping(Profile, merge_sections(prof_data, overrides, f"{source}: profile_overrides"),
-                           f"{prof_label} + {source} profile_overrides" if overrides else prof_label)
+    if "vehicles" in data:
+        return _multi_from_mapping(data, source, profile_name)
+    profile = _profile(profile_name or data["profile"], data.get("profile_overrides"), source)
     duration = _number(data, "duration_s", source, True)
     start = from_mapping(Start, data["start"], f"{source}: start")
-    wps = data["waypoints"]
+    waypoints = _waypoints(data["waypoints"], f"{source}: waypoints")
+    world = _world(data, source)
+    expected = data.get("expected") or {}
+    if not isinstance(expected, Mapping):
+        raise ConfigError(f"{source}: expected: must be a mapping")
+    return Scenario(str(data["name"]), str(data.get("description", "")), str(data.get("paper", "")),
+                    profile, duration, start, waypoints, world, dict(expected), source,
+                    (Vehicle("", profile, start, waypoints),))
+
+
+def _profile(name: str, overrides: Any, where: str) -> Profile:
+    prof_data, prof_label = profile_mapping(name)
+    overrides = overrides or {}
+    if not isinstance(overrides, Mapping):
+        raise ConfigError(f"{where}: profile_overrides: must be a mapping")
+    return from_mapping(Profile, merge_sections(prof_data, overrides, f"{where}: profile_overrides"),
+                        f"{prof_label} + {where} profile_overrides" if overrides else prof_label)
+
+
+def _waypoints(wps: Any, where: str) -> np.ndarray:
     if not isinstance(wps, list) or not wps:
-        raise ConfigError(f"{source}: waypoints: must be a non-empty list of [x, y]")
-    waypoints = np.stack([_vec2(w, f"{source}: waypoints[{i}]") for i, w in enumerate(wps)])
+        raise ConfigError(f"{where}: must be a non-empty list of [x, y]")
+    return np.stack([_vec2(w, f"{where}[{i}]") for i, w in enumerate(wps)])
+
+
+def _multi_from_mapping(data: Mapping[str, Any], source: str, profile_name: str | None) -> Scenario:
+    """A scenario with ``vehicles:``: several own-ships, each with its own mission and profile
+    (the scenario's ``profile`` and ``profile_overrides`` unless the vehicle sets its own)."""
+    from uav_fuzzy_nav.baselines import CONTROLLERS
+    for key in ("start", "waypoints"):
+        if key in data:
+            raise ConfigError(f"{source}: {key}: not with vehicles: (each vehicle has its own)")
+    items = data["vehicles"]
+    if not isinstance(items, list) or not items:
+        raise ConfigError(f"{source}: vehicles: must be a non-empty list")
+    vehicles = []
+    for i, d in enumerate(items):
+        w = f"{source}: vehicles[{i}]"
+        if not isinstance(d, Mapping):
+            raise ConfigError(f"{w}: must be a mapping")
+        unknown = sorted(set(d) - VEHICLE_KEYS)
+        if unknown:
+            raise ConfigError(f"{w}: unknown key {unknown[0]!r} (known: {', '.join(sorted(VEHICLE_KEYS))})")
+        for key in ("name", "start", "waypoints"):
+            if key not in d:
+                raise ConfigError(f"{w}.{key}: missing required key")
+        name = str(d["name"])
+        if not name.isidentifier():  # it becomes a ROS namespace
+            raise ConfigError(f"{w}.name: must be a plain name (letters, digits, _), got {name!r}")
+        controller = str(d.get("controller", "fuzzy"))
+        if controller != EXTERNAL and controller not in CONTROLLERS:
+            raise ConfigError(f"{w}.controller: must be {EXTERNAL} or one of {', '.join(CONTROLLERS)}, got {controller!r}")
+        overrides = d.get("profile_overrides", data.get("profile_overrides"))
+        prof = _profile(profile_name or d.get("profile", data["profile"]), overrides, w)
+        exp = d.get("expected") or {}
+        if not isinstance(exp, Mapping):
+            raise ConfigError(f"{w}.expected: must be a mapping")
+        vehicles.append(Vehicle(name, prof, from_mapping(Start, d["start"], f"{w}.start"),
+                                _waypoints(d["waypoints"], f"{w}.waypoints"), controller,
+                                _number(d, "radius_m", w, True, 0.5), dict(exp)))
+    world = _world(data, source)
+    names = [v.name for v in vehicles] + world.obstacle_names + [i.name for i in world.intruders]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ConfigError(f"{source}: name {dup[0]!r} used twice (vehicles, obstacles and intruders share names)")
+    dts = {v.profile.vehicle.dt_s for v in vehicles}
+    if len(dts) > 1:
+        raise ConfigError(f"{source}: vehicles: every profile must have the same dt_s (one sim step), got {sorted(dts)}")
+    expected = data.get("expected") or {}
+    if not isinstance(expected, Mapping):
+        raise ConfigError(f"{source}: expected: must be a mapping")
+    v0 = vehicles[0]
+    return Scenario(str(data["name"]), str(data.get("description", "")), str(data.get("paper", "")), v0.profile,
+                    _number(data, "duration_s", source, True), v0.start, v0.waypoints, world, dict(expected), source,
+                    tuple(vehicles))
+
+
+def _world(data: Mapping[str, Any], source: str) -> World:
     obstacles = [_obstacle(o, f"{source}: obstacles[{i}]") for i, o in enumerate(data.get("obstacles") or [])]
     intruders = []
     for i, d in enumerate(data.get("intruders") or []):
@@ -138,21 +238,31 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str, profile_name: st
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise ConfigError(f"{source}: obstacle/intruder name {dup[0]!r} used twice")
-    world = World(tuple(o for o in obstacles if isinstance(o, Polygon)),
-                  tuple(o for o in obstacles if isinstance(o, Circle)), tuple(intruders))
-    expected = data.get("expected") or {}
-    if not isinstance(expected, Mapping):
-        raise ConfigError(f"{source}: expected: must be a mapping")
-    return Scenario(str(data["name"]), str(data.get("description", "")), str(data.get("paper", "")),
-                    profile, duration, start, waypoints, world, dict(expected), source)
+    return World(tuple(o for o in obstacles if isinstance(o, Polygon)),
+                 tuple(o for o in obstacles if isinstance(o, Circle)), tuple(intruders))
 
 
 def load_scenario(name_or_path: str, profile: str | None = None) -> Scenario:
-    """Load ``config/scenarios/<name>.yaml`` (or a path)."""
-    path = resolve("scenarios", name_or_path)
+    """Load ``config/scenarios/<name>.yaml``, ``config/multi/<name>.yaml`` (multi-UAV) or a path."""
+    try:
+        path = resolve("scenarios", name_or_path)
+    except ConfigError:
+        if not (kind_dir("multi") / f"{name_or_path}.yaml").is_file():
+            raise
+        path = resolve("multi", name_or_path)
     return scenario_from_mapping(load_yaml(path), Path(path).name, profile)
 
 
 def scenario_names() -> list[str]:
-    """All scenarios in config/scenarios, sorted."""
+    """The single-UAV scenarios in config/scenarios (``all``), sorted."""
     return sorted(p.stem for p in kind_dir("scenarios").glob("*.yaml"))
+
+
+def multi_names() -> list[str]:
+    """The multi-UAV scenarios in config/multi (``multi``), sorted."""
+    return sorted(p.stem for p in kind_dir("multi").glob("*.yaml"))
+
+
+def expand(ref: str) -> list[str]:
+    """A ``--scenario`` argument as scenario references: ``all``, ``multi``, or itself."""
+    return scenario_names() if ref == "all" else multi_names() if ref == "multi" else [ref]
