@@ -23,7 +23,7 @@ from uav_fuzzy_nav import mission as ms
 from .dynamics import UAVState
 from .loop import closed_loop_step, start_state
 from .metrics import StepRow, Trace, build_metrics, collided_at, write_trajectory_csv
-from .scenario import Scenario, load_scenario, scenario_names
+from .scenario import Scenario, expand, load_scenario
 
 
 def run_scenario(scenario: Scenario, controller: CascadeController | None = None,
@@ -97,7 +97,13 @@ def summary_table(all_metrics: list[dict[str, Any]]) -> str:
     lines = []
     for m in all_metrics:
         res = ", ".join(f"{r['obstacle']}:{r['direction']}" for r in m["resolutions"]) or "-"
-        misses = check_expected(m)
+        if m.get("multi"):  # one row for the scenario (every vehicle); fleet.pair_table has the detail
+            from .fleet import check_expected_multi
+            misses = check_expected_multi(m)
+            res = ", ".join(f"{r['vehicle']}:{r['obstacle']}:{r['direction']}" for r in m["resolutions"][:8]) + (
+                f" (+{len(m['resolutions']) - 8})" if len(m["resolutions"]) > 8 else "") or "-"
+        else:
+            misses = check_expected(m)
         lines.append(
             f"| {m['scenario']} | {m['runner']} | {m['profile']} | {'yes' if m['goal_reached'] else 'no'} "
             f"| {m['waypoints_reached']}/{m['waypoints_aborted']}/{m['waypoints_total']} "
@@ -107,16 +113,36 @@ def summary_table(all_metrics: list[dict[str, Any]]) -> str:
     return head + "\n".join(lines) + "\n"
 
 
+def write_outputs(scenario: Scenario, metrics: dict[str, Any], trace, d: Path, plot: bool) -> None:
+    """metrics.json, the trajectory CSV(s) (multi-UAV: trajectory_<vehicle>.csv, and pairs.md)
+    and trajectory.png of one run into ``d`` (the in-process runner and bringup alike)."""
+    (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    if metrics.get("multi"):
+        from .fleet import pair_table
+        for name, tr in trace.items():
+            write_trajectory_csv(tr, d / f"trajectory_{name}.csv")
+        (d / "pairs.md").write_text(f"# {scenario.name} ({metrics['runner']})\n\n" + pair_table(metrics))
+        if plot:
+            from .plots import plot_fleet
+            plot_fleet(scenario, trace, metrics, d / "trajectory.png")
+        return
+    write_trajectory_csv(trace, d / "trajectory.csv")
+    if plot:
+        from .plots import plot_trajectory
+        plot_trajectory(scenario, trace, metrics, d / "trajectory.png")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m uav_fuzzy_sim.run", description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", required=True, help="scenario name in config/scenarios, a YAML path, or 'all'")
+    parser.add_argument("--scenario", required=True, help="scenario name in config/scenarios or config/multi, a YAML "
+                        "path, 'all' (the single-UAV scenarios) or 'multi' (the multi-UAV ones)")
     parser.add_argument("--out", default="results", help="output directory (default: results)")
     parser.add_argument("--profile", default=None, help="override the scenario's profile (e.g. paper, agile)")
     parser.add_argument("--seed", type=int, default=0, help="recorded in metrics.json; the models are deterministic")
     parser.add_argument("--no-plot", action="store_true", help="skip trajectory.png")
     args = parser.parse_args(argv)
     try:
-        names = scenario_names() if args.scenario == "all" else [args.scenario]
+        names = expand(args.scenario)
         scenarios = [load_scenario(n, args.profile) for n in names]
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -124,14 +150,16 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     all_metrics = []
     for sc in scenarios:
-        metrics, trace = run_scenario(sc, seed=args.seed)
         d = out / sc.name
         d.mkdir(parents=True, exist_ok=True)
-        (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-        write_trajectory_csv(trace, d / "trajectory.csv")
-        if not args.no_plot:
-            from .plots import plot_trajectory
-            plot_trajectory(sc, trace, metrics, d / "trajectory.png")
+        if sc.multi:
+            from .fleet import run_multi
+            metrics, traces = run_multi(sc)
+            metrics["seed"] = args.seed
+            write_outputs(sc, metrics, traces, d, not args.no_plot)
+        else:
+            metrics, trace = run_scenario(sc, seed=args.seed)
+            write_outputs(sc, metrics, trace, d, not args.no_plot)
         all_metrics.append(metrics)
         print(f"{sc.name}: goal={metrics['goal_reached']} min_sep={metrics['min_separation_m']:.2f} m "
               f"collided={metrics['collided']} -> {d}")
