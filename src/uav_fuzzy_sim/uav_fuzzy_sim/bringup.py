@@ -28,10 +28,10 @@ from uav_fuzzy_nav.configio import ConfigError, load_yaml, params_file
 from uav_fuzzy_nav.profile import profile_to_mapping
 
 from .bag import BagError
-from .metrics import StepRow, build_metrics, write_trajectory_csv
-from .run import summary_table
-from .scenario import Scenario, load_scenario, scenario_names
-from .truth import TruthRow, TruthTail, read_truth
+from .metrics import StepRow, build_metrics
+from .run import summary_table, write_outputs
+from .scenario import Scenario, expand, load_scenario
+from .truth import TruthRow, TruthTail, read_truth, truth_path_of
 
 NODES = (("uav_sim", "uav_fuzzy_sim.sim_node"),
          ("conflict_detector", "uav_fuzzy_nav.detector_node"),
@@ -57,26 +57,41 @@ class Graph:
 
     def __init__(self, scenario: str, profile_path: Path, clock: str, namespace: str, log_dir: Path,
                  extra: dict[str, list[str]] | None = None, only: tuple[str, ...] | None = None,
-                 truth: Path | None = None, wait_for: tuple[str, ...] = (), managed: bool = False):
+                 truth: Path | None = None, wait_for: tuple[str, ...] = (), managed: bool = False,
+                 vehicles: dict[str, Path] | None = None):
         """``managed``: start the nodes unconfigured (``autostart:=false``) for a lifecycle
-        supervisor (:func:`bring_up`) to configure and activate; else they autostart."""
+        supervisor (:func:`bring_up`) to configure and activate; else they autostart.
+        ``vehicles`` (a multi-UAV scenario): vehicle name -> its profile file; each gets its own
+        detector and controller in namespace ``<namespace>/<vehicle>`` (process names
+        ``<vehicle>/conflict_detector``, ...), the sim one process for all."""
         self.procs: dict[str, subprocess.Popen] = {}
         self.cmds: dict[str, list[str]] = {}
         self.respawns: dict[str, int] = {}
         self.log_dir = log_dir
         self.logs = []
-        for name, module in NODES:
+        ns = namespace.strip("/")
+        stacks = [("", profile_path)] if vehicles is None else list(vehicles.items())
+        plan = [("uav_sim", NODES[0][1], "", profile_path)] + [
+            (f"{v}/{name}" if v else name, module, v, prof) for v, prof in stacks for name, module in NODES[1:]]
+        for proc_name, module, vehicle, prof in plan:
+            name = proc_name.rpartition("/")[2]
             if only is not None and name not in only:
                 continue
             cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file(name)),
-                   "-p", f"profile:={profile_path}"]
-            if namespace:
-                ns = namespace.strip("/")
+                   "-p", f"profile:={prof}"]
+            node_ns = "/".join(x for x in (ns, vehicle) if x)
+            if node_ns:
+                cmd += ["-r", f"__ns:=/{node_ns}"]
+            if ns:
                 # /clock is absolute: each namespaced graph gets its own, so that graphs side by side
                 # in one domain do not share a time base
-                cmd += ["-r", f"__ns:=/{ns}", "-r", f"/clock:=/{ns}/clock"]
+                cmd += ["-r", f"/clock:=/{ns}/clock"]
+            if vehicle:  # the sim publishes each vehicle's body frame under its name (REP 105 prefix)
+                cmd += ["-p", f"base_frame:={vehicle}/base_link"]
             if name == "uav_sim":
-                waits = ",".join(("conflict_detector", "fuzzy_controller") + tuple(wait_for))
+                own = ("conflict_detector", "fuzzy_controller")
+                stack_nodes = own if vehicles is None else tuple(f"{v}/{n}" for v, _ in stacks for n in own)
+                waits = ",".join(stack_nodes + tuple(wait_for))
                 cmd += ["-p", f"scenario:={scenario}", "-p", f"clock_mode:={clock}", "-p", f"wait_for_nodes:=[{waits}]"]
                 if truth is not None:
                     cmd += ["-p", f"truth_file:={truth}"]
@@ -89,11 +104,11 @@ class Graph:
                     cmd += ["-p", "cmd_vel_stamped:=true"]
             cmd += ["-p", f"autostart:={'false' if managed else 'true'}"]
             cmd += (extra or {}).get(name, [])
-            self.cmds[name] = cmd
-            self._start(name, "w")
+            self.cmds[proc_name] = cmd
+            self._start(proc_name, "w")
 
     def _start(self, name: str, mode: str) -> None:
-        log = open(self.log_dir / f"{name}.log", mode)  # noqa: SIM115 - closed in stop()
+        log = open(self.log_dir / f"{name.replace('/', '.')}.log", mode)  # noqa: SIM115 - closed in stop()
         self.logs.append(log)
         self.procs[name] = subprocess.Popen(self.cmds[name], stdout=log, stderr=subprocess.STDOUT,
                                             start_new_session=True)
@@ -226,7 +241,7 @@ def bring_up(graph: Graph, node, executor, namespace: str, respawn: bool = False
     from lifecycle_msgs.msg import Transition
 
     prefix = f"/{namespace.strip('/')}" if namespace.strip("/") else ""
-    names = [n for n, _ in NODES if n in graph.procs]
+    names = list(graph.procs)  # the sim first (Graph starts it first)
     respawned: set[str] = set()
     for transition, label, groups in ((Transition.TRANSITION_CONFIGURE, "configure", [names]),
                                       (Transition.TRANSITION_ACTIVATE, "activate", [names[1:], names[:1]])):
@@ -240,7 +255,7 @@ def bring_up(graph: Graph, node, executor, namespace: str, respawn: bool = False
                     graph.respawn(name)
                     respawned.add(name)
                 elif not result:
-                    reason = _last_error(graph.log_dir / f"{name}.log")
+                    reason = _last_error(graph.log_dir / f"{name.replace('/', '.')}.log")
                     raise ConfigureFailed(f"node {name} refused to {label}" + (f": {reason}" if reason else ""))
 
 
@@ -250,7 +265,7 @@ def bring_down(graph: Graph, node, executor, namespace: str, timeout_s: float = 
     from lifecycle_msgs.msg import Transition
 
     prefix = f"/{namespace.strip('/')}" if namespace.strip("/") else ""
-    for name, _ in NODES:  # the sim first: no step is taken by a half-stopped graph
+    for name in list(graph.procs):  # the sim first: no step is taken by a half-stopped graph
         proc = graph.procs.get(name)
         if proc is None or proc.poll() is not None:
             continue
@@ -263,9 +278,11 @@ def bring_down(graph: Graph, node, executor, namespace: str, timeout_s: float = 
             continue
 
 
-def make_recorder(namespace: str):
-    """A node recording nav_status by the stamp it answers, and the mode. It subscribes to odom
-    only so that the sim (which waits for it) cannot start before it is listening."""
+def make_recorder(namespace: str, vehicles: tuple[str, ...] = ("",)):
+    """A node recording nav_status by the stamp it answers, and the mode, of every vehicle
+    (``vehicles``: their names, '' for the single UAV; topics ``<vehicle>/nav_status``). It
+    subscribes to odom only so that the sim (which waits for it) cannot start before it is
+    listening."""
     from diagnostic_msgs.msg import DiagnosticStatus
     from nav_msgs.msg import Odometry
     from rclpy.node import Node
@@ -276,41 +293,62 @@ def make_recorder(namespace: str):
     class Recorder(Node):
         def __init__(self):
             super().__init__("bringup_recorder", namespace=namespace or "")
-            self.status: dict[int, dict[str, str]] = {}
-            self.mode = ""
+            self.vehicles = vehicles
+            self.statuses: dict[str, dict[int, dict[str, str]]] = {v: {} for v in vehicles}
+            self.modes: dict[str, str] = {v: "" for v in vehicles}
             self.received = 0  # messages taken (the drain loop stops when this stops growing)
-            self.done_ns: int | None = None  # stamp of the first DONE status
-            self.status_sub = self.create_subscription(DiagnosticStatus, "nav_status", self._on_status, qos.RECORD)
-            self.create_subscription(String, "nav_mode", self._on_mode, qos.LATCHED)
-            self.odom_sub = None
+            self.done_ns: dict[str, int] = {}  # per vehicle: stamp of its first DONE status
+            self.status_subs = [self.create_subscription(DiagnosticStatus, self._topic(v, "nav_status"),
+                                                         lambda m, v=v: self._on_status(m, v), qos.RECORD)
+                                for v in vehicles]
+            for v in vehicles:
+                self.create_subscription(String, self._topic(v, "nav_mode"), lambda m, v=v: self._on_mode(m, v),
+                                         qos.LATCHED)
+            self.odom_subs = None
             self.gate = None  # --record: the bag recorder's ready(now), which must hold too
+
+        @staticmethod
+        def _topic(vehicle: str, name: str) -> str:
+            return f"{vehicle}/{name}" if vehicle else name
+
+        @property
+        def status(self) -> dict[int, dict[str, str]]:
+            """The statuses of the (first) vehicle: the single UAV's."""
+            return self.statuses[self.vehicles[0]]
+
+        @property
+        def mode(self) -> str:
+            return self.modes[self.vehicles[0]]
 
         def heard(self) -> None:
             self.received += 1
 
         def arm(self) -> bool:
-            """Subscribe to odom (which the sim counts before its first step) only once nav_status
-            is matched to the controller, so that no step's status can be missed."""
-            if self.odom_sub is None and self.status_sub.get_publisher_count() >= 1 and \
+            """Subscribe to odom (which the sim counts before its first step) only once every
+            nav_status is matched to its controller, so that no step's status can be missed."""
+            if self.odom_subs is None and all(s.get_publisher_count() >= 1 for s in self.status_subs) and \
                     (self.gate is None or self.gate(time.monotonic())):
-                self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, qos.RECORD)
-            return self.odom_sub is not None
+                self.odom_subs = [self.create_subscription(Odometry, self._topic(v, "odom"), self._on_odom, qos.RECORD)
+                                  for v in self.vehicles]
+            return self.odom_subs is not None
 
         def _on_odom(self, msg):
             self.received += 1
 
-        def _on_status(self, msg):
+        def _on_status(self, msg, vehicle: str = ""):
             self.received += 1
             values = {kv.key: kv.value for kv in msg.values}
             if values.get("stamp_ns"):  # commands from the timer (hold, loiter, waiting) answer no stamp
                 ns = int(values["stamp_ns"])
-                self.status.setdefault(ns, values)
-                if values.get("mode") == "DONE" and (self.done_ns is None or ns < self.done_ns):
-                    self.done_ns = ns
+                self.statuses[vehicle].setdefault(ns, values)
+                if values.get("mode") == "DONE" and ns < self.done_ns.get(vehicle, ns + 1):
+                    self.done_ns[vehicle] = ns
 
         def done_step(self, dt_s: float) -> int | None:
-            """The step of the first DONE status, or None."""
-            return None if self.done_ns is None else int(round(self.done_ns / (dt_s * 1e9)))
+            """The step by which every vehicle had sent its first DONE status, or None."""
+            if len(self.done_ns) < len(self.vehicles):
+                return None
+            return int(round(max(self.done_ns.values()) / (dt_s * 1e9)))
 
         def drain(self, executor, wait_s: float, max_calls: int = 1000) -> None:
             """Take every message waiting (one spin_once takes one): a recorder that falls behind
@@ -322,8 +360,8 @@ def make_recorder(namespace: str):
                 if self.received == before:
                     break
 
-        def _on_mode(self, msg):
-            self.mode = msg.data
+        def _on_mode(self, msg, vehicle: str = ""):
+            self.modes[vehicle] = msg.data
 
     return Recorder()
 
@@ -353,20 +391,31 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
               timeout_s: float, rclpy_mod, respawn: bool = False, stall_s: float = 30.0,
               record: Path | None = None) -> dict:
     """One scenario through the graph; returns its metrics (and writes its files); ``record``:
-    also a bag of every topic (``bag.BagRecorder``), checked against the truth afterwards."""
+    also a bag of every topic (``bag.BagRecorder``), checked against the truth afterwards. A
+    multi-UAV scenario runs one sim and a detector and a controller per equipped vehicle."""
     wall0 = time.perf_counter()
     d = out / scenario.name
     (d / "logs").mkdir(parents=True, exist_ok=True)
     profile_path = d / "profile.yaml"
     profile_path.write_text(yaml.safe_dump(profile_to_mapping(scenario.profile), sort_keys=False))
+    vehicles = None
+    if scenario.multi:
+        vehicles = {}
+        for v in scenario.vehicles:
+            if v.equipped:
+                vehicles[v.name] = (d / f"profile_{v.name}.yaml").resolve()
+                vehicles[v.name].write_text(yaml.safe_dump(profile_to_mapping(v.profile), sort_keys=False))
     truth_path = (d / "truth.csv").resolve()
-    truth_path.unlink(missing_ok=True)
-    recorder = make_recorder(namespace)
+    names = [v.name for v in scenario.vehicles]
+    truth_paths = {n: truth_path_of(truth_path, n) for n in names}
+    for p in truth_paths.values():
+        p.unlink(missing_ok=True)
+    recorder = make_recorder(namespace, tuple(vehicles) if vehicles is not None else ("",))
     graph = Graph(scenario_ref, profile_path.resolve(), clock, namespace, d / "logs", truth=truth_path,
-                  wait_for=("bringup_recorder",), managed=True)
+                  wait_for=("bringup_recorder",), managed=True, vehicles=vehicles)
     dt = scenario.profile.vehicle.dt_s
     n_max = int(round(scenario.duration_s / dt))
-    tail = TruthTail(truth_path)
+    tails = {n: TruthTail(p) for n, p in truth_paths.items()}
     from rclpy.executors import SingleThreadedExecutor
     executor = SingleThreadedExecutor()
     executor.add_node(recorder)
@@ -377,6 +426,9 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
                           on_message=recorder.heard)
         recorder.gate = bag.ready
 
+    def steps() -> int:  # steps every vehicle's truth has
+        return min(len(t.rows) for t in tails.values())
+
     try:
         bring_up(graph, recorder, executor, namespace, respawn)
         deadline = time.monotonic() + timeout_s
@@ -384,34 +436,36 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
         while True:
             recorder.drain(executor, 0.02)
             recorder.arm()
-            restarts = tail.restarts
-            if tail.poll():
+            restarts = sum(t.restarts for t in tails.values())
+            if any([t.poll() for t in tails.values()]):
                 progress_at = time.monotonic()
-            if tail.restarts != restarts:  # a respawned sim: the run starts over, so do its statuses
-                recorder.status.clear()
+            if sum(t.restarts for t in tails.values()) != restarts:  # a respawned sim: the run starts over
+                for st in recorder.statuses.values():
+                    st.clear()
             died = graph.dead()
             if died and respawn:
                 print(f"warning: {died}; respawning it ({graph.respawns.get(died.name, 0) + 1})", file=sys.stderr)
                 graph.respawn(died.name)
             elif died:
                 raise died
-            rows = tail.rows
-            if rows and (rows[-1].collided or len(rows) >= n_max):
+            n = steps()
+            if n and (any(t.rows[n - 1].collided for t in tails.values()) or n >= n_max):
                 break
             k_done = recorder.done_step(dt)
-            if k_done is not None and len(rows) > k_done:
+            if k_done is not None and n > k_done:
                 break
-            if rows and time.monotonic() - progress_at > stall_s:
-                raise Stalled(f"{scenario.name}: no step for {stall_s:.0f} s after step {len(rows) - 1} "
+            if n and time.monotonic() - progress_at > stall_s:
+                raise Stalled(f"{scenario.name}: no step for {stall_s:.0f} s after step {n - 1} "
                               f"(see {d / 'logs'})")
             if time.monotonic() > deadline:
                 raise TimeoutError(f"{scenario.name}: no end within {timeout_s:.0f} s of wall time")
         # let the last statuses in: until the status of the last step has come (or 5 s)
         # (or until nothing more arrives for 0.2 s, at most 5 s)
-        last_ns = int(round((len(tail.rows) - 1) * dt * 1e9)) if tail.rows else 0
+        last_ns = int(round((steps() - 1) * dt * 1e9)) if steps() else 0
         start = now = time.monotonic()
         heard_at, count = now, recorder.received
-        while now < start + 5.0 and now < heard_at + 0.2 and not (last_ns in recorder.status and now > start + 0.2):
+        while now < start + 5.0 and now < heard_at + 0.2 and not (
+                all(last_ns in st for st in recorder.statuses.values()) and now > start + 0.2):
             recorder.drain(executor, 0.02)
             now = time.monotonic()
             if recorder.received != count:
@@ -430,23 +484,32 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
         executor.remove_node(recorder)
         executor.shutdown(timeout_sec=1.0)
         recorder.destroy_node()
-    truth = read_truth(truth_path)  # every step the sim took, checked contiguous
+    truths = {n: read_truth(p) for n, p in truth_paths.items()}  # every step the sim took, checked contiguous
     k_done = recorder.done_step(dt)
-    cut = len(truth) if k_done is None else min(len(truth), k_done + 1)
-    truth = truth[:cut]
-    rows = rows_from_truth(truth, recorder.status, dt)
-    metrics, trace = build_metrics(scenario, rows, "ros_graph", time.perf_counter() - wall0,
-                                   truth=(np.array([r.min_separation_m for r in truth]),
-                                          np.array([r.collided for r in truth])))
+    cut = min(len(t) for t in truths.values())
+    cut = cut if k_done is None else min(cut, k_done + 1)
+    wall = time.perf_counter() - wall0
+    if scenario.multi:
+        from .fleet import fleet_metrics
+        rows = {n: rows_from_truth(truths[n][:cut], recorder.statuses.get(n, {}), dt) for n in names}
+        metrics, trace = fleet_metrics(scenario, rows, "ros_graph", wall)
+        for n, t in truths.items():
+            m = metrics["vehicles"][n]
+            m["steps_without_fresh_command"] = sum(r.cmd_age_steps > 0 or r.cmd_source != "controller" for r in t[:cut])
+            m["steps_without_status"] = sum(r.mode == "NO_STATUS" for r in rows[n]) if n in recorder.statuses else None
+    else:
+        truth = truths[""][:cut]
+        rows = rows_from_truth(truth, recorder.status, dt)
+        metrics, trace = build_metrics(scenario, rows, "ros_graph", wall,
+                                       truth=(np.array([r.min_separation_m for r in truth]),
+                                              np.array([r.collided for r in truth])))
+        metrics["steps_without_status"] = sum(r.mode == "NO_STATUS" for r in rows)
+        metrics["steps_without_fresh_command"] = sum(r.cmd_age_steps > 0 or r.cmd_source != "controller"
+                                                     for r in truth)
     metrics["clock"] = clock
     metrics["node_exit_codes"] = codes
     metrics["respawns"] = graph.respawns
-    metrics["steps_without_status"] = sum(r.mode == "NO_STATUS" for r in rows)
-    metrics["steps_without_fresh_command"] = sum(r.cmd_age_steps > 0 or r.cmd_source != "controller" for r in truth)
-    (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    write_trajectory_csv(trace, d / "trajectory.csv")
-    from .plots import plot_trajectory
-    plot_trajectory(scenario, trace, metrics, d / "trajectory.png")
+    write_outputs(scenario, metrics, trace, d, plot=True)
     if bag is not None:
         from .bag import check_against_truth, read_bag
         check = check_against_truth(read_bag(bag.path), read_truth(truth_path), dt, bag.odom_topic)
@@ -485,7 +548,8 @@ def record_paths(record: str | None, names: list[str]) -> dict[str, Path | None]
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m uav_fuzzy_sim.bringup", description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", required=True, help="scenario name, a YAML path, or 'all'")
+    parser.add_argument("--scenario", required=True, help="scenario name (config/scenarios or config/multi), a YAML "
+                        "path, 'all' (the single-UAV scenarios) or 'multi' (the multi-UAV ones)")
     parser.add_argument("--clock", choices=["lockstep", "realtime"], default="lockstep")
     parser.add_argument("--out", default="results")
     parser.add_argument("--namespace", default="", help="ROS namespace of the graph (default: none)")
@@ -506,8 +570,12 @@ def main(argv: list[str] | None = None) -> int:
                              "(uav_fuzzy_sim.liveview, its own process; log in OUT/liveview.log)")
     args = parser.parse_args(argv)
     try:
-        refs = scenario_names() if args.scenario == "all" else [args.scenario]
+        refs = expand(args.scenario)
         scenarios = [(load_scenario(r), r) for r in refs]
+        multi = [sc.name for sc, _ in scenarios if sc.multi]
+        if multi and (args.record or args.foxglove is not None):
+            raise ConfigError(f"{', '.join(multi)}: --record and --foxglove are for single-UAV scenarios (not yet "
+                              f"for multi-UAV ones)")
         check_shared_parameters({n: params_file(n) for n in ("conflict_detector", "fuzzy_controller")})
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)

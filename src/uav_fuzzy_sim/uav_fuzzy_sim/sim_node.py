@@ -31,6 +31,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan, PointCloud2
 from visualization_msgs.msg import Marker, MarkerArray
 
+from uav_fuzzy_nav.profile import Profile
 from uav_fuzzy_nav.ros import convert, qos
 from uav_fuzzy_nav.ros.diagnostics import Diagnostics
 from uav_fuzzy_nav.ros.managed import ManagedNode
@@ -40,8 +41,8 @@ from uav_fuzzy_nav.ros.spin import executor_spec, run
 from .dynamics import UAVState, clamp_command, step
 from .faults import FaultInjector, SensorFaults
 from .loop import sense
-from .scenario import Scenario, load_scenario
-from .truth import TruthLog
+from .scenario import Scenario, Vehicle, load_scenario
+from .truth import TruthLog, truth_path_of
 
 _HANDSHAKE_S = 0.25  # lockstep: the first state is sent again this often until the first command arrives
 _READY_WAIT_S = 10.0  # longest wait for the awaited nodes to report their inputs matched
@@ -117,28 +118,56 @@ def make_config(values: dict) -> SimConfig:
                      values["fault_scan_best_effort"])
 
 
+@dataclasses.dataclass
+class Craft:
+    """One simulated own-ship: its state, its topics (under ``prefix``: '' for the single UAV of a
+    paper scenario, '<name>/' for each vehicle of a multi-UAV one) and its command bookkeeping."""
+
+    vehicle: Vehicle
+    prefix: str
+    uav: UAVState
+    cmd: tuple[float, float]
+    inject: FaultInjector
+    pub_odom: object = None
+    pub_scan: object = None
+    pub_intruders: object = None
+    pub_mission: object = None
+    sub_cmd: object = None
+    truth: TruthLog | None = None
+    cmd_source: str = "initial"
+    cmd_k: int = 0                  # step at which the applied command arrived
+    cmd_wall: float | None = None   # wall time of the newest command
+    answered: bool = False          # lockstep: the command for the current state has come
+    failsafe_steps: int = 0
+
+    @property
+    def profile(self) -> Profile:
+        return self.vehicle.profile
+
+
 class UavSim(ManagedNode):
     def __init__(self, **kwargs):
-        self.truth = None
+        self.crafts: list[Craft] = []
         super().__init__("uav_sim", **kwargs)
 
+    # the single-UAV view (a paper scenario has one craft; tests and tools read these)
+    pub_odom = property(lambda self: self.crafts[0].pub_odom)
+    pub_scan = property(lambda self: self.crafts[0].pub_scan)
+    pub_intruders = property(lambda self: self.crafts[0].pub_intruders)
+    uav = property(lambda self: self.crafts[0].uav)
+    cmd_source = property(lambda self: self.crafts[0].cmd_source)
+
     def configure(self) -> None:
-        """Parameters, scenario, vehicle state, truth log, publishers (lifecycle configure)."""
+        """Parameters, scenario, vehicle states, truth logs, publishers (lifecycle configure)."""
         values = declare(self, PARAMS)
         self.config = cfg = make_config(values)
         self.frames = frames_of(values)
         self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
         self.lockstep = cfg.clock_mode == "lockstep"
-        self.scenario = cfg.scenario
-        self.profile = self.scenario.profile
+        self.scenario = sc = cfg.scenario
+        self.profile = sc.profile
         self.dt = self.profile.vehicle.dt_s
-        self.n_max = int(round(self.scenario.duration_s / self.dt))
-        s = self.scenario.start
-        self.uav = UAVState.make(s.x_m, s.y_m, np.radians(s.psi_deg), s.v_m_s)
-        self.cmd = (float(s.v_m_s), 0.0)
-        self.cmd_source = "initial"
-        self.cmd_k = 0                  # step at which the applied command arrived
-        self.cmd_wall = None            # wall time of the newest command
+        self.n_max = int(round(sc.duration_s / self.dt))
         self.k = 0
         self.waiting_since: float | None = None
         self.started = False
@@ -148,36 +177,44 @@ class UavSim(ManagedNode):
         self.rejected = 0
         self.stale_cmds = 0
         self.dropped = 0
-        self.vehicle_failsafe_steps = 0
         self._sent: list = []
         self._connected_at: float | None = None
         self._ready_warned = False
         self._ready_at: float | None = None
-        w = self.scenario.world
-        self.inject = FaultInjector(cfg.faults, cfg.fault_seed, self.profile.sensing.range_m)
+        w = sc.world
         self.drop_rng = np.random.default_rng(cfg.fault_seed + 1)
-        self.ids = np.arange(len(w.intruders), dtype=float)
+        names = [v.name for v in sc.vehicles]
         self.radii = np.array([i.radius_m for i in w.intruders])
-        self.truth = TruthLog(cfg.truth_file, self.scenario) if cfg.truth_file else None
+        stream = qos.SENSOR_IN if cfg.fault_scan_best_effort else qos.STREAM_OUT
+        self.crafts = []
+        for i, v in enumerate(sc.vehicles):
+            prefix = f"{v.name}/" if v.name else ""
+            others = tuple(n for j, n in enumerate(names) if j != i)
+            c = Craft(v, prefix, UAVState.make(v.start.x_m, v.start.y_m, np.radians(v.start.psi_deg), v.start.v_m_s),
+                      (float(v.start.v_m_s), 0.0), FaultInjector(cfg.faults, cfg.fault_seed + 7919 * i,
+                                                                  v.profile.sensing.range_m))
+            c.truth = TruthLog(truth_path_of(cfg.truth_file, v.name), sc, others) if cfg.truth_file else None
+            c.pub_odom = self.create_publisher(Odometry, f"{prefix}odom", qos.STREAM_OUT)
+            c.pub_scan = self.create_publisher(LaserScan, f"{prefix}scan", stream)
+            c.pub_intruders = self.create_publisher(PointCloud2, f"{prefix}intruders", qos.STREAM_OUT)
+            c.pub_mission = self.create_publisher(Path, f"{prefix}mission", qos.LATCHED)
+            self.crafts.append(c)
         self.pub_clock = self.create_publisher(Clock, "/clock", qos.CLOCK_OUT)
-        self.pub_odom = self.create_publisher(Odometry, "odom", qos.STREAM_OUT)
-        self.pub_scan = self.create_publisher(LaserScan, "scan", qos.SENSOR_IN if cfg.fault_scan_best_effort
-                                              else qos.STREAM_OUT)
-        self.pub_intruders = self.create_publisher(PointCloud2, "intruders", qos.STREAM_OUT)
-        self.pub_mission = self.create_publisher(Path, "mission", qos.LATCHED)
         self.pub_world = self.create_publisher(MarkerArray, "world_markers", qos.LATCHED)
         self.diagnostics = Diagnostics(self)
         self._node_ready: dict[str, str] = {}  # node full name -> its 'ready' on /diagnostics
 
     def activate(self) -> None:
-        """Command and diagnostics subscriptions, the latched mission and world, the step timers
-        (lifecycle activate; the timers are destroyed on deactivate, which pauses the vehicle)."""
+        """Command and diagnostics subscriptions, the latched missions and world, the step timers
+        (lifecycle activate; the timers are destroyed on deactivate, which pauses the vehicles)."""
         cfg = self.config
         self._diag_sub = self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics,
                                                   qos.DIAGNOSTICS)
         stamped = cfg.cmd_vel_stamped
-        self.sub_cmd = self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", self._on_cmd, qos.STREAM)
-        self.pub_mission.publish(convert.path(convert.ns_to_stamp(0), self.scenario.waypoints, self.frames.map))
+        for i, c in enumerate(self.crafts):
+            c.sub_cmd = self.create_subscription(TwistStamped if stamped else Twist, f"{c.prefix}cmd_vel",
+                                                 lambda m, i=i: self._on_cmd(m, i), qos.STREAM)
+            c.pub_mission.publish(convert.path(convert.ns_to_stamp(0), c.vehicle.waypoints, self.frames.map))
         self.pub_world.publish(self._world_markers())
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep:
@@ -188,8 +225,9 @@ class UavSim(ManagedNode):
         else:
             self.create_timer(self.dt, self._realtime_timer, clock=steady)
         self.create_timer(1.0, self._diagnose, clock=steady)
+        vehicles = f", vehicles {', '.join(c.vehicle.name for c in self.crafts)}" if self.scenario.multi else ""
         self.get_logger().info(f"scenario {self.scenario.name}, profile {self.profile.name}, "
-                               f"{cfg.clock_mode}, {self.n_max} steps")
+                               f"{cfg.clock_mode}, {self.n_max} steps{vehicles}")
 
     def _update(self, updates: dict) -> None:
         keep = ("lockstep_resend_s", "start_delay_s", "cmd_timeout_s")
@@ -204,9 +242,10 @@ class UavSim(ManagedNode):
         return super().on_shutdown(state)
 
     def _close_truth(self) -> None:
-        if self.truth is not None:
-            self.truth.close()
-            self.truth = None
+        for c in self.crafts:
+            if c.truth is not None:
+                c.truth.close()
+                c.truth = None
 
     def destroy_node(self):
         self._close_truth()
@@ -216,24 +255,27 @@ class UavSim(ManagedNode):
         return int(round(k * self.dt * 1e9))
 
     # --- commands -----------------------------------------------------------------------------
-    def _on_cmd(self, msg) -> None:
+    def _on_cmd(self, msg, i: int = 0) -> None:
+        c = self.crafts[i]
         t = msg.twist if isinstance(msg, TwistStamped) else msg
         v, w = t.linear.x, t.angular.z
         if not (np.isfinite(v) and np.isfinite(w)):
             self.rejected += 1
-            self.get_logger().warn(f"rejected non-finite cmd_vel ({self.rejected} so far)", throttle_duration_sec=2.0)
+            self.get_logger().warn(f"rejected non-finite {c.prefix}cmd_vel ({self.rejected} so far)",
+                                   throttle_duration_sec=2.0)
             return
         if self.lockstep:
-            if self.waiting_since is None:
+            if self.waiting_since is None or c.answered:
                 self.stale_cmds += 1  # not waiting for one (before the start, or a duplicate answer)
                 return
             if isinstance(msg, TwistStamped) and convert.stamp_to_ns(msg.header.stamp) != self._stamp_ns(self.k):
                 self.stale_cmds += 1  # the answer to another state
                 return
-        self.cmd, self.cmd_source, self.cmd_k, self.cmd_wall = (float(v), float(w)), "controller", self.k, \
-            time.monotonic()
+        c.cmd, c.cmd_source, c.cmd_k, c.cmd_wall = (float(v), float(w)), "controller", self.k, time.monotonic()
         if self.lockstep:
-            self._advance()
+            c.answered = True
+            if all(x.answered for x in self.crafts):  # every vehicle has answered this state
+                self._advance()
 
     def _on_diagnostics(self, msg) -> None:
         if self.started:
@@ -244,22 +286,34 @@ class UavSim(ManagedNode):
                     self._node_ready[st.name] = kv.value
 
     # --- clocking ------------------------------------------------------------------------------
+    def _awaited(self) -> list[tuple[str, str, list[Craft]]]:
+        """(node, namespace, the crafts whose odom it must subscribe to) of every awaited node: a
+        plain name is a node of this namespace that reads every vehicle's odom (a recorder); in a
+        multi-UAV scenario ``<vehicle>/<node>`` is that vehicle's node, in namespace ns/<vehicle>."""
+        ns = self.get_namespace().rstrip("/")
+        out = []
+        for name in self.config.wait_for_nodes:
+            sub, _, node = name.rpartition("/")
+            crafts = [c for c in self.crafts if c.vehicle.name == sub] if sub else self.crafts
+            out.append((node, f"{ns}/{sub}" if sub else (ns or "/"), crafts))
+        return out
+
     def _ready(self) -> bool:
         if self.started:
             return True
-        names = self.config.wait_for_nodes
-        ns = self.get_namespace()
-        subs = {(i.node_name, i.node_namespace) for i in self.get_subscriptions_info_by_topic(self.pub_odom.topic_name)}
+        awaited = self._awaited()
+        subs = {id(c): {(i.node_name, i.node_namespace) for i in self.get_subscriptions_info_by_topic(
+            c.pub_odom.topic_name)} for c in self.crafts}
         # every subscription the graph knows of on our streams is matched (none would miss step 0)
+        pubs = [self.pub_clock] + [p for c in self.crafts for p in (c.pub_odom, c.pub_scan, c.pub_intruders)]
         matched = all(pub.get_subscription_count() >= len(self.get_subscriptions_info_by_topic(pub.topic_name))
-                      for pub in (self.pub_odom, self.pub_scan, self.pub_intruders, self.pub_clock))
+                      for pub in pubs)
         # an awaited node that reports on /diagnostics must say its own inputs are matched
         reporting = {(i.node_name, i.node_namespace) for i in self.get_publishers_info_by_topic("/diagnostics")}
-        prefix = ns.strip("/")
-        said_ready = all(self._node_ready.get(f"{prefix}/{n}" if prefix else n) in ("1", "True")
-                         for n in names if (n, ns) in reporting)
-        connected = (all((n, ns) in subs for n in names) and matched
-                     and (not names or self.sub_cmd.get_publisher_count() >= 1))
+        said_ready = all(self._node_ready.get(f"{ns.strip('/')}/{n}".lstrip("/")) in ("1", "True")
+                         for n, ns, _ in awaited if (n, ns) in reporting)
+        connected = (all(crafts and all((n, ns) in subs[id(c)] for c in crafts) for n, ns, crafts in awaited)
+                     and matched and (not awaited or all(c.sub_cmd.get_publisher_count() >= 1 for c in self.crafts)))
         now = time.monotonic()
         if not connected:
             self._connected_at = self._ready_at = None
@@ -277,6 +331,7 @@ class UavSim(ManagedNode):
             self._ready_at = now
         if now - self._ready_at >= self.config.start_delay_s:
             self.started = True
+            names = self.config.wait_for_nodes
             self.get_logger().info(f"graph connected ({', '.join(names) or 'no nodes awaited'}): starting")
             self._publish_state()
         return self.started
@@ -285,7 +340,7 @@ class UavSim(ManagedNode):
         if not self._ready() or self.finished or self.waiting_since is None:
             return
         waited = time.monotonic() - self.waiting_since
-        if self.cmd_source == "initial" and waited > _HANDSHAKE_S:
+        if any(c.cmd_source == "initial" for c in self.crafts) and waited > _HANDSHAKE_S:
             # the first state may reach a node before all its links are matched (discovery under
             # load): send it again until the first command comes; the same state, so nothing changes
             for pub, m in self._sent:
@@ -293,8 +348,10 @@ class UavSim(ManagedNode):
             self.waiting_since = time.monotonic()
         elif waited > self.config.lockstep_resend_s:
             self.stalls += 1
-            self.get_logger().error(f"lockstep stall: no command for step {self.k} within {waited:.1f} s; "
-                                    f"re-sending its state ({self.stalls} stalls)", throttle_duration_sec=2.0)
+            late = [c.prefix.rstrip("/") or "cmd_vel" for c in self.crafts if not c.answered]
+            self.get_logger().error(f"lockstep stall: no command for step {self.k} within {waited:.1f} s "
+                                    f"({', '.join(late)}); re-sending its state ({self.stalls} stalls)",
+                                    throttle_duration_sec=2.0)
             for pub, m in self._sent:
                 pub.publish(m)
             self.waiting_since = time.monotonic()
@@ -302,25 +359,32 @@ class UavSim(ManagedNode):
     def _realtime_timer(self) -> None:
         if not self._ready() or self.finished:
             return
-        if self.cmd_wall is not None and time.monotonic() - self.cmd_wall > self.config.cmd_timeout_s:
-            if self.cmd_source != "vehicle_failsafe":
-                self.get_logger().warn(f"no command for {self.config.cmd_timeout_s} s: vehicle failsafe (loiter)")
-            lim = self.profile.vehicle
-            self.cmd, self.cmd_source = (lim.v_min_m_s, 0.5 * lim.omega_max_rad_s), "vehicle_failsafe"
-            self.vehicle_failsafe_steps += 1
+        for c in self.crafts:
+            if c.cmd_wall is not None and time.monotonic() - c.cmd_wall > self.config.cmd_timeout_s:
+                if c.cmd_source != "vehicle_failsafe":
+                    self.get_logger().warn(f"no {c.prefix}cmd_vel for {self.config.cmd_timeout_s} s: vehicle "
+                                           f"failsafe (loiter)")
+                lim = c.profile.vehicle
+                c.cmd, c.cmd_source = (lim.v_min_m_s, 0.5 * lim.omega_max_rad_s), "vehicle_failsafe"
+                c.failsafe_steps += 1
         self._advance()
 
     def _advance(self) -> None:
         self.waiting_since = None
-        v_c, w_c = clamp_command(np.array([self.cmd[0]]), np.array([self.cmd[1]]), self.profile.vehicle)
-        u = self.uav
+        xy = np.array([[float(c.uav.x_m[0]), float(c.uav.y_m[0])] for c in self.crafts])
+        radius = np.array([c.vehicle.radius_m for c in self.crafts])
         collided = False
-        if self.truth is not None:
-            state = (float(u.x_m[0]), float(u.y_m[0]), float(u.psi_rad[0]), float(u.v_m_s[0]),
-                     float(u.omega_rad_s[0]))
-            collided = self.truth.write(self.k, self.k * self.dt, state, (float(v_c[0]), float(w_c[0])),
-                                        self.k - self.cmd_k, self.cmd_source)
-        self.uav = step(self.uav, v_c, w_c, self.profile.vehicle)
+        for i, c in enumerate(self.crafts):
+            v_c, w_c = clamp_command(np.array([c.cmd[0]]), np.array([c.cmd[1]]), c.profile.vehicle)
+            u = c.uav
+            if c.truth is not None:
+                state = (float(u.x_m[0]), float(u.y_m[0]), float(u.psi_rad[0]), float(u.v_m_s[0]),
+                         float(u.omega_rad_s[0]))
+                others = np.arange(len(self.crafts)) != i
+                collided |= c.truth.write(self.k, self.k * self.dt, state, (float(v_c[0]), float(w_c[0])),
+                                          self.k - c.cmd_k, c.cmd_source, xy[others], radius[others])
+            c.uav = step(c.uav, v_c, w_c, c.profile.vehicle)
+            c.answered = False
         self.k += 1
         if collided and self.config.stop_on_collision:
             self._finish(f"collision at step {self.k - 1}")
@@ -334,28 +398,51 @@ class UavSim(ManagedNode):
         self.get_logger().info(reason)
         self._diagnose()
 
+    def _traffic(self, i: int, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What vehicle ``i`` is told of the traffic (as ADS-B or Remote ID would): the other
+        vehicles, then the world's intruders (``fleet.traffic``'s order, each row's id its index
+        there: the track numbers of this vehicle's own traffic source); its detector applies its
+        own field of regard and range (``perception.detect``), the one home of the sensing model.
+        Returns (p, v, radius, id)."""
+        p, v = self.scenario.world.intruder_states(t_s)
+        others = [c for j, c in enumerate(self.crafts) if j != i]
+        if others:
+            p = np.concatenate([np.stack([c.uav.position[0] for c in others]), p])
+            v = np.concatenate([np.stack([c.uav.velocity[0] for c in others]), v])
+        radii = np.concatenate([[c.vehicle.radius_m for c in others], self.radii])
+        return p, v, radii, np.arange(len(p), dtype=float)
+
     def _publish_state(self) -> None:
         stamp = convert.ns_to_stamp(self._stamp_ns(self.k))
-        p, v = self.scenario.world.intruder_states(self.k * self.dt)
-        ranges, rel = sense(self.scenario.world, self.uav, self.profile)
-        ranges, p, v = self.inject(ranges, p[None], v[None])  # identity unless faults are configured
-        u = self.uav
+        t = self.k * self.dt
         sent = [(self.pub_clock, Clock(clock=stamp))]
-        if not self.lockstep and self.config.fault_drop_rate and self.drop_rng.random() < self.config.fault_drop_rate:
+        drop = (not self.lockstep and self.config.fault_drop_rate
+                and self.drop_rng.random() < self.config.fault_drop_rate)
+        if drop:
             self.dropped += 1
-        else:
-            sent += [(self.pub_intruders, convert.intruder_cloud(stamp, p[0], v[0], self.radii, self.ids,
-                                                                      self.frames.map)),
-                     (self.pub_scan, convert.laser_scan(stamp, rel, ranges[0], self.profile.sensing.range_m,
-                                                           self.frames.base))]
-        if self.lockstep or self.k % self.config.fault_odom_every_steps == 0:
-            sent.append((self.pub_odom, convert.odometry(stamp, u.x_m[0], u.y_m[0], u.psi_rad[0], u.v_m_s[0],
-                                                         u.omega_rad_s[0], self.frames.map, self.frames.base)))
+        for i, c in enumerate(self.crafts):
+            p, v, radii, ids = self._traffic(i, t)
+            ranges, rel = sense(self.scenario.world, c.uav, c.profile)
+            ranges, p, v = c.inject(ranges, p[None], v[None])  # identity unless faults are configured
+            u = c.uav
+            if not drop:
+                sent += [(c.pub_intruders, convert.intruder_cloud(stamp, p[0], v[0], radii, ids, self.frames.map)),
+                         (c.pub_scan, convert.laser_scan(stamp, rel, ranges[0], c.profile.sensing.range_m,
+                                                         self._frame(c, self.frames.base)))]
+            if self.lockstep or self.k % self.config.fault_odom_every_steps == 0:
+                sent.append((c.pub_odom, convert.odometry(stamp, u.x_m[0], u.y_m[0], u.psi_rad[0], u.v_m_s[0],
+                                                          u.omega_rad_s[0], self.frames.map,
+                                                          self._frame(c, self.frames.base))))
         for pub, m in sent:
             pub.publish(m)
         self._sent = sent
         if self.lockstep:
             self.waiting_since = time.monotonic()
+
+    def _frame(self, c: Craft, frame: str) -> str:
+        """A vehicle's own body frame: ``<vehicle>/base_link`` in a multi-UAV scenario (REP 105
+        with one tf prefix per robot), the frame as set for the single UAV."""
+        return f"{c.prefix}{frame}" if c.prefix and not frame.startswith(c.prefix) else frame
 
     def _diagnose(self) -> None:
         if self.finished:
@@ -363,14 +450,15 @@ class UavSim(ManagedNode):
         elif self.lockstep and self.waiting_since is not None and \
                 time.monotonic() - self.waiting_since > self.config.lockstep_resend_s:
             level, message = "ERROR", f"lockstep stall at step {self.k}"
-        elif self.cmd_source == "vehicle_failsafe":
+        elif any(c.cmd_source == "vehicle_failsafe" for c in self.crafts):
             level, message = "ERROR", "no command: vehicle failsafe"
         else:
             level, message = ("OK", f"step {self.k}") if self.started else ("OK", "waiting for the graph")
         self.diagnostics.update(level, message, lambda: {
             "step": self.k, "clock_mode": self.config.clock_mode, "stalls": self.stalls,
             "rejected_cmd_vel": self.rejected, "stale_cmd_vel": self.stale_cmds, "dropped_updates": self.dropped,
-            "vehicle_failsafe_steps": self.vehicle_failsafe_steps, "finished": int(self.finished)})
+            "vehicle_failsafe_steps": sum(c.failsafe_steps for c in self.crafts), "finished": int(self.finished),
+            **({"vehicles": len(self.crafts)} if len(self.crafts) > 1 else {})})
 
     def _world_markers(self) -> MarkerArray:
         arr = MarkerArray()

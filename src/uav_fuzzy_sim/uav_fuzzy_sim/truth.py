@@ -38,14 +38,16 @@ class TruthRow:
     separation_m: dict[str, float]
 
 
-def object_names(scenario: Scenario) -> list[str]:
+def object_names(scenario: Scenario, others: tuple[str, ...] = ()) -> list[str]:
+    """Obstacles, intruders, then ``others`` (the other vehicles of a multi-UAV scenario)."""
     w = scenario.world
-    return list(w.obstacle_names) + [i.name for i in w.intruders]
+    return list(w.obstacle_names) + [i.name for i in w.intruders] + list(others)
 
 
-def true_separation(scenario: Scenario, t_s: float, x: float, y: float) -> tuple[np.ndarray, bool]:
+def true_separation(scenario: Scenario, t_s: float, x: float, y: float, others_xy: np.ndarray | None = None,
+                    others_radius: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
     """Separation to every object (``object_names`` order) and whether the UAV collided:
-    inside an obstacle, or closer to an intruder's centre than its radius."""
+    inside an obstacle, or closer to an intruder's (another vehicle's) centre than its radius."""
     w = scenario.world
     xy = np.array([[x, y]])
     static = w.static_separation(xy)[0] if (w.polygons or w.circles) else np.zeros(0)
@@ -54,25 +56,30 @@ def true_separation(scenario: Scenario, t_s: float, x: float, y: float) -> tuple
         radius = np.array([i.radius_m for i in w.intruders])
     else:
         d_i, radius = np.zeros(0), np.zeros(0)
+    if others_xy is not None and len(others_xy):
+        d_i = np.concatenate([d_i, np.linalg.norm(np.asarray(others_xy) - xy[0], axis=1)])
+        radius = np.concatenate([radius, np.asarray(others_radius, dtype=float)])
     return np.concatenate([static, d_i]), bool((static <= 0).any() or (d_i < radius).any())
 
 
 class TruthLog:
-    """Writes the truth of each step to a CSV file as it happens (flushed per line)."""
+    """Writes the truth of each step to a CSV file as it happens (flushed per line); ``others``:
+    the names of the other vehicles, whose positions each ``write`` is given."""
 
-    def __init__(self, path: str | Path, scenario: Scenario):
+    def __init__(self, path: str | Path, scenario: Scenario, others: tuple[str, ...] = ()):
         self.scenario = scenario
-        self.names = object_names(scenario)
+        self.names = object_names(scenario, others)
         self._f = open(path, "w", encoding="utf-8", newline="")  # noqa: SIM115 - closed in close()
         self._w = csv.writer(self._f)
         self._w.writerow(list(BASE) + [f"sep:{n}" for n in self.names])
         self._f.flush()
 
     def write(self, k: int, t_s: float, state: tuple[float, float, float, float, float], cmd: tuple[float, float],
-              cmd_age_steps: int, cmd_source: str) -> bool:
+              cmd_age_steps: int, cmd_source: str, others_xy: np.ndarray | None = None,
+              others_radius: np.ndarray | None = None) -> bool:
         """Log step ``k``; returns whether the UAV has collided at it."""
         x, y, psi, v, omega = state
-        sep, collided = true_separation(self.scenario, t_s, x, y)
+        sep, collided = true_separation(self.scenario, t_s, x, y, others_xy, others_radius)
         min_sep = float(sep.min()) if len(sep) else float("inf")
         self._w.writerow([k, repr(t_s), repr(x), repr(y), repr(psi), repr(v), repr(omega), repr(cmd[0]), repr(cmd[1]),
                           cmd_age_steps, cmd_source, repr(min_sep), int(collided)] + [repr(float(s)) for s in sep])
@@ -89,6 +96,13 @@ def parse_row(rec: dict[str, str]) -> TruthRow:
                     float(rec["cmd_omega_rad_s"]), int(rec["cmd_age_steps"]), rec["cmd_source"],
                     float(rec["min_separation_m"]), rec["collided"] == "1",
                     {k[4:]: float(v) for k, v in rec.items() if k.startswith("sep:")})
+
+
+def truth_path_of(path: str | Path, vehicle: str) -> Path:
+    """The truth file of one vehicle: ``path`` itself for the unnamed single UAV, else
+    ``<stem>_<vehicle><suffix>`` beside it (truth.csv -> truth_uav1.csv)."""
+    path = Path(path)
+    return path if not vehicle else path.with_name(f"{path.stem}_{vehicle}{path.suffix or '.csv'}")
 
 
 def read_truth(path: str | Path) -> list[TruthRow]:
