@@ -30,14 +30,17 @@ $(BUILD_STAMP): $(VENV_STAMP) $(BUILD_INPUTS)
 
 # The six paper scenarios through the ROS graph (three node processes, lockstep) into
 # results/, each also recorded into a bag (results/bags/<scenario>/<scenario>.mcap, README
-# "Recording and replay"), then all six in-process under the `paper` profile (Table 3 as
-# written, 5 deg/s).
+# "Recording and replay"), the five multi-UAV scenarios through the graph (one sim, a detector
+# and a controller per UAV) into results/multi/, then the six in-process under the `paper`
+# profile (Table 3 as written, 5 deg/s).
 DEMO_DOMAIN ?= $(or $(ROS_DOMAIN_ID),42)
 demo: build
 	$(ENV) ROS_DOMAIN_ID=$(DEMO_DOMAIN) python -m uav_fuzzy_sim.bringup --scenario all --clock lockstep --out $(OUT) \
 	    --record $(OUT)/bags
+	$(ENV) ROS_DOMAIN_ID=$(DEMO_DOMAIN) python -m uav_fuzzy_sim.bringup --scenario multi --clock lockstep \
+	    --out $(OUT)/multi
 	$(ENV) python -m uav_fuzzy_sim.run --scenario all --profile paper --out $(OUT)/paper_profile --no-plot
-	@echo; cat $(OUT)/summary.md; echo; cat $(OUT)/paper_profile/summary.md
+	@echo; cat $(OUT)/summary.md; echo; cat $(OUT)/multi/summary.md; echo; cat $(OUT)/paper_profile/summary.md
 
 # colcon test over both packages, then the top-level test/ (scenario claims).
 test: build

@@ -58,9 +58,11 @@ def random_scene(rng, B, N, prof, static_share=0.2):
     return pos, vel, psi, v, ranges, angles, ip, iv
 
 
+@pytest.mark.parametrize("sense", ["smaller_turn", "right"])
 @pytest.mark.parametrize("N", [0, 1, 5])
-def test_detect_kernel_equals_the_numpy_reference_on_random_batches(N):
+def test_detect_kernel_equals_the_numpy_reference_on_random_batches(N, sense):
     prof = load_profile("agile")
+    prof = replace(prof, guidance=replace(prof.guidance, resolution_sense=sense))
     rng = np.random.default_rng(10 + N)
     pos, vel, psi, _, ranges, angles, ip, iv = random_scene(rng, 400, N, prof)
     a = detect(pos, vel, psi, ranges, angles, ip, iv, prof.sensing, prof.guidance)

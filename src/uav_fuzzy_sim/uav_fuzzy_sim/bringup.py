@@ -278,11 +278,11 @@ def bring_down(graph: Graph, node, executor, namespace: str, timeout_s: float = 
             continue
 
 
-def make_recorder(namespace: str, vehicles: tuple[str, ...] = ("",)):
-    """A node recording nav_status by the stamp it answers, and the mode, of every vehicle
-    (``vehicles``: their names, '' for the single UAV; topics ``<vehicle>/nav_status``). It
-    subscribes to odom only so that the sim (which waits for it) cannot start before it is
-    listening."""
+def make_recorder(namespace: str, vehicles: tuple[str, ...] = ("",), others: tuple[str, ...] = ()):
+    """A node recording nav_status by the stamp it answers, and the mode, of every equipped
+    vehicle (``vehicles``: their names, '' for the single UAV; topics ``<vehicle>/nav_status``).
+    It subscribes to odom (also of the ``others``: vehicles driven from outside) only so that the
+    sim, which waits for it on every vehicle's odom, cannot start before it is listening."""
     from diagnostic_msgs.msg import DiagnosticStatus
     from nav_msgs.msg import Odometry
     from rclpy.node import Node
@@ -329,7 +329,7 @@ def make_recorder(namespace: str, vehicles: tuple[str, ...] = ("",)):
             if self.odom_subs is None and all(s.get_publisher_count() >= 1 for s in self.status_subs) and \
                     (self.gate is None or self.gate(time.monotonic())):
                 self.odom_subs = [self.create_subscription(Odometry, self._topic(v, "odom"), self._on_odom, qos.RECORD)
-                                  for v in self.vehicles]
+                                  for v in self.vehicles + others]
             return self.odom_subs is not None
 
         def _on_odom(self, msg):
@@ -410,7 +410,8 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     truth_paths = {n: truth_path_of(truth_path, n) for n in names}
     for p in truth_paths.values():
         p.unlink(missing_ok=True)
-    recorder = make_recorder(namespace, tuple(vehicles) if vehicles is not None else ("",))
+    recorder = make_recorder(namespace, tuple(vehicles) if vehicles is not None else ("",),
+                             tuple(n for n in names if vehicles is not None and n not in vehicles))
     graph = Graph(scenario_ref, profile_path.resolve(), clock, namespace, d / "logs", truth=truth_path,
                   wait_for=("bringup_recorder",), managed=True, vehicles=vehicles)
     dt = scenario.profile.vehicle.dt_s

@@ -183,7 +183,8 @@ def fleet_metrics(scenario: Scenario, rows: dict[str, list[StepRow]], runner: st
         "scenario": scenario.name, "runner": runner, "multi": True, "profile": scenario.profile.name,
         "vehicles_total": len(names), "sim_time_s": round(T * scenario.profile.vehicle.dt_s, 3), "steps": T,
         "wall_time_s": round(wall_time_s, 4),
-        "goal_reached": all(m["goal_reached"] for m in per_vehicle.values()),
+        # an external vehicle's mission is its own stack's business (it reports no progress to us)
+        "goal_reached": all(m["goal_reached"] for v, m in zip(scenario.vehicles, per_vehicle.values()) if v.equipped),
         "collided": bool(hit.any()),
         "min_separation_m": all_sep,
         "min_pair_separation_m": min([p["min_separation_m"] for p in pairs.values()], default=float("inf")),
