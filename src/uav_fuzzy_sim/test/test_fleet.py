@@ -117,3 +117,11 @@ def test_a_bad_multi_uav_scenario_is_refused_naming_file_and_key(change, message
     with pytest.raises(ConfigError, match=message) as exc:
         scenario_from_mapping(data, "bad.yaml")
     assert "bad.yaml" in str(exc.value)
+
+
+def test_bringup_refuses_recording_a_multi_uav_scenario_naming_it(tmp_path):
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.bringup", "--scenario", "m1_head_on", "--record",
+                        str(tmp_path / "bag"), "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "m1_head_on: --record and --foxglove are for single-UAV scenarios" in r.stderr
