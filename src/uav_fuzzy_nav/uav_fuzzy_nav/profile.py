@@ -82,6 +82,56 @@ class GuidanceConfig:
                              f"got {self.intruder_resolution!r}")
 
 
+ALERT_LEVELS = ("preventive", "corrective", "warning")  #: the alert levels 1..3, lowest first (alerting.py)
+
+
+@dataclass(frozen=True)
+class AlertThresholds:
+    """One alert level's volume (DAIDALUS-like): an intruder is inside it when its predicted miss
+    distance d_c (eq. 7) is below ``d_c_m`` with the closest approach ahead within ``tau_s``
+    (0 <= tau < tau_s, eq. 9), or when it is nearer than ``range_m`` whatever its motion."""
+
+    d_c_m: float = field(default=0.0, metadata=bounded(0.0, 1.0e3, doc="d_c below this (0 = eq. 10's d_m)"))
+    tau_s: float = field(default=0.0, metadata=bounded(0.0, 1.0e3, doc="tau below this (0 = eq. 10's T)"))
+    range_m: float = field(default=0.0, metadata=bounded(0.0, 1.0e3, doc="near range, any tau (0 = none)"))
+
+
+@dataclass(frozen=True)
+class AlertConfig:
+    """Alert levels of the conflicts stream and /diagnostics (our addition; README "Alert levels").
+
+    The defaults are the ``paper`` profile's; ``0`` for a d_c or tau threshold means eq. 10's
+    d_m or T (the guidance's, or the detector's override), so the corrective level *is* the eq. 10
+    conflict the cascade manoeuvres on. A level is raised at once and lowered only after the
+    metrics have been outside its volume widened by the release margins for ``hold_s``."""
+
+    preventive: AlertThresholds = field(default_factory=lambda: AlertThresholds(d_c_m=6.0, range_m=3.0))
+    corrective: AlertThresholds = field(default_factory=AlertThresholds)
+    warning: AlertThresholds = field(default_factory=lambda: AlertThresholds(tau_s=6.2))
+    hold_s: float = field(default=1.0, metadata=bounded(0.0, 60.0, doc="a level is lowered after this long outside"))
+    release_margin_m: float = field(default=0.6, metadata=bounded(0.0, 1.0e3, doc="d_c and range widened by this to stay"))
+    release_margin_s: float = field(default=0.5, metadata=bounded(0.0, 1.0e3, doc="tau widened by this to stay"))
+
+    def resolve(self, d_m_m: float, lookahead_s: float) -> tuple[tuple[float, float, float], ...]:
+        """(d_c_m, tau_s, range_m) of each level, lowest first, with 0 replaced by eq. 10's d_m and T;
+        refuses levels that are not nested (each level's volume within the one below it)."""
+        levels = tuple((t.d_c_m or d_m_m, t.tau_s or lookahead_s, t.range_m)
+                       for t in (self.preventive, self.corrective, self.warning))
+        for i, key in enumerate(("d_c_m", "tau_s", "range_m")):
+            for lo in (0, 1):
+                if levels[lo + 1][i] > levels[lo][i]:
+                    raise ValueError(f"{self._describe(lo + 1, key, levels)} must be <= "
+                                     f"{self._describe(lo, key, levels)}: each alert level lies within the one below")
+        return levels
+
+    def _describe(self, level: int, key: str, levels: tuple[tuple[float, float, float], ...]) -> str:
+        """``alerts.<level>.<key> (value)``, saying when the value is eq. 10's (a 0 in the file)."""
+        value = levels[level][("d_c_m", "tau_s", "range_m").index(key)]
+        implied = "" if getattr(getattr(self, ALERT_LEVELS[level]), key) or key == "range_m" else \
+            {"d_c_m": " = eq. 10's d_m", "tau_s": " = eq. 10's T"}[key]
+        return f"alerts.{ALERT_LEVELS[level]}.{key} ({value:g}{implied})"
+
+
 @dataclass(frozen=True)
 class Profile:
     """Everything a run needs besides the fuzzy systems and the scenario."""
@@ -91,6 +141,7 @@ class Profile:
     vehicle: VehicleLimits = field(default_factory=VehicleLimits)
     sensing: SensingConfig = field(default_factory=SensingConfig)
     guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
+    alerts: AlertConfig = field(default_factory=AlertConfig)
 
     def __post_init__(self) -> None:
         if self.guidance.safety_boundary_m > self.sensing.range_m:
@@ -98,6 +149,7 @@ class Profile:
                 f"guidance.safety_boundary_m ({self.guidance.safety_boundary_m}) must be <= "
                 f"sensing.range_m ({self.sensing.range_m})"
             )
+        self.alerts.resolve(self.guidance.d_m_m, self.guidance.lookahead_s)  # nested levels, or ValueError
 
 
 def profile_mapping(name_or_path: str, _seen: tuple[str, ...] = ()) -> tuple[dict, str]:
@@ -130,8 +182,8 @@ def load_profile(name_or_path: str) -> Profile:
     return from_mapping(Profile, data, label)
 
 
-__all__ = ["VehicleLimits", "SensingConfig", "GuidanceConfig", "Profile", "load_profile", "profile_mapping",
-           "ConfigError"]
+__all__ = ["VehicleLimits", "SensingConfig", "GuidanceConfig", "AlertThresholds", "AlertConfig", "Profile",
+           "load_profile", "profile_mapping", "ConfigError"]
 
 
 def profile_to_mapping(profile: Profile) -> dict:

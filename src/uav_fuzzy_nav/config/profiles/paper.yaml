@@ -30,3 +30,24 @@ guidance:
   speed_gain_1_s: 1.0
   cruise_speed_m_s: 2.0
   approach_slowdown_m: 4.0
+# Alert levels (DAIDALUS-like; README "Alert levels"). An intruder is inside a level when
+# d_c < d_c_m with 0 <= tau < tau_s (eq. 7, 9), or nearer than range_m whatever its motion;
+# the highest level it is inside wins. 0 for d_c_m / tau_s = eq. 10's d_m / T (3 m, 15 s here),
+# so the levels follow the detector's d_m_m / lookahead_s overrides. For our vehicles (d_m 3 m,
+# r_a 1.7 m, 1-2 m/s, sensing 10 m):
+# - preventive: predicted to pass within 2 d_m = 6 m inside T (traffic that passes near without
+#   a manoeuvre, with less than d_m to spare), or anything within d_m = 3 m (a co-moving
+#   intruder has tau = inf and would never alert; a diverging one has just passed);
+# - corrective: eq. 10 itself (d_c < d_m, 0 <= tau < T): exactly when the cascade manoeuvres;
+# - warning: the eq. 10 conflict with tau below the time a full-rate turn needs to move the
+#   UAV d_m sideways at the 2 m/s cruise speed, (v / omega)(1 - cos(omega t)) = d_m, plus the
+#   0.3 s turn-rate lag: at 5 deg/s 5.93 + 0.3 = 6.2 s (the resolution is late from then on).
+# Raised at once; lowered after hold_s outside the level widened by the release margins
+# (0.6 m = 0.2 d_m, where the cascade releases its resolution direction too; 0.5 s on tau).
+alerts:
+  preventive: {d_c_m: 6.0, tau_s: 0.0, range_m: 3.0}
+  corrective: {d_c_m: 0.0, tau_s: 0.0, range_m: 0.0}
+  warning: {d_c_m: 0.0, tau_s: 6.2, range_m: 0.0}
+  hold_s: 1.0
+  release_margin_m: 0.6
+  release_margin_s: 0.5
