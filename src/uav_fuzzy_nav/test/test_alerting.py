@@ -1,4 +1,5 @@
-"""Alert levels (alerting.py): thresholds, hysteresis by track, the profile's ``alerts`` section."""
+"""Alert levels (alerting.py): thresholds, hysteresis by track, the profile's ``alerts`` section,
+the ``alert`` field of the conflicts stream and the detector's /diagnostics."""
 import os
 
 os.environ["ROS_DOMAIN_ID"] = str(220 + os.getpid() % 20)
@@ -10,10 +11,11 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from uav_fuzzy_nav import alerting as al  # noqa: E402
+from uav_fuzzy_nav import wire  # noqa: E402
 from uav_fuzzy_nav.configio import ConfigError  # noqa: E402
 from uav_fuzzy_nav.perception import scan_angles  # noqa: E402
 from uav_fuzzy_nav.profile import AlertConfig, AlertThresholds, load_profile  # noqa: E402
-from uav_fuzzy_nav.ros.detection_wire import F, conflict_table  # noqa: E402
+from uav_fuzzy_nav.ros.detection_wire import F, conflict_table, top_alert, with_alerts  # noqa: E402
 
 AGILE = load_profile("agile")
 VOL = al.AlertVolumes.of_profile(AGILE)  # d_c < 6 / 3 / 3 m, tau < 10 / 10 / 2.9 s, near range 3 / 0 / 0 m
@@ -201,3 +203,133 @@ def test_the_detectors_overrides_of_d_m_and_t_move_the_levels_or_are_refused():
     assert al.AlertVolumes.of_profile(cfg.profile).tau_s.tolist() == [6.0, 6.0, 2.9]
     with pytest.raises(ValueError, match=r"alerts.warning.tau_s \(2.9\) must be <= alerts.corrective.tau_s"):
         make_config({**values, "lookahead_s": 2.0})
+
+
+# --- the wire -----------------------------------------------------------------------------------
+def test_the_alert_field_is_last_and_optional_on_input():
+    assert wire.CONFLICT_FIELDS[-1] == "alert" and wire.CONFLICT_BOUNDS["alert"] == wire.Bound(0, 3, integer=True)
+    rows = np.zeros((2, len(wire.CONFLICT_FIELDS)))
+    rows[:, F["kind"]], rows[:, F["alert"]] = 1, [2, 3]
+    fields, step, data = wire.encode(rows, wire.CONFLICT_FIELDS)
+    layout = wire.Layout(fields, step, step * 2, 2, 1, False, len(data))
+    assert wire.decode(layout, data, wire.CONFLICT_FIELDS)[:, F["alert"]].tolist() == [2, 3]
+    # a producer of the contract before the field (or a foreign one): read as 0, the other fields unchanged
+    old = wire.CONFLICT_FIELDS[:-1]
+    fields, step, data = wire.encode(rows[:, :-1], old)
+    layout = wire.Layout(fields, step, step * 2, 2, 1, False, len(data))
+    got = wire.decode(layout, data, wire.CONFLICT_FIELDS)
+    assert got[:, F["alert"]].tolist() == [0, 0] and np.array_equal(got[:, :-1], rows[:, :-1])
+    with pytest.raises(wire.WireError, match="field 'kind' is missing"):  # required fields stay required
+        wire.decode(wire.Layout(fields[4:], step, step * 2, 2, 1, False, len(data)), data, wire.CONFLICT_FIELDS)
+    rows[0, F["alert"]], rows[1, F["alert"]] = 4, 1.5  # out of bounds: the row is dropped, not the message
+    assert wire.valid_rows(rows, wire.CONFLICT_BOUNDS)[1] == 2
+
+
+def test_with_alerts_fills_intruder_rows_and_leaves_static_rows_at_zero():
+    angles = scan_angles(AGILE.sensing)
+    ranges = np.full(len(angles), np.inf)
+    ranges[130:141] = 2.0  # a wall ahead: static rows in conflict
+    intr = np.array([[6.0, 0.5, -1.0, 0.0, 0.5, 42.0], [0.0, 8.0, 0.0, 0.0, 0.5, 43.0]])
+    meta = np.array([[42.0, 0.0, 11.0], [43.0, 0.0, 12.0]])
+    _, table = conflict_table(np.zeros(2), np.array([2.0, 0.0]), 0.0, ranges, angles, meta, intr, AGILE)
+    assert (table[:, F["alert"]] == 0).all()
+    out, state = with_alerts(table, al.AlertState(), 1.0, VOL)
+    static, it = out[out[:, F["kind"]] == 0], out[out[:, F["kind"]] == 1]
+    assert len(static) and (static[:, F["alert"]] == 0).all() and (static[:, F["conflict"]] == 1).any()
+    assert it[:, F["track"]].tolist() == [11.0, 12.0] and it[:, F["alert"]].tolist() == [W, N]
+    assert top_alert(out) == (W, 11) and state.track.tolist() == [11, 12]
+    assert wire.row_ok(out, wire.CONFLICT_BOUNDS).all()
+
+
+# --- the detector node, in-process ------------------------------------------------------------
+@pytest.fixture(scope="module")
+def ros():
+    import rclpy
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+def test_the_detector_sends_alerts_and_reports_them_on_diagnostics(ros):
+    """Head-on intruder: rows carry CORRECTIVE then WARNING; /diagnostics goes WARN with the
+    level and track; once the intruder has passed into the blind sector its track is dropped:
+    NONE and OK again, the counts kept."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from uav_fuzzy_nav.detector_node import ConflictDetector
+    from uav_fuzzy_nav.ros import convert
+    node = ConflictDetector().started()
+    out, diags = [], []
+    node.pub.publish = lambda m: out.append(convert.conflicts_from_cloud(m)[0])
+    node.diagnostics.pub.publish = lambda a: diags.append(a.status[0])
+    angles = scan_angles(node.config.profile.sensing)
+    try:
+        for k in range(70):  # range 9 m closing at 3 m/s, d_c 0.3 m: tau 3 s at k = 0, the CPA at k = 60
+            stamp = convert.ns_to_stamp(5_000_000_000 + k * 50_000_000)
+            t = k * 0.05
+            node._on_intruders(convert.intruder_cloud(stamp, np.array([[9.0 - t, 0.3]]), np.array([[-1.0, 0.0]]),
+                                                      np.array([0.5]), np.array([42.0])))
+            node._on_scan(convert.laser_scan(stamp, angles, np.full(len(angles), np.inf), 10.0))
+            node._on_odom(convert.odometry(stamp, 2.0 * t, 0.0, 0.0, 2.0, 0.0))
+            if k == 20:
+                kv = {x.key: x.value for x in diags[-1].values}
+                assert diags[-1].level == DiagnosticStatus.WARN and diags[-1].message == \
+                    "detecting; alert WARNING on track 0"
+                assert (kv["alert"], kv["alert_level"], kv["alert_track"]) == ("WARNING", "3", "0")
+                assert (kv["alerts_preventive"], kv["alerts_corrective"], kv["alerts_warning"]) == ("1", "1", "1")
+        assert len(out) == 70
+        levels = [rows[rows[:, F["kind"]] == 1][:, F["alert"]].tolist() for rows in out]
+        seen = [x[0] for x in levels if x]
+        assert seen[:3] == [C, C, C] and seen[3] == W and seen == sorted(seen) and len(seen) >= 62
+        assert levels[-1] == []  # behind, in the blind sector: no row
+        kv = {x.key: x.value for x in diags[-1].values}
+        assert diags[-1].level == DiagnosticStatus.OK and diags[-1].message == "detecting"
+        assert (kv["alert"], kv["alert_level"], kv["alert_track"], kv["alerts_warning"]) == ("NONE", "0", "-1", "1")
+    finally:
+        node.destroy_node()
+
+
+def test_the_controller_reports_the_alert_and_takes_conflicts_without_the_field(ros):
+    """nav_status carries the most severe alert of the conflicts a step flew on; a foreign
+    producer's cloud without ``alert`` is accepted (read as NONE), not rejected."""
+    from sensor_msgs.msg import PointCloud2, PointField
+    from uav_fuzzy_nav.controller_node import FuzzyController
+    from uav_fuzzy_nav.detector_node import ConflictDetector
+    from uav_fuzzy_nav.ros import convert
+    det, ctl = ConflictDetector().started(), FuzzyController().started()
+    status = []
+    ctl._publish_cmd = lambda stamp, v, w: None
+    ctl.pub_status.publish = lambda m: status.append({kv.key: kv.value for kv in m.values})
+    det.pub.publish = lambda m: ctl._on_conflicts(m)
+    angles = scan_angles(ctl.core.profile.sensing)
+    try:
+        stamp = convert.ns_to_stamp(5_000_000_000)
+        ctl._on_mission(convert.path(stamp, np.array([[30.0, 0.0]])))
+        scan = convert.laser_scan(stamp, angles, np.full(len(angles), np.inf), 10.0)
+        det._on_intruders(convert.intruder_cloud(stamp, np.array([[6.0, 0.3]]), np.array([[-1.0, 0.0]]),
+                                                 np.array([0.5]), np.array([42.0])))
+        det._on_scan(scan)
+        ctl._on_scan(scan)
+        odom = convert.odometry(stamp, 0.0, 0.0, 0.0, 2.0, 0.0)
+        ctl._on_odom(odom)
+        det._on_odom(odom)
+        assert status[-1]["alert"] == "WARNING" and status[-1]["alert_track"] == "0"  # tau 2 s, d_c 0.3 m
+        # a foreign detector of the contract without ``alert``: one intruder row in conflict
+        stamp = convert.ns_to_stamp(5_050_000_000)
+        names = wire.CONFLICT_FIELDS[:-1]
+        row = np.zeros(len(names))
+        for k, v in dict(kind=1, id=7, track=70, x=5.9, y=0.3, vx=-1.0, range=5.9, d_c=0.3, d_p=5.9, tau=1.97,
+                         conflict=1, direction=-1, heading=-0.5, intercept_distance=4.0).items():
+            row[names.index(k)] = v
+        fields, step, data = wire.encode(row[None], names)
+        msg = PointCloud2(height=1, width=1, point_step=step, row_step=step, is_dense=True, data=data,
+                          fields=[PointField(name=n, offset=o, datatype=d, count=c) for n, o, d, c in fields])
+        msg.header.stamp, msg.header.frame_id = stamp, "map"
+        ctl._on_conflicts(msg)
+        ctl._on_scan(convert.laser_scan(stamp, angles, np.full(len(angles), np.inf), 10.0))
+        ctl._on_odom(convert.odometry(stamp, 0.1, 0.0, 0.0, 2.0, 0.0))
+        assert ctl.sync.counts()["conflicts"][1] == 0 and len(status) == 2
+        assert status[-1]["critical"] == "intruder:7" and status[-1]["alert"] == "NONE"
+        assert status[-1]["alert_track"] == "-1"
+    finally:
+        det.destroy_node()
+        ctl.destroy_node()

@@ -40,13 +40,14 @@ from std_msgs.msg import String
 
 from . import conflict as cf
 from . import mission as ms
+from .alerting import LEVEL_NAMES
 from . import stamps
 from .freshness import InputSpec, StepSync
 from .guidance import INTRUDER, MODE_NAMES, STATIC, CascadeController, GuidanceState
 from .perception import detect, scan_angles, scan_points
 from .profile import Profile, load_profile
 from .ros import convert, qos
-from .ros.detection_wire import detection_from_rows
+from .ros.detection_wire import detection_from_rows, top_alert
 from .ros.diagnostics import LEVELS, Diagnostics, Readiness
 from .ros.managed import ManagedNode
 from .ros.params import ParamSpec, check_topics, declare, frame_specs, frames_of, on_set, timing_specs, track_specs
@@ -119,6 +120,7 @@ class Outcome:
     direction: int = 0
     point: tuple[float, float] | None = None
     answers_step: bool = True  # False for the timer's commands (hold, loiter, waiting)
+    alert: tuple[int, int] | None = None  # (level, track) most severe in the conflicts flown on; None: none used
 
 
 class FuzzyController(ManagedNode):
@@ -403,7 +405,7 @@ class FuzzyController(ManagedNode):
         critical = "static" if kind == STATIC else (f"intruder:{int(ids[crit])}" if kind == INTRUDER else "none")
         return (float(cmd.v_m_s[0]), float(cmd.omega_rad_s[0]),
                 Outcome("step", mode, level, reason, stale, float(cmd.eta[0]), critical,
-                        int(tracks[crit]) if kind == INTRUDER else -1, direction, point))
+                        int(tracks[crit]) if kind == INTRUDER else -1, direction, point, alert=top_alert(rows)))
 
     def _degraded(self, d, pos, psi, v, omega, ranges, stale) -> tuple[float, float, Outcome]:
         """No usable conflicts: the detection core on the own scan and the own intruder tracks;
@@ -468,6 +470,8 @@ class FuzzyController(ManagedNode):
             "ready": str(int(self.readiness.ready)), "mode": out.mode, "command": out.kind, "reason": out.reason, "stale": ",".join(out.stale),
             "eta": f"{out.eta:.6f}", "critical": out.critical, "critical_track": str(out.track),
             "direction": cf.direction_name(out.direction),
+            "alert": LEVEL_NAMES[out.alert[0]] if out.alert else "",
+            "alert_track": str(out.alert[1]) if out.alert else "",
             "active_waypoint": str(int(m.active[0])) if m else "",
             "reached": ",".join(str(i) for i in np.flatnonzero(m.status[0] == ms.REACHED)) if m else "",
             "aborted": ",".join(str(i) for i in np.flatnonzero(m.status[0] == ms.ABORTED)) if m else "",

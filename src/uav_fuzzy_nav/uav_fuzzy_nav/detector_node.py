@@ -11,6 +11,10 @@ falls back to its own scan instead of flying on a table that silently lacks obst
 time a step waits ``sync_wait_periods`` for inputs carrying its own stamp; in ``lockstep`` it
 waits for them (no wall clock decides), and a wait longer than ``liveness_s`` is reported as a
 fault. A re-sent odometry stamp that was already handled re-publishes its conflicts message.
+
+Each intruder row carries its alert level (``alerting.py``: thresholds on d_c, tau and range,
+hysteresis by track on the step's stamp); ``/diagnostics`` reports the most severe one and goes
+WARN while it is CORRECTIVE or WARNING (a fault's ERROR or WARN stays as it is).
 """
 from __future__ import annotations
 
@@ -25,12 +29,12 @@ from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from . import stamps
+from . import alerting, stamps
 from .freshness import READY, InputSpec, StepSync
 from .perception import scan_angles
 from .profile import Profile, load_profile
 from .ros import convert, qos
-from .ros.detection_wire import F, conflict_table
+from .ros.detection_wire import F, conflict_table, top_alert, with_alerts
 from .ros.diagnostics import Diagnostics, Readiness
 from .ros.managed import ManagedNode
 from .ros.params import (ParameterError, ParamSpec, check_topics, declare, frame_specs, frames_of, on_set,
@@ -116,6 +120,9 @@ class ConflictDetector(ManagedNode):
         self._last_msg: tuple[int, PointCloud2] | None = None
         self._state = ("OK", "starting", ())
         self._markers_at = -float("inf")
+        self.alert_volumes = alerting.AlertVolumes.of_profile(cfg.profile)
+        self.alert_state = alerting.AlertState()
+        self.alert_top = (alerting.NONE, -1)  # (level, track) of the last conflicts message published
         # one synthetic cycle (a wall ahead, an intruder head-on) so that compiled code is loaded now
         wall = np.where(np.abs(self.angles) < 0.5, 5.0, np.inf)
         _, table = conflict_table(np.zeros(2), np.array([1.0, 0.0]), 0.0, wall, self.angles, np.zeros((1, 3)),
@@ -143,6 +150,7 @@ class ConflictDetector(ManagedNode):
     def _update(self, updates: dict) -> None:
         values = {**self._values, **updates}
         self.config = make_config(values)
+        self.alert_volumes = alerting.AlertVolumes.of_profile(self.config.profile)  # d_m_m, lookahead_s
         self.tracks.timeout_ns = int(self.config.intruder_timeout_s * 1e9)
         self._values = values
 
@@ -233,7 +241,17 @@ class ConflictDetector(ManagedNode):
 
     def _diagnose(self) -> None:
         level, message, stale = self._state
+        alert, track = self.alert_top
+        if alert >= alerting.CORRECTIVE:  # traffic the vehicle must act on: WARN; a fault's level and reason stay
+            level = "WARN" if level == "OK" else level
+            message = f"{message}; alert {alerting.LEVEL_NAMES[alert]} on track {track}"
         self.diagnostics.update(level, message, lambda: self._diagnostic_values(stale))
+
+    def _alert_values(self) -> dict[str, object]:
+        """The most severe alert of the last conflicts message, and how often each level was raised."""
+        alert, track = self.alert_top
+        return {"alert": alerting.LEVEL_NAMES[alert], "alert_level": alert, "alert_track": track,
+                **{f"alerts_{name.lower()}": n for name, n in zip(alerting.LEVEL_NAMES[1:], self.alert_state.raised)}}
 
     def _diagnostic_values(self, stale: tuple[str, ...]) -> dict[str, object]:
         counts = self.sync.counts()
@@ -243,7 +261,8 @@ class ConflictDetector(ManagedNode):
                   "rejected_odom": counts["trigger"][1], "rejected_scan": counts["scan"][1],
                   **{f"rejected_{t}": n for t, n in self.rejected_by_topic.items()},
                   **{f"rows_dropped_{k}": v for k, v in self.rows_dropped.items()},
-                  **{f"odom_{k}": v for k, v in self.odom_check.rejected_counts().items()}}
+                  **{f"odom_{k}": v for k, v in self.odom_check.rejected_counts().items()},
+                  **self._alert_values()}
 
     # --- one detector cycle ---------------------------------------------------------------------
     def _try(self, now: float | None = None) -> None:
@@ -262,6 +281,7 @@ class ConflictDetector(ManagedNode):
         cfg = self.config
         if d.verdict != READY:
             self.withheld += 1
+            self.alert_top = (alerting.NONE, -1)  # no conflicts message vouches for an alert now
             self._state = ("WARN", f"no conflicts published: {', '.join(d.missing)} stale", d.missing)
             self._warn(f"step {d.stamp_ns} ns: {', '.join(d.missing)} has nothing within "
                        f"{cfg.input_deadline_periods} periods: no conflicts message ({self.withheld} so far)")
@@ -275,6 +295,7 @@ class ConflictDetector(ManagedNode):
         self.tracks.expire(self._clock_ns())
         meta, rows = self.tracks.current()
         _, table = conflict_table(pos, vel, psi, ranges, self.angles, meta, rows, cfg.profile)
+        table = self._alerts(table, d.stamp_ns)
         table, bad = valid_rows(table, CONFLICT_BOUNDS)  # the controller's own bounds: it refuses nothing we send
         if bad:
             self.rows_dropped["conflicts_out"] += bad
@@ -286,10 +307,17 @@ class ConflictDetector(ManagedNode):
         self._last_msg = (d.stamp_ns, out)
         late = [n for n in d.late if n in cfg.sync_inputs]
         self._state = ("WARN", f"late input: {', '.join(late)}", tuple(late)) if late else ("OK", "detecting", ())
+        self.alert_top = top_alert(table)
+        self._diagnose()  # an alert that changes goes out at once
         wall = time.monotonic()
         if cfg.publish_markers and wall - self._markers_at >= cfg.markers_period_s:
             self._markers_at = wall
             self.pub_markers.publish(self._markers(msg.header.stamp, pos, vel, psi, table, world))
+
+    def _alerts(self, table: np.ndarray, stamp_ns: int) -> np.ndarray:
+        """The intruder rows' alert levels (hysteresis by track, on the step's stamp)."""
+        table, self.alert_state = with_alerts(table, self.alert_state, stamp_ns / 1e9, self.alert_volumes)
+        return table
 
     def _markers(self, stamp, pos, vel, psi, table, frame: str = "map") -> MarkerArray:
         """Field of regard (line), objects (spheres, red in conflict), CPA points (cubes: where the

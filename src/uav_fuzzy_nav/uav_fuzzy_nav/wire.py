@@ -36,9 +36,15 @@ INTRUDER_FIELDS = ("x", "y", "vx", "vy", "radius", "id")
 #: cascade serves. x, y: the object's point in map. bearing is relative to the heading (rad).
 #: direction: -1 cw, +1 acw, 0 none (static rows: the shorter way around). heading: resolution
 #: heading (rad, map; eq. 11-13). intercept_*: eq. 4-6 (bearing relative to the heading,
-#: distance s_u in m, inf if none).
+#: distance s_u in m, inf if none). alert: the intruder's alert level with hysteresis (0 none,
+#: 1 preventive, 2 corrective, 3 warning; alerting.py), 0 on static rows; last, so that the
+#: offsets of the earlier fields are those of the contract before it.
 CONFLICT_FIELDS = ("kind", "id", "source", "track", "critical", "x", "y", "vx", "vy", "range", "bearing", "d_c",
-                   "d_p", "tau", "conflict", "direction", "heading", "intercept_bearing", "intercept_distance")
+                   "d_p", "tau", "conflict", "direction", "heading", "intercept_bearing", "intercept_distance",
+                   "alert")
+#: fields a decoder accepts missing (a producer of the contract before them, or a foreign one),
+#: read as this value: every encoder of ours writes them
+OPTIONAL_FIELDS = {"alert": 0.0}
 
 #: sanity bounds: a value beyond them is a corrupted message, not a state to fly on
 MAX_POSITION_M = 1.0e7
@@ -74,6 +80,7 @@ CONFLICT_BOUNDS = {
     "direction": Bound(-1, 1, integer=True), "heading": Bound(-_ANGLE, _ANGLE),
     "intercept_bearing": Bound(-_ANGLE, _ANGLE),
     "intercept_distance": Bound(0.0, 4 * MAX_POSITION_M, may_be_inf=True),
+    "alert": Bound(0, 3, integer=True),
 }
 assert tuple(INTRUDER_BOUNDS) == INTRUDER_FIELDS and tuple(CONFLICT_BOUNDS) == CONFLICT_FIELDS
 #: fields that hold integers (ids, flags): a foreign cloud may send them as any PointField integer type
@@ -120,7 +127,8 @@ def check_layout(layout: Layout, names: tuple[str, ...]) -> dict[str, tuple[int,
     """(offset, numpy dtype) of each of ``names`` if the layout matches the contract; raises
     WireError naming what does not. A field may be FLOAT32 or FLOAT64 (a foreign stack's usual
     float32 ``x, y, z`` cloud is read), an integer field (``INTEGER_FIELDS``: ids, flags) any
-    integer type as well; ``x``/``y`` are read from ``x_f64``/``y_f64`` when present."""
+    integer type as well; ``x``/``y`` are read from ``x_f64``/``y_f64`` when present. A missing
+    field of ``OPTIONAL_FIELDS`` is left out of the result (``decode`` fills in its value)."""
     if layout.is_bigendian:
         raise WireError("big-endian clouds are not supported")
     if layout.point_step <= 0 or layout.width < 0 or layout.height < 0:
@@ -150,6 +158,8 @@ def check_layout(layout: Layout, names: tuple[str, ...]) -> dict[str, tuple[int,
     for name in names:
         field = PRECISE.get(name) if PRECISE.get(name) in by_name else name
         if field not in by_name:
+            if name in OPTIONAL_FIELDS:
+                continue
             raise WireError(f"field {name!r} is missing")
         offset, datatype, count = by_name[field]
         allowed = _DTYPES if name in INTEGER_FIELDS else (FLOAT32, FLOAT64)
@@ -167,6 +177,9 @@ def decode(layout: Layout, data: bytes, names: tuple[str, ...]) -> np.ndarray:
     raw = np.frombuffer(data, dtype=np.uint8, count=n * layout.point_step).reshape(n, layout.point_step)
     out = np.empty((n, len(names)))
     for j, name in enumerate(names):
+        if name not in offsets:  # an optional field the cloud does not carry
+            out[:, j] = OPTIONAL_FIELDS[name]
+            continue
         o, dtype = offsets[name]
         size = np.dtype(dtype).itemsize
         out[:, j] = np.ascontiguousarray(raw[:, o:o + size]).view(dtype).reshape(n)

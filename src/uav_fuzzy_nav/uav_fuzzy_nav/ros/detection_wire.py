@@ -3,12 +3,14 @@
 Rows, in order: the critical static point (kind 0, critical 1) if any; the nearest point of
 every obstacle in the scan (kind 0, critical 0); every intruder inside the field of regard
 and range (kind 1), in the order of the intruder list. The controller rebuilds exactly the
-arrays the in-process loop hands to the guidance.
+arrays the in-process loop hands to the guidance. ``alert`` is 0 in the rows ``conflict_table``
+builds; ``with_alerts`` fills in the intruders' levels (the detector's hysteresis state).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from .. import alerting
 from .. import conflict as cf
 from ..perception import Detection, StaticView, describe_static, detect, static_objects, take_rows
 from ..profile import Profile
@@ -117,3 +119,23 @@ def conflict_table(position: np.ndarray, velocity: np.ndarray, psi: float, range
     rows.append(intruder_rows(det, intruder_meta, intruders[:, 0:2], intruders[:, 2:4]))
     return det, np.concatenate(rows)
 
+
+
+def with_alerts(table: np.ndarray, state: alerting.AlertState, t_s: float, volumes: alerting.AlertVolumes
+                ) -> tuple[np.ndarray, alerting.AlertState]:
+    """The table with every intruder row's ``alert`` (``alerting.update``, keyed by its track, at
+    time ``t_s``) and the new state; static rows keep 0."""
+    table = np.array(table, dtype=float)
+    it = table[:, F["kind"]] == INTRUDER
+    rows = table[it]
+    levels, state = alerting.update(state, rows[:, F["track"]].astype(np.int64), rows[:, F["d_c"]],
+                                    rows[:, F["tau"]], rows[:, F["range"]], t_s, volumes)
+    table[it, F["alert"]] = levels
+    return table, state
+
+
+def top_alert(table: np.ndarray) -> tuple[int, int]:
+    """(level, track) of the most severe intruder row (``alerting.most_severe``); (0, -1) if none."""
+    it = np.asarray(table, dtype=float).reshape(-1, len(CONFLICT_FIELDS))
+    it = it[it[:, F["kind"]] == INTRUDER]
+    return alerting.most_severe(it[:, F["alert"]].astype(int), it[:, F["track"]].astype(np.int64), it[:, F["range"]])
