@@ -333,3 +333,16 @@ def test_the_controller_reports_the_alert_and_takes_conflicts_without_the_field(
     finally:
         det.destroy_node()
         ctl.destroy_node()
+
+
+def test_a_run_time_d_m_or_t_that_breaks_the_nesting_is_refused(ros):
+    from rclpy.parameter import Parameter
+    from uav_fuzzy_nav.detector_node import ConflictDetector
+    node = ConflictDetector().started()
+    try:
+        bad = node.set_parameters([Parameter("lookahead_s", value=2.0)])[0]
+        assert not bad.successful and "alerts.warning.tau_s (2.9) must be <=" in bad.reason
+        ok = node.set_parameters([Parameter("d_m_m", value=4.0)])[0]
+        assert ok.successful and node.alert_volumes.d_c_m.tolist() == [6.0, 4.0, 4.0]
+    finally:
+        node.destroy_node()
