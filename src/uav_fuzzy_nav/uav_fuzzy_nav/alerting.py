@@ -61,8 +61,7 @@ def satisfied(d_c_m: np.ndarray, tau_s: np.ndarray, range_m: np.ndarray, volumes
     d_c, tau, rng = (np.asarray(a, dtype=float)[..., None] for a in (d_c_m, tau_s, range_m))
     dm, ds = (volumes.release_margin_m, volumes.release_margin_s) if widened else (0.0, 0.0)
     near = np.where(volumes.range_m > 0.0, volumes.range_m + dm, 0.0)  # 0: no near-range test
-    with np.errstate(invalid="ignore"):
-        return in_conflict(d_c, tau, volumes.d_c_m + dm, volumes.tau_s + ds) | (rng < near)
+    return in_conflict(d_c, tau, volumes.d_c_m + dm, volumes.tau_s + ds) | (rng < near)
 
 
 def highest(inside: np.ndarray) -> np.ndarray:
@@ -83,8 +82,9 @@ def step_levels(level: np.ndarray, held_s: np.ndarray, d_c_m: np.ndarray, tau_s:
     last time each level was raised or kept (-inf: never). A level is kept while the metrics
     are inside its widened volume and it was shown; it stays shown ``hold_s`` after that."""
     shown_before = np.asarray(level)[..., None] >= _LEVELS
-    active = satisfied(d_c_m, tau_s, range_m, volumes) | (
-        shown_before & satisfied(d_c_m, tau_s, range_m, volumes, widened=True))
+    active = satisfied(d_c_m, tau_s, range_m, volumes)
+    if shown_before.any():  # (the widened test only matters for a level already shown)
+        active |= shown_before & satisfied(d_c_m, tau_s, range_m, volumes, widened=True)
     held = np.where(active, t_s, held_s)
     return highest(active | (t_s - held < volumes.hold_s)), held
 
@@ -111,9 +111,11 @@ def update(state: AlertState, track_ids: np.ndarray, d_c_m: np.ndarray, tau_s: n
            t_s: float, volumes: AlertVolumes) -> tuple[np.ndarray, AlertState]:
     """The shown level of each intruder (N,) and the new state, keyed by ``track_ids`` (N,) (unique;
     a repeated id takes its first row's state). Tracks not in ``track_ids`` are dropped; a ``t_s``
-    older than the last update's clears the state first (time went backwards)."""
+    older than the last update's clears the state first (time went backwards). ``t_s`` must be finite."""
+    if not np.isfinite(t_s):
+        raise ValueError(f"t_s must be finite, got {t_s!r}")
     track_ids = np.asarray(track_ids, dtype=np.int64).reshape(-1)
-    if not t_s >= state.t_s:  # NaN too
+    if t_s < state.t_s:
         state = state.cleared()
     pos = np.searchsorted(state.track, track_ids)
     known = pos < len(state.track)
@@ -122,18 +124,23 @@ def update(state: AlertState, track_ids: np.ndarray, d_c_m: np.ndarray, tau_s: n
     held = np.full((len(track_ids), 3), -np.inf)
     level[known], held[known] = state.level[pos[known]], state.held_s[pos[known]]
     levels, held = step_levels(level, held, d_c_m, tau_s, range_m, t_s, volumes)
-    rose = (levels[:, None] >= _LEVELS) & (level[:, None] < _LEVELS)
-    raised = tuple(int(a + b) for a, b in zip(state.raised, rose.sum(axis=0)))
-    ids, first = np.unique(track_ids, return_index=True)
-    return levels, AlertState(ids, levels[first], held[first], float(t_s), raised)
+    raised = state.raised
+    if (levels > level).any():
+        rose = (levels[:, None] >= _LEVELS) & (level[:, None] < _LEVELS)
+        raised = tuple(int(a + b) for a, b in zip(state.raised, rose.sum(axis=0)))
+    if len(track_ids) > 1 and not (np.diff(track_ids) > 0).all():  # (the detector's rows come sorted)
+        track_ids, first = np.unique(track_ids, return_index=True)
+        return levels, AlertState(track_ids, levels[first], held[first], float(t_s), raised)
+    return levels, AlertState(track_ids, levels, held, float(t_s), raised)
 
 
 def most_severe(levels: np.ndarray, track_ids: np.ndarray, range_m: np.ndarray) -> tuple[int, int]:
     """(level, track) of the most severe intruder: the highest level, the nearest among equals;
     (NONE, -1) when there is none above NONE."""
-    levels, range_m = np.asarray(levels), np.asarray(range_m, dtype=float)
+    levels = np.asarray(levels)
     if not len(levels) or levels.max() == NONE:
         return NONE, -1
     top = np.flatnonzero(levels == levels.max())
-    i = top[np.argmin(np.nan_to_num(range_m[top], nan=np.inf))]
+    near = np.asarray(range_m, dtype=float)[top]
+    i = top[np.argmin(np.where(np.isnan(near), np.inf, near))]
     return int(levels[i]), int(track_ids[i])
