@@ -32,10 +32,10 @@ NONE, PREVENTIVE, CORRECTIVE, WARNING = 0, 1, 2, 3
 
 
 @pytest.fixture
-def foreign_node():
-    """A plain rclpy node in its own context, in this test's domain (set before init)."""
-    os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+def foreign_node(monkeypatch):
+    """A plain rclpy node in its own context, in this test's domain (set before init, restored after)."""
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     ctx = rclpy.Context()
@@ -47,6 +47,19 @@ def foreign_node():
     executor.shutdown()
     node.destroy_node()
     rclpy.shutdown(context=ctx)
+
+
+def children(pid: int) -> set[int]:
+    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    return {int(p) for p in out.split()}
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 def cloud_rows(msg) -> dict[str, np.ndarray]:
@@ -74,21 +87,33 @@ def test_alerts_rise_hold_and_clear_through_the_real_graph(foreign_node, tmp_pat
     scenario = tmp_path / "t_alert_turn.yaml"
     scenario.write_text(yaml.safe_dump(SCENARIO, sort_keys=False))
     out = tmp_path / "out"
+    log = open(tmp_path / "bringup.log", "w")  # noqa: SIM115 - closed below; a file, not a pipe nobody reads
     proc = subprocess.Popen([sys.executable, "-m", "uav_fuzzy_sim.bringup", "--scenario", str(scenario),
                              "--clock", "realtime", "--out", str(out), "--timeout-s", "120"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "ROS_DOMAIN_ID": str(DOMAIN)})
+                            stdout=log, stderr=subprocess.STDOUT,
+                            env={**os.environ, "ROS_DOMAIN_ID": str(DOMAIN),
+                                 "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    kids: set[int] = set()
     try:
-        deadline = time.monotonic() + 180
+        deadline, looked = time.monotonic() + 180, 0.0
         while proc.poll() is None and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() - looked > 1.0:  # bringup's node processes, to check none is left
+                kids, looked = kids | children(proc.pid), time.monotonic()
         for _ in range(20):  # what is still queued
             executor.spin_once(timeout_sec=0.05)
     finally:
         if proc.poll() is None:
-            proc.kill()
-        _, err = proc.communicate(timeout=60)
+            proc.terminate()  # bringup stops its nodes on SIGTERM
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        log.close()
+    err = (tmp_path / "bringup.log").read_text()
     assert proc.returncode == 0, err[-3000:]
+    assert len(kids) >= 3 and not any(alive(k) for k in kids), "a node process was left behind"
     run = out / "t_alert_turn"
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["runner"] == "ros_graph" and metrics["clock"] == "realtime"

@@ -109,7 +109,7 @@ class AlertConfig:
     corrective: AlertThresholds = field(default_factory=AlertThresholds)
     warning: AlertThresholds = field(default_factory=lambda: AlertThresholds(tau_s=6.2))
     hold_s: float = field(default=1.0, metadata=bounded(0.0, 60.0, doc="a level is lowered after this long outside"))
-    release_margin_m: float = field(default=0.6, metadata=bounded(0.0, 1.0e3, doc="d_c and range widened by this to stay"))
+    release_margin_m: float = field(default=0.6, metadata=bounded(0.0, 1.0e3, doc="d_c, range widened by this to stay"))
     release_margin_s: float = field(default=0.5, metadata=bounded(0.0, 1.0e3, doc="tau widened by this to stay"))
 
     def resolve(self, d_m_m: float, lookahead_s: float) -> tuple[tuple[float, float, float], ...]:
