@@ -83,6 +83,18 @@ class GuidanceConfig:
 
 
 @dataclass(frozen=True)
+class BandsConfig:
+    """Kinematic bands (``bands.py``, DAIDALUS-style): the candidate grids and the prediction step.
+
+    The look-ahead and the separation are the guidance's (``lookahead_s``, ``d_m_m``), the
+    manoeuvre limits the vehicle's: one home each."""
+
+    heading_resolution_deg: float = field(default=5.0, metadata=bounded(0.5, 90.0, doc="spacing of the candidate headings over 360 deg"))
+    speed_resolution_m_s: float = field(default=0.1, metadata=bounded(0.01, 10.0, doc="spacing of the candidate speeds over [v_min, v_max]"))
+    time_step_s: float = field(default=0.0, metadata=bounded(0.0, 1.0, doc="prediction step; 0 = vehicle.dt_s (the vehicle's own discretisation)"))
+
+
+@dataclass(frozen=True)
 class Profile:
     """Everything a run needs besides the fuzzy systems and the scenario."""
 
@@ -91,6 +103,7 @@ class Profile:
     vehicle: VehicleLimits = field(default_factory=VehicleLimits)
     sensing: SensingConfig = field(default_factory=SensingConfig)
     guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
+    bands: BandsConfig = field(default_factory=BandsConfig)
 
     def __post_init__(self) -> None:
         if self.guidance.safety_boundary_m > self.sensing.range_m:
@@ -130,7 +143,7 @@ def load_profile(name_or_path: str) -> Profile:
     return from_mapping(Profile, data, label)
 
 
-__all__ = ["VehicleLimits", "SensingConfig", "GuidanceConfig", "Profile", "load_profile", "profile_mapping",
+__all__ = ["VehicleLimits", "SensingConfig", "GuidanceConfig", "BandsConfig", "Profile", "load_profile", "profile_mapping",
            "ConfigError"]
 
 

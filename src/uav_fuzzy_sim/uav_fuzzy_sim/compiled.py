@@ -254,6 +254,9 @@ def warm() -> float:
     angles = scan_angles(prof.sensing)
     describe_static(np.zeros(2), np.array([1.0, 0.0]), 0.0, np.full(len(angles), 5.0), angles, np.arange(3),
                     prof.guidance)
+    from uav_fuzzy_nav.bands import compute_bands
+    compute_bands(np.zeros((1, 2)), np.zeros(1), np.ones(1), np.zeros(1), np.array([[[5.0, 0.0]]]),
+                  np.array([[[-1.0, 0.0]]]), np.ones((1, 1), bool), prof)
     return time.perf_counter() - t0
 
 

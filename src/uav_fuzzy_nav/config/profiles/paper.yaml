@@ -30,3 +30,10 @@ guidance:
   speed_gain_1_s: 1.0
   cruise_speed_m_s: 2.0
   approach_slowdown_m: 4.0
+# Kinematic bands (README "Bands"): candidate headings every 5 deg, speeds every 0.1 m/s, each
+# manoeuvre predicted at the vehicle's own step (time_step_s 0 = vehicle.dt_s) over the
+# guidance's lookahead_s against d_m_m. The same grids suit agile (30 deg/s).
+bands:
+  heading_resolution_deg: 5.0
+  speed_resolution_m_s: 0.1
+  time_step_s: 0.0

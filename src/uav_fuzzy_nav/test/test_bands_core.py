@@ -1,0 +1,99 @@
+"""Kinematic bands: the compiled kernel against the numpy reference, the grids and the profile
+section, run-length bands and the choice rule. (Against brute-force manoeuvres flown by the
+simulator's dynamics: uav_fuzzy_sim/test/test_bands.py.)"""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from uav_fuzzy_nav import bands as bd
+from uav_fuzzy_nav import compiled
+from uav_fuzzy_nav.configio import ConfigError, from_mapping
+from uav_fuzzy_nav.profile import BandsConfig, Profile, load_profile
+
+
+def scene(rng, B, N, prof):
+    pos = rng.uniform(-20, 20, (B, 2))
+    psi = rng.uniform(-np.pi, np.pi, B)
+    v = rng.uniform(0.5, 2.5, B)  # some outside [v_min, v_max]: the command is clipped as the vehicle clips it
+    omega = rng.uniform(-1.2, 1.2, B) * prof.vehicle.omega_max_rad_s
+    ip = pos[:, None, :] + rng.uniform(-11, 11, (B, N, 2))
+    iv = rng.uniform(-2.5, 2.5, (B, N, 2))
+    return pos, psi, v, omega, ip, iv, bd.intruders_in_view(pos, psi, ip, prof)
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="numba not installed")
+@pytest.mark.parametrize("profile", ["agile", "paper"])
+def test_compiled_bands_equal_the_numpy_reference(profile):
+    prof = load_profile(profile)
+    rng = np.random.default_rng(3)
+    args = scene(rng, 60, 3, prof)
+    a, r = bd.compute_bands(*args, prof), bd.compute_bands_reference(*args, prof)
+    for name in ("heading_conflict", "speed_conflict"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(r, name), err_msg=name)
+    for name in ("heading_time_to_los_s", "speed_time_to_los_s", "heading_end_m", "speed_end_m"):
+        x, y = getattr(a, name), getattr(r, name)
+        np.testing.assert_array_equal(np.isinf(x), np.isinf(y), err_msg=name)
+        np.testing.assert_allclose(x[np.isfinite(x)], y[np.isfinite(y)], rtol=0, atol=1e-9, err_msg=name)
+    assert 0.05 < a.heading_conflict.mean() < 0.95 and 0.05 < a.speed_conflict.mean() < 0.95
+    # a coarser prediction step runs too (and agrees with its own reference)
+    coarse = replace(prof, bands=replace(prof.bands, time_step_s=0.25))
+    assert (bd.compute_bands(*args, coarse).heading_conflict == bd.compute_bands_reference(*args, coarse)
+            .heading_conflict).all()
+
+
+def test_grids_follow_the_profile():
+    prof = load_profile("agile")
+    h, s = bd.candidate_headings(prof), bd.candidate_speeds(prof)
+    assert len(h) == 72 and h[0] == -np.pi and np.allclose(np.diff(h), np.radians(5.0))
+    assert s.tolist() == pytest.approx(np.linspace(1.0, 2.0, 11).tolist())
+    three = replace(prof, bands=replace(prof.bands, speed_resolution_m_s=0.3))
+    assert bd.candidate_speeds(three).tolist() == pytest.approx([1.0, 1.25, 1.5, 1.75, 2.0])  # at most 0.3 apart
+    m = bd.Manoeuvre.of(prof)
+    assert m.step_s == prof.vehicle.dt_s and m.steps == 200 and m.d_m_m == 3.0  # time_step_s 0: the vehicle's dt
+    assert bd.Manoeuvre.of(load_profile("paper")).steps == 300  # 15 s look-ahead
+
+
+def test_bands_section_is_optional_and_bounded():
+    assert load_profile("agile").bands == BandsConfig() == load_profile("paper").bands
+    assert from_mapping(Profile, {"name": "x"}, "x.yaml").bands == BandsConfig()
+    with pytest.raises(ConfigError, match=r"x.yaml.bands.heading_resolution_deg: must be >= 0.5"):
+        from_mapping(Profile, {"name": "x", "bands": {"heading_resolution_deg": 0.1}}, "x.yaml")
+    with pytest.raises(ConfigError, match=r"bands: unknown key 'lookahead_s'"):
+        from_mapping(Profile, {"name": "x", "bands": {"lookahead_s": 5.0}}, "x.yaml")  # the guidance's, not here
+
+
+def test_contiguous_bands():
+    vals = np.arange(6.0)
+    c = np.array([1, 1, 0, 0, 1, 1], bool)
+    assert bd.contiguous_bands(vals, c) == [(0.0, 1.0, True), (2.0, 3.0, False), (4.0, 5.0, True)]
+    assert bd.contiguous_bands(vals, c, circular=True) == [(2.0, 3.0, False), (4.0, 1.0, True)]  # lo > hi: wraps
+    assert bd.contiguous_bands(vals, np.zeros(6, bool), circular=True) == [(0.0, 5.0, False)]
+    assert bd.contiguous_bands(np.zeros(0), np.zeros(0, bool)) == []
+
+
+def test_choice_nearest_free_heading_else_latest_loss():
+    prof = load_profile("agile")
+    pos, psi, v = np.zeros((2, 2)), np.zeros(2), np.full(2, 2.0)
+    # row 0: head-on at 10 m (the beam is free); row 1: an intruder 2 m away, inside d_m: nothing is free
+    ip = np.array([[[10.0, 0.0]], [[2.0, 0.0]]])
+    iv = np.array([[[-1.0, 0.0]], [[0.0, 0.0]]])
+    b = bd.compute_bands(pos, psi, v, np.zeros(2), ip, iv, np.ones((2, 1), bool), prof)
+    ch = bd.choose(b, psi, v)
+    assert ch.heading_free.tolist() == [True, False] and ch.speed_free.tolist() == [False, False]
+    free_h = b.headings_rad[~b.heading_conflict[0]]
+    nearest = free_h[np.argmin(np.abs(free_h))]
+    assert ch.heading_rad[0] == nearest and 0 < abs(np.degrees(nearest)) < 90  # the nearest edge of the free band
+    assert np.all(b.heading_time_to_los_s[1] == 0.0)  # lost at once: every candidate's loss is t = 0
+    assert ch.heading_rad[1] == b.headings_rad[np.argmin(np.abs(b.headings_rad))]  # ties: nearest the present
+
+
+@pytest.mark.parametrize("fn", [bd.compute_bands, bd.compute_bands_reference])
+def test_non_finite_input_never_reads_free(fn):
+    prof = load_profile("agile")
+    pos = np.array([[np.nan, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    ip = np.array([[[5.0, 0.0]], [[np.inf, 0.0]], [[np.nan, 0.0]]])
+    valid = np.array([[True], [True], [False]])  # row 2: the bad intruder is out of view, ignored
+    b = fn(pos, np.zeros(3), np.ones(3), np.zeros(3), ip, np.zeros((3, 1, 2)), valid, prof)
+    assert b.heading_conflict[:2].all() and b.speed_conflict[:2].all()
+    assert (b.heading_time_to_los_s[:2] == 0).all() and not b.heading_conflict[2].any()

@@ -1,0 +1,279 @@
+"""Kinematic bands (DAIDALUS-style): which headings and which speeds lose separation with an
+intruder in view within the look-ahead, if the UAV manoeuvred onto them now.
+
+Batched over B vehicles and N intruders; no ROS. The separation ``d_m`` and the look-ahead ``T``
+are the guidance's (``d_m_m``, ``lookahead_s``), the limits and lags the vehicle's (Table 3),
+the grids and the prediction step the profile's ``bands`` section (``BandsConfig``).
+
+**The manoeuvre** (one per candidate). The UAV is flown forward from its present state
+(position, heading psi_0, speed v_0, turn rate omega_0) by the discretisation of
+``uav_fuzzy_sim.dynamics.step`` at the prediction step h (``time_step_s``, 0 = the vehicle's
+dt): the turn rate follows the command through the first-order lag tau_theta (exact over h,
+clipped to +-omega_max), the speed through tau_v with |dv| <= a_max h and v in [v_min, v_max],
+the heading by the trapezoid of the turn rates, the position along the mid-step heading at
+the mean speed. The commands, held over each step:
+
+* turn rate ``u_k = clip((psi_target - psi_k - tau_theta omega_k) / h, -omega_max, omega_max)``,
+  psi_k unwrapped. ``psi_k + tau_theta omega_k`` is where the heading would settle if the
+  command went to 0 now (the lag's overshoot, omega tau_theta), and it moves by u h per step.
+  So the UAV turns at the rate limit (the lag included, and the present turn rate omega_0 with
+  it) until the settling heading reaches the target, the last step of the turn takes the
+  fraction that lands it there (a deadbeat capture), then the command decays to 0 and the UAV
+  flies straight on the target heading;
+* speed ``v_cmd`` constant.
+
+*Heading band* of candidate psi_c: ``psi_target = psi_0 + wrap(psi_c - psi_0)`` (the shorter
+way round; exactly opposite, wrap's -pi: to the right) and ``v_cmd = v_0`` (clipped to the
+limits, as the vehicle clips a command). *Speed band* of candidate v_c: ``psi_target = psi_0``
+(hold the present heading, the present turn rate cancelled) and ``v_cmd = v_c``: the speed
+approaches v_c through the lag and the acceleration limit.
+
+**Conflict**: intruders fly straight at constant velocity; a candidate is in conflict when the
+distance to any intruder in view falls below d_m at some t in [0, T], measured along the
+straight chord the UAV flies over each step (the exact closest approach per step, so a loss
+between samples is found). ``time_to_los_s`` is the first such t (inf if none). The end point
+(where the manoeuvre puts the UAV after ceil(T / h) steps) is returned for display (the fan).
+An intruder out of view (``valid`` False: outside the 270 deg field of regard or the sensing
+range, ``perception.Detection.intruder_valid``) is not considered.
+
+``compute_bands`` runs the compiled kernel ``compiled.bands``; ``compute_bands_reference`` is
+the readable numpy original (the same result; tested).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import compiled
+from . import conflict as cf
+from .perception import in_field_of_regard
+from .profile import Profile
+
+HEADING, SPEED = 0, 1  # the two kinds of band
+
+
+@dataclass(frozen=True)
+class Bands:
+    """Bands of B vehicles: per candidate, conflict, time of the first loss and end point."""
+
+    headings_rad: np.ndarray            # (H,) candidate headings, world frame (ENU, from +x), [-pi, pi)
+    heading_conflict: np.ndarray        # (B, H) bool
+    heading_time_to_los_s: np.ndarray   # (B, H) first loss of separation (s), inf if none
+    heading_end_m: np.ndarray           # (B, H, 2) position at the end of the look-ahead
+    speeds_m_s: np.ndarray              # (S,) candidate speeds over [v_min, v_max]
+    speed_conflict: np.ndarray          # (B, S) bool
+    speed_time_to_los_s: np.ndarray     # (B, S)
+    speed_end_m: np.ndarray             # (B, S, 2)
+
+
+@dataclass(frozen=True)
+class Manoeuvre:
+    """The numbers of the manoeuvre model, from a profile (SI units)."""
+
+    step_s: float          # h
+    steps: int             # K = ceil(T / h)
+    lookahead_s: float     # T
+    d_m_m: float
+    tau_theta_s: float
+    omega_max_rad_s: float
+    v_min_m_s: float
+    v_max_m_s: float
+    lag_theta: float       # 1 - exp(-h / tau_theta)
+    lag_v: float           # 1 - exp(-h / tau_v)
+    dv_max_m_s: float      # a_max h
+
+    @classmethod
+    def of(cls, profile: Profile) -> "Manoeuvre":
+        lim, g = profile.vehicle, profile.guidance
+        h = profile.bands.time_step_s or lim.dt_s
+        return cls(h, max(1, math.ceil(g.lookahead_s / h - 1e-9)), g.lookahead_s, g.d_m_m, lim.tau_theta_s,
+                   lim.omega_max_rad_s, lim.v_min_m_s, lim.v_max_m_s, 1.0 - math.exp(-h / lim.tau_theta_s),
+                   1.0 - math.exp(-h / lim.tau_v_s), lim.a_max_m_s2 * h)
+
+    def vector(self) -> np.ndarray:
+        """As ``compiled.bands``' parameter vector."""
+        from .compiled import bands as k
+        p = np.zeros(k.N_PARAMS)
+        p[[k.P_H, k.P_T, k.P_DM, k.P_TAU_TH, k.P_W_MAX, k.P_V_MIN, k.P_V_MAX, k.P_LAG_TH, k.P_LAG_V, k.P_DV_MAX]] = (
+            self.step_s, self.lookahead_s, self.d_m_m, self.tau_theta_s, self.omega_max_rad_s, self.v_min_m_s,
+            self.v_max_m_s, self.lag_theta, self.lag_v, self.dv_max_m_s)
+        return p
+
+
+def candidate_headings(profile: Profile) -> np.ndarray:
+    """(H,) headings -pi + 2 pi k / H, H = round(360 / heading_resolution_deg)."""
+    n = max(1, int(round(360.0 / profile.bands.heading_resolution_deg)))
+    return -np.pi + 2.0 * np.pi * np.arange(n) / n
+
+
+def candidate_speeds(profile: Profile) -> np.ndarray:
+    """(S,) speeds evenly from v_min to v_max, spaced at most ``speed_resolution_m_s``."""
+    lim = profile.vehicle
+    span = lim.v_max_m_s - lim.v_min_m_s
+    return np.linspace(lim.v_min_m_s, lim.v_max_m_s, int(math.ceil(span / profile.bands.speed_resolution_m_s - 1e-9)) + 1)
+
+
+def intruders_in_view(position: np.ndarray, psi: np.ndarray, intruder_p: np.ndarray, profile: Profile) -> np.ndarray:
+    """(B, N) the intruders inside the field of regard and the sensing range (``Detection.intruder_valid``)."""
+    rel = intruder_p - position[:, None, :]
+    bearing = np.arctan2(rel[..., 1], rel[..., 0])
+    return in_field_of_regard(cf.wrap_angle(bearing - psi[:, None]), np.hypot(rel[..., 0], rel[..., 1]),
+                              profile.sensing)
+
+
+def _targets(psi: np.ndarray, v: np.ndarray, headings: np.ndarray, speeds: np.ndarray, m: Manoeuvre):
+    """Per candidate (B, H + S): the unwrapped target heading and the speed command."""
+    B = len(psi)
+    t_head = psi[:, None] + cf.wrap_angle(headings[None, :] - psi[:, None])
+    t_speed = np.repeat(psi[:, None], len(speeds), axis=1)
+    v_head = np.repeat(np.clip(v, m.v_min_m_s, m.v_max_m_s)[:, None], len(headings), axis=1)
+    v_speed = np.broadcast_to(speeds, (B, len(speeds)))
+    return np.concatenate([t_head, t_speed], axis=1), np.concatenate([v_head, v_speed], axis=1)
+
+
+def _split(headings, speeds, t_los, end, unknown) -> Bands:
+    """The (B, H + S) results as Bands; a row whose inputs are not all finite (``unknown``) is
+    lost at once on every candidate: a state that cannot be predicted never reads free."""
+    H = len(headings)
+    t_los = np.where(unknown[:, None] | np.isnan(t_los), 0.0, t_los)
+    return Bands(headings, t_los[:, :H] < np.inf, t_los[:, :H], end[:, :H], speeds, t_los[:, H:] < np.inf,
+                 t_los[:, H:], end[:, H:])
+
+
+def _unknown(position, psi, v, omega, intruder_p, intruder_v, valid) -> np.ndarray:
+    """(B,) rows with a non-finite own state or a non-finite intruder in view."""
+    own = np.isfinite(position).all(axis=1) & np.isfinite(psi) & np.isfinite(v) & np.isfinite(omega)
+    intr = np.isfinite(intruder_p).all(axis=2) & np.isfinite(intruder_v).all(axis=2)
+    return ~own | (valid & ~intr).any(axis=1)
+
+
+def compute_bands(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.ndarray,
+                  intruder_p: np.ndarray, intruder_v: np.ndarray, valid: np.ndarray, profile: Profile) -> Bands:
+    """Heading and speed bands of B vehicles (module docstring), by the compiled kernel.
+
+    position (B, 2) m; psi (B,) rad (world frame); v (B,) m/s; omega (B,) rad/s; intruder_p,
+    intruder_v (B, N, 2) m, m/s; valid (B, N) intruders in view. A row with a non-finite input
+    has every candidate in conflict at t = 0."""
+    if not compiled.AVAILABLE:  # pragma: no cover
+        return compute_bands_reference(position, psi, v, omega, intruder_p, intruder_v, valid, profile)
+    from .compiled.bands import bands_batch
+    m = Manoeuvre.of(profile)
+    headings, speeds = candidate_headings(profile), candidate_speeds(profile)
+    f64 = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
+    psi, v, omega = f64(psi), f64(v), f64(omega)
+    target, v_cmd = _targets(psi, v, headings, speeds, m)
+    B, C = target.shape
+    t_los, end = np.empty((B, C)), np.empty((B, C, 2))
+    bands_batch(f64(position), psi, v, omega, f64(target), f64(v_cmd), f64(intruder_p), f64(intruder_v),
+                np.ascontiguousarray(valid, dtype=bool), m.steps, m.vector(), t_los, end)
+    return _split(headings, speeds, t_los, end, _unknown(position, psi, v, omega, intruder_p, intruder_v, valid))
+
+
+def propagate(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.ndarray, target: np.ndarray,
+              v_cmd: np.ndarray, m: Manoeuvre) -> np.ndarray:
+    """Positions (B, C, K + 1, 2) of the manoeuvres toward ``target`` (B, C, unwrapped headings)
+    at ``v_cmd`` (B, C), in numpy (module docstring)."""
+    B, C = target.shape
+    x = np.repeat(position[:, None, 0], C, axis=1)
+    y = np.repeat(position[:, None, 1], C, axis=1)
+    phi = np.repeat(psi[:, None], C, axis=1)
+    s = np.repeat(v[:, None], C, axis=1)
+    w = np.repeat(omega[:, None], C, axis=1)
+    v_c = np.clip(v_cmd, m.v_min_m_s, m.v_max_m_s)
+    out = np.empty((B, C, m.steps + 1, 2))
+    out[:, :, 0, 0], out[:, :, 0, 1] = x, y
+    for k in range(m.steps):
+        u = np.clip((target - phi - m.tau_theta_s * w) / m.step_s, -m.omega_max_rad_s, m.omega_max_rad_s)
+        dv = np.clip((v_c - s) * m.lag_v, -m.dv_max_m_s, m.dv_max_m_s)
+        s_new = np.clip(s + dv, m.v_min_m_s, m.v_max_m_s)
+        w_new = np.clip(w + (u - w) * m.lag_theta, -m.omega_max_rad_s, m.omega_max_rad_s)
+        phi_mid = phi + 0.25 * m.step_s * (w + w_new)
+        phi = phi + 0.5 * m.step_s * (w + w_new)
+        v_mid = 0.5 * (s + s_new)
+        x = x + m.step_s * v_mid * np.cos(phi_mid)
+        y = y + m.step_s * v_mid * np.sin(phi_mid)
+        s, w = s_new, w_new
+        out[:, :, k + 1, 0], out[:, :, k + 1, 1] = x, y
+    return out
+
+
+def first_loss(path: np.ndarray, intruder_p: np.ndarray, intruder_v: np.ndarray, valid: np.ndarray,
+               m: Manoeuvre) -> np.ndarray:
+    """(B, C) first time the distance to an intruder in view falls below d_m within [0, T] along
+    the chords of ``path`` (B, C, K + 1, 2); inf if never (numpy)."""
+    K = path.shape[2] - 1
+    t = m.step_s * np.arange(K)                                                   # segment starts (K,)
+    q = intruder_p[:, None, :, None, :] + intruder_v[:, None, :, None, :] * t[:, None]  # (B, 1, N, K, 2)
+    r = path[:, :, None, :-1, :] - q                                              # (B, C, N, K, 2)
+    w = (path[:, :, None, 1:, :] - path[:, :, None, :-1, :]) / m.step_s - intruder_v[:, None, :, None, :]
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # non-finite rows: _unknown
+        c = np.sum(r * r, -1) - m.d_m_m ** 2
+        a = np.sum(w * w, -1)
+        b = np.sum(r * w, -1)
+        disc = b * b - a * c
+        s = c / (-b + np.sqrt(np.maximum(disc, 0.0)))  # the entry root, cancellation-free
+    entry = np.where(c < 0.0, 0.0, np.where((b < 0.0) & (disc > 0.0) & (s <= m.step_s), s, np.inf))
+    t_los = t + entry
+    t_los = np.where(valid[:, None, :, None] & (t_los <= m.lookahead_s), t_los, np.inf)
+    return t_los.min(axis=(2, 3)) if t_los.shape[2] else np.full(path.shape[:2], np.inf)
+
+
+def compute_bands_reference(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.ndarray,
+                            intruder_p: np.ndarray, intruder_v: np.ndarray, valid: np.ndarray,
+                            profile: Profile) -> Bands:
+    """``compute_bands`` in numpy: propagate every candidate, then the chord-by-chord loss test."""
+    m = Manoeuvre.of(profile)
+    headings, speeds = candidate_headings(profile), candidate_speeds(profile)
+    position, psi, v, omega = (np.asarray(a, dtype=float) for a in (position, psi, v, omega))
+    target, v_cmd = _targets(psi, v, headings, speeds, m)
+    path = propagate(position, psi, v, omega, target, v_cmd, m)
+    t_los = first_loss(path, np.asarray(intruder_p, float), np.asarray(intruder_v, float), np.asarray(valid, bool), m)
+    return _split(headings, speeds, t_los, path[:, :, -1, :].copy(),
+                  _unknown(position, psi, v, omega, intruder_p, intruder_v, np.asarray(valid, bool)))
+
+
+def contiguous_bands(values: np.ndarray, conflict: np.ndarray, circular: bool = False
+                     ) -> list[tuple[float, float, bool]]:
+    """One row of bands (H,) or (S,) as runs of equal ``conflict``: [(lo, hi, conflict)], lo and
+    hi the first and last candidate of the run, in candidate order. ``circular`` (headings): a
+    run through the end of the grid continues at its start; it is returned last, with lo > hi
+    (it crosses +-pi)."""
+    values, conflict = np.asarray(values, dtype=float), np.asarray(conflict, dtype=bool)
+    if not len(values):
+        return []
+    cuts = np.flatnonzero(conflict[1:] != conflict[:-1]) + 1
+    starts, ends = np.concatenate([[0], cuts]), np.concatenate([cuts, [len(values)]]) - 1
+    runs = [(float(values[s]), float(values[e]), bool(conflict[s])) for s, e in zip(starts, ends)]
+    if circular and len(runs) > 1 and runs[0][2] == runs[-1][2]:
+        first, last = runs.pop(0), runs.pop()
+        runs.append((last[0], first[1], first[2]))
+    return runs
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A resolution read off the bands, per vehicle (B,)."""
+
+    heading_rad: np.ndarray     # the heading to steer onto
+    heading_free: np.ndarray    # bool: it is conflict-free (else: the heading with the latest loss)
+    speed_m_s: np.ndarray       # a free speed nearest the present one, else the speed with the latest loss
+    speed_free: np.ndarray      # bool
+
+
+def choose(b: Bands, reference_heading: np.ndarray, v: np.ndarray) -> Choice:
+    """The conflict-free candidate heading nearest ``reference_heading`` (B,); with none free,
+    the heading whose loss comes latest (of those, the nearest). Speeds likewise, nearest ``v``.
+    Ties go to the earlier candidate of the grid."""
+    def pick(values, conflict, t_los, ref, circular):
+        dist = np.abs(cf.wrap_angle(values[None, :] - ref[:, None])) if circular else np.abs(values[None, :] - ref[:, None])
+        free = ~conflict
+        any_free = free.any(axis=1)
+        nearest_free = np.argmin(np.where(free, dist, np.inf), axis=1)
+        latest = np.max(t_los, axis=1, keepdims=True)
+        latest_near = np.argmin(np.where(t_los == latest, dist, np.inf), axis=1)
+        return values[np.where(any_free, nearest_free, latest_near)], any_free
+    h, h_free = pick(b.headings_rad, b.heading_conflict, b.heading_time_to_los_s, np.asarray(reference_heading), True)
+    s, s_free = pick(b.speeds_m_s, b.speed_conflict, b.speed_time_to_los_s, np.asarray(v), False)
+    return Choice(h, h_free, s, s_free)

@@ -1,0 +1,154 @@
+"""The kinematic bands (``uav_fuzzy_nav.bands``) against brute force: every candidate manoeuvre
+flown with the simulator's own ``dynamics.step`` at the vehicle's dt, under a command law written
+here from the manoeuvre's definition (not the core's propagator), and the true minimum
+separation to the straight-line intruders over the look-ahead measured at every step."""
+import numpy as np
+import pytest
+
+from uav_fuzzy_nav import bands as bd
+from uav_fuzzy_nav import conflict as cf
+from uav_fuzzy_nav.perception import detect, scan_angles
+from uav_fuzzy_nav.profile import load_profile
+from uav_fuzzy_sim.dynamics import UAVState, step
+
+#: a candidate whose brute-force minimum separation is this close to d_m may fall either way
+#: (the bands measure along each step's chord, the brute force at the samples: they differ by
+#: a few mm at most)
+TOLERANCE_M = 0.01
+
+
+def random_encounters(rng, E, prof):
+    """E own-ship states (any heading, speed in the limits, any turn rate up to the limit) and
+    1-3 intruders each within about the sensing range, moving at up to 2.5 m/s."""
+    lim = prof.vehicle
+    pos = rng.uniform(-50, 50, (E, 2))
+    psi = rng.uniform(-np.pi, np.pi, E)
+    v = rng.uniform(lim.v_min_m_s, lim.v_max_m_s, E)
+    omega = rng.uniform(-1, 1, E) * lim.omega_max_rad_s
+    N = 3
+    rng_i = rng.uniform(3.5, 12.0, (E, N))
+    brg = psi[:, None] + rng.uniform(-np.pi, np.pi, (E, N))
+    ip = pos[:, None, :] + rng_i[..., None] * np.stack([np.cos(brg), np.sin(brg)], -1)
+    speed = rng.uniform(0.0, 2.5, (E, N))
+    course = rng.uniform(-np.pi, np.pi, (E, N))
+    iv = speed[..., None] * np.stack([np.cos(course), np.sin(course)], -1)
+    present = np.arange(N)[None, :] < rng.integers(1, N + 1, E)[:, None]
+    ip = np.where(present[..., None], ip, pos[:, None, :] + 1e4)  # absent: far away (out of range)
+    return pos, psi, v, omega, ip, iv
+
+
+def in_view(pos, psi, v, ip, iv, prof):
+    """The detector's own validity mask (``Detection.intruder_valid``)."""
+    angles = scan_angles(prof.sensing)
+    vel = np.stack([v * np.cos(psi), v * np.sin(psi)], -1)
+    det = detect(pos, vel, psi, np.full((len(psi), len(angles)), np.inf), angles, ip, iv, prof.sensing,
+                 prof.guidance)
+    return det.intruder_valid
+
+
+def brute_force(pos, psi, v, omega, ip, iv, valid, targets, v_cmds, prof):
+    """Fly every (encounter, candidate) with dynamics.step: (min separation (E, C), first sample
+    time below d_m (E, C), inf if none). ``targets``: unwrapped target headings (E, C)."""
+    lim, g = prof.vehicle, prof.guidance
+    E, C = targets.shape
+    dt = lim.dt_s
+    steps = int(np.ceil(g.lookahead_s / dt - 1e-9))
+    rep = lambda a: np.repeat(a, C)  # noqa: E731
+    state = UAVState.make(rep(pos[:, 0]), rep(pos[:, 1]), rep(psi), rep(v), rep(omega))
+    heading = rep(psi)  # unwrapped
+    target, v_c = targets.reshape(-1), v_cmds.reshape(-1)
+    ip_r, iv_r, ok = (np.repeat(a, C, axis=0) for a in (ip, iv, valid))
+    min_sep = np.full(E * C, np.inf)
+    first = np.full(E * C, np.inf)
+    for k in range(steps + 1):
+        t = k * dt
+        d = np.linalg.norm(state.position[:, None, :] - (ip_r + iv_r * t), axis=-1)
+        d = np.where(ok, d, np.inf).min(axis=1)
+        min_sep = np.minimum(min_sep, d)
+        first = np.where((d < g.d_m_m) & ~np.isfinite(first), t, first)
+        if k == steps:
+            break
+        # the manoeuvre: turn at the limit until the heading the lag settles on (psi + omega
+        # tau_theta) reaches the target, the last step taking the fraction that lands it there
+        settle = heading + state.omega_rad_s * lim.tau_theta_s
+        u = np.clip((target - settle) / dt, -lim.omega_max_rad_s, lim.omega_max_rad_s)
+        new = step(state, v_c, u, lim)
+        heading = heading + cf.wrap_angle(new.psi_rad - state.psi_rad)
+        state = new
+    return min_sep.reshape(E, C), first.reshape(E, C)
+
+
+def candidates(psi, v, prof):
+    """The targets and speed commands of every candidate (headings, then speeds), by definition."""
+    lim = prof.vehicle
+    h, s = bd.candidate_headings(prof), bd.candidate_speeds(prof)
+    t_head = psi[:, None] + cf.wrap_angle(h[None, :] - psi[:, None])
+    t_speed = np.repeat(psi[:, None], len(s), axis=1)
+    v_head = np.repeat(np.clip(v, lim.v_min_m_s, lim.v_max_m_s)[:, None], len(h), axis=1)
+    return np.hstack([t_head, t_speed]), np.hstack([v_head, np.broadcast_to(s, (len(psi), len(s)))])
+
+
+@pytest.mark.parametrize("profile,seed", [("agile", 1), ("paper", 2)])
+def test_bands_agree_with_brute_force_manoeuvres(profile, seed):
+    prof = load_profile(profile)
+    rng = np.random.default_rng(seed)
+    E = 300
+    pos, psi, v, omega, ip, iv = random_encounters(rng, E, prof)
+    valid = in_view(pos, psi, v, ip, iv, prof)
+    assert (bd.intruders_in_view(pos, psi, ip, prof) == valid).all()
+    b = bd.compute_bands(pos, psi, v, omega, ip, iv, valid, prof)
+    conflict = np.hstack([b.heading_conflict, b.speed_conflict])
+    t_los = np.hstack([b.heading_time_to_los_s, b.speed_time_to_los_s])
+    targets, v_cmds = candidates(psi, v, prof)
+    min_sep, first = brute_force(pos, psi, v, omega, ip, iv, valid, targets, v_cmds, prof)
+    truth = min_sep < prof.guidance.d_m_m
+    near = np.abs(min_sep - prof.guidance.d_m_m) < TOLERANCE_M
+    differ = conflict != truth
+    n = conflict.size
+    msg = (f"{profile}: {E} encounters x {conflict.shape[1]} candidates = {n}: bands and brute force agree on "
+           f"{n - differ.sum()} ({100 * (1 - differ.mean()):.3f} %); {differ.sum()} differ, {(differ & near).sum()} "
+           f"of them within {TOLERANCE_M} m of d_m; {near.sum()} candidates are that close")
+    assert not (differ & ~near).any(), msg
+    # not vacuous: both outcomes common, in both kinds of band
+    H = len(b.headings_rad)
+    for part in (slice(0, H), slice(H, None)):
+        assert 0.1 < truth[:, part].mean() < 0.9, (msg, truth[:, part].mean())
+    # the first loss: the bands' continuous time is at most one step before the first sample below d_m
+    both = conflict & truth
+    gap = first[both] - t_los[both]
+    assert gap.min() >= -1e-9 and gap.max() <= prof.vehicle.dt_s + 1e-9, (gap.min(), gap.max())
+    assert (valid.sum(axis=1) == 0).any() and (~valid).any()  # encounters with nothing in view, and intruders out of it
+    print(msg)
+
+
+def test_nothing_in_view_leaves_every_candidate_free():
+    prof = load_profile("agile")
+    pos, psi = np.zeros((2, 2)), np.array([0.0, 1.0])
+    # an intruder on a collision course but behind (outside the 270 deg field of regard), and one beyond range
+    ip = np.array([[[-4.0, 0.0]], [[30.0 * np.cos(1.0), 30.0 * np.sin(1.0)]]])
+    iv = np.array([[[3.0, 0.0]], [[-2.0 * np.cos(1.0), -2.0 * np.sin(1.0)]]])
+    valid = in_view(pos, psi, np.ones(2), ip, iv, prof)
+    assert not valid.any()
+    b = bd.compute_bands(pos, psi, np.full(2, 2.0), np.zeros(2), ip, iv, valid, prof)
+    assert not b.heading_conflict.any() and not b.speed_conflict.any()
+    assert np.isinf(b.heading_time_to_los_s).all() and np.isinf(b.speed_time_to_los_s).all()
+    # the same intruder counted (valid forced): the rear one is a conflict for the present heading
+    forced = bd.compute_bands(pos, psi, np.full(2, 2.0), np.zeros(2), ip, iv, np.ones((2, 1), bool), prof)
+    assert forced.heading_conflict[0].any()
+
+
+def test_head_on_intruder_blocks_the_present_heading_and_leaves_the_beam_free():
+    prof = load_profile("agile")
+    pos, psi, v = np.zeros((1, 2)), np.zeros(1), np.full(1, 2.0)
+    ip, iv = np.array([[[10.0, 0.0]]]), np.array([[[-1.0, 0.0]]])  # head-on at the sensing range, closing at 3 m/s
+    valid = in_view(pos, psi, v, ip, iv, prof)
+    b = bd.compute_bands(pos, psi, v, np.zeros(1), ip, iv, valid, prof)
+    h = np.degrees(b.headings_rad)
+    at = lambda deg: int(np.argmin(np.abs(cf.wrap_angle(np.radians(h - deg)))))  # noqa: E731
+    assert b.heading_conflict[0, at(0.0)]
+    assert b.heading_time_to_los_s[0, at(0.0)] == pytest.approx((10.0 - 3.0) / 3.0, abs=1e-9)  # straight on
+    assert not b.heading_conflict[0, at(90.0)] and not b.heading_conflict[0, at(-90.0)]
+    assert b.speed_conflict[0].all()  # no speed on the present heading avoids a head-on intruder
+    bands_row = bd.contiguous_bands(b.headings_rad, b.heading_conflict[0], circular=True)
+    red = [(lo, hi) for lo, hi, c in bands_row if c]
+    assert len(red) == 1 and red[0][0] < 0.0 < red[0][1]  # one conflict band, around the present heading
