@@ -34,7 +34,7 @@ value = st.one_of(sane, sane, wild)
 frames = st.sampled_from(["map", "map", "map", "", "odom", "base_link", "earth", "x" * 300])
 # mostly a few shared stamps (so that whole steps happen), sometimes anything: time may go backwards
 stamps = st.one_of(st.integers(0, 5), st.integers(0, 5), st.integers(0, 10**6)).map(lambda k: k * 50_000_000)
-STATS = {"commands": 0, "normal_steps": 0, "examples": 0}
+STATS = {"commands": 0, "normal_steps": 0, "examples": 0, "bands": 0}
 
 
 @st.composite
@@ -131,6 +131,8 @@ def pair():
     ctl.pub_cmd.publish = lambda m: sent.append(m)
     real = det.pub.publish
     det.pub.publish = lambda m: (ctl._on_conflicts(m), real(m))
+    det.bands_sent = []
+    det.pub_bands.publish = det.bands_sent.append
     yield det, ctl, sent
     det.destroy_node()
     ctl.destroy_node()
@@ -143,6 +145,7 @@ def pair():
 def test_detector_and_controller_survive_any_input_and_command_within_limits(pair, msgs):
     det, ctl, sent = pair
     sent.clear()
+    det.bands_sent.clear()
     for kind, msg in msgs:
         if kind == "tick":
             det._on_timer(time.monotonic() + msg)
@@ -161,12 +164,17 @@ def test_detector_and_controller_survive_any_input_and_command_within_limits(pai
         v, w = m.linear.x, m.angular.z
         assert math.isfinite(v) and math.isfinite(w)
         assert LIM.v_min_m_s <= v <= LIM.v_max_m_s and abs(w) <= LIM.omega_max_rad_s + 1e-12
+    STATS["bands"] += len(det.bands_sent)
+    for m in det.bands_sent:  # the bands the detector sent are within the wire bounds, every row
+        raw = convert._uncloud(m, convert.BANDS_FIELDS)
+        assert convert.valid_rows(raw, convert.BANDS_BOUNDS)[1] == 0
 
 
 def test_the_random_sequences_reached_the_control_step():
     """Guard against a vacuous property: many examples must have produced commands."""
     assert STATS["examples"] >= EXAMPLES // 2
-    assert STATS["commands"] >= EXAMPLES // 4 and STATS["normal_steps"] >= 10, STATS
+    assert STATS["commands"] >= EXAMPLES // 4 and STATS["normal_steps"] >= 10 \
+        and STATS["bands"] >= max(1, EXAMPLES // 400), STATS
 
 
 def test_each_kind_of_bad_message_is_counted(pair):

@@ -26,10 +26,13 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from . import stamps
+from .bands import compute_bands
 from .freshness import READY, InputSpec, StepSync
 from .perception import scan_angles
 from .profile import Profile, load_profile
 from .ros import convert, qos
+from .ros.bands_wire import F as BF
+from .ros.bands_wire import bands_table
 from .ros.detection_wire import F, conflict_table
 from .ros.diagnostics import Diagnostics, Readiness
 from .ros.managed import ManagedNode
@@ -37,7 +40,7 @@ from .ros.params import (ParameterError, ParamSpec, check_topics, declare, frame
                          timing_specs, track_specs)
 from .ros.spin import executor_spec, run
 from .tracks import TrackTable
-from .wire import CONFLICT_BOUNDS, valid_rows
+from .wire import BANDS_BOUNDS, CONFLICT_BOUNDS, valid_rows
 
 PARAMS = [
     executor_spec(),
@@ -51,9 +54,11 @@ PARAMS = [
     *timing_specs(),
     *track_specs(),
     *frame_specs(),
-    ParamSpec("publish_markers", True, "publish conflict_markers for RViz / Foxglove"),
+    ParamSpec("publish_markers", True, "publish conflict_markers (and bands_markers) for RViz / Foxglove"),
     ParamSpec("markers_period_s", 0.1, "least wall time between two conflict_markers messages (s; 0 = every cycle)",
               0.0, 10.0),
+    ParamSpec("publish_bands", True, "publish the own-ship's kinematic bands (bands) with every conflicts message, "
+              "and bands_markers (throttled as conflict_markers)"),
 ]
 
 
@@ -71,6 +76,7 @@ class DetectorConfig:
     track_gate_m: float
     publish_markers: bool
     markers_period_s: float
+    publish_bands: bool = True
 
     @property
     def period_s(self) -> float:
@@ -85,7 +91,8 @@ def make_config(values: dict) -> DetectorConfig:
     return DetectorConfig(dataclasses.replace(prof, guidance=g), tuple(values["sync_inputs"]), values["rate_hz"],
                           values["sync_wait_periods"], values["input_deadline_periods"], values["lockstep"],
                           values["liveness_s"], topics, values["intruder_timeout_s"], values["track_gate_m"],
-                          values["publish_markers"], values["markers_period_s"])
+                          values["publish_markers"], values["markers_period_s"],
+                          publish_bands=values["publish_bands"])
 
 
 class ConflictDetector(ManagedNode):
@@ -125,6 +132,7 @@ class ConflictDetector(ManagedNode):
         self._markers(stamp0, np.zeros(2), np.array([1.0, 0.0]), 0.0, table)
         self.pub = self.create_publisher(PointCloud2, "conflicts", qos.stream_out(cfg.lockstep))
         self.pub_markers = self.create_publisher(MarkerArray, "conflict_markers", qos.DISPLAY)
+        self._configure_bands()
         self.diagnostics = Diagnostics(self)
         self.readiness = Readiness(self, ("odom",) + tuple(
             {"scan": "scan", "intruders": cfg.intruder_topics[0]}[n] for n in cfg.sync_inputs if n != "none"))
@@ -258,7 +266,7 @@ class ConflictDetector(ManagedNode):
                 self.get_logger().error(self._state[1], throttle_duration_sec=2.0)
 
     def _cycle(self, d) -> None:
-        msg, (x, y, psi, v, _) = self.sync.trigger.messages[d.stamp_ns]
+        msg, (x, y, psi, v, omega) = self.sync.trigger.messages[d.stamp_ns]
         cfg = self.config
         if d.verdict != READY:
             self.withheld += 1
@@ -274,7 +282,7 @@ class ConflictDetector(ManagedNode):
             ranges = np.full(len(self.angles), np.inf)
         self.tracks.expire(self._clock_ns())
         meta, rows = self.tracks.current()
-        _, table = conflict_table(pos, vel, psi, ranges, self.angles, meta, rows, cfg.profile)
+        det, table = conflict_table(pos, vel, psi, ranges, self.angles, meta, rows, cfg.profile)
         table, bad = valid_rows(table, CONFLICT_BOUNDS)  # the controller's own bounds: it refuses nothing we send
         if bad:
             self.rows_dropped["conflicts_out"] += bad
@@ -284,6 +292,8 @@ class ConflictDetector(ManagedNode):
         self.pub.publish(out)
         self.published += 1
         self._last_msg = (d.stamp_ns, out)
+        if cfg.publish_bands:
+            self._publish_bands(msg.header.stamp, world, (x, y, psi, v, omega), rows, det.intruder_valid[0])
         late = [n for n in d.late if n in cfg.sync_inputs]
         self._state = ("WARN", f"late input: {', '.join(late)}", tuple(late)) if late else ("OK", "detecting", ())
         wall = time.monotonic()
@@ -307,6 +317,61 @@ class ConflictDetector(ManagedNode):
             objects,
             _marker(stamp, frame, "cpa_points", 2, Marker.CUBE_LIST, 0.2, cpa, (0.0, 0.0, 1.0)),
         ])
+
+
+    # --- kinematic bands (bands.py): the same inputs as the conflicts, published beside them ------
+    def _configure_bands(self) -> None:
+        """The bands publishers; one synthetic computation so that the compiled kernel is loaded now."""
+        self.rows_dropped["bands_out"] = 0
+        self._bands_markers_at = -float("inf")
+        self._bands((0.0, 0.0, 0.0, 1.0, 0.0), np.array([[5.0, 0.0, -1.0, 0.0]]), np.ones(1, bool))
+        self.pub_bands = self.create_publisher(PointCloud2, "bands", qos.stream_out(self.config.lockstep))
+        self.pub_bands_markers = self.create_publisher(MarkerArray, "bands_markers", qos.DISPLAY)
+
+    def _bands(self, state, intruders: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        """The bands table (rows of wire.BANDS_FIELDS) of own state (x, y, psi, v, omega) against
+        the intruder rows (x, y, vx, vy, ...) in view (``valid``)."""
+        x, y, psi, v, omega = state
+        prof = self.config.profile
+        n = len(intruders)
+        b = compute_bands(np.array([[x, y]]), np.array([psi]), np.array([v]), np.array([omega]),
+                          intruders[None, :, 0:2].reshape(1, n, 2), intruders[None, :, 2:4].reshape(1, n, 2),
+                          valid.reshape(1, n), prof)
+        return bands_table(b, 0, psi, float(np.clip(v, prof.vehicle.v_min_m_s, prof.vehicle.v_max_m_s)))
+
+    def _publish_bands(self, stamp, world: str, state, intruders: np.ndarray, valid: np.ndarray) -> None:
+        """Publish ``bands`` (and, throttled, ``bands_markers``); a failure is logged, never raised
+        (the conflicts message of the step is already out)."""
+        try:
+            table, bad = valid_rows(self._bands(state, intruders, valid), BANDS_BOUNDS)
+        except Exception as exc:  # noqa: BLE001 - the bands are an extra: they must not stop detection
+            self.get_logger().error(f"bands failed: {exc!r}", throttle_duration_sec=2.0)
+            return
+        if bad:
+            self.rows_dropped["bands_out"] += bad
+            self._warn(f"{bad} bands rows outside the wire bounds not sent")
+        self.pub_bands.publish(convert.bands_cloud(stamp, table, world))
+        wall = time.monotonic()
+        if self.config.publish_markers and wall - self._bands_markers_at >= self.config.markers_period_s:
+            self._bands_markers_at = wall
+            self.pub_bands_markers.publish(self._bands_markers(stamp, world, state[0], state[1], table))
+
+    def _bands_markers(self, stamp, frame: str, x: float, y: float, table: np.ndarray) -> MarkerArray:
+        """The heading bands as an arc of radius d_m around the UAV, one piece per candidate: red in
+        conflict, green free (a LINE_LIST with a colour per vertex)."""
+        head = table[table[:, BF["kind"]] == 0]
+        half = np.pi / max(len(head), 1)
+        r = self.config.profile.guidance.d_m_m
+        points, colors = [], []
+        for h, c in zip(head[:, BF["heading"]], head[:, BF["conflict"]]):
+            a = np.linspace(h - half, h + half, 3)
+            p = np.stack([x + r * np.cos(a), y + r * np.sin(a)], -1)
+            rgba = ColorRGBA(r=1.0, g=0.0, b=0.0, a=0.9) if c else ColorRGBA(r=0.0, g=0.8, b=0.0, a=0.9)
+            points += [p[0], p[1], p[1], p[2]]
+            colors += [rgba] * 4
+        arcs = _marker(stamp, frame, "heading_bands", 0, Marker.LINE_LIST, 0.08, points, (0.0, 0.8, 0.0))
+        arcs.colors = colors
+        return MarkerArray(markers=[arcs])
 
 
 def _marker(stamp, frame: str, ns: str, mid: int, kind: int, scale: float, points, rgb) -> Marker:

@@ -1,4 +1,4 @@
-"""The wire contract of the two point-cloud streams, ``intruders`` and ``conflicts``: one layout
+"""The wire contract of the point-cloud streams, ``intruders``, ``conflicts`` and ``bands``: one layout
 and one set of row bounds, used by every encoder and every decoder (no rclpy; the message
 classes are wrapped in ``ros/convert.py``).
 
@@ -76,8 +76,24 @@ CONFLICT_BOUNDS = {
     "intercept_distance": Bound(0.0, 4 * MAX_POSITION_M, may_be_inf=True),
 }
 assert tuple(INTRUDER_BOUNDS) == INTRUDER_FIELDS and tuple(CONFLICT_BOUNDS) == CONFLICT_FIELDS
+
+#: the ``bands`` stream (uav_fuzzy_nav.bands), one row per candidate manoeuvre: kind 0 heading
+#: band, 1 speed band; x, y: where the manoeuvre puts the UAV at the end of the look-ahead (m,
+#: the odometry's frame: the fan a viewer draws); heading (rad, world frame, ENU) and speed
+#: (m/s) the manoeuvre flies (a heading row: its candidate heading at the present speed; a speed
+#: row: its candidate speed on the present heading); conflict 1/0; time_to_los: the first loss
+#: of separation (s; +inf if none within the look-ahead)
+BANDS_FIELDS = ("kind", "x", "y", "heading", "speed", "conflict", "time_to_los")
+BANDS_BOUNDS = {
+    "kind": Bound(0, 1, integer=True),
+    "x": Bound(-MAX_POSITION_M, MAX_POSITION_M), "y": Bound(-MAX_POSITION_M, MAX_POSITION_M),
+    "heading": Bound(-_ANGLE, _ANGLE), "speed": Bound(0.0, MAX_SPEED_M_S), "conflict": Bound(0, 1, integer=True),
+    "time_to_los": Bound(0.0, 1e12, may_be_inf=True),
+}
+assert tuple(BANDS_BOUNDS) == BANDS_FIELDS
 #: fields that hold integers (ids, flags): a foreign cloud may send them as any PointField integer type
-INTEGER_FIELDS = frozenset(n for b in (INTRUDER_BOUNDS, CONFLICT_BOUNDS) for n, x in b.items() if x.integer)
+INTEGER_FIELDS = frozenset(n for b in (INTRUDER_BOUNDS, CONFLICT_BOUNDS, BANDS_BOUNDS) for n, x in b.items()
+                           if x.integer)
 
 
 class WireError(ValueError):

@@ -16,3 +16,4 @@
     track_gate_m: 2.0
     publish_markers: true
     markers_period_s: 0.1
+    publish_bands: true

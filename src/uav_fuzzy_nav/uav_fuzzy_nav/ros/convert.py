@@ -15,8 +15,9 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import LaserScan, PointCloud2, PointField
 
-from ..wire import (CONFLICT_BOUNDS, CONFLICT_FIELDS, INTRUDER_BOUNDS, INTRUDER_FIELDS, MAX_POSITION_M,  # noqa: F401
-                    MAX_SPEED_M_S, MAX_TURN_RATE_RAD_S, Layout, WireError, decode, encode, valid_rows)
+from ..wire import (BANDS_BOUNDS, BANDS_FIELDS, CONFLICT_BOUNDS, CONFLICT_FIELDS, INTRUDER_BOUNDS,  # noqa: F401
+                    INTRUDER_FIELDS, MAX_POSITION_M, MAX_SPEED_M_S, MAX_TURN_RATE_RAD_S, Layout, WireError, decode,
+                    encode, valid_rows)
 
 
 class MessageError(ValueError):
@@ -198,6 +199,17 @@ def conflicts_from_cloud(msg: PointCloud2, frames: Frames = FRAMES, world: str |
     """(rows (N, len(CONFLICT_FIELDS)) within the wire bounds, rows dropped)."""
     frames.world("conflicts", msg.header.frame_id, world)
     return valid_rows(_uncloud(msg, CONFLICT_FIELDS), CONFLICT_BOUNDS)
+
+
+def bands_cloud(stamp: Time, rows: np.ndarray, frame: str = "map") -> PointCloud2:
+    return _cloud(stamp, frame, BANDS_FIELDS, rows)
+
+
+def bands_from_cloud(msg: PointCloud2, frames: Frames = FRAMES, world: str | None = None
+                     ) -> tuple[np.ndarray, int]:
+    """(rows (N, len(BANDS_FIELDS)) within the wire bounds, rows dropped)."""
+    frames.world("bands", msg.header.frame_id, world)
+    return valid_rows(_uncloud(msg, BANDS_FIELDS), BANDS_BOUNDS)
 
 
 def path(stamp: Time, waypoints: np.ndarray, frame: str = "map") -> Path:
