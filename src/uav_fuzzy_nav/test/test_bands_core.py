@@ -31,7 +31,8 @@ def test_compiled_bands_equal_the_numpy_reference(profile):
     a, r = bd.compute_bands(*args, prof), bd.compute_bands_reference(*args, prof)
     for name in ("heading_conflict", "speed_conflict"):
         np.testing.assert_array_equal(getattr(a, name), getattr(r, name), err_msg=name)
-    for name in ("heading_time_to_los_s", "speed_time_to_los_s", "heading_end_m", "speed_end_m"):
+    for name in ("heading_time_to_los_s", "speed_time_to_los_s", "heading_min_separation_m",
+                 "speed_min_separation_m", "heading_end_m", "speed_end_m"):
         x, y = getattr(a, name), getattr(r, name)
         np.testing.assert_array_equal(np.isinf(x), np.isinf(y), err_msg=name)
         np.testing.assert_allclose(x[np.isfinite(x)], y[np.isfinite(y)], rtol=0, atol=1e-9, err_msg=name)
@@ -72,20 +73,29 @@ def test_contiguous_bands():
     assert bd.contiguous_bands(np.zeros(0), np.zeros(0, bool)) == []
 
 
-def test_choice_nearest_free_heading_else_latest_loss():
+def test_choice_nearest_free_heading_else_the_fallback():
     prof = load_profile("agile")
     pos, psi, v = np.zeros((2, 2)), np.zeros(2), np.full(2, 2.0)
-    # row 0: head-on at 10 m (the beam is free); row 1: an intruder 2 m away, inside d_m: nothing is free
+    # row 0: head-on at 10 m (the beam is free); row 1: a stationary intruder 2 m ahead, inside d_m
     ip = np.array([[[10.0, 0.0]], [[2.0, 0.0]]])
     iv = np.array([[[-1.0, 0.0]], [[0.0, 0.0]]])
     b = bd.compute_bands(pos, psi, v, np.zeros(2), ip, iv, np.ones((2, 1), bool), prof)
-    ch = bd.choose(b, psi, v)
-    assert ch.heading_free.tolist() == [True, False] and ch.speed_free.tolist() == [False, False]
-    free_h = b.headings_rad[~b.heading_conflict[0]]
-    nearest = free_h[np.argmin(np.abs(free_h))]
-    assert ch.heading_rad[0] == nearest and 0 < abs(np.degrees(nearest)) < 90  # the nearest edge of the free band
+    for fallback in bd.FALLBACKS:
+        ch = bd.choose(b, psi, v, fallback)
+        assert ch.heading_free.tolist() == [True, False] and ch.speed_free.tolist() == [False, False]
+        free_h = b.headings_rad[~b.heading_conflict[0]]
+        nearest = free_h[np.argmin(np.abs(free_h))]
+        assert ch.heading_rad[0] == nearest and 0 < abs(np.degrees(nearest)) < 90  # the nearest edge of the free band
     assert np.all(b.heading_time_to_los_s[1] == 0.0)  # lost at once: every candidate's loss is t = 0
-    assert ch.heading_rad[1] == b.headings_rad[np.argmin(np.abs(b.headings_rad))]  # ties: nearest the present
+    latest = bd.choose(b, psi, v, "latest_loss")
+    assert latest.heading_rad[1] == b.headings_rad[np.argmin(np.abs(b.headings_rad))]  # all equal: nearest the present
+    recover = bd.choose(b, psi, v, "max_separation")
+    d = b.heading_min_separation_m[1]
+    best = b.headings_rad[d == d.max()]
+    assert recover.heading_rad[1] == best[np.argmin(np.abs(best))]  # the largest separation, nearest the present
+    assert d.max() > 0.2 and d[np.argmin(np.abs(b.headings_rad))] < 1e-9  # it passes beside, not through
+    with pytest.raises(ValueError, match="fallback must be one of"):
+        bd.choose(b, psi, v, "magic")
 
 
 @pytest.mark.parametrize("fn", [bd.compute_bands, bd.compute_bands_reference])

@@ -75,7 +75,8 @@ def test_a_plain_subscriber_reads_the_bands_of_a_head_on_encounter(graph):
     msg = got["bands"][0]
     assert msg.header.frame_id == "map" and convert.stamp_to_ns(msg.header.stamp) == 5_000_000_000
     names = [f.name for f in msg.fields]
-    assert names == ["x", "y", "z", "kind", "x_f64", "y_f64", "heading", "speed", "conflict", "time_to_los"]
+    assert names == ["x", "y", "z", "kind", "x_f64", "y_f64", "heading", "speed", "conflict", "time_to_los",
+                     "min_separation"]
     assert [(f.offset, f.datatype) for f in msg.fields[:3]] == [(0, PointField.FLOAT32), (4, PointField.FLOAT32),
                                                                 (8, PointField.FLOAT32)]
     rows = decode(msg)
@@ -86,6 +87,7 @@ def test_a_plain_subscriber_reads_the_bands_of_a_head_on_encounter(graph):
     ahead, beam = head[np.argmin(np.abs(deg))], head[np.abs(np.abs(deg) - 90.0) < 1e-6]
     assert ahead["conflict"] == 1.0 and ahead["time_to_los"] == pytest.approx(7.0 / 3.0)
     assert len(beam) == 2 and (beam["conflict"] == 0.0).all() and np.isinf(beam["time_to_los"]).all()
+    assert ahead["min_separation"] == pytest.approx(0.0, abs=1e-6) and (beam["min_separation"] >= 3.0).all()
     red = np.abs(deg[head["conflict"] == 1.0])
     assert red.max() < 90.0  # the conflicting headings are those toward the intruder
     # the fan: straight on, 2 m/s for the 10 s look-ahead; the float64 twin is the exact value

@@ -31,7 +31,8 @@ approaches v_c through the lag and the acceleration limit.
 **Conflict**: intruders fly straight at constant velocity; a candidate is in conflict when the
 distance to any intruder in view falls below d_m at some t in [0, T], measured along the
 straight chord the UAV flies over each step (the exact closest approach per step, so a loss
-between samples is found). ``time_to_los_s`` is the first such t (inf if none). The end point
+between samples is found). ``time_to_los_s`` is the first such t (inf if none),
+``min_separation_m`` the least distance over [0, T] (inf with nothing in view). The end point
 (where the manoeuvre puts the UAV after ceil(T / h) steps) is returned for display (the fan).
 An intruder out of view (``valid`` False: outside the 270 deg field of regard or the sensing
 range, ``perception.Detection.intruder_valid``) is not considered.
@@ -61,10 +62,12 @@ class Bands:
     headings_rad: np.ndarray            # (H,) candidate headings, world frame (ENU, from +x), [-pi, pi)
     heading_conflict: np.ndarray        # (B, H) bool
     heading_time_to_los_s: np.ndarray   # (B, H) first loss of separation (s), inf if none
+    heading_min_separation_m: np.ndarray  # (B, H) least distance to an intruder in view within T (inf: none)
     heading_end_m: np.ndarray           # (B, H, 2) position at the end of the look-ahead
     speeds_m_s: np.ndarray              # (S,) candidate speeds over [v_min, v_max]
     speed_conflict: np.ndarray          # (B, S) bool
     speed_time_to_los_s: np.ndarray     # (B, S)
+    speed_min_separation_m: np.ndarray  # (B, S)
     speed_end_m: np.ndarray             # (B, S, 2)
 
 
@@ -133,13 +136,14 @@ def _targets(psi: np.ndarray, v: np.ndarray, headings: np.ndarray, speeds: np.nd
     return np.concatenate([t_head, t_speed], axis=1), np.concatenate([v_head, v_speed], axis=1)
 
 
-def _split(headings, speeds, t_los, end, unknown) -> Bands:
+def _split(headings, speeds, t_los, d_min, end, unknown) -> Bands:
     """The (B, H + S) results as Bands; a row whose inputs are not all finite (``unknown``) is
-    lost at once on every candidate: a state that cannot be predicted never reads free."""
+    lost at once on every candidate (separation 0): a state that cannot be predicted never reads free."""
     H = len(headings)
-    t_los = np.where(unknown[:, None] | np.isnan(t_los), 0.0, t_los)
-    return Bands(headings, t_los[:, :H] < np.inf, t_los[:, :H], end[:, :H], speeds, t_los[:, H:] < np.inf,
-                 t_los[:, H:], end[:, H:])
+    bad = unknown[:, None] | np.isnan(t_los) | np.isnan(d_min)
+    t_los, d_min = np.where(bad, 0.0, t_los), np.where(bad, 0.0, d_min)
+    return Bands(headings, t_los[:, :H] < np.inf, t_los[:, :H], d_min[:, :H], end[:, :H], speeds,
+                 t_los[:, H:] < np.inf, t_los[:, H:], d_min[:, H:], end[:, H:])
 
 
 def _unknown(position, psi, v, omega, intruder_p, intruder_v, valid) -> np.ndarray:
@@ -165,10 +169,11 @@ def compute_bands(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: n
     psi, v, omega = f64(psi), f64(v), f64(omega)
     target, v_cmd = _targets(psi, v, headings, speeds, m)
     B, C = target.shape
-    t_los, end = np.empty((B, C)), np.empty((B, C, 2))
+    t_los, d_min, end = np.empty((B, C)), np.empty((B, C)), np.empty((B, C, 2))
     bands_batch(f64(position), psi, v, omega, f64(target), f64(v_cmd), f64(intruder_p), f64(intruder_v),
-                np.ascontiguousarray(valid, dtype=bool), m.steps, m.vector(), t_los, end)
-    return _split(headings, speeds, t_los, end, _unknown(position, psi, v, omega, intruder_p, intruder_v, valid))
+                np.ascontiguousarray(valid, dtype=bool), m.steps, m.vector(), t_los, d_min, end)
+    return _split(headings, speeds, t_los, d_min, end,
+                  _unknown(position, psi, v, omega, intruder_p, intruder_v, valid))
 
 
 def propagate(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.ndarray, target: np.ndarray,
@@ -200,9 +205,10 @@ def propagate(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.nd
 
 
 def first_loss(path: np.ndarray, intruder_p: np.ndarray, intruder_v: np.ndarray, valid: np.ndarray,
-               m: Manoeuvre) -> np.ndarray:
+               m: Manoeuvre) -> tuple[np.ndarray, np.ndarray]:
     """(B, C) first time the distance to an intruder in view falls below d_m within [0, T] along
-    the chords of ``path`` (B, C, K + 1, 2); inf if never (numpy)."""
+    the chords of ``path`` (B, C, K + 1, 2), inf if never; and (B, C) the least distance within
+    [0, T], inf with nothing in view (numpy)."""
     K = path.shape[2] - 1
     t = m.step_s * np.arange(K)                                                   # segment starts (K,)
     q = intruder_p[:, None, :, None, :] + intruder_v[:, None, :, None, :] * t[:, None]  # (B, 1, N, K, 2)
@@ -214,10 +220,16 @@ def first_loss(path: np.ndarray, intruder_p: np.ndarray, intruder_v: np.ndarray,
         b = np.sum(r * w, -1)
         disc = b * b - a * c
         s = c / (-b + np.sqrt(np.maximum(disc, 0.0)))  # the entry root, cancellation-free
+        s_end = np.minimum(m.step_s, m.lookahead_s - t)
+        s_cpa = np.where(a > 0.0, np.clip(-b / a, 0.0, s_end), 0.0)  # closest approach on the chord
+        cpa = r + w * s_cpa[..., None]
+        d2 = np.where(valid[:, None, :, None], np.sum(cpa * cpa, -1), np.inf)
     entry = np.where(c < 0.0, 0.0, np.where((b < 0.0) & (disc > 0.0) & (s <= m.step_s), s, np.inf))
     t_los = t + entry
     t_los = np.where(valid[:, None, :, None] & (t_los <= m.lookahead_s), t_los, np.inf)
-    return t_los.min(axis=(2, 3)) if t_los.shape[2] else np.full(path.shape[:2], np.inf)
+    if not t_los.shape[2]:
+        return np.full(path.shape[:2], np.inf), np.full(path.shape[:2], np.inf)
+    return t_los.min(axis=(2, 3)), np.sqrt(d2.min(axis=(2, 3)))
 
 
 def compute_bands_reference(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.ndarray,
@@ -229,8 +241,9 @@ def compute_bands_reference(position: np.ndarray, psi: np.ndarray, v: np.ndarray
     position, psi, v, omega = (np.asarray(a, dtype=float) for a in (position, psi, v, omega))
     target, v_cmd = _targets(psi, v, headings, speeds, m)
     path = propagate(position, psi, v, omega, target, v_cmd, m)
-    t_los = first_loss(path, np.asarray(intruder_p, float), np.asarray(intruder_v, float), np.asarray(valid, bool), m)
-    return _split(headings, speeds, t_los, path[:, :, -1, :].copy(),
+    t_los, d_min = first_loss(path, np.asarray(intruder_p, float), np.asarray(intruder_v, float),
+                              np.asarray(valid, bool), m)
+    return _split(headings, speeds, t_los, d_min, path[:, :, -1, :].copy(),
                   _unknown(position, psi, v, omega, intruder_p, intruder_v, np.asarray(valid, bool)))
 
 
@@ -252,28 +265,40 @@ def contiguous_bands(values: np.ndarray, conflict: np.ndarray, circular: bool = 
     return runs
 
 
+#: how ``choose`` picks a candidate when none is free: the one whose loss of separation comes
+#: latest, or the one with the largest minimum separation (DAIDALUS's recovery idea)
+FALLBACKS = ("latest_loss", "max_separation")
+
+
 @dataclass(frozen=True)
 class Choice:
     """A resolution read off the bands, per vehicle (B,)."""
 
     heading_rad: np.ndarray     # the heading to steer onto
-    heading_free: np.ndarray    # bool: it is conflict-free (else: the heading with the latest loss)
-    speed_m_s: np.ndarray       # a free speed nearest the present one, else the speed with the latest loss
+    heading_free: np.ndarray    # bool: it is conflict-free (else: the fallback's pick)
+    speed_m_s: np.ndarray       # a free speed nearest the present one, else the fallback's pick
     speed_free: np.ndarray      # bool
 
 
-def choose(b: Bands, reference_heading: np.ndarray, v: np.ndarray) -> Choice:
+def choose(b: Bands, reference_heading: np.ndarray, v: np.ndarray, fallback: str = "latest_loss") -> Choice:
     """The conflict-free candidate heading nearest ``reference_heading`` (B,); with none free,
-    the heading whose loss comes latest (of those, the nearest). Speeds likewise, nearest ``v``.
-    Ties go to the earlier candidate of the grid."""
-    def pick(values, conflict, t_los, ref, circular):
+    by ``fallback``: the heading whose loss comes latest, or the one with the largest minimum
+    separation (of equals, the nearest). Speeds likewise, nearest ``v``. Ties go to the earlier
+    candidate of the grid."""
+    if fallback not in FALLBACKS:
+        raise ValueError(f"fallback must be one of {', '.join(FALLBACKS)}, got {fallback!r}")
+
+    def pick(values, conflict, t_los, d_min, ref, circular):
         dist = np.abs(cf.wrap_angle(values[None, :] - ref[:, None])) if circular else np.abs(values[None, :] - ref[:, None])
         free = ~conflict
         any_free = free.any(axis=1)
         nearest_free = np.argmin(np.where(free, dist, np.inf), axis=1)
-        latest = np.max(t_los, axis=1, keepdims=True)
-        latest_near = np.argmin(np.where(t_los == latest, dist, np.inf), axis=1)
-        return values[np.where(any_free, nearest_free, latest_near)], any_free
-    h, h_free = pick(b.headings_rad, b.heading_conflict, b.heading_time_to_los_s, np.asarray(reference_heading), True)
-    s, s_free = pick(b.speeds_m_s, b.speed_conflict, b.speed_time_to_los_s, np.asarray(v), False)
+        score = t_los if fallback == "latest_loss" else d_min
+        best = np.max(score, axis=1, keepdims=True)
+        best_near = np.argmin(np.where(score == best, dist, np.inf), axis=1)
+        return values[np.where(any_free, nearest_free, best_near)], any_free
+    h, h_free = pick(b.headings_rad, b.heading_conflict, b.heading_time_to_los_s, b.heading_min_separation_m,
+                     np.asarray(reference_heading), True)
+    s, s_free = pick(b.speeds_m_s, b.speed_conflict, b.speed_time_to_los_s, b.speed_min_separation_m,
+                     np.asarray(v), False)
     return Choice(h, h_free, s, s_free)

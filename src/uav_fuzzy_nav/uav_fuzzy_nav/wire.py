@@ -82,13 +82,15 @@ assert tuple(INTRUDER_BOUNDS) == INTRUDER_FIELDS and tuple(CONFLICT_BOUNDS) == C
 #: the odometry's frame: the fan a viewer draws); heading (rad, world frame, ENU) and speed
 #: (m/s) the manoeuvre flies (a heading row: its candidate heading at the present speed; a speed
 #: row: its candidate speed on the present heading); conflict 1/0; time_to_los: the first loss
-#: of separation (s; +inf if none within the look-ahead)
-BANDS_FIELDS = ("kind", "x", "y", "heading", "speed", "conflict", "time_to_los")
+#: of separation (s; +inf if none within the look-ahead); min_separation: the least distance to
+#: an intruder in view within the look-ahead (m; +inf with none in view)
+BANDS_FIELDS = ("kind", "x", "y", "heading", "speed", "conflict", "time_to_los", "min_separation")
 BANDS_BOUNDS = {
     "kind": Bound(0, 1, integer=True),
     "x": Bound(-MAX_POSITION_M, MAX_POSITION_M), "y": Bound(-MAX_POSITION_M, MAX_POSITION_M),
     "heading": Bound(-_ANGLE, _ANGLE), "speed": Bound(0.0, MAX_SPEED_M_S), "conflict": Bound(0, 1, integer=True),
     "time_to_los": Bound(0.0, 1e12, may_be_inf=True),
+    "min_separation": Bound(0.0, 4 * MAX_POSITION_M, may_be_inf=True),
 }
 assert tuple(BANDS_BOUNDS) == BANDS_FIELDS
 #: fields that hold integers (ids, flags): a foreign cloud may send them as any PointField integer type

@@ -117,6 +117,15 @@ def test_bands_agree_with_brute_force_manoeuvres(profile, seed):
     both = conflict & truth
     gap = first[both] - t_los[both]
     assert gap.min() >= -1e-9 and gap.max() <= prof.vehicle.dt_s + 1e-9, (gap.min(), gap.max())
+    # the minimum separation: along the chords, never above the samples', at most half a step of
+    # relative motion below them, and within the tolerance of them near d_m (where the bands decide)
+    d_min = np.hstack([b.heading_min_separation_m, b.speed_min_separation_m])
+    seen = np.isfinite(min_sep)
+    np.testing.assert_array_equal(np.isfinite(d_min), seen)
+    gap = min_sep[seen] - d_min[seen]
+    assert gap.min() >= -1e-9 and gap.max() <= 0.5 * prof.vehicle.dt_s * (prof.vehicle.v_max_m_s + 2.5), gap.max()
+    near_dm = np.abs(d_min[seen] - prof.guidance.d_m_m) < 0.5
+    assert gap[near_dm].max() < TOLERANCE_M, gap[near_dm].max()
     assert (valid.sum(axis=1) == 0).any() and (~valid).any()  # encounters with nothing in view, and intruders out of it
     print(msg)
 
@@ -152,3 +161,50 @@ def test_head_on_intruder_blocks_the_present_heading_and_leaves_the_beam_free():
     bands_row = bd.contiguous_bands(b.headings_rad, b.heading_conflict[0], circular=True)
     red = [(lo, hi) for lo, hi, c in bands_row if c]
     assert len(red) == 1 and red[0][0] < 0.0 < red[0][1]  # one conflict band, around the present heading
+
+
+def test_fuzzy_bands_resolves_and_its_numpy_reference_flies_the_same():
+    from uav_fuzzy_sim import encounters as enc
+    from uav_fuzzy_sim import montecarlo as mc
+    prof = load_profile("agile")
+    es = enc.generate(24, 9, prof)
+    none = mc.run_set(es, "none", prof, chunk=24, progress=False)["min_sep_m"]
+    res = mc.run_set(es, "fuzzy_bands", prof, chunk=24, progress=False)
+    r_a = prof.guidance.r_a_m
+    assert (res["min_sep_m"] < r_a).sum() < (none < r_a).sum() / 2
+    short = enc.EncounterSet(**{**es.take(np.arange(4)).__dict__, "duration_s": 25.0})
+    a = mc.run_set(short, "fuzzy_bands", prof, progress=False)
+    b = mc.run_set(short, "fuzzy_bands", prof, progress=False, engine="reference")
+    for k in mc.PER_ENCOUNTER:
+        np.testing.assert_allclose(a[k], b[k], rtol=0, atol=1e-6, err_msg=k)
+
+
+def test_fuzzy_bands_hands_the_band_heading_to_the_cascade_and_the_speed_when_blocked():
+    from dataclasses import replace as dc_replace
+
+    from uav_fuzzy_nav.baselines import BandsResolution
+    from uav_fuzzy_nav.guidance import INTRUDER, GuidanceState
+    prof = load_profile("agile")
+    ctrl = BandsResolution(prof)
+    angles = scan_angles(prof.sensing)
+    pos, psi, v, w = np.zeros((2, 2)), np.zeros(2), np.full(2, 2.0), np.zeros(2)
+    # row 0: head-on at 10 m (free headings exist); row 1: an intruder 2.5 m ahead closing (nothing free)
+    ip, iv = np.array([[[10.0, 0.0]], [[2.5, 0.0]]]), np.array([[[-1.0, 0.0]], [[-1.0, 0.0]]])
+    vel = np.stack([v, np.zeros(2)], -1)
+    det = detect(pos, vel, psi, np.full((2, len(angles)), np.inf), angles, ip, iv, prof.sensing, prof.guidance)
+    wp, final = np.array([[50.0, 0.0]] * 2), np.zeros(2, bool)
+    cmd, _ = ctrl.step(det, pos, psi, v, w, wp, final, GuidanceState.start(2, 1))
+    assert (cmd.critical_kind == INTRUDER).all()
+    b = bd.compute_bands(pos, psi, v, w, ip, iv, det.intruder_valid, prof)
+    ch = bd.choose(b, psi, v, "max_separation")
+    assert ch.heading_free.tolist() == [True, False]
+    # the same cascade handed the band heading by hand gives the same turn
+    res = det.intruder_resolution
+    h = np.broadcast_to(ch.heading_rad[:, None], res.heading_rad.shape)
+    side = np.where(ch.heading_rad >= 0, cf.ACW, cf.CW)[:, None]
+    by_hand = dc_replace(det, intruder_resolution=cf.Resolution(h, h, np.ones_like(res.feasible_cw),
+                                                                np.ones_like(res.feasible_cw), side, h))
+    ref, _ = ctrl.cascade.step(by_hand, pos, psi, v, w, wp, final, GuidanceState.start(2, 1))
+    assert cmd.omega_rad_s[0] == ref.omega_rad_s[0] and np.sign(cmd.omega_rad_s[0]) == np.sign(ch.heading_rad[0])
+    assert cmd.v_m_s[0] == ref.v_m_s[0]  # a free heading: the cascade's speed (held)
+    assert cmd.v_m_s[1] == ch.speed_m_s[1] != ref.v_m_s[1]  # blocked: the speed band's choice

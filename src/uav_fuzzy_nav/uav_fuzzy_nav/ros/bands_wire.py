@@ -23,6 +23,8 @@ def bands_table(b: Bands, row: int, psi: float, speed_m_s: float) -> np.ndarray:
     rows[head, F["conflict"]], rows[spd, F["conflict"]] = b.heading_conflict[row], b.speed_conflict[row]
     rows[head, F["time_to_los"]] = b.heading_time_to_los_s[row]
     rows[spd, F["time_to_los"]] = b.speed_time_to_los_s[row]
+    rows[head, F["min_separation"]] = b.heading_min_separation_m[row]
+    rows[spd, F["min_separation"]] = b.speed_min_separation_m[row]
     rows[head, F["x"]], rows[head, F["y"]] = b.heading_end_m[row, :, 0], b.heading_end_m[row, :, 1]
     rows[spd, F["x"]], rows[spd, F["y"]] = b.speed_end_m[row, :, 0], b.speed_end_m[row, :, 1]
     return rows
