@@ -79,6 +79,8 @@ def test_a_plain_subscriber_reads_the_bands_of_a_head_on_encounter(graph):
                      "min_separation"]
     assert [(f.offset, f.datatype) for f in msg.fields[:3]] == [(0, PointField.FLOAT32), (4, PointField.FLOAT32),
                                                                 (8, PointField.FLOAT32)]
+    assert [f.offset for f in msg.fields[3:]] == list(range(16, 80, 8)) and msg.point_step == 80  # README table
+    assert all(f.datatype == PointField.FLOAT64 for f in msg.fields[3:]) and msg.height == 1 and msg.is_dense
     rows = decode(msg)
     head, speed = rows[rows["kind"] == 0], rows[rows["kind"] == 1]
     assert len(head) == 72 and len(speed) == 11
@@ -119,3 +121,15 @@ def test_bands_rows_out_of_the_wire_bounds_are_not_sent(graph):
     det._on_odom(convert.odometry(stamp, convert.MAX_POSITION_M, 0.0, 0.0, 2.0, 0.0))
     assert len(sent) == 1 and convert.bands_from_cloud(sent[0])[0].shape[0] < 83
     assert det.rows_dropped["bands_out"] > 0
+
+
+def test_a_failure_in_the_bands_never_withholds_the_conflicts(graph):
+    det, _, _ = graph
+    conflicts, bands = [], []
+    det.pub.publish, det.pub_bands.publish = conflicts.append, bands.append
+
+    def broken(*_):
+        raise RuntimeError("boom")
+    det._bands = broken
+    _step(det, 5_000_000_000, 10.0)
+    assert len(conflicts) == 1 and not bands and det.withheld == 0

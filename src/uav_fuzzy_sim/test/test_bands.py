@@ -46,9 +46,10 @@ def in_view(pos, psi, v, ip, iv, prof):
     return det.intruder_valid
 
 
-def brute_force(pos, psi, v, omega, ip, iv, valid, targets, v_cmds, prof):
+def brute_force(pos, psi, v, omega, ip, iv, valid, targets, v_cmds, prof, lag_overshoot=True):
     """Fly every (encounter, candidate) with dynamics.step: (min separation (E, C), first sample
-    time below d_m (E, C), inf if none). ``targets``: unwrapped target headings (E, C)."""
+    time below d_m (E, C), inf if none). ``targets``: unwrapped target headings (E, C).
+    ``lag_overshoot=False`` flies a wrong law (the lag's overshoot left out), to show the test sees it."""
     lim, g = prof.vehicle, prof.guidance
     E, C = targets.shape
     dt = lim.dt_s
@@ -70,7 +71,7 @@ def brute_force(pos, psi, v, omega, ip, iv, valid, targets, v_cmds, prof):
             break
         # the manoeuvre: turn at the limit until the heading the lag settles on (psi + omega
         # tau_theta) reaches the target, the last step taking the fraction that lands it there
-        settle = heading + state.omega_rad_s * lim.tau_theta_s
+        settle = heading + state.omega_rad_s * lim.tau_theta_s * lag_overshoot
         u = np.clip((target - settle) / dt, -lim.omega_max_rad_s, lim.omega_max_rad_s)
         new = step(state, v_c, u, lim)
         heading = heading + cf.wrap_angle(new.psi_rad - state.psi_rad)
@@ -88,8 +89,8 @@ def candidates(psi, v, prof):
     return np.hstack([t_head, t_speed]), np.hstack([v_head, np.broadcast_to(s, (len(psi), len(s)))])
 
 
-@pytest.mark.parametrize("profile,seed", [("agile", 1), ("paper", 2)])
-def test_bands_agree_with_brute_force_manoeuvres(profile, seed):
+def compare(profile, seed, lag_overshoot=True):
+    """300 random encounters: the bands, the brute force, and where they differ."""
     prof = load_profile(profile)
     rng = np.random.default_rng(seed)
     E = 300
@@ -97,13 +98,18 @@ def test_bands_agree_with_brute_force_manoeuvres(profile, seed):
     valid = in_view(pos, psi, v, ip, iv, prof)
     assert (bd.intruders_in_view(pos, psi, ip, prof) == valid).all()
     b = bd.compute_bands(pos, psi, v, omega, ip, iv, valid, prof)
-    conflict = np.hstack([b.heading_conflict, b.speed_conflict])
-    t_los = np.hstack([b.heading_time_to_los_s, b.speed_time_to_los_s])
     targets, v_cmds = candidates(psi, v, prof)
-    min_sep, first = brute_force(pos, psi, v, omega, ip, iv, valid, targets, v_cmds, prof)
-    truth = min_sep < prof.guidance.d_m_m
+    min_sep, first = brute_force(pos, psi, v, omega, ip, iv, valid, targets, v_cmds, prof, lag_overshoot)
+    conflict = np.hstack([b.heading_conflict, b.speed_conflict])
     near = np.abs(min_sep - prof.guidance.d_m_m) < TOLERANCE_M
-    differ = conflict != truth
+    return prof, E, valid, b, conflict, min_sep, first, near, conflict != (min_sep < prof.guidance.d_m_m)
+
+
+@pytest.mark.parametrize("profile,seed", [("agile", 1), ("paper", 2)])
+def test_bands_agree_with_brute_force_manoeuvres(profile, seed):
+    prof, E, valid, b, conflict, min_sep, first, near, differ = compare(profile, seed)
+    truth = min_sep < prof.guidance.d_m_m
+    t_los = np.hstack([b.heading_time_to_los_s, b.speed_time_to_los_s])
     n = conflict.size
     msg = (f"{profile}: {E} encounters x {conflict.shape[1]} candidates = {n}: bands and brute force agree on "
            f"{n - differ.sum()} ({100 * (1 - differ.mean()):.3f} %); {differ.sum()} differ, {(differ & near).sum()} "
@@ -208,3 +214,10 @@ def test_fuzzy_bands_hands_the_band_heading_to_the_cascade_and_the_speed_when_bl
     assert cmd.omega_rad_s[0] == ref.omega_rad_s[0] and np.sign(cmd.omega_rad_s[0]) == np.sign(ch.heading_rad[0])
     assert cmd.v_m_s[0] == ref.v_m_s[0]  # a free heading: the cascade's speed (held)
     assert cmd.v_m_s[1] == ch.speed_m_s[1] != ref.v_m_s[1]  # blocked: the speed band's choice
+
+
+def test_the_brute_force_comparison_sees_the_turn_rate_lag():
+    """The same comparison with the lag's overshoot (tau_theta omega) left out of the brute
+    force's command law: candidates then differ beyond the tolerance (the test can fail)."""
+    *_, near, differ = compare("agile", 1, lag_overshoot=False)
+    assert (differ & ~near).sum() >= 10, (differ & ~near).sum()
