@@ -115,7 +115,8 @@ def candidate_speeds(profile: Profile) -> np.ndarray:
     """(S,) speeds evenly from v_min to v_max, spaced at most ``speed_resolution_m_s``."""
     lim = profile.vehicle
     span = lim.v_max_m_s - lim.v_min_m_s
-    return np.linspace(lim.v_min_m_s, lim.v_max_m_s, int(math.ceil(span / profile.bands.speed_resolution_m_s - 1e-9)) + 1)
+    n = int(math.ceil(span / profile.bands.speed_resolution_m_s - 1e-9)) + 1
+    return np.linspace(lim.v_min_m_s, lim.v_max_m_s, n)
 
 
 def intruders_in_view(position: np.ndarray, psi: np.ndarray, intruder_p: np.ndarray, profile: Profile) -> np.ndarray:
@@ -289,7 +290,8 @@ def choose(b: Bands, reference_heading: np.ndarray, v: np.ndarray, fallback: str
         raise ValueError(f"fallback must be one of {', '.join(FALLBACKS)}, got {fallback!r}")
 
     def pick(values, conflict, t_los, d_min, ref, circular):
-        dist = np.abs(cf.wrap_angle(values[None, :] - ref[:, None])) if circular else np.abs(values[None, :] - ref[:, None])
+        delta = values[None, :] - ref[:, None]
+        dist = np.abs(cf.wrap_angle(delta) if circular else delta)
         free = ~conflict
         any_free = free.any(axis=1)
         nearest_free = np.argmin(np.where(free, dist, np.inf), axis=1)

@@ -89,9 +89,12 @@ class BandsConfig:
     The look-ahead and the separation are the guidance's (``lookahead_s``, ``d_m_m``), the
     manoeuvre limits the vehicle's: one home each."""
 
-    heading_resolution_deg: float = field(default=5.0, metadata=bounded(0.5, 90.0, doc="spacing of the candidate headings over 360 deg"))
-    speed_resolution_m_s: float = field(default=0.1, metadata=bounded(0.01, 10.0, doc="spacing of the candidate speeds over [v_min, v_max]"))
-    time_step_s: float = field(default=0.0, metadata=bounded(0.0, 1.0, doc="prediction step; 0 = vehicle.dt_s (the vehicle's own discretisation)"))
+    heading_resolution_deg: float = field(default=5.0, metadata=bounded(
+        0.5, 90.0, doc="spacing of the candidate headings over 360 deg"))
+    speed_resolution_m_s: float = field(default=0.1, metadata=bounded(
+        0.01, 10.0, doc="largest spacing of the candidate speeds over [v_min, v_max]"))
+    time_step_s: float = field(default=0.0, metadata=bounded(
+        0.0, 1.0, doc="prediction step; 0 = vehicle.dt_s (the vehicle's own discretisation)"))
 
 
 @dataclass(frozen=True)
