@@ -51,3 +51,10 @@ alerts:
   hold_s: 1.0
   release_margin_m: 0.6
   release_margin_s: 0.5
+# Kinematic bands (README "Bands"): candidate headings every 5 deg, speeds every 0.1 m/s, each
+# manoeuvre predicted at the vehicle's own step (time_step_s 0 = vehicle.dt_s) over the
+# guidance's lookahead_s against d_m_m. The same grids suit agile (30 deg/s).
+bands:
+  heading_resolution_deg: 5.0
+  speed_resolution_m_s: 0.1
+  time_step_s: 0.0
