@@ -25,6 +25,7 @@ GRAPH_TOPICS = {
     "/intruders": "sensor_msgs/msg/PointCloud2", "/mission": "nav_msgs/msg/Path",
     "/world_markers": "visualization_msgs/msg/MarkerArray", "/conflicts": "sensor_msgs/msg/PointCloud2",
     "/conflict_markers": "visualization_msgs/msg/MarkerArray", "/cmd_vel": "geometry_msgs/msg/TwistStamped",
+    "/bands": "sensor_msgs/msg/PointCloud2", "/bands_markers": "visualization_msgs/msg/MarkerArray",
     "/nav_mode": "std_msgs/msg/String", "/nav_status": "diagnostic_msgs/msg/DiagnosticStatus",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray", "/tf": "tf2_msgs/msg/TFMessage",
 }

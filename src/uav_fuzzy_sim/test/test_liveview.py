@@ -40,6 +40,7 @@ EXPECTED_TYPES = {
     "/intruders": "sensor_msgs/msg/PointCloud2", "/conflicts": "sensor_msgs/msg/PointCloud2",
     "/mission": "nav_msgs/msg/Path", "/world_markers": "visualization_msgs/msg/MarkerArray",
     "/conflict_markers": "visualization_msgs/msg/MarkerArray", "/nav_mode": "std_msgs/msg/String",
+    "/bands": "sensor_msgs/msg/PointCloud2", "/bands_markers": "visualization_msgs/msg/MarkerArray",
     "/nav_status": "diagnostic_msgs/msg/DiagnosticStatus", "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
     "/cmd_vel": "geometry_msgs/msg/TwistStamped", "/tf": "tf2_msgs/msg/TFMessage",
 }
@@ -68,6 +69,7 @@ pub = dict(clock=P(Clock, "/clock", qos.CLOCK), odom=P(Odometry, "odom", qos.STR
            scan=P(LaserScan, "scan", qos.SENSOR_IN), intruders=P(PointCloud2, "intruders", qos.STREAM),
            conflicts=P(PointCloud2, "conflicts", qos.STREAM), mission=P(Path, "mission", qos.LATCHED),
            world=P(MarkerArray, "world_markers", qos.LATCHED), cmarkers=P(MarkerArray, "conflict_markers", qos.DISPLAY),
+           bands=P(PointCloud2, "bands", qos.STREAM), bmarkers=P(MarkerArray, "bands_markers", qos.DISPLAY),
            mode=P(String, "nav_mode", qos.LATCHED), status=P(DiagnosticStatus, "nav_status", qos.STREAM),
            diag=P(DiagnosticArray, "/diagnostics", qos.DIAGNOSTICS), cmd=P(TwistStamped, "cmd_vel", qos.STREAM))
 
@@ -112,6 +114,8 @@ while rclpy.ok():
     cm = Marker(ns="field_of_regard", id=0, type=Marker.LINE_STRIP, action=Marker.ADD); cm.header.stamp, cm.header.frame_id = stamp, "map"
     cm.scale.x = 0.05; cm.color.g = cm.color.a = 1.0; cm.pose.orientation.w = 1.0
     pub["cmarkers"].publish(MarkerArray(markers=[cm]))
+    pub["bands"].publish(cloud(stamp, [[1.0, 2.0, 0.0, 0.0, 0.0, float(k)]]))
+    pub["bmarkers"].publish(MarkerArray(markers=[cm]))
     st = DiagnosticStatus(level=DiagnosticStatus.OK, name="fuzzy_controller", message="ok",
                           values=[KeyValue(key="stamp_ns", value=str(int(round(t * 1e9)))), KeyValue(key="mode", value="CRUISE")])
     pub["status"].publish(st)
@@ -371,11 +375,11 @@ def test_liveview_serves_the_contract(fake_graph_and_view, monkeypatch):
             assert (d.pose.pose.position.x, d.pose.pose.orientation.w) == (m.pose.pose.position.x, m.pose.pose.orientation.w)
         elif topic == "/scan":
             assert list(d.ranges) == list(m.ranges)
-        elif topic in ("/intruders", "/conflicts"):
+        elif topic in ("/intruders", "/conflicts", "/bands"):
             assert bytes(d.data) == bytes(m.data) and [f.name for f in d.fields] == [f.name for f in m.fields]
         elif topic == "/mission":
             assert [p.pose.position.x for p in d.poses] == [p.pose.position.x for p in m.poses]
-        elif topic in ("/world_markers", "/conflict_markers"):
+        elif topic in ("/world_markers", "/conflict_markers", "/bands_markers"):
             assert [(mk.ns, mk.id, mk.type) for mk in d.markers] == [(mk.ns, mk.id, mk.type) for mk in m.markers]
         elif topic == "/nav_mode":
             assert d.data == m.data

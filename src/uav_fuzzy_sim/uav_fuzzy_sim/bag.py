@@ -53,6 +53,7 @@ TF_TYPE = "tf2_msgs/msg/TFMessage"
 #: (nav_status's stamp_ns), recv (the newest /clock when taken).
 TOPICS = (("/clock", "clock"), ("odom", "header"), ("scan", "header"), ("intruders", "header"),
           ("mission", "recv"), ("world_markers", "recv"), ("conflicts", "header"), ("conflict_markers", "recv"),
+          ("bands", "header"), ("bands_markers", "recv"),
           ("cmd_vel", "header"), ("nav_mode", "recv"), ("nav_status", "status"), ("/diagnostics", "recv"))
 #: The topics without which a run is not worth recording: the recorder waits this long for the rest.
 CORE = ("/clock", "odom", "scan", "intruders", "mission", "conflicts", "cmd_vel", "nav_status")

@@ -71,6 +71,8 @@ TOPICS: tuple[ViewTopic, ...] = (
     ViewTopic("mission", ("nav_msgs/msg/Path",), latched=True),
     ViewTopic("world_markers", ("visualization_msgs/msg/MarkerArray",), latched=True),
     ViewTopic("conflict_markers", ("visualization_msgs/msg/MarkerArray",)),
+    ViewTopic("bands", ("sensor_msgs/msg/PointCloud2",)),
+    ViewTopic("bands_markers", ("visualization_msgs/msg/MarkerArray",)),
     ViewTopic("nav_mode", ("std_msgs/msg/String",), latched=True),
     ViewTopic("nav_status", ("diagnostic_msgs/msg/DiagnosticStatus",)),
     ViewTopic("/diagnostics", ("diagnostic_msgs/msg/DiagnosticArray",)),
