@@ -18,7 +18,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, replace
 from itertools import combinations
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -33,11 +33,13 @@ from .world import World
 
 @dataclass
 class Agent:
-    """B vehicles flown by one controller (``CascadeController`` or a baselines stage)."""
+    """B vehicles flown by one controller (``CascadeController`` or a baselines stage);
+    ``perceive``: an optional sensor-fault model of this agent's sensing (``closed_loop_step``'s)."""
 
     name: str
     controller: object
     state: LoopState
+    perceive: Callable | None = None
 
 
 def traffic(agents: list[Agent], i: int, extra_p: np.ndarray | None = None,
@@ -57,13 +59,14 @@ def traffic(agents: list[Agent], i: int, extra_p: np.ndarray | None = None,
 
 
 def step_agents(agents: list[Agent], world: World, extra_p: np.ndarray | None = None,
-                extra_v: np.ndarray | None = None) -> list[StepRecord]:
+                extra_v: np.ndarray | None = None, reference: bool = False) -> list[StepRecord]:
     """One simultaneous step of every agent (each senses the others before anyone moves);
-    the agents' states are replaced. ``extra_p``/``extra_v``: (B or 1, M, 2) straight intruders."""
+    the agents' states are replaced. ``extra_p``/``extra_v``: (B or 1, M, 2) straight intruders;
+    ``reference``: the numpy reference stages (``closed_loop_step``)."""
     new, records = [], []
     for i, a in enumerate(agents):
         p, v = traffic(agents, i, extra_p, extra_v)
-        state, rec = closed_loop_step(a.state, world, a.controller, p, v)
+        state, rec = closed_loop_step(a.state, world, a.controller, p, v, perceive=a.perceive, reference=reference)
         new.append(state)
         records.append(rec)
     for a, state in zip(agents, new):
