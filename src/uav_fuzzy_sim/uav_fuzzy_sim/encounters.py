@@ -11,6 +11,15 @@ are shared by groups of encounters so that each group still runs as one batch.
 ``classify`` labels each encounter *resolvable* when some manoeuvre of a small family flown
 by the Table 3 vehicle, starting when the intruder first enters the field of regard and the
 sensing range on the unmitigated paths, keeps the separation at or above a threshold.
+
+*Equipped* intruders (``montecarlo --intruder-controller``) fly the same encounters with an
+avoidance stack of their own. Their vehicle (``intruder_vehicle``) is the own-ship's with its top
+speed at the intruder's speed (it cruises at its top speed, as the own-ship does: cruise = v_max
+in both profiles); their stack is configured for that speed to within ``STACK_SPEED_STEP_M_S``
+(``intruder_stack``); their mission (``course_waypoints``) is one waypoint far along the initial
+velocity. Flown by U_I alone (controller ``none``), such an intruder keeps exactly its
+unmitigated straight line. A set can record the controllers its intruders are meant to be
+equipped with (``intruder_controllers``, a default for the command line).
 """
 from __future__ import annotations
 
@@ -22,9 +31,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from uav_fuzzy_nav.baselines import CONTROLLERS
 from uav_fuzzy_nav.configio import ConfigError
 from uav_fuzzy_nav.perception import in_field_of_regard
-from uav_fuzzy_nav.profile import Profile
+from uav_fuzzy_nav.profile import Profile, VehicleLimits
 
 from .dynamics import UAVState, step
 from .world import Polygon
@@ -55,6 +65,9 @@ class EncounterSet:
     intruder_v: np.ndarray    # (E, N, 2)
     field: np.ndarray         # (E,) index into fields, -1 for open air
     fields: tuple[tuple[Polygon, ...], ...] = ()
+    #: controllers the intruders are meant to be equipped with (``montecarlo --intruder-controller``'s
+    #: default for this set); empty: unequipped (straight lines) only
+    intruder_controllers: tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return len(self.kind)
@@ -69,6 +82,43 @@ class EncounterSet:
     def route_end(self) -> np.ndarray:
         """A waypoint far beyond where the own-ship gets in ``duration_s``."""
         return np.array([self.own_speed_m_s * self.duration_s + 50.0, 0.0])
+
+    @property
+    def intruder_speed_m_s(self) -> np.ndarray:
+        """(E, N) the intruders' unmitigated ground speeds."""
+        return np.linalg.norm(self.intruder_v, axis=-1)
+
+
+def course_waypoints(es: EncounterSet, beyond_m: float = 50.0) -> np.ndarray:
+    """(E, N, 2) an equipped intruder's mission: one waypoint on its initial velocity, ``beyond_m``
+    past where it gets in ``duration_s`` (never reached, so U_I never slows for it)."""
+    speed = es.intruder_speed_m_s[..., None]
+    return es.intruder_p0 + es.intruder_v / speed * (speed * es.duration_s + beyond_m)
+
+
+#: an equipped intruder's stack is configured for its speed rounded up to this grid (m/s), so that
+#: a batch needs one controller per grid value, not one per vehicle (README "Safety")
+STACK_SPEED_STEP_M_S = 0.1
+
+
+def intruder_vehicle(profile: Profile, speed_m_s: float) -> VehicleLimits:
+    """The vehicle of an equipped intruder flying at ``speed_m_s`` (0.5-1.5 x own speed, which can
+    be outside the profile's v_min..v_max): the profile's, with v_max at that speed (its cruise,
+    as cruise = v_max for the own-ship) and v_min lowered to it if it is slower. U_I's speed
+    command toward the cruise speed then holds exactly that speed."""
+    speed = float(speed_m_s)
+    return replace(profile.vehicle, v_min_m_s=min(profile.vehicle.v_min_m_s, speed), v_max_m_s=speed)
+
+
+def intruder_stack(profile: Profile, speed_m_s: float, step_m_s: float = STACK_SPEED_STEP_M_S) -> Profile:
+    """The profile an equipped intruder's avoidance stack is configured with: ``profile`` with cruise
+    speed and v_max at ``speed_m_s`` rounded up to the ``step_m_s`` grid (at most one step above
+    its vehicle's top speed, which clips it) and v_min lowered to that if needed; sensing,
+    detection and guidance unchanged."""
+    speed = float(speed_m_s)
+    top = max(speed, math.ceil(round(speed / step_m_s, 9)) * step_m_s)
+    vehicle = replace(profile.vehicle, v_min_m_s=min(profile.vehicle.v_min_m_s, top), v_max_m_s=top)
+    return replace(profile, vehicle=vehicle, guidance=replace(profile.guidance, cruise_speed_m_s=top))
 
 
 def intruder_states(angle_deg, speed_ratio, miss_m, t_cpa_s, own_speed):
@@ -139,6 +189,8 @@ def save(es: EncounterSet, path: str | Path) -> None:
                                           "miss_m": float(es.miss_m[e, j]), "t_cpa_s": float(es.t_cpa_s[e, j])}
                                          for j in range(es.angle_deg.shape[1])]}
                           for e in range(len(es))]}
+    if es.intruder_controllers:
+        doc["intruder_controllers"] = list(es.intruder_controllers)
     Path(path).write_text(yaml.safe_dump(doc, sort_keys=False, width=120))
 
 
@@ -196,7 +248,20 @@ def load(path: str | Path) -> EncounterSet:
     if not np.all(np.isfinite(p0)):
         raise ConfigError(f"{where}: an intruder has no defined CPA (relative speed zero)")
     return EncounterSet(int(doc.get("seed", -1)), own, duration, np.array(kind), arr["angle_deg"],
-                        arr["speed_ratio"], arr["miss_m"], arr["t_cpa_s"], p0, v_a, np.array(fld), tuple(fields))
+                        arr["speed_ratio"], arr["miss_m"], arr["t_cpa_s"], p0, v_a, np.array(fld), tuple(fields),
+                        _controller_names(doc.get("intruder_controllers", []), f"{where}.intruder_controllers"))
+
+
+def _controller_names(value: Any, where: str) -> tuple[str, ...]:
+    """The ``intruder_controllers`` key: a list of ``CONTROLLERS`` names (or absent)."""
+    if value is None:
+        return ()
+    if not isinstance(value, list):
+        raise ConfigError(f"{where}: must be a list of controller names, got {value!r}")
+    for i, name in enumerate(value):
+        if not isinstance(name, str) or name not in CONTROLLERS:
+            raise ConfigError(f"{where}[{i}]: must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+    return tuple(value)
 
 
 def first_seen(es: EncounterSet, profile: Profile) -> np.ndarray:
