@@ -54,8 +54,10 @@ bench: build
 	$(ENV) python bench/run_bench.py --out $(OUT)/bench.json
 
 # Safety evaluation (issue 5): every controller on a seeded encounter set, both profiles, with
-# sensor-fault sweeps -> results/montecarlo/{montecarlo.json,report.md,*.png} (about 15 min).
-MC_ARGS ?= --generate 2000 --seed 7 --profile agile paper --sweep noise drop --sweep-n 300
+# sensor-fault sweeps, and fuzzy and ORCA against equipped intruders (none, fuzzy, orca) on the
+# first 500 encounters -> results/montecarlo/{montecarlo.json,report.md,*.png} (README "Safety").
+MC_ARGS ?= --generate 2000 --seed 7 --profile agile paper --sweep noise drop --sweep-n 300 \
+           --intruder-controller none fuzzy orca --equipped-controllers fuzzy orca --equipped-n 500
 montecarlo: build
 	$(ENV) python -m uav_fuzzy_sim.montecarlo $(MC_ARGS) --out $(OUT)/montecarlo
 
