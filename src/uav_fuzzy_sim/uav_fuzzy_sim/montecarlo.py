@@ -156,7 +156,8 @@ class PerVehicle:
     scan and one ``detect`` serve the batch). ``v_range_m_s`` (2, B): each row's vehicle speed
     range (``encounters.intruder_vehicle``); every speed command is clipped to its row's range, so
     the loop's dynamics (``profile``: v_min..v_max spanning every row) fly each vehicle within its
-    own. One controller call per distinct stack per step (about 0.1-0.5 ms each)."""
+    own. One controller call per distinct stack per step (profiled here: about 0.1 ms for the
+    cascade, 0.4 ms for ORCA with nothing in view)."""
 
     def __init__(self, name: str, stacks: Sequence[Profile], v_range_m_s: np.ndarray):
         rows: dict[Profile, list[int]] = {}
