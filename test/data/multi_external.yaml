@@ -4,7 +4,7 @@ name: multi_external
 description: uav1 (our graph) eastbound; uav2 (external) northbound across its path.
 profile: agile
 profile_overrides:
-  guidance: {resolution_sense: right}
+  guidance: {resolution_sense: cooperative}
 duration_s: 60
 vehicles:
   # Without avoidance both reach (20, 0) at t = 10 s.

@@ -58,7 +58,7 @@ def random_scene(rng, B, N, prof, static_share=0.2):
     return pos, vel, psi, v, ranges, angles, ip, iv
 
 
-@pytest.mark.parametrize("sense", ["smaller_turn", "right"])
+@pytest.mark.parametrize("sense", ["smaller_turn", "right", "miss_side", "cooperative"])
 @pytest.mark.parametrize("N", [0, 1, 5])
 def test_detect_kernel_equals_the_numpy_reference_on_random_batches(N, sense):
     prof = load_profile("agile")

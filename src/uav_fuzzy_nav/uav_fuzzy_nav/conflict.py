@@ -246,11 +246,11 @@ def resolve(metrics: ConflictMetrics, v_a: np.ndarray, speed_u: np.ndarray, psi:
             d_m: float, sense: str = "smaller_turn") -> Resolution:
     """Both resolution solutions (eq. 11-13), their feasibility, and the chosen direction.
 
-    Rule (``sense``, ``RESOLUTION_SENSES``): ``smaller_turn`` takes, of the feasible solutions,
-    the one needing the smaller heading change from the current heading ``psi``, ties to
-    ``cw``; with v_u < v_a only the solution that passes behind the intruder is feasible, with
-    v_u > v_a both are and the smaller turn wins. ``right`` takes ``cw`` whenever it is
-    feasible (the reciprocity rule, ``cw_preferred``).
+    Rule (``sense``, see ``sense_code``): by default ``smaller_turn`` takes, of the feasible
+    solutions, the one needing the smaller heading change from the current heading ``psi``,
+    ties to ``cw``; with v_u < v_a only the solution that passes behind the intruder is
+    feasible, with v_u > v_a both are and the smaller turn wins. ``right`` and ``miss_side``
+    are the reciprocity rules for equipped pairs.
     """
     out = {}
     for name, sign in (("cw", CW), ("acw", ACW)):
@@ -259,30 +259,75 @@ def resolve(metrics: ConflictMetrics, v_a: np.ndarray, speed_u: np.ndarray, psi:
     (h_cw, f_cw), (h_acw, f_acw) = out["cw"], out["acw"]
     turn_cw = np.abs(wrap_angle(h_cw - psi))
     turn_acw = np.abs(wrap_angle(h_acw - psi))
-    pick_cw = f_cw & (~f_acw | (turn_cw <= turn_acw) | cw_preferred(sense))
+    code = sense_code(sense)
+    if code == 0:
+        prefer_cw = turn_cw <= turn_acw
+    elif code == 1:
+        prefer_cw = np.ones_like(f_cw)
+    elif code == 2:
+        prefer_cw = miss_side_is_cw(metrics)
+    else:
+        prefer_cw = shared_sense_is_cw(metrics, v_a, d_m)
+    pick_cw = f_cw & (~f_acw | prefer_cw)
     pick_acw = f_acw & ~pick_cw
     direction = np.where(pick_cw, CW, np.where(pick_acw, ACW, 0))
     heading = np.where(pick_cw, h_cw, np.where(pick_acw, h_acw, psi))
     return Resolution(h_cw, h_acw, f_cw, f_acw, direction, heading)
 
 
-#: how the resolution sense is chosen (``resolve``); see ``cw_preferred``
-RESOLUTION_SENSES = ("smaller_turn", "right")
+#: how the resolution sense is chosen (``resolve``, ``sense_code``): the reciprocity rule
+RESOLUTION_SENSES = ("smaller_turn", "right", "miss_side", "cooperative")
+#: ``miss_side``, ``cooperative``: a predicted miss below this (m) is a tie (exactly on a collision course), which
+#: goes to cw; two UAVs compute the same miss to far better than this
+MISS_TIE_M = 1e-3
 
 
-def cw_preferred(sense: str) -> bool:
-    """The reciprocity rule: with ``right``, every UAV takes the cw solution (deviate right, as
-    the rules of the air ask of two aircraft meeting) whenever it is feasible.
+def miss_side_is_cw(metrics: ConflictMetrics) -> np.ndarray:
+    """``miss_side``: the side the relative velocity already passes on (theta < 0: cw), cw on a
+    collision course (``MISS_TIE_M``): the same for both UAVs of a pair."""
+    return (metrics.d_c_m < MISS_TIE_M) | (metrics.theta_rad < 0.0)
 
-    Why it cannot mirror into a dance: cw rotates v_r clockwise off the sightline (eq. 11). For
-    the other UAV both the sightline and v_r are negated, so *its* cw rotates the same v_r the
-    same way. Two equipped UAVs that both take cw therefore push their relative velocity to the
-    same side, each doing part of the deviation; mixed choices (one cw, one acw) would cancel.
-    Only where cw is infeasible (a faster intruder that can only be passed behind) does a UAV
-    take acw."""
+
+def shared_sense_is_cw(metrics: ConflictMetrics, v_a: np.ndarray, d_m: float) -> np.ndarray:
+    """``cooperative``'s choice, the same for both UAVs of a pair (each sees both velocities): the
+    sense the other UAV is held to if it can take only one (eq. 12-13 for it against us: a
+    slower UAV can only pass behind; its cw is our cw), else ``miss_side_is_cw``."""
+    v_u = metrics.v_r + np.asarray(v_a, dtype=float)  # eq. 3 read backwards: our velocity
+    s_a = np.linalg.norm(v_a, axis=-1)
+    psi_a = np.arctan2(np.asarray(v_a)[..., 1], np.asarray(v_a)[..., 0])
+    back = metrics.bearing_rad + np.pi  # the sightline seen from the other UAV
+    _, g_cw = resolution_heading(resolution_angle(back, metrics.range_m, d_m, CW), v_u, s_a, psi_a)
+    _, g_acw = resolution_heading(resolution_angle(back, metrics.range_m, d_m, ACW), v_u, s_a, psi_a)
+    held = (s_a > _EPS) & (g_cw != g_acw)
+    return np.where(held, g_cw, miss_side_is_cw(metrics))
+
+
+def sense_code(sense: str) -> int:
+    """The rule choosing between the two resolution senses of eq. 11-13 (0, 1, 2 in the kernels):
+
+    * ``smaller_turn`` (0): the solution needing the smaller heading change from the present
+      heading, ties to cw;
+    * ``right`` (1): cw (deviate right, as the rules of the air ask) whenever it is feasible;
+    * ``miss_side`` (2): the sense that widens the miss the encounter already has: cw when the
+      relative velocity v_r lies clockwise of the sightline (theta < 0), acw when anticlockwise,
+      cw on a collision course (|d_c| < ``MISS_TIE_M``);
+    * ``cooperative`` (3): the sense the other UAV is held to when it can take only one (a
+      slower UAV can only pass behind; ``shared_sense_is_cw``), else ``miss_side``'s;
+
+    in every rule the other sense only where the preferred one is infeasible for this UAV.
+
+    Why ``right``, ``miss_side`` and ``cooperative`` cannot mirror into a dance between two equipped UAVs: cw
+    rotates v_r clockwise off the sightline (eq. 11). For the other UAV both the sightline and
+    v_r are negated, so its theta is the same angle and *its* cw rotates the same v_r the same
+    way: both UAVs taking cw (``right``), or both taking the sense both compute from the same
+    pair of velocities (``miss_side``, ``cooperative``), share one deviation; mixed senses would
+    cancel. They can still differ where one UAV is held to the other sense (``right``,
+    ``miss_side``) or, with ``cooperative``, only where each is held to a different one. ``smaller_turn`` compares
+    each UAV's own heading changes, which differ when speeds or headings differ, so two UAVs can
+    pick opposite senses (measured: the four- and eight-UAV swaps collide with it)."""
     if sense not in RESOLUTION_SENSES:
         raise ValueError(f"resolution sense must be one of {', '.join(RESOLUTION_SENSES)}, got {sense!r}")
-    return sense == "right"
+    return RESOLUTION_SENSES.index(sense)
 
 
 def direction_name(direction: int) -> str:

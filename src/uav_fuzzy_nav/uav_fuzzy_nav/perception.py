@@ -150,7 +150,7 @@ def detect(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray, ranges: 
             np.empty((B, N), dtype=np.int64), f(), b_(), f(), f(), f())
     detect_batch(position, velocity, psi, ranges, angles, intruder_p, intruder_v, sensing.half_for_rad,
                  float(sensing.range_m), float(guidance.d_m_m), float(guidance.lookahead_s),
-                 np.radians(guidance.track_angle_deg), cf.cw_preferred(guidance.resolution_sense), s_range,
+                 np.radians(guidance.track_angle_deg), cf.sense_code(guidance.resolution_sense), s_range,
                  s_bearing, s_side, s_beam, *outs)
     (rng, bearing, theta, d_c, d_p, tau, conflict, v_r, h_cw, h_acw, f_cw, f_acw, direction, heading, valid,
      rel, i_rel, s_u) = outs

@@ -74,9 +74,11 @@ class GuidanceConfig:
     #: eq. 4-6 intercept point presented to the OAFLC) or ``heading`` (the tuned variant: the
     #: PTFLC steers onto the eq. 11-13 resolution heading; README "Safety")
     intruder_resolution: str = "virtual_obstacle"
-    #: the reciprocity rule (``conflict.cw_preferred``): ``smaller_turn`` (the default: the
-    #: solution needing the smaller heading change) or ``right`` (cw whenever feasible: two
-    #: equipped UAVs then always share one sense; the multi-UAV scenarios use it)
+    #: the reciprocity rule (``conflict.sense_code``): ``smaller_turn`` (the default: the solution
+    #: needing the smaller heading change), ``right`` (cw whenever feasible), ``miss_side`` (the
+    #: sense that widens the miss the encounter already has) or ``cooperative`` (the sense the
+    #: other UAV is held to if it can take only one, else the miss side: two equipped UAVs agree
+    #: on it unless each is held to a different one; the multi-UAV scenarios use it)
     resolution_sense: str = "smaller_turn"
     #: ``heading`` only: input scaling factor on theta_w (the classic fuzzy-controller tuning knob)
     intruder_heading_gain: float = field(default=1.0, metadata=bounded(0.0, 10.0, lo_open=True))

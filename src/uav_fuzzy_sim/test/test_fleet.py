@@ -25,7 +25,7 @@ def test_the_multi_uav_scenarios_are_listed_apart_from_the_paper_ones():
     assert multi_names() == MULTI
     sc = load_scenario("m4_eight_antipodal")
     assert sc.multi and len(sc.vehicles) == 8 and all(v.equipped for v in sc.vehicles)
-    assert {v.profile.guidance.resolution_sense for v in sc.vehicles} == {"right"}
+    assert {v.profile.guidance.resolution_sense for v in sc.vehicles} == {"cooperative"}
     assert not load_scenario("s6_fast_uav_intruder").multi
 
 
@@ -52,14 +52,56 @@ def test_reciprocity_both_uavs_of_a_pair_deviate_right(name):
 
 
 @pytest.mark.parametrize("name", ["m3_four_swap", "m4_eight_antipodal"])
-def test_without_the_reciprocity_rule_the_swaps_collide_and_with_it_they_do_not(name):
-    """The rule is what resolves the swaps: with the smaller-turn rule the vehicles choose senses
-    that cancel each other and collide; with cw whenever feasible none loses separation."""
+def test_without_a_reciprocity_rule_the_swaps_collide_and_with_either_they_do_not(name):
+    """A rule both UAVs of a pair agree on is what resolves the swaps: with the smaller-turn rule
+    the vehicles choose senses that cancel each other and collide; with cw whenever feasible, or
+    with the side of the miss they share, none loses separation."""
     sc = load_scenario(name)
     plain, _ = run_multi(with_sense(sc, "smaller_turn"))
-    rule, _ = run_multi(with_sense(sc, "right"))
     assert plain["collided"] and plain["losses_of_separation"] >= 1
-    assert not rule["collided"] and rule["losses_of_separation"] == 0 and rule["goal_reached"]
+    for sense in ("right", "miss_side", "cooperative"):
+        rule, _ = run_multi(with_sense(sc, sense))
+        assert not rule["collided"] and rule["losses_of_separation"] == 0 and rule["goal_reached"], sense
+
+
+def test_the_shared_sense_rules_give_both_uavs_of_a_pair_the_same_sense():
+    """Two UAVs of one type (one cruise speed) meeting at one point at one time: the swaps'
+    geometry, mirror-symmetric about the bisector of their courses, so each one's smaller turn
+    is the other's mirror image. Where each has both senses feasible, smaller_turn has them pick
+    opposite senses (cancelling deviations), miss_side never (a tie: cw for both); off the
+    collision course (a near miss, speeds differing) miss_side agrees too."""
+    from uav_fuzzy_nav.conflict import conflict_metrics, resolve
+    rng = np.random.default_rng(3)
+    n = 4000
+    psi_a, psi_b = rng.uniform(-np.pi, np.pi, n), rng.uniform(-np.pi, np.pi, n)
+    sa = rng.uniform(1.0, 2.0, n)
+    sb = np.where(np.arange(n) < n // 2, sa, rng.uniform(1.0, 2.0, n))  # half one speed, half two
+    va = sa[:, None] * np.stack([np.cos(psi_a), np.sin(psi_a)], -1)
+    vb = sb[:, None] * np.stack([np.cos(psi_b), np.sin(psi_b)], -1)
+    t_meet = rng.uniform(2.0, 6.0, n)[:, None]
+    meet = rng.uniform(-5, 5, (n, 2))
+    offset = np.where(rng.random(n) < 0.5, 0.0, rng.uniform(-2.5, 2.5, n))[:, None] * np.array([[0.0, 1.0]])
+    same = np.arange(n) < n // 2
+    disagree = {}
+    for name, (pa, pb) in {"collision course": (meet - va * t_meet, meet - vb * t_meet),
+                           "near miss": (meet - va * t_meet, meet - vb * t_meet + offset)}.items():
+        for sense in ("smaller_turn", "miss_side", "cooperative"):
+            ra = resolve(conflict_metrics(pa, va, pb, vb, 3.0, 10.0), vb, sa, psi_a, 3.0, sense)
+            rb = resolve(conflict_metrics(pb, vb, pa, va, 3.0, 10.0), va, sb, psi_b, 3.0, sense)
+            free = ra.feasible_cw & ra.feasible_acw & rb.feasible_cw & rb.feasible_acw  # a free choice each
+            differ = (ra.direction != rb.direction) & (ra.direction != 0) & (rb.direction != 0)
+            disagree[name, sense] = int(np.sum(free & (same if name == "collision course" else ~same) & differ))
+            # each held to one sense, and not the same one: no rule can make them agree
+            opposite = (ra.feasible_cw != ra.feasible_acw) & (rb.feasible_cw != rb.feasible_acw) & \
+                (ra.feasible_cw != rb.feasible_cw)
+            disagree[name, sense, "held"] = int(np.sum(differ & ~free))
+            disagree[name, sense, "beyond opposite"] = int(np.sum(differ & ~opposite))
+            assert free.sum() > 500 and (differ & ~free).sum() > 0 or sense == "cooperative"
+    for name in ("collision course", "near miss"):
+        assert disagree[name, "miss_side"] == 0 and disagree[name, "cooperative"] == 0, disagree
+        assert disagree[name, "cooperative", "beyond opposite"] == 0, disagree  # cooperative: only there
+        assert disagree[name, "miss_side", "beyond opposite"] > 0, disagree  # (miss_side differs elsewhere too)
+    assert disagree["collision course", "smaller_turn"] > 100, disagree
 
 
 def test_every_vehicle_senses_the_others_as_they_were_before_anyone_moved():

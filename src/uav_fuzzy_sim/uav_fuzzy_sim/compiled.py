@@ -147,7 +147,7 @@ def loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdi
              ranges, det, fis_out, cmd):
     """One closed-loop step of vehicle ``b``, in place; ``cmd[b]`` gets (v_c, omega_c, mode, eta,
     kind, index, direction). ``sensing`` = (half field of regard, range, d_m, look-ahead, ahead
-    angle, waypoint radius, abort radius, 1 if cw is preferred (``conflict.cw_preferred``))."""
+    angle, waypoint radius, abort radius, the resolution sense rule (``conflict.sense_code``))."""
     half_for, range_max, d_m, lookahead, ahead = sensing[0], sensing[1], sensing[2], sensing[3], sensing[4]
     px, py, hd, sp, om = x[b], y[b], psi[b], v[b], w[b]
     cast_row(px, py, hd, rel, edges, e_vec, poly_off, poly_bound, circles, range_max, True, ranges)
@@ -159,7 +159,7 @@ def loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdi
     s_side = free_side(ranges, rel, k_crit, 0.5)
     (rng, bearing, theta, d_c, d_p, tau, conflict, v_r, h_cw, h_acw, f_cw, f_acw, res_dir, heading, valid,
      rel_b, i_rel, s_u, dir_new) = det
-    detect_intruders(px, py, vx, vy, hd, ip[b], iv[b], half_for, range_max, d_m, lookahead, sensing[7] > 0.5,
+    detect_intruders(px, py, vx, vy, hd, ip[b], iv[b], half_for, range_max, d_m, lookahead, int(sensing[7]),
                      rng, bearing, theta, d_c, d_p, tau, conflict, v_r, h_cw, h_acw, f_cw, f_acw, res_dir,
                      heading, valid, rel_b, i_rel, s_u)
     i_wp = min(act, n_wp - 1)

@@ -11,7 +11,7 @@ from typing import Callable
 import numpy as np
 
 from uav_fuzzy_nav import mission as ms
-from uav_fuzzy_nav.conflict import cw_preferred
+from uav_fuzzy_nav.conflict import sense_code
 from uav_fuzzy_nav.guidance import CascadeController, Command, GuidanceState
 from uav_fuzzy_nav.perception import Detection, detect, detect_reference, scan_angles, scan_points
 from uav_fuzzy_nav.profile import Profile
@@ -119,7 +119,7 @@ class FusedLoop:
         gd = prof.guidance
         self.sensing = np.array([prof.sensing.half_for_rad, prof.sensing.range_m, gd.d_m_m, gd.lookahead_s,
                                  np.radians(gd.track_angle_deg), gd.waypoint_radius_m, gd.abort_radius_m,
-                                 float(cw_preferred(gd.resolution_sense))])
+                                 float(sense_code(gd.resolution_sense))])
         self.kernel_args = (*world.kernel_arrays, self.sensing, *controller._kernel[:1],
                             compiled.dynamics_params(prof.vehicle), *controller._kernel[1:])
         n = self.g_dir.shape[1]

@@ -12,6 +12,7 @@ EPS = 1e-9  # conflict._EPS
 PI = math.pi
 TWO_PI = 2.0 * math.pi
 CW, ACW = -1, 1
+MISS_TIE_M = 1e-3  # conflict.MISS_TIE_M
 
 
 @kernel(inline=True)
@@ -56,7 +57,7 @@ def resolution_heading(theta_m, vax, vay, speed_u, psi):
 
 
 @kernel
-def detect_intruders(px, py, vx, vy, psi, ip, iv, half_for, range_max, d_m, lookahead, prefer_cw,
+def detect_intruders(px, py, vx, vy, psi, ip, iv, half_for, range_max, d_m, lookahead, sense,
                      rng_o, bearing_o, theta_o, d_c_o, d_p_o, tau_o, conflict_o, v_r_o,
                      h_cw_o, h_acw_o, f_cw_o, f_acw_o, dir_o, heading_o, valid_o, rel_o, i_rel_o, s_u_o):
     """Eq. 1-13 for every intruder of one vehicle (``ip``, ``iv``: (N, 2)); outputs (N,) / (N, 2)."""
@@ -79,11 +80,25 @@ def detect_intruders(px, py, vx, vy, psi, ip, iv, half_for, range_max, d_m, look
         rel = wrap(bearing - psi)
         rel_o[n] = rel
         valid_o[n] = (abs(wrap(rel)) <= half_for + 1e-12) and (rng <= range_max)
-        # eq. 11-13, both senses; the smaller turn wins, ties to cw (prefer_cw: cw when feasible)
+        # eq. 11-13, both senses; which one: conflict.sense_code (0 smaller turn, ties to cw;
+        # 1 cw when feasible; 2 the side of theta, cw on a collision course; 3 cooperative)
         theta_d = math.asin(min(max(d_m / max(rng, EPS), 0.0), 1.0))
         h_cw, f_cw = resolution_heading(bearing + CW * theta_d, vax, vay, speed, psi)
         h_acw, f_acw = resolution_heading(bearing + ACW * theta_d, vax, vay, speed, psi)
-        pick_cw = f_cw and ((not f_acw) or abs(wrap(h_cw - psi)) <= abs(wrap(h_acw - psi)) or prefer_cw)
+        if sense == 0:
+            prefer_cw = abs(wrap(h_cw - psi)) <= abs(wrap(h_acw - psi))
+        elif sense == 1:
+            prefer_cw = True
+        else:  # 2 conflict.miss_side_is_cw; 3 shared_sense_is_cw: the other's sense if it is held to one
+            prefer_cw = d_c < MISS_TIE_M or theta < 0.0
+            va_ = math.sqrt(vax * vax + vay * vay)
+            if sense == 3 and va_ > EPS:
+                psi_a = math.atan2(vay, vax)
+                _, g_cw = resolution_heading(bearing + PI + CW * theta_d, vx, vy, va_, psi_a)
+                _, g_acw = resolution_heading(bearing + PI + ACW * theta_d, vx, vy, va_, psi_a)
+                if g_cw != g_acw:
+                    prefer_cw = g_cw
+        pick_cw = f_cw and ((not f_acw) or prefer_cw)
         pick_acw = f_acw and not pick_cw
         h_cw_o[n], h_acw_o[n], f_cw_o[n], f_acw_o[n] = h_cw, h_acw, f_cw, f_acw
         dir_o[n] = CW if pick_cw else (ACW if pick_acw else 0)
@@ -155,7 +170,7 @@ def _breaks(ranges, angles, i, jump_m):
 
 @kernel
 def detect_batch(position, velocity, psi, ranges, angles, intruder_p, intruder_v, half_for, range_max,
-                 d_m, lookahead, ahead_rad, prefer_cw, s_range, s_bearing, s_side, s_beam, *outs):
+                 d_m, lookahead, ahead_rad, sense, s_range, s_bearing, s_side, s_beam, *outs):
     """perception.detect over B vehicles into preallocated outputs (see ``perception.detect``)."""
     (rng_o, bearing_o, theta_o, d_c_o, d_p_o, tau_o, conflict_o, v_r_o, h_cw_o, h_acw_o, f_cw_o, f_acw_o,
      dir_o, heading_o, valid_o, rel_o, i_rel_o, s_u_o) = outs
@@ -164,7 +179,7 @@ def detect_batch(position, velocity, psi, ranges, angles, intruder_p, intruder_v
         s_range[b], s_bearing[b], s_beam[b] = r, brg, k
         s_side[b] = free_side(ranges[b], angles, k, 0.5)
         detect_intruders(position[b, 0], position[b, 1], velocity[b, 0], velocity[b, 1], psi[b],
-                         intruder_p[b], intruder_v[b], half_for, range_max, d_m, lookahead, prefer_cw,
+                         intruder_p[b], intruder_v[b], half_for, range_max, d_m, lookahead, sense,
                          rng_o[b], bearing_o[b], theta_o[b], d_c_o[b], d_p_o[b], tau_o[b], conflict_o[b],
                          v_r_o[b], h_cw_o[b], h_acw_o[b], f_cw_o[b], f_acw_o[b], dir_o[b], heading_o[b],
                          valid_o[b], rel_o[b], i_rel_o[b], s_u_o[b])

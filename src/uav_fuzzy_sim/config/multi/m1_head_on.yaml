@@ -1,9 +1,9 @@
 name: m1_head_on
 description: Two equipped UAVs head-on on one line, each flying to the other's start.
-paper: "Beyond the paper (its future work: cooperative UAVs). Both run the cascade; the reciprocity rule (resolution_sense right) has both deviate right."
+paper: "Beyond the paper (its future work: cooperative UAVs). Both run the cascade; the reciprocity rule (resolution_sense cooperative) has both deviate right (a collision course is a tie, which goes to cw)."
 profile: agile
 profile_overrides:
-  guidance: {resolution_sense: right}
+  guidance: {resolution_sense: cooperative}
 duration_s: 60
 vehicles:
   # Without avoidance they meet at (20, 0) at t = 5 s.

@@ -1,9 +1,9 @@
 name: m2_crossing
 description: Two equipped UAVs crossing at 90 degrees, on a collision course at the crossing point.
-paper: "Beyond the paper. Both run the cascade with the reciprocity rule (resolution_sense right)."
+paper: "Beyond the paper. Both run the cascade with the reciprocity rule (resolution_sense cooperative)."
 profile: agile
 profile_overrides:
-  guidance: {resolution_sense: right}
+  guidance: {resolution_sense: cooperative}
 duration_s: 60
 vehicles:
   # Without avoidance both reach (20, 0) at t = 10 s.

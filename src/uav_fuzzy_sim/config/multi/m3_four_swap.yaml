@@ -1,9 +1,9 @@
 name: m3_four_swap
 description: Four equipped UAVs on a circle of radius 15 m swap places through its centre.
-paper: "Beyond the paper. Every UAV runs the cascade with the reciprocity rule (resolution_sense right)."
+paper: "Beyond the paper. Every UAV runs the cascade with the reciprocity rule (resolution_sense cooperative)."
 profile: agile
 profile_overrides:
-  guidance: {resolution_sense: right}
+  guidance: {resolution_sense: cooperative}
 duration_s: 90
 vehicles:
   # Without avoidance all four reach the centre at t = 7.5 s.

@@ -1,9 +1,9 @@
 name: m4_eight_antipodal
 description: Eight equipped UAVs on a circle of radius 20 m swap antipodal positions (the classic reciprocal-avoidance test).
-paper: "Beyond the paper. Every UAV runs the cascade with the reciprocity rule (resolution_sense right)."
+paper: "Beyond the paper. Every UAV runs the cascade with the reciprocity rule (resolution_sense cooperative)."
 profile: agile
 profile_overrides:
-  guidance: {resolution_sense: right}
+  guidance: {resolution_sense: cooperative}
 duration_s: 120
 vehicles:
   # Without avoidance all eight reach the centre at t = 10 s.

@@ -3,7 +3,7 @@ description: Two equipped UAVs crossing in a static field, with an unequipped in
 paper: "Beyond the paper. Equipped UAVs (the cascade, reciprocity rule) meet each other, an unequipped intruder (straight line, as in section 2.2) and static obstacles."
 profile: agile
 profile_overrides:
-  guidance: {resolution_sense: right}
+  guidance: {resolution_sense: cooperative}
 duration_s: 90
 vehicles:
   - {name: uav1, start: {x_m: 0.0, y_m: 0.0, psi_deg: 0.0, v_m_s: 2.0}, waypoints: [[50.0, 0.0]]}
