@@ -16,11 +16,10 @@ from matplotlib.patches import Circle as CirclePatch, Polygon as PolygonPatch  #
 MODE_COLOURS = {"CRUISE": "tab:blue", "AVOID": "tab:red", "TRACK": "tab:green", "FAILSAFE": "black"}
 
 
-def plot_trajectory(scenario, trace, metrics: dict[str, Any], path: str | Path) -> None:
-    """Write the trajectory figure of one run to ``path`` (PNG)."""
-    world = scenario.world
-    fig, ax = plt.subplots(figsize=(9, 6), dpi=110)
-    pts = [trace.xy, scenario.waypoints, np.array([[scenario.start.x_m, scenario.start.y_m]])]
+def draw_world(ax, world, pts: list[np.ndarray], margin_m: float, contours_m: tuple[float, ...]):
+    """The obstacles (filled) and their separation contours at ``contours_m`` (the first dashed,
+    the others dotted); returns the plot extent (lo, hi) around ``pts`` and the obstacles."""
+    pts = list(pts)
     for p in world.polygons:
         ax.add_patch(PolygonPatch(p.vertices, closed=True, fc="0.55", ec="k", zorder=2))
         pts.append(p.vertices)
@@ -28,14 +27,23 @@ def plot_trajectory(scenario, trace, metrics: dict[str, Any], path: str | Path) 
         ax.add_patch(CirclePatch(c.center, c.radius_m, fc="0.55", ec="k", zorder=2))
         pts.append(c.center[None] + c.radius_m * np.array([[1, 1], [-1, -1]]))
     allp = np.concatenate(pts)
-    lo, hi = allp.min(0) - 5, allp.max(0) + 5
-    r_a = scenario.profile.guidance.r_a_m
+    lo, hi = allp.min(0) - margin_m, allp.max(0) + margin_m
     if world.polygons or world.circles:
         gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], 300), np.linspace(lo[1], hi[1], 300))
         sep = world.static_separation(np.stack([gx.ravel(), gy.ravel()], 1)).min(axis=1).reshape(gx.shape)
-        ax.contour(gx, gy, sep, levels=[r_a], colors="0.4", linestyles="--", linewidths=0.8)
-        ax.contour(gx, gy, sep, levels=[scenario.profile.guidance.safety_boundary_m], colors="0.75",
-                   linestyles=":", linewidths=0.8)
+        for i, level in enumerate(contours_m):
+            ax.contour(gx, gy, sep, levels=[level], colors="0.4" if i == 0 else "0.75",
+                       linestyles="--" if i == 0 else ":", linewidths=0.8)
+    return lo, hi
+
+
+def plot_trajectory(scenario, trace, metrics: dict[str, Any], path: str | Path) -> None:
+    """Write the trajectory figure of one run to ``path`` (PNG)."""
+    world = scenario.world
+    fig, ax = plt.subplots(figsize=(9, 6), dpi=110)
+    r_a = scenario.profile.guidance.r_a_m
+    lo, hi = draw_world(ax, world, [trace.xy, scenario.waypoints, np.array([[scenario.start.x_m, scenario.start.y_m]])],
+                        5.0, (r_a, scenario.profile.guidance.safety_boundary_m))
     if len(trace.xy) > 1:
         seg = np.stack([trace.xy[:-1], trace.xy[1:]], axis=1)
         colours = [MODE_COLOURS.get(m, "tab:blue") for m in trace.mode[:-1]]
@@ -80,20 +88,8 @@ def plot_fleet(scenario, traces: dict, metrics: dict[str, Any], path: str | Path
     line), straight intruders (dashed), obstacles and their r_a contour."""
     world = scenario.world
     fig, ax = plt.subplots(figsize=(8, 7), dpi=110)
-    pts = [tr.xy for tr in traces.values() if len(tr.xy)] + [v.waypoints for v in scenario.vehicles]
-    for p in world.polygons:
-        ax.add_patch(PolygonPatch(p.vertices, closed=True, fc="0.55", ec="k", zorder=2))
-        pts.append(p.vertices)
-    for c in world.circles:
-        ax.add_patch(CirclePatch(c.center, c.radius_m, fc="0.55", ec="k", zorder=2))
-        pts.append(c.center[None] + c.radius_m * np.array([[1, 1], [-1, -1]]))
-    allp = np.concatenate(pts)
-    lo, hi = allp.min(0) - 4, allp.max(0) + 4
-    r_a = scenario.profile.guidance.r_a_m
-    if world.polygons or world.circles:
-        gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], 300), np.linspace(lo[1], hi[1], 300))
-        sep = world.static_separation(np.stack([gx.ravel(), gy.ravel()], 1)).min(axis=1).reshape(gx.shape)
-        ax.contour(gx, gy, sep, levels=[r_a], colors="0.4", linestyles="--", linewidths=0.8)
+    lo, hi = draw_world(ax, world, [tr.xy for tr in traces.values() if len(tr.xy)] +
+                        [v.waypoints for v in scenario.vehicles], 4.0, (scenario.profile.guidance.r_a_m,))
     colours = plt.get_cmap("tab10")
     for i, (v, (name, tr)) in enumerate(zip(scenario.vehicles, traces.items())):
         col = colours(i % 10)
