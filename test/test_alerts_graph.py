@@ -18,6 +18,8 @@ import numpy as np
 import pytest
 import yaml
 
+from procs import alive, children
+
 DOMAIN = 220 + os.getpid() % 20
 R_A = 1.7
 SCENARIO = {
@@ -47,19 +49,6 @@ def foreign_node(monkeypatch):
     executor.shutdown()
     node.destroy_node()
     rclpy.shutdown(context=ctx)
-
-
-def children(pid: int) -> set[int]:
-    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
-    return {int(p) for p in out.split()}
-
-
-def alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
 
 
 def cloud_rows(msg) -> dict[str, np.ndarray]:
@@ -99,7 +88,7 @@ def test_alerts_rise_hold_and_clear_through_the_real_graph(foreign_node, tmp_pat
         while proc.poll() is None and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
             if time.monotonic() - looked > 1.0:  # bringup's node processes, to check none is left
-                kids, looked = kids | children(proc.pid), time.monotonic()
+                kids, looked = kids | set(children(proc.pid)), time.monotonic()
         for _ in range(20):  # what is still queued
             executor.spin_once(timeout_sec=0.05)
     finally:

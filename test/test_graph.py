@@ -37,16 +37,10 @@ from uav_fuzzy_sim.bringup import Graph  # noqa: E402
 from uav_fuzzy_sim.scenario import load_scenario  # noqa: E402
 from uav_fuzzy_sim.truth import read_truth  # noqa: E402
 
+from procs import alive, children  # noqa: E402
+
 R_A = 1.7
 AGILE = load_profile("agile").vehicle
-
-
-def alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
 
 
 class Probe:
@@ -247,11 +241,6 @@ def test_a_foreign_vehicle_replaces_the_sim_and_is_steered(ros, tmp_path):
 def bringup(*args, **kw):
     return subprocess.Popen([sys.executable, "-m", "uav_fuzzy_sim.bringup", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, **kw)
-
-
-def children(pid: int) -> list[int]:
-    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
-    return [int(p) for p in out.split()]
 
 
 def bringup_running(tmp_path):

@@ -27,22 +27,10 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 from uav_fuzzy_sim.fleet import check_expected_multi, run_multi  # noqa: E402
 from uav_fuzzy_sim.scenario import load_scenario  # noqa: E402
 
+from procs import alive, descendants  # noqa: E402
+
 R_A = 1.7
 EXTERNAL = Path(__file__).parent / "data" / "multi_external.yaml"
-
-
-def descendants(pid: int) -> list[int]:
-    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
-    kids = [int(p) for p in out.split()]
-    return kids + [g for k in kids for g in descendants(k)]
-
-
-def alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
 
 
 def bringup(out: Path, *args: str, timeout: float = 600.0) -> subprocess.CompletedProcess:

@@ -1,0 +1,24 @@
+"""Process bookkeeping for the tests that start node processes: who is alive, who a process
+started (so that teardown can check that nothing is left behind)."""
+import os
+import subprocess
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def children(pid: int) -> list[int]:
+    """The direct children of ``pid``."""
+    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    return [int(p) for p in out.split()]
+
+
+def descendants(pid: int) -> list[int]:
+    """Every process below ``pid``, children first."""
+    kids = children(pid)
+    return kids + [g for k in kids for g in descendants(k)]
