@@ -124,6 +124,12 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
             executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            rclpy.try_shutdown()
+        except RuntimeError:
+            # RCLError "rcl_shutdown already called": rclpy's own signal handler shut the context
+            # down between try_shutdown's check and its call (seen once, stopping under load);
+            # the context is down, which is all this asks for
+            pass
         deadline.cancel()
     return code
