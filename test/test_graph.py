@@ -8,6 +8,7 @@ import csv
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -432,7 +433,10 @@ def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp
         assert dev <= 1e-6, (name, dev)
         m = json.loads((tmp_path / str(DOMAIN - 50) / name / "metrics.json").read_text())
         assert m["steps_without_status"] == 0 and m["steps_without_fresh_command"] == 0, name
-        check_bag(bags / name, read_truth(tmp_path / str(DOMAIN - 50) / name / "truth.csv"))
+        truth = read_truth(tmp_path / str(DOMAIN - 50) / name / "truth.csv")
+        check_bag(bags / name, truth)
+        # the replay must feed at least every truth step (its recording may end raggedly after)
+        (bags / f"{name}.truth_end_s").write_text(f"{max(t.k for t in truth) * AGILE.dt_s:.3f}")
 
 
 def test_every_recorded_scenario_replays_to_the_same_outputs(ros, tmp_path, demo_bags):
@@ -455,6 +459,10 @@ def test_every_recorded_scenario_replays_to_the_same_outputs(ros, tmp_path, demo
             out, err = proc.communicate(timeout=300)
             assert proc.returncode == 0, (name, out[-2000:], err[-2000:])
             assert "result: MATCH" in out, out[-1000:]
+            end = demo_bags / f"{name}.truth_end_s"
+            if end.exists():  # the steps fed reach the end of the truth (re.search: "fed t=A..B s")
+                fed_to = float(re.search(r"fed t=[0-9.]+\.\.([0-9.]+) s", out).group(1))
+                assert fed_to >= float(end.read_text()) - 1e-6, (name, fed_to, out[-1000:])
 
 
 def check_bag(bag: Path, truth) -> None:

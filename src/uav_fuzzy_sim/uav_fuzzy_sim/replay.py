@@ -56,6 +56,8 @@ class Plan:
     expected: dict[str, dict[int, set[bytes]]]  # role -> stamp -> distinct messages
     mission: bytes | None
     dropped: list[int] = field(default_factory=list)  # trailing steps not fed (outputs incomplete)
+    incomplete: list[int] = field(default_factory=list)  # steps from the first with an input missing
+    missing: str = ""                                     # the topic that step lacks
 
 
 def status_stamp(raw: bytes) -> int | None:
@@ -115,12 +117,15 @@ def make_plan(contents: BagContents) -> Plan:
         raise BagError(f"{where}: no odometry on {topics['odom']}: nothing to replay")
     if mission is None:
         raise BagError(f"{where}: no mission on {topics['mission']}")
-    for s in steps:
-        for role in INPUTS:
-            if s not in inputs[role]:
-                raise BagError(f"{where}: step at {s / 1e9:.3f} s has no {topics[role]} message: the recording "
-                               "is incomplete")
-    plan = Plan(info, topics, types, steps, inputs, expected, mission)
+    # The graph is stopped while the sim still steps: the recording may end raggedly. The steps
+    # are fed up to the first one whose inputs are incomplete; the rest are reported, not fed.
+    gap = next(((i, role) for i, s in enumerate(steps) for role in INPUTS if s not in inputs[role]), None)
+    if gap is not None and gap[0] == 0:
+        raise BagError(f"{where}: the first step has no {topics[gap[1]]} message: the recording is incomplete")
+    plan = Plan(info, topics, types, steps[:gap[0]] if gap else steps, inputs, expected, mission)
+    if gap is not None:
+        plan.incomplete = steps[gap[0]:]
+        plan.missing = topics[gap[1]]
     # only the step being answered when the graph stopped may lack outputs: not fed
     if not all(plan.steps[-1] in expected[r] for r in OUTPUTS):
         plan.dropped.append(plan.steps.pop())
@@ -436,6 +441,11 @@ def main(argv: list[str] | None = None) -> int:
     topics = ", ".join(f"{plan.topics[r]} {n}" for r, n in per_topic.items())
     print(f"  {len(plan.steps)} steps fed ({facts.get('wall_s', 0.0):.1f} s, {facts['stalls']} re-sent), "
           f"{compared} outputs compared, values exact ({topics})")
+    if plan.steps:
+        print(f"  fed t={plan.steps[0] / 1e9:.3f}..{plan.steps[-1] / 1e9:.3f} s")
+    if plan.incomplete:
+        print(f"  {len(plan.incomplete)} steps not fed: the recording has no {plan.missing} message at "
+              f"t={plan.incomplete[0] / 1e9:.3f} s (it ends raggedly there)")
     if plan.dropped:
         print(f"  {len(plan.dropped)} trailing step not fed: the recording stopped while it was answered "
               f"(t={plan.dropped[0] / 1e9:.3f} s)")
