@@ -14,6 +14,9 @@ resolution and control): each has the ``CascadeController.step`` interface, sees
   intruder in view and every scan return is at least the separation within the look-ahead.
 * ``orca``: RVO2's ORCA (``pyrvo``), own-ship and intruders in view as agents, scan returns as
   static agents; its new velocity is flown as speed and heading commands.
+* ``fuzzy_manoeuvre``: the cascade with the turn-rate-aware ``manoeuvre`` resolution
+  (``manoeuvre.py``) and the parameters the study chose on its training set
+  (``<profile>_manoeuvre.yaml``, issue 13).
 * ``fuzzy_bands``: the tuned cascade (heading mode, the same theta_w gain) steering onto a heading
   read off the kinematic bands (``bands.py``) instead of the eq. 11-13 one (``BandsResolution``).
 
@@ -35,8 +38,6 @@ from .guidance import AVOID, CRUISE, INTRUDER, NONE, STATIC, CascadeController, 
 from .bands import choose, compute_bands, compute_bands_reference
 from .perception import Detection, scan_angles, take_rows
 from .profile import Profile
-
-_RELEASE_FACTOR = 1.2
 
 
 def heading_command(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.ndarray, psi_d: np.ndarray,
@@ -122,12 +123,13 @@ class CruiseOnly(Baseline):
         return _command(v_c, w_c, idle), state
 
 
-def engaged_intruders(det: Detection, state: GuidanceState, d_m: float, lookahead_s: float):
+def engaged_intruders(det: Detection, state: GuidanceState, d_m: float, lookahead_s: float,
+                      release_factor: float = 1.2):
     """The engagement rule of the cascade: an intruder in view in conflict (eq. 10), held until
-    d_c >= 1.2 d_m; the resolution direction latched. Returns (engaged (B, N), direction (B, N))."""
+    d_c >= release_factor d_m; the resolution direction latched. Returns (engaged (B, N), direction (B, N))."""
     m, res = det.intruder_metrics, det.intruder_resolution
     latched = state.direction != 0
-    holding = latched & (m.d_c_m < _RELEASE_FACTOR * d_m) & (m.tau_s >= 0) & (m.tau_s < lookahead_s)
+    holding = latched & (m.d_c_m < release_factor * d_m) & (m.tau_s >= 0) & (m.tau_s < lookahead_s)
     engaged = det.intruder_valid & (m.conflict | holding)
     fallback = np.where(det.intruder_rel_bearing_rad > 0, cf.CW, cf.ACW)
     fresh = np.where(res.direction != 0, res.direction, fallback)
@@ -142,7 +144,7 @@ class GeometricResolution(Baseline):
     def step(self, det: Detection, position, psi, v, omega, waypoint, final, state: GuidanceState):
         g = self.profile.guidance
         B = len(psi)
-        engaged, direction = engaged_intruders(det, state, g.d_m_m, g.lookahead_s)
+        engaged, direction = engaged_intruders(det, state, g.d_m_m, g.lookahead_s, g.release_factor)
         m, res = det.intruder_metrics, det.intruder_resolution
         rng = np.where(engaged, m.range_m, np.inf)
         psi_d = psi.copy()
@@ -418,7 +420,7 @@ class BandsResolution:
     def _step(self, det, position, psi, v, omega, waypoint, final, state, reference: bool):
         g = self.profile.guidance
         cascade = self.cascade.step_reference if reference else self.cascade.step
-        engaged, _ = engaged_intruders(det, state, g.d_m_m, g.lookahead_s)
+        engaged, _ = engaged_intruders(det, state, g.d_m_m, g.lookahead_s, g.release_factor)
         rows = np.flatnonzero(engaged.any(axis=1)) if engaged.shape[1] else np.zeros(0, dtype=int)
         if not rows.size:
             return cascade(det, position, psi, v, omega, waypoint, final, state)
@@ -451,6 +453,27 @@ class BandsResolution:
         return cmd, new_state
 
 
+#: ``fuzzy_manoeuvre``'s profiles: ``<profile>_manoeuvre`` (config/profiles), the guidance chosen by
+#: ``python -m uav_fuzzy_sim.study`` for that profile (README "Beating ORCA")
+MANOEUVRE_SUFFIX = "_manoeuvre"
+
+
+def _manoeuvre(profile: Profile) -> CascadeController:
+    """``fuzzy_manoeuvre``: the cascade with the ``manoeuvre`` resolution and the guidance the study
+    chose for this profile (``<name>_manoeuvre.yaml``); a profile that already selects the
+    ``manoeuvre`` resolution (or is a ``*_manoeuvre`` profile) is flown as it is. The cruise speed stays the given profile's (the
+    Monte Carlo sets it to the encounter set's)."""
+    if profile.guidance.intruder_resolution == "manoeuvre" or profile.name.endswith(MANOEUVRE_SUFFIX):
+        return CascadeController.from_config(profile)
+    from .profile import load_profile
+    tuned = load_profile(profile.name + MANOEUVRE_SUFFIX)
+    if tuned.vehicle != profile.vehicle or tuned.sensing != profile.sensing:
+        raise ValueError(f"fuzzy_manoeuvre: {profile.name}{MANOEUVRE_SUFFIX} has another vehicle or sensor than "
+                         f"{profile.name}: its guidance was tuned for those")
+    g = replace(tuned.guidance, cruise_speed_m_s=profile.guidance.cruise_speed_m_s)
+    return CascadeController.from_config(replace(profile, guidance=g, alerts=tuned.alerts))
+
+
 CONTROLLERS: dict[str, Callable[[Profile], object]] = {
     "fuzzy": lambda p: CascadeController.from_config(p),
     "fuzzy_tuned": _tuned,
@@ -460,6 +483,7 @@ CONTROLLERS: dict[str, Callable[[Profile], object]] = {
     "velocity_obstacle": VelocityObstacle,
     "orca": Orca,
     "fuzzy_bands": BandsResolution,
+    "fuzzy_manoeuvre": _manoeuvre,
 }
 
 

@@ -382,7 +382,7 @@ class FuzzyController(ManagedNode):
             return self.lim.v_min_m_s, 0.0, Outcome("step", "DONE", "OK", "last waypoint handled", stale)
         if rows is None:
             return self._degraded(d, pos, psi, v, omega, ranges, stale)
-        det, ids, tracks = detection_from_rows(rows, psi)
+        det, ids, tracks = detection_from_rows(rows, psi, v)
         state0 = dataclasses.replace(self.gstate, direction=np.array([[self.latched.get(int(t), 0) for t in tracks]],
                                                                      dtype=int))
         cmd, self.gstate = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),

@@ -26,6 +26,7 @@ import numpy as np
 
 from . import compiled
 from . import conflict as cf
+from . import manoeuvre as mv
 from .compiled.cascade import cascade_batch
 from .fuzzy import FuzzySystem
 from .fuzzy.engine import make_scratch
@@ -37,7 +38,6 @@ MODE_NAMES = ("CRUISE", "AVOID", "TRACK", "FAILSAFE")
 NONE, STATIC, INTRUDER = 0, 1, 2
 _T_RESPONSE_OMEGA_S = 0.15  # U_I: desired response time of the turn-rate loop
 _T_RESPONSE_V_S = 1.0       # U_I: desired response time of the speed loop
-_RELEASE_FACTOR = 1.2       # an intruder conflict is released once d_c >= 1.2 d_m
 
 
 @dataclass(frozen=True)
@@ -161,12 +161,15 @@ class CascadeController:
         p[[k.P_V_MIN, k.P_V_MAX, k.P_W_MAX, k.P_TAU_V, k.P_TAU_TH]] = (
             lim.v_min_m_s, lim.v_max_m_s, lim.omega_max_rad_s, lim.tau_v_s, lim.tau_theta_s)
         p[[k.P_HEADING_GAIN, k.P_CRUISE_SPEED, k.P_SLOWDOWN, k.P_RELEASE_DM, k.P_LOOKAHEAD, k.P_INTRUDER_RADIUS]] = (
-            g.heading_gain_1_s, g.cruise_speed_m_s, g.approach_slowdown_m, _RELEASE_FACTOR * g.d_m_m, g.lookahead_s,
+            g.heading_gain_1_s, g.cruise_speed_m_s, g.approach_slowdown_m, g.release_factor * g.d_m_m, g.lookahead_s,
             g.intruder_radius_m)
         p[[k.P_SB, k.P_BAND, k.P_TIE, k.P_SIDE_HOLD, k.P_TRACK, k.P_HYST, k.P_RANGE]] = (
             g.safety_boundary_m, g.eta_band_m, g.tie_break_angle_deg, g.side_hold_deg, g.track_angle_deg,
             g.track_hysteresis_deg, self.profile.sensing.range_m)
-        p[k.P_HEADING_MODE] = 1.0 if g.intruder_resolution == "heading" else 0.0
+        p[k.P_HEADING_MODE] = {"virtual_obstacle": 0.0, "heading": k.HEADING,
+                               "manoeuvre": k.MANOEUVRE}[g.intruder_resolution]
+        p[k.P_RELEASE_CLEAR] = 1.0 if g.release_rule == "clear_path" else 0.0
+        p[k.P_PLAN0:] = mv.plan_vector(self.profile)
         p[k.P_RES_GAIN] = g.intruder_heading_gain
         p[[k.P_OA_VLO, k.P_OA_VHI, k.P_OA_WS]] = self._maps["oaflc"]
         p[[k.P_PT_VLO, k.P_PT_VHI, k.P_PT_WS]] = self._maps["ptflc"]
@@ -233,7 +236,7 @@ class CascadeController:
                       f64(m.range_m), f64(m.d_c_m), f64(m.tau_s), b_(m.conflict), i64(res.direction),
                       f64(res.heading_cw_rad), f64(res.heading_acw_rad), b_(res.feasible_cw), b_(res.feasible_acw),
                       f64(det.intruder_rel_bearing_rad), f64(det.intercept_rel_bearing_rad),
-                      f64(det.intercept_distance_m), i64(state.mode), i64(state.direction),
+                      f64(det.intercept_distance_m), f64(m.v_r), i64(state.mode), i64(state.direction),
                       i64(state.static_direction), prm, oa, oa_work, pt, pt_work,
                       v_c, w_c, mode, eta, kind, index, direction, keep, dir_out)
         cmd = Command(v_m_s=v_c, omega_rad_s=w_c, mode=mode, eta=eta, critical_kind=kind, critical_index=index,
@@ -256,7 +259,15 @@ class CascadeController:
         m, res = det.intruder_metrics, det.intruder_resolution
         # --- intruders: engage on conflict, latch the resolution direction until released
         latched = state.direction != 0
-        holding = latched & (m.d_c_m < _RELEASE_FACTOR * g.d_m_m) & (m.tau_s >= 0) & (m.tau_s < g.lookahead_s)
+        holding = latched & (m.d_c_m < g.release_factor * g.d_m_m) & (m.tau_s >= 0) & (m.tau_s < g.lookahead_s)
+        planning = g.intruder_resolution == "manoeuvre" or g.release_rule == "clear_path"
+        if planning:
+            ip, iv = mv.intruder_states(position, psi, v, det.intruder_valid, m.range_m,
+                                        det.intruder_rel_bearing_rad, m.v_r)
+        if g.release_rule == "clear_path" and holding.shape[1]:
+            # hold until the way back to the waypoint is free (manoeuvre.path_clear_reference)
+            clear = mv.path_clear_reference(position, psi, v, omega, waypoint, det.intruder_valid, ip, iv, self.profile)
+            holding = holding | (latched & det.intruder_valid & ~clear[:, None])
         engaged = det.intruder_valid & (m.conflict | holding)
         fallback = np.where(det.intruder_rel_bearing_rad > 0, cf.CW, cf.ACW)  # turn away if neither feasible
         fresh = np.where(res.direction != 0, res.direction, fallback)
@@ -310,12 +321,21 @@ class CascadeController:
         # while resolving an intruder the speed is held and only the OAFLC turn is used.
         v_f = np.where(track, v_pt, np.where(use_int, v, v_oa))
         w_f = np.where(track, w_pt, w_oa)
-        if g.intruder_resolution == "heading" and d_i.shape[1]:
-            # Tuned variant: the PTFLC (obstacle far behind: its strongest turning row) steers onto
-            # the eq. 11-13 heading of the chosen direction; when that solution is infeasible it
-            # steers 90 deg off the current heading to that side (a turn at the limit).
-            psi_res = resolution_or_turn_away(res.heading_cw_rad[rows, k], res.heading_acw_rad[rows, k],
-                                              res.feasible_cw[rows, k], res.feasible_acw[rows, k], dir_k, psi)
+        side_k = dir_k
+        if g.intruder_resolution in ("heading", "manoeuvre") and d_i.shape[1]:
+            if g.intruder_resolution == "manoeuvre":
+                # the candidate manoeuvre taken (manoeuvre.py): its heading, and its speed
+                off, v_plan, _ = mv.plan_reference(position, psi, v, omega, waypoint, det.intruder_valid, ip, iv,
+                                                   dir_k, self.profile)
+                psi_res = psi + off
+                v_f = np.where(use_int, v_plan, v_f)
+                side_k = np.where(off > 0, cf.ACW, np.where(off < 0, cf.CW, dir_k))
+            else:
+                # Tuned variant: the PTFLC (obstacle far behind: its strongest turning row) steers onto
+                # the eq. 11-13 heading of the chosen direction; when that solution is infeasible it
+                # steers 90 deg off the current heading to that side (a turn at the limit).
+                psi_res = resolution_or_turn_away(res.heading_cw_rad[rows, k], res.heading_acw_rad[rows, k],
+                                                  res.feasible_cw[rows, k], res.feasible_acw[rows, k], dir_k, psi)
             th_res = np.clip(g.intruder_heading_gain * np.degrees(cf.wrap_angle(psi_res - psi)), -180.0, 180.0)
             _, w_res = self._fuzzy("ptflc", self.ptflc(theta_w=th_res, theta_o2=np.full(B, 180.0)))
             w_f = np.where(use_int, w_res, w_f)
@@ -329,7 +349,7 @@ class CascadeController:
         cmd = Command(
             v_m_s=v_c, omega_rad_s=w_c, mode=mode, eta=eta, critical_kind=kind,
             critical_index=np.where(use_int, k, -1),
-            direction=np.where(use_int, dir_k, np.where(kind == STATIC, s_dir, 0)),
+            direction=np.where(use_int, side_k, np.where(kind == STATIC, s_dir, 0)),
         )
         keep = np.where(mode == CRUISE, 0, np.where(use_static, s_dir, state.static_direction))
         return cmd, GuidanceState(mode=mode, direction=direction, static_direction=keep)

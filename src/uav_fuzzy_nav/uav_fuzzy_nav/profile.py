@@ -47,7 +47,12 @@ class SensingConfig:
         return math.radians(self.field_of_regard_deg) / 2.0
 
 
-INTRUDER_RESOLUTIONS = ("virtual_obstacle", "heading")
+INTRUDER_RESOLUTIONS = ("virtual_obstacle", "heading", "manoeuvre")
+#: issue 13's options of the ``manoeuvre`` resolution (README "Beating ORCA"), each one named
+RESOLUTION_SPEEDS = ("hold", "when_needed", "always")   #: speed as a resolution dimension
+MANOEUVRE_SENSES = ("rule", "least_cost")     #: which side the manoeuvre may take
+MANOEUVRE_PREFERENCES = ("current", "waypoint")  #: the free heading nearest which
+RELEASE_RULES = ("d_c", "clear_path")         #: when an intruder conflict is released
 
 
 @dataclass(frozen=True)
@@ -80,10 +85,39 @@ class GuidanceConfig:
     #: other UAV is held to if it can take only one, else the miss side: two equipped UAVs agree
     #: on it unless each is held to a different one; the multi-UAV scenarios use it)
     resolution_sense: str = "smaller_turn"
-    #: ``heading`` only: input scaling factor on theta_w (the classic fuzzy-controller tuning knob)
+    #: ``heading`` and ``manoeuvre``: input scaling factor on theta_w (the classic fuzzy-controller
+    #: tuning knob: it scales every theta_w membership breakpoint of the PTFLC by its inverse)
     intruder_heading_gain: float = field(default=1.0, metadata=bounded(0.0, 10.0, lo_open=True))
+    #: an intruder conflict is held until d_c >= release_factor d_m (the latch of eq. 10)
+    release_factor: float = field(default=1.2, metadata=bounded(1.0, 5.0, doc="release at d_c >= this x d_m"))
+    #: ``d_c``: release by the latch above alone; ``clear_path``: also hold the resolution until the
+    #: manoeuvre back to the waypoint (its bearing, cruise speed) is predicted free of d_m over the
+    #: horizon, so that the return does not re-enter the conflict (``manoeuvre.py``)
+    release_rule: str = "d_c"
+    #: ``manoeuvre`` only (``manoeuvre.py``, issue 13): ``hold`` keeps the speed (eq. 12-13's gamma);
+    #: ``when_needed`` adds v_min and v_max to the candidates when no heading at the present speed is free;
+    #: ``always`` weighs them against the heading change every time (``manoeuvre_speed_cost``)
+    resolution_speed: str = "hold"
+    #: ``rule``: candidates on the side of ``resolution_sense``'s latched direction (and straight on);
+    #: ``least_cost``: either side, the smaller deviation wins
+    manoeuvre_sense: str = "rule"
+    #: the free candidate heading nearest the present heading, or nearest the waypoint's bearing
+    manoeuvre_prefer: str = "current"
+    #: ``always``: the heading change (rad) that a speed change of 1 m/s is worth
+    manoeuvre_speed_cost: float = field(default=0.5, metadata=bounded(0.0, 100.0, doc="rad per m/s"))
+    manoeuvre_heading_step_deg: float = field(default=10.0, metadata=bounded(
+        1.0, 90.0, doc="spacing of the candidate heading offsets over +-180 deg"))
+    manoeuvre_step_s: float = field(default=0.25, metadata=bounded(0.01, 2.0, doc="prediction step of a candidate"))
+    manoeuvre_horizon_s: float = field(default=0.0, metadata=bounded(
+        0.0, 120.0, doc="how far a candidate is flown; 0 = lookahead_s"))
 
     def __post_init__(self) -> None:
+        for key, value, choices in (("release_rule", self.release_rule, RELEASE_RULES),
+                                    ("resolution_speed", self.resolution_speed, RESOLUTION_SPEEDS),
+                                    ("manoeuvre_sense", self.manoeuvre_sense, MANOEUVRE_SENSES),
+                                    ("manoeuvre_prefer", self.manoeuvre_prefer, MANOEUVRE_PREFERENCES)):
+            if value not in choices:
+                raise ValueError(f"{key} must be one of {', '.join(choices)}, got {value!r}")
         if self.resolution_sense not in RESOLUTION_SENSES:
             raise ValueError(f"resolution_sense must be one of {', '.join(RESOLUTION_SENSES)}, "
                              f"got {self.resolution_sense!r}")

@@ -166,7 +166,7 @@ def loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdi
     v_c, w_c, mode, eta, kind, index, direction, keep = cascade_row(
         px, py, hd, sp, om, waypoints[b, i_wp, 0], waypoints[b, i_wp, 1], act >= n_wp - 1,
         s_range, s_bearing, s_side, valid, rng, d_c, tau, conflict, res_dir, h_cw, h_acw, f_cw, f_acw,
-        rel_b, i_rel, s_u, g_mode[b], g_dir[b], g_sdir[b], prm, oa, oa_work, pt, pt_work, fis_out, dir_new)
+        rel_b, i_rel, s_u, v_r, g_mode[b], g_dir[b], g_sdir[b], prm, oa, oa_work, pt, pt_work, fis_out, dir_new)
     g_mode[b] = mode
     g_sdir[b] = keep
     for n in range(dir_new.shape[0]):

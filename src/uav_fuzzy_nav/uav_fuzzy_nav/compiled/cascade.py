@@ -11,6 +11,7 @@ import numpy as np
 from ..fuzzy.engine import infer_row
 from . import kernel
 from .detection import ACW, CW, wrap
+from .manoeuvre import N_PLAN, intruder_states, path_clear, plan_row
 
 CRUISE, AVOID, TRACK = 0, 1, 2  # guidance.CRUISE, AVOID, TRACK
 NONE, STATIC, INTRUDER = 0, 1, 2
@@ -19,7 +20,10 @@ RAD2DEG = 180.0 / math.pi
 # indices into the parameter vector built by ``guidance.CascadeController`` (``_kernel_params``)
 (P_V_MIN, P_V_MAX, P_W_MAX, P_TAU_V, P_TAU_TH, P_HEADING_GAIN, P_CRUISE_SPEED, P_SLOWDOWN, P_RELEASE_DM,
  P_LOOKAHEAD, P_INTRUDER_RADIUS, P_SB, P_BAND, P_TIE, P_SIDE_HOLD, P_TRACK, P_HYST, P_RANGE, P_HEADING_MODE,
- P_RES_GAIN, P_OA_VLO, P_OA_VHI, P_OA_WS, P_PT_VLO, P_PT_VHI, P_PT_WS, P_T_W, P_T_V, N_PARAMS) = range(29)
+ P_RES_GAIN, P_OA_VLO, P_OA_VHI, P_OA_WS, P_PT_VLO, P_PT_VHI, P_PT_WS, P_T_W, P_T_V, P_RELEASE_CLEAR,
+ P_PLAN0) = range(30)
+N_PARAMS = P_PLAN0 + N_PLAN  # the manoeuvre resolution's vector (compiled.manoeuvre) from P_PLAN0 on
+HEADING, MANOEUVRE = 1, 2    # P_HEADING_MODE: 0 virtual obstacle, 1 the eq. 11-13 heading, 2 manoeuvre.py
 
 
 @kernel(inline=True)
@@ -49,16 +53,27 @@ def _fuzzy_map(out, v_lo, v_hi, w_scale, prm):
 @kernel
 def cascade_row(px, py, psi, v, omega, wx, wy, final,
                 s_range, s_bearing, s_side, valid, rng, d_c, tau, conflict, res_dir,
-                h_cw, h_acw, f_cw, f_acw, rel_bearing, i_rel, s_u,
+                h_cw, h_acw, f_cw, f_acw, rel_bearing, i_rel, s_u, v_r,
                 mode_in, dir_in, sdir_in, prm, oa, oa_work, pt, pt_work, fis_out, dir_out):
     """One control step of one vehicle. Writes the new latched directions into ``dir_out`` (N,)
     and returns (v_c, omega_c, mode, eta, kind, index, direction, static_direction)."""
     n_int = rng.shape[0]
+    q = prm[P_PLAN0:]
+    res_mode = int(prm[P_HEADING_MODE])
+    clear_rule = prm[P_RELEASE_CLEAR] > 0
+    ip, iv = np.empty((n_int, 2)), np.empty((n_int, 2))
+    if n_int > 0 and (res_mode == MANOEUVRE or clear_rule):
+        intruder_states(px, py, psi, v, valid, rng, rel_bearing, v_r, ip, iv)
+    clear = -1  # the clear_path release test, computed once when first needed
     # --- intruders: engage on conflict, latch the resolution direction until released
     k, d_int = 0, np.inf
     for n in range(n_int):
         latched = dir_in[n] != 0
         holding = latched and (d_c[n] < prm[P_RELEASE_DM]) and (tau[n] >= 0) and (tau[n] < prm[P_LOOKAHEAD])
+        if latched and not holding and clear_rule and valid[n]:
+            if clear < 0:
+                clear = 1 if path_clear(px, py, psi, v, omega, wx, wy, valid, ip, iv, q) else 0
+            holding = clear == 0
         engaged = valid[n] and (conflict[n] or holding)
         if engaged:
             fallback = CW if rel_bearing[n] > 0 else ACW
@@ -114,6 +129,7 @@ def cascade_row(px, py, psi, v, omega, wx, wy, final,
     else:
         eta = 1.0
     heading_mode = prm[P_HEADING_MODE] > 0 and n_int > 0
+    res_side = dir_k  # the side reported: the latched direction, or the manoeuvre's side
     v_f, w_f = 0.0, 0.0
     if eta < 1.0:
         if track:
@@ -126,9 +142,13 @@ def cascade_row(px, py, psi, v, omega, wx, wy, final,
         else:
             v_f = v
         if heading_mode and use_int:
-            # guidance.resolution_or_turn_away, then the PTFLC onto that heading
-            feasible = f_cw[k] if dir_k == CW else f_acw[k]
-            psi_res = (h_cw[k] if dir_k == CW else h_acw[k]) if feasible else psi + dir_k * (math.pi / 2)
+            if res_mode == MANOEUVRE:  # manoeuvre.plan_reference: the candidate taken, its speed
+                off, v_f, _ = plan_row(px, py, psi, v, omega, wx, wy, valid, ip, iv, dir_k, q)
+                psi_res = psi + off
+                res_side = ACW if off > 0 else (CW if off < 0 else dir_k)
+            else:  # guidance.resolution_or_turn_away, then the PTFLC onto that heading
+                feasible = f_cw[k] if dir_k == CW else f_acw[k]
+                psi_res = (h_cw[k] if dir_k == CW else h_acw[k]) if feasible else psi + dir_k * (math.pi / 2)
             th_res = min(max(prm[P_RES_GAIN] * (wrap(psi_res - psi) * RAD2DEG), -180.0), 180.0)
             infer_row(th_res, 180.0, pt, pt_work, fis_out)
             _, w_f = _fuzzy_map(fis_out, prm[P_PT_VLO], prm[P_PT_VHI], prm[P_PT_WS], prm)
@@ -138,14 +158,14 @@ def cascade_row(px, py, psi, v, omega, wx, wy, final,
     mode = CRUISE if eta >= 1.0 else (TRACK if track else AVOID)
     kind = INTRUDER if use_int else (STATIC if (use_static and eta < 1.0) else NONE)
     index = k if use_int else -1
-    direction = dir_k if use_int else (s_dir if kind == STATIC else 0)
+    direction = res_side if use_int else (s_dir if kind == STATIC else 0)
     keep = 0 if mode == CRUISE else (s_dir if use_static else sdir_in)
     return v_c, w_c, mode, eta, kind, index, direction, keep
 
 
 @kernel
 def cascade_batch(position, psi, v, omega, waypoint, final, s_range, s_bearing, s_side, valid, rng, d_c, tau,
-                  conflict, res_dir, h_cw, h_acw, f_cw, f_acw, rel_bearing, i_rel, s_u, mode_in, dir_in, sdir_in,
+                  conflict, res_dir, h_cw, h_acw, f_cw, f_acw, rel_bearing, i_rel, s_u, v_r, mode_in, dir_in, sdir_in,
                   prm, oa, oa_work, pt, pt_work, v_c, w_c, mode, eta, kind, index, direction, keep, dir_out):
     """cascade_row over B vehicles into preallocated outputs."""
     fis_out = np.empty(2)
@@ -153,5 +173,5 @@ def cascade_batch(position, psi, v, omega, waypoint, final, s_range, s_bearing, 
         (v_c[b], w_c[b], mode[b], eta[b], kind[b], index[b], direction[b], keep[b]) = cascade_row(
             position[b, 0], position[b, 1], psi[b], v[b], omega[b], waypoint[b, 0], waypoint[b, 1], final[b],
             s_range[b], s_bearing[b], s_side[b], valid[b], rng[b], d_c[b], tau[b], conflict[b], res_dir[b],
-            h_cw[b], h_acw[b], f_cw[b], f_acw[b], rel_bearing[b], i_rel[b], s_u[b],
+            h_cw[b], h_acw[b], f_cw[b], f_acw[b], rel_bearing[b], i_rel[b], s_u[b], v_r[b],
             mode_in[b], dir_in[b], sdir_in[b], prm, oa, oa_work, pt, pt_work, fis_out, dir_out[b])

@@ -66,9 +66,10 @@ def intruder_rows(det: Detection, meta: np.ndarray, positions: np.ndarray, veloc
     return rows
 
 
-def detection_from_rows(rows: np.ndarray, psi: float) -> tuple[Detection, np.ndarray, np.ndarray]:
+def detection_from_rows(rows: np.ndarray, psi: float, v: float = 0.0) -> tuple[Detection, np.ndarray, np.ndarray]:
     """Rebuild the Detection (B = 1) the guidance needs, the intruder ids and their track
-    numbers, in row order."""
+    numbers, in row order. v_r (eq. 3) is the own velocity (speed ``v`` along ``psi``) minus
+    each row's intruder velocity (vx, vy): the ``manoeuvre`` resolution flies against it."""
     rows = np.asarray(rows, dtype=float).reshape(-1, len(CONFLICT_FIELDS))
     crit = rows[(rows[:, F["kind"]] == STATIC) & (rows[:, F["critical"]] == 1.0)]
     if len(crit):
@@ -81,7 +82,7 @@ def detection_from_rows(rows: np.ndarray, psi: float) -> tuple[Detection, np.nda
     metrics = cf.ConflictMetrics(
         range_m=col("range"), bearing_rad=col("bearing") + psi, theta_rad=np.arctan2(col("d_c"), col("d_p")),
         d_c_m=col("d_c"), d_p_m=col("d_p"), tau_s=col("tau"), conflict=col("conflict") != 0.0,
-        v_r=np.zeros((1, n, 2)),
+        v_r=(v * np.array([np.cos(psi), np.sin(psi)]) - it[:, [F["vx"], F["vy"]]])[None],
     )
     direction = col("direction").astype(int)
     res = cf.Resolution(heading_cw_rad=col("heading"), heading_acw_rad=col("heading"),

@@ -1,0 +1,122 @@
+"""The study's ``paper_manoeuvre`` profile flown by the ROS graph (issue 13): in lockstep on a busy
+machine it equals the in-process runner (the controller node rebuilds the intruders' relative
+velocities from the conflicts stream, as the core has them), and in real time under load, with
+a foreign subscriber reading ``nav_status``, it keeps d_m from a slow intruder it overtakes by
+turning *and* slowing down (Table 3's 5 deg/s turn rate), from the simulator's truth."""
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+import yaml
+
+from procs import alive, children
+
+DOMAIN = 1 + os.getpid() % 9  # and DOMAIN + 10: 1..19, no other test file uses them
+R_A = 1.7
+#: overtaking a slow intruder slightly to the left of the route (5 s to the unmitigated CPA, 0.3 m miss)
+SCENARIO = {
+    "name": "t_manoeuvre_overtake", "profile": "paper_manoeuvre", "duration_s": 60.0,
+    "description": "eastbound at 2 m/s; a slow intruder 6 m ahead, 0.3 m to the left, eastbound at 0.8 m/s",
+    "start": {"x_m": 0.0, "y_m": 0.0, "psi_deg": 0.0, "v_m_s": 2.0},
+    "waypoints": [[50.0, 0.0]],
+    "intruders": [{"name": "intruder_1", "position": [6.0, 0.3], "velocity": [0.8, 0.0], "radius_m": 0.5}],
+}
+
+
+def rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def run_bringup(tmp_path, clock, domain, timeout_s=240):
+    scenario = tmp_path / "t_manoeuvre_overtake.yaml"
+    scenario.write_text(yaml.safe_dump(SCENARIO, sort_keys=False))
+    log = open(tmp_path / f"bringup_{clock}.log", "w")  # noqa: SIM115 - closed below
+    proc = subprocess.Popen([sys.executable, "-m", "uav_fuzzy_sim.bringup", "--scenario", str(scenario), "--clock", clock,
+                             "--out", str(tmp_path / clock), "--timeout-s", "150"], stdout=log, stderr=subprocess.STDOUT,
+                            env={**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    return proc, log, scenario
+
+
+def finish(proc, log, tmp_path, clock, kids):
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    log.close()
+    text = (tmp_path / f"bringup_{clock}.log").read_text()
+    assert proc.returncode == 0, text[-3000:]
+    assert len(kids) >= 3 and not any(alive(k) for k in kids), "a node process was left behind"
+    return tmp_path / clock / SCENARIO["name"]
+
+
+def truth_min_separation(run) -> float:
+    return min(float(r["min_separation_m"]) for r in rows(run / "truth.csv"))
+
+
+def test_lockstep_graph_equals_the_in_process_runner_on_a_busy_machine(tmp_path, busy_machine):
+    proc, log, scenario = run_bringup(tmp_path, "lockstep", DOMAIN)
+    kids: set[int] = set()
+    deadline = time.monotonic() + 240
+    while proc.poll() is None and time.monotonic() < deadline:
+        kids |= set(children(proc.pid))
+        time.sleep(0.5)
+    run = finish(proc, log, tmp_path, "lockstep", kids)
+    inproc = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.run", "--scenario", str(scenario), "--out",
+                             str(tmp_path / "inproc"), "--no-plot"], capture_output=True, text=True)
+    assert inproc.returncode == 0, inproc.stderr
+    g, i = rows(run / "trajectory.csv"), rows(tmp_path / "inproc" / SCENARIO["name"] / "trajectory.csv")
+    assert len(g) == len(i)
+    dev = max(math.hypot(float(a["x_m"]) - float(b["x_m"]), float(a["y_m"]) - float(b["y_m"])) for a, b in zip(g, i))
+    assert dev <= 1e-6, dev
+    same = [a["mode"] == b["mode"] for a, b in zip(g, i) if "DONE" not in (a["mode"], b["mode"])]
+    assert all(same) and len(same) >= len(g) - 1  # (the graph's last row says DONE, the runner's CRUISE)
+    assert "AVOID" in {a["mode"] for a in g}
+    m = json.loads((run / "metrics.json").read_text())
+    assert m["goal_reached"] and truth_min_separation(run) > R_A
+    assert min(float(a["v_m_s"]) for a in g) < 1.5  # it slowed down: speed is a resolution dimension here
+
+
+def test_realtime_under_load_keeps_separation_and_reports_the_manoeuvre(tmp_path, background_load, monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN + 10))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node(f"foreign_status_reader_{os.getpid()}", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    statuses = []
+    node.create_subscription(DiagnosticStatus, "nav_status", lambda s: statuses.append(
+        {kv.key: kv.value for kv in s.values}), QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE))
+    proc, log, _ = run_bringup(tmp_path, "realtime", DOMAIN + 10)
+    kids: set[int] = set()
+    try:
+        deadline, looked = time.monotonic() + 240, 0.0
+        while proc.poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() - looked > 1.0:
+                kids, looked = kids | set(children(proc.pid)), time.monotonic()
+    finally:
+        run = finish(proc, log, tmp_path, "realtime", kids)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    m = json.loads((run / "metrics.json").read_text())
+    assert m["clock"] == "realtime" and m["goal_reached"]
+    assert truth_min_separation(run) > R_A
+    avoid = [s for s in statuses if s.get("mode") == "AVOID" and s.get("critical", "").startswith("intruder")]
+    assert len(avoid) >= 20, len(avoid)
+    v = [float(s["cmd_v"]) for s in statuses if s.get("cmd_v")]
+    assert all(math.isfinite(x) and 1.0 <= x <= 2.0 for x in v)
+    assert min(float(s["cmd_v"]) for s in avoid) < 1.5  # the foreign reader sees the speed resolution
