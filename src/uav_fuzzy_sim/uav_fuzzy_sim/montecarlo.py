@@ -696,6 +696,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="--generate: intruder / own speed range")
     parser.add_argument("--t-cpa-s", type=float, nargs=2, default=(15.0, 30.0), metavar=("LO", "HI"),
                         help="--generate: time of the unmitigated closest approach (s)")
+    parser.add_argument("--own-speed", type=float, metavar="M_S",
+                        help="--generate: the own-ship's cruise speed (default: the first profile's)")
     parser.add_argument("--save-encounters", help="write the encounter set to this YAML file")
     parser.add_argument("--noise", type=float, default=0.0, help="sensor noise sigma on intruder p, v and ranges")
     parser.add_argument("--drop-rate", type=float, default=0.0, help="probability a sensor update is lost")
@@ -725,7 +727,8 @@ def main(argv: list[str] | None = None) -> int:
         ("equipped_n", args.equipped_n is None or args.equipped_n >= 1, ">= 1"),
         ("miss_m", np.all(np.isfinite(args.miss_m)) and args.miss_m[0] <= args.miss_m[1], "finite LO <= HI"),
         ("speed_ratio", 0 < args.speed_ratio[0] <= args.speed_ratio[1] < 100, "0 < LO <= HI"),
-        ("t_cpa_s", 0 < args.t_cpa_s[0] <= args.t_cpa_s[1] < 3600, "0 < LO <= HI")) if not ok]
+        ("t_cpa_s", 0 < args.t_cpa_s[0] <= args.t_cpa_s[1] < 3600, "0 < LO <= HI"),
+        ("own_speed", args.own_speed is None or (np.isfinite(args.own_speed) and args.own_speed > 0), "> 0")) if not ok]
     if errors:
         print("error: " + "; ".join(errors), file=sys.stderr)
         return 2
@@ -733,6 +736,12 @@ def main(argv: list[str] | None = None) -> int:
         faults = SensorFaults(args.noise, args.noise, args.noise, args.drop_rate, args.delay_steps)
         profiles = {name: load_profile(name) for name in args.profile}
         first = next(iter(profiles.values()))
+        if args.own_speed is not None:
+            for name, prof in profiles.items():
+                if not prof.vehicle.v_min_m_s <= args.own_speed <= prof.vehicle.v_max_m_s:
+                    raise ValueError(f"--own-speed {args.own_speed} is outside profile {name}'s "
+                                     f"v_min..v_max ({prof.vehicle.v_min_m_s}..{prof.vehicle.v_max_m_s})")
+            first = replace(first, guidance=replace(first.guidance, cruise_speed_m_s=args.own_speed))
         if args.encounters:
             es = enc.load(args.encounters)
         else:
