@@ -266,8 +266,13 @@ class CascadeController:
                                         det.intruder_rel_bearing_rad, m.v_r)
         if g.release_rule == "clear_path" and holding.shape[1]:
             # hold until the way back to the waypoint is free (manoeuvre.path_clear_reference)
-            clear = mv.path_clear_reference(position, psi, v, omega, waypoint, det.intruder_valid, ip, iv, self.profile)
-            holding = holding | (latched & det.intruder_valid & ~clear[:, None])
+            ask = latched & ~holding & det.intruder_valid
+            r = np.flatnonzero(ask.any(axis=1))  # only where the latch alone would release
+            clear = np.ones(B, dtype=bool)
+            if r.size:
+                clear[r] = mv.path_clear_reference(position[r], psi[r], v[r], omega[r], waypoint[r],
+                                                   det.intruder_valid[r], ip[r], iv[r], self.profile)
+            holding = holding | (ask & ~clear[:, None])
         engaged = det.intruder_valid & (m.conflict | holding)
         fallback = np.where(det.intruder_rel_bearing_rad > 0, cf.CW, cf.ACW)  # turn away if neither feasible
         fresh = np.where(res.direction != 0, res.direction, fallback)
@@ -325,8 +330,12 @@ class CascadeController:
         if g.intruder_resolution in ("heading", "manoeuvre") and d_i.shape[1]:
             if g.intruder_resolution == "manoeuvre":
                 # the candidate manoeuvre taken (manoeuvre.py): its heading, and its speed
-                off, v_plan, _ = mv.plan_reference(position, psi, v, omega, waypoint, det.intruder_valid, ip, iv,
-                                                   dir_k, self.profile)
+                off, v_plan = np.zeros(B), v.astype(float).copy()
+                r = np.flatnonzero(use_int)  # planned only where an intruder is served
+                if r.size:
+                    off[r], v_plan[r], _ = mv.plan_reference(position[r], psi[r], v[r], omega[r], waypoint[r],
+                                                             det.intruder_valid[r], ip[r], iv[r], dir_k[r],
+                                                             self.profile)
                 psi_res = psi + off
                 v_f = np.where(use_int, v_plan, v_f)
                 side_k = np.where(off > 0, cf.ACW, np.where(off < 0, cf.CW, dir_k))

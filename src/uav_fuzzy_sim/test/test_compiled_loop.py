@@ -155,6 +155,21 @@ def test_monte_carlo_results_are_unchanged_by_the_compiled_path_on_a_saved_set()
     assert np.isfinite(a["min_static_m"]).any()
 
 
+@pytest.mark.parametrize("profile", ["agile", "paper"])
+def test_the_manoeuvre_resolution_flies_the_same_encounters_in_both_engines(profile):
+    """fuzzy_manoeuvre (the study's profile: the fused kernel's plan_row against manoeuvre.py's
+    numpy reference) on the first encounters of the saved set: the same per-encounter results."""
+    from dataclasses import replace
+    es = enc.load(DATA / "mc_saved_set.yaml").take(slice(0, 6))
+    prof = load_profile(profile)
+    prof = replace(prof, guidance=replace(prof.guidance, cruise_speed_m_s=es.own_speed_m_s))
+    a = mc.run_set(es, "fuzzy_manoeuvre", prof, chunk=6, progress=False)
+    b = mc.run_set(es, "fuzzy_manoeuvre", prof, chunk=6, progress=False, engine="reference")
+    for key in ("min_sep_m", "alerted", "path_m", "progress_m"):
+        np.testing.assert_allclose(a[key].astype(float), b[key].astype(float), rtol=0, atol=1e-9, err_msg=key)
+    assert a["alerted"].any()
+
+
 def test_bad_engine_is_refused():
     es = enc.generate(2, 0, load_profile("agile"))
     with pytest.raises(ValueError, match="engine"):
