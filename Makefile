@@ -12,7 +12,7 @@ BUILD_INPUTS := $(wildcard src/*/package.xml src/*/setup.py src/*/setup.cfg) col
                 $(shell find src/*/config -name '*.yaml' 2>/dev/null)
 ENV := source $(VENV)/bin/activate && source install/setup.bash &&
 
-.PHONY: all venv build demo test bench montecarlo faults clean distclean
+.PHONY: all venv build demo test bench montecarlo study faults clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -60,6 +60,15 @@ MC_ARGS ?= --generate 2000 --seed 7 --profile agile paper --sweep noise drop --s
            --intruder-controller none fuzzy orca --equipped-controllers fuzzy orca --equipped-n 500
 montecarlo: build
 	$(ENV) python -m uav_fuzzy_sim.montecarlo $(MC_ARGS) --out $(OUT)/montecarlo
+
+# Honest tuning (issue 13): the manoeuvre cascade tuned on training encounter sets, then every
+# controller on unseen test sets (10,000 + 10,000 nuisance + 2,000 differently shaped, both
+# profiles) on a local Dask cluster -> results/study/{study.json,study.md,*_manoeuvre.yaml}
+# (about 45 min). STUDY_ARGS += --write-profiles src/uav_fuzzy_nav/config/profiles replaces the
+# shipped profiles with the ones it chose.
+STUDY_ARGS ?=
+study: build
+	$(ENV) python -m uav_fuzzy_sim.study --out $(OUT)/study $(STUDY_ARGS)
 
 # Real-time fault campaign (issue 9): every fault injected just before the resolution of a
 # head-on encounter -> results/faults/{faults.json,faults.md} (about 7 min).

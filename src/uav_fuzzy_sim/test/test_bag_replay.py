@@ -272,3 +272,46 @@ def test_the_truth_check_counts_resent_states_and_names_missing_steps():
     assert not c["ok"] and c["position_mismatch_steps"] == [1], c  # not the state the sim flew
     c = check_against_truth(BagContents(Path("b"), {}, msgs[:4] + [odom(7, 7.0)] + [tf()] * 5), truth, 0.05)
     assert not c["ok"] and c["unexpected_stamps_ns"] == [350_000_000], c
+
+
+def _raw(stamp_ns: int) -> bytes:
+    """A CDR_LE message whose first field is a builtin_interfaces/Time (what make_plan reads)."""
+    import struct
+    return b"\x00\x01\x00\x00" + struct.pack("<iI", stamp_ns // 10**9, stamp_ns % 10**9)
+
+
+def _status(stamp_ns: int) -> bytes:
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+    from rclpy.serialization import serialize_message
+    return serialize_message(DiagnosticStatus(values=[KeyValue(key="stamp_ns", value=str(stamp_ns))]))
+
+
+def test_a_recording_that_ends_raggedly_is_fed_up_to_its_first_incomplete_step(tmp_path):
+    """The graph is stopped while the sim still steps: the last steps of a bag may lack an input.
+    The plan feeds the steps before the first such step and names what is missing; a bag whose
+    first step is incomplete is refused."""
+    from uav_fuzzy_sim.bag import BagContents, BagMessage
+    from uav_fuzzy_sim.replay import BagError, make_plan
+    types = {"clock": "rosgraph_msgs/msg/Clock", "intruders": "sensor_msgs/msg/PointCloud2",
+             "scan": "sensor_msgs/msg/LaserScan", "odom": "nav_msgs/msg/Odometry",
+             "conflicts": "sensor_msgs/msg/PointCloud2", "cmd_vel": "geometry_msgs/msg/TwistStamped",
+             "nav_status": "diagnostic_msgs/msg/DiagnosticStatus", "mission": "nav_msgs/msg/Path"}
+    info = {"scenario": "x", "clock": "lockstep", "namespace": "", "profile_yaml": "", "dt_s": 0.05}
+
+    def bag(lacking: dict[int, str]) -> BagContents:
+        msgs = [BagMessage("/mission", types["mission"], 0, _raw(0))]
+        for k in range(1, 6):
+            ns = k * 50_000_000
+            for role in ("clock", "intruders", "scan", "odom", "conflicts", "cmd_vel", "nav_status"):
+                if lacking.get(k) != role:
+                    msgs.append(BagMessage(f"/{role}", types[role], ns,
+                                           _status(ns) if role == "nav_status" else _raw(ns)))
+        return BagContents(tmp_path / "b.mcap", info, msgs)
+
+    plan = make_plan(bag({4: "clock"}))
+    assert plan.steps == [50_000_000, 100_000_000, 150_000_000]
+    assert plan.incomplete == [200_000_000, 250_000_000] and plan.missing == "/clock"
+    full = make_plan(bag({}))
+    assert len(full.steps) == 5 and not full.incomplete
+    with pytest.raises(BagError, match="first step has no /scan"):
+        make_plan(bag({1: "scan"}))
