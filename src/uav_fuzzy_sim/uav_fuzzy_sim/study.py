@@ -19,7 +19,7 @@ For each profile (``--profile``, both by default), on the training sets only:
    objective is kept.
 2. **Random search** (``--samples``, seeded by ``--search-seed``) over the free parameters of
    ``SPACE``: d_m, the release factor, the look-ahead T, the PTFLC's theta_w input scaling (the
-   membership breakpoints of theta_w scaled together), the candidates' horizon, U_I's heading gain.
+   membership breakpoints of theta_w scaled together) and the candidates' horizon.
 3. **Refinement**: ``--refine`` perturbations of the best (+-15 %).
 
 The objective (``objective``) weighs p_los, NMACs among resolvable encounters, induced losses of
@@ -79,8 +79,11 @@ SPACE: dict[str, tuple[float, float]] = {
     "lookahead_s": (7.0, 20.0),
     "intruder_heading_gain": (1.0, 8.0),
     "manoeuvre_horizon_s": (5.0, 20.0),
-    "heading_gain_1_s": (0.5, 3.0),
 }
+#: Not searched: ``safety_boundary_m`` and U_I's ``heading_gain_1_s`` act on static obstacles and
+#: the cruise, which open-air encounters cannot score (a first search lowered the heading gain to
+#: 0.57 and scenario 2 then passed 0.10 m from an obstacle); ``scenario_check`` flies the paper's
+#: six scenarios with the chosen guidance as a check.
 #: the options, applied cumulatively (name, GuidanceConfig changes)
 OPTIONS: tuple[tuple[str, dict], ...] = (
     ("heading (fuzzy_tuned)", {"intruder_resolution": "heading", "intruder_heading_gain": TUNED_HEADING_GAIN}),
@@ -251,6 +254,25 @@ def test_rows(res: dict[str, list[dict]], benches: list[Bench], profile: Profile
     return out
 
 
+def scenario_check(base: Profile, changes: dict) -> list[dict]:
+    """The paper's six scenarios flown under the base profile and with the chosen guidance changes
+    laid over each scenario's own profile (its overrides, e.g. scenario 5's slow cruise, kept): each
+    one's expected outcomes met, or the misses (a check; not used for the choice)."""
+    from .run import check_expected, run_scenario
+    from .scenario import expand, load_scenario
+    from uav_fuzzy_nav.guidance import CascadeController
+    out = []
+    for name in expand("all"):
+        row = {"scenario": name}
+        sc = load_scenario(name, base.name)
+        for key, prof in (("base", sc.profile), ("chosen", with_guidance(sc.profile, **changes))):
+            metrics, _ = run_scenario(replace(sc, profile=prof), CascadeController.from_config(prof))
+            row[key] = {"missed": check_expected(metrics), "min_separation_m": metrics["min_separation_m"],
+                        "goal_reached": metrics["goal_reached"]}
+        out.append(row)
+    return out
+
+
 def profile_yaml(pname: str, base: Profile, chosen: dict, provenance: list[str]) -> str:
     """The named profile ``<pname>_manoeuvre``: the base's guidance with the chosen values that differ."""
     g0 = base.guidance
@@ -312,6 +334,14 @@ def write_report(out: Path, report: dict) -> None:
                          f"{r.get('induced_los', '—')} | {_f(r['alert_rate_no_conflict'])} | {_f(r['alert_rate'])} | "
                          f"{_f(r['path_overhead_pct'], 1)} |")
             L.append("")
+        L.append("The paper's six scenarios (a check, not used for the choice): min separation m, expected outcomes\n")
+        L.append(f"| scenario | `{pname}` | chosen guidance |")
+        L.append("|---|---|---|")
+        for r in p["scenarios"]:
+            cells = [f"{r[k]['min_separation_m']:.2f}, " + ("met" if not r[k]["missed"] else "MISSED: " + "; ".join(r[k]["missed"]))
+                     for k in ("base", "chosen")]
+            L.append(f"| {r['scenario']} | {cells[0]} | {cells[1]} |")
+        L.append("")
         L.append("Targets (fuzzy_manoeuvre against orca on the test sets):\n")
         for t in p["targets"]:
             L.append(f"- {'met' if t['met'] else 'NOT met'}: {t['what']}")
@@ -427,7 +457,9 @@ def main(argv: list[str] | None = None) -> int:
                 variants = {n: ("fuzzy" if n == "fuzzy_manoeuvre" else n, chosen if n == "fuzzy_manoeuvre" else base)
                             for n in TEST_CONTROLLERS}
                 test = test_rows(fly(benches, variants, args), benches, base)
-            report["profiles"][pname] = {"tuning": tuning, "test": test, "targets": targets(test) if test else []}
+            log(f"{pname}: the six scenarios")
+            report["profiles"][pname] = {"tuning": tuning, "test": test, "targets": targets(test) if test else [],
+                                         "scenarios": scenario_check(base, tuning["chosen"])}
     finally:
         if cluster is not None:
             cluster.close()
