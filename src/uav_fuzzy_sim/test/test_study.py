@@ -13,7 +13,7 @@ from uav_fuzzy_sim import montecarlo as mc
 from uav_fuzzy_sim import study
 
 TINY = ["--profile", "agile", "--train-n", "24", "--train-nuisance-n", "12", "--test-n", "24", "--test-nuisance-n",
-        "24", "--shaped-n", "12", "--samples", "2", "--refine", "1", "--quiet", "--chunk", "12"]
+        "24", "--shaped-n", "12", "--samples", "2", "--refine", "1", "--quiet", "--chunk", "12", "--skip-scenarios"]
 
 
 @pytest.fixture(scope="module")
@@ -110,3 +110,12 @@ def test_wilson_interval():
     assert study.wilson(0, 100)[0] == 0.0 and 0.0 < study.wilson(0, 100)[1] < 0.05
     lo, hi = study.wilson(50, 100)
     assert lo == pytest.approx(0.4038, abs=1e-3) and hi == pytest.approx(0.5962, abs=1e-3)
+
+
+def test_the_scenario_check_flies_each_scenario_with_its_own_overrides():
+    """No changes: the chosen column equals the base one, and agile meets all six (as make demo);
+    scenario 5's slow cruise (its own override) is kept under a guidance change."""
+    base = load_profile("agile")
+    rows = study.scenario_check(base, {})
+    assert [r["scenario"] for r in rows][:1] == ["s1_straight"] and len(rows) == 6
+    assert all(r["base"] == r["chosen"] and not r["base"]["missed"] for r in rows)

@@ -334,9 +334,10 @@ def write_report(out: Path, report: dict) -> None:
                          f"{r.get('induced_los', '—')} | {_f(r['alert_rate_no_conflict'])} | {_f(r['alert_rate'])} | "
                          f"{_f(r['path_overhead_pct'], 1)} |")
             L.append("")
-        L.append("The paper's six scenarios (a check, not used for the choice): min separation m, expected outcomes\n")
-        L.append(f"| scenario | `{pname}` | chosen guidance |")
-        L.append("|---|---|---|")
+        if p["scenarios"]:
+            L.append("The paper's six scenarios (a check, not used for the choice): min separation m, expected outcomes\n")
+            L.append(f"| scenario | `{pname}` | chosen guidance |")
+            L.append("|---|---|---|")
         for r in p["scenarios"]:
             cells = [f"{r[k]['min_separation_m']:.2f}, " + ("met" if not r[k]["missed"] else "MISSED: " + "; ".join(r[k]["missed"]))
                      for k in ("base", "chosen")]
@@ -402,6 +403,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--chunk", type=int, default=100)
     ap.add_argument("--out", default="results/study")
     ap.add_argument("--write-profiles", metavar="DIR", help="write <profile>_manoeuvre.yaml into DIR")
+    ap.add_argument("--skip-scenarios", action="store_true", help="do not fly the six scenarios as a check")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
     bad = [f"--{k.replace('_', '-')} must be >= {lo}" for k, lo in (
@@ -459,7 +461,7 @@ def main(argv: list[str] | None = None) -> int:
                 test = test_rows(fly(benches, variants, args), benches, base)
             log(f"{pname}: the six scenarios")
             report["profiles"][pname] = {"tuning": tuning, "test": test, "targets": targets(test) if test else [],
-                                         "scenarios": scenario_check(base, tuning["chosen"])}
+                                         "scenarios": [] if args.skip_scenarios else scenario_check(base, tuning["chosen"])}
     finally:
         if cluster is not None:
             cluster.close()
