@@ -1,4 +1,6 @@
-"""The study's ``paper_manoeuvre`` profile flown by the ROS graph (issue 13): in lockstep on a busy
+"""The ``manoeuvre`` resolution under Table 3's turn rate flown by the ROS graph (issue 13; the
+``paper`` profile with the resolution's options set here, not the study's tuned values, so that
+what is tested does not move with a new study): in lockstep on a busy
 machine it equals the in-process runner (the controller node rebuilds the intruders' relative
 velocities from the conflicts stream, as the core has them), and in real time under load, with
 a foreign subscriber reading ``nav_status``, it keeps d_m from a slow intruder it overtakes by
@@ -19,7 +21,10 @@ DOMAIN = 1 + os.getpid() % 9  # and DOMAIN + 10: 1..19, no other test file uses 
 R_A = 1.7
 #: overtaking a slow intruder slightly to the left of the route (5 s to the unmitigated CPA, 0.3 m miss)
 SCENARIO = {
-    "name": "t_manoeuvre_overtake", "profile": "paper_manoeuvre", "duration_s": 60.0,
+    "name": "t_manoeuvre_overtake", "profile": "paper", "duration_s": 60.0,
+    "profile_overrides": {"guidance": {"intruder_resolution": "manoeuvre", "intruder_heading_gain": 3.0,
+                                       "resolution_speed": "when_needed", "manoeuvre_sense": "least_cost",
+                                       "release_rule": "clear_path"}},
     "description": "eastbound at 2 m/s; a slow intruder 6 m ahead, 0.3 m to the left, eastbound at 0.8 m/s",
     "start": {"x_m": 0.0, "y_m": 0.0, "psi_deg": 0.0, "v_m_s": 2.0},
     "waypoints": [[50.0, 0.0]],

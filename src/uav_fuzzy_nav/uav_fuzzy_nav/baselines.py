@@ -467,9 +467,12 @@ def _manoeuvre(profile: Profile) -> CascadeController:
         return CascadeController.from_config(profile)
     from .profile import load_profile
     tuned = load_profile(profile.name + MANOEUVRE_SUFFIX)
-    if tuned.vehicle != profile.vehicle or tuned.sensing != profile.sensing:
-        raise ValueError(f"fuzzy_manoeuvre: {profile.name}{MANOEUVRE_SUFFIX} has another vehicle or sensor than "
-                         f"{profile.name}: its guidance was tuned for those")
+    # the turn and lag limits and the sensor the guidance was tuned for (the speed range may differ:
+    # an equipped intruder's stack has its own, encounters.intruder_stack)
+    keys = ("omega_max_deg_s", "tau_v_s", "tau_theta_s", "a_max_m_s2", "dt_s")
+    if any(getattr(tuned.vehicle, k) != getattr(profile.vehicle, k) for k in keys) or tuned.sensing != profile.sensing:
+        raise ValueError(f"fuzzy_manoeuvre: {profile.name}{MANOEUVRE_SUFFIX} has another turn rate, lag or sensor "
+                         f"than {profile.name}: its guidance was tuned for those")
     g = replace(tuned.guidance, cruise_speed_m_s=profile.guidance.cruise_speed_m_s)
     return CascadeController.from_config(replace(profile, guidance=g, alerts=tuned.alerts))
 

@@ -221,7 +221,8 @@ class CascadeController:
                 and np.isfinite(omega).all() and np.isfinite(waypoint).all()) or any(
                 np.isnan(a).any() for a in (det.static_range_m, det.static_bearing_rad, m.range_m, m.d_c_m, m.tau_s,
                                             det.intruder_rel_bearing_rad, det.intercept_rel_bearing_rad,
-                                            det.intercept_distance_m, res.heading_cw_rad, res.heading_acw_rad)):
+                                            det.intercept_distance_m, res.heading_cw_rad, res.heading_acw_rad,
+                                            m.v_r)):
             # (e.g. a vehicle at zero speed has no intercept heading): the reference names it
             return self.step_reference(det, position, psi, v, omega, waypoint, final, state)
         B, N = det.intruder_valid.shape
@@ -262,6 +263,9 @@ class CascadeController:
         holding = latched & (m.d_c_m < g.release_factor * g.d_m_m) & (m.tau_s >= 0) & (m.tau_s < g.lookahead_s)
         planning = g.intruder_resolution == "manoeuvre" or g.release_rule == "clear_path"
         if planning:
+            if not np.isfinite(m.v_r[det.intruder_valid]).all():
+                raise ValueError("intruder relative velocity v_r is not finite: the manoeuvre resolution cannot "
+                                 "predict that intruder")
             ip, iv = mv.intruder_states(position, psi, v, det.intruder_valid, m.range_m,
                                         det.intruder_rel_bearing_rad, m.v_r)
         if g.release_rule == "clear_path" and holding.shape[1]:

@@ -14,13 +14,15 @@ prediction step ``manoeuvre_step_s`` for ``manoeuvre_horizon_s`` (0: the look-ah
 every intruder in view, straight at constant velocity. A candidate is *free* when no intruder
 comes within d_m over the horizon.
 
-**Options** (GuidanceConfig, each a named choice measured on its own in README "Beating ORCA"):
+**Options** (GuidanceConfig, each a named choice; the study measures them added one after the
+other, README "Beating ORCA"):
 
 * ``resolution_speed``: ``hold`` flies the candidates at the present speed only (eq. 12-13's
   gamma held); ``when_needed`` adds the candidates at v_min, then at v_max, when no heading at
   the present speed is free (speed as a resolution dimension where heading alone cannot reach
-  d_m in time), the speed command then the candidate's; ``always`` weighs every speed at once,
-  a speed change of 1 m/s costing ``manoeuvre_speed_cost`` rad of heading change.
+  d_m in time), the speed command then the candidate's; ``always`` weighs the three speeds
+  (present, v_min, v_max) at once, a speed change of 1 m/s costing ``manoeuvre_speed_cost`` rad
+  of heading change.
 * ``manoeuvre_sense``: ``rule`` keeps the candidates on the side of the latched direction
   (``resolution_sense``'s reciprocity rule) and straight on; ``least_cost`` allows either side.
 * ``manoeuvre_prefer``: of the free candidates, the one whose heading is nearest the present
@@ -28,7 +30,10 @@ comes within d_m over the horizon.
 * ``release_rule`` (``clear_path``): the conflict is held until the manoeuvre back to the
   waypoint is free (``path_clear``), so the return does not re-enter it.
 
-With none free: the candidate with the largest predicted minimum separation. Ties go to the
+With none free: the candidate with the largest predicted minimum separation. *Free* is a
+prediction: the candidates turn at the rate limit with a deadbeat capture, the PTFLC's turn onto
+the heading handed over is the fuzzy one, and intruders are assumed straight and steady; the
+choice is made again at every step. Ties go to the
 earlier candidate: stage (present speed, v_min, v_max), then offset from -180 deg up.
 
 ``plan_reference`` is the numpy original; ``compiled.manoeuvre`` runs it inside the cascade

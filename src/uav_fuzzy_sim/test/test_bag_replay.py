@@ -280,16 +280,17 @@ def _raw(stamp_ns: int) -> bytes:
     return b"\x00\x01\x00\x00" + struct.pack("<iI", stamp_ns // 10**9, stamp_ns % 10**9)
 
 
-def _status(stamp_ns: int) -> bytes:
+def _status(stamp_ns: int, mode: str) -> bytes:
     from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
     from rclpy.serialization import serialize_message
-    return serialize_message(DiagnosticStatus(values=[KeyValue(key="stamp_ns", value=str(stamp_ns))]))
+    return serialize_message(DiagnosticStatus(values=[KeyValue(key="stamp_ns", value=str(stamp_ns)),
+                                                      KeyValue(key="mode", value=mode)]))
 
 
 def test_a_recording_that_ends_raggedly_is_fed_up_to_its_first_incomplete_step(tmp_path):
-    """The graph is stopped while the sim still steps: the last steps of a bag may lack an input.
-    The plan feeds the steps before the first such step and names what is missing; a bag whose
-    first step is incomplete is refused."""
+    """The graph is stopped while the sim still steps: the steps after the run's end (DONE) may
+    lack an input. The plan feeds the steps before the first such step and names what is missing;
+    a gap before DONE, or in a run that never reached DONE, is refused."""
     from uav_fuzzy_sim.bag import BagContents, BagMessage
     from uav_fuzzy_sim.replay import BagError, make_plan
     types = {"clock": "rosgraph_msgs/msg/Clock", "intruders": "sensor_msgs/msg/PointCloud2",
@@ -298,14 +299,15 @@ def test_a_recording_that_ends_raggedly_is_fed_up_to_its_first_incomplete_step(t
              "nav_status": "diagnostic_msgs/msg/DiagnosticStatus", "mission": "nav_msgs/msg/Path"}
     info = {"scenario": "x", "clock": "lockstep", "namespace": "", "profile_yaml": "", "dt_s": 0.05}
 
-    def bag(lacking: dict[int, str]) -> BagContents:
+    def bag(lacking: dict[int, str], done_at: int | None = 3) -> BagContents:
         msgs = [BagMessage("/mission", types["mission"], 0, _raw(0))]
         for k in range(1, 6):
             ns = k * 50_000_000
             for role in ("clock", "intruders", "scan", "odom", "conflicts", "cmd_vel", "nav_status"):
                 if lacking.get(k) != role:
                     msgs.append(BagMessage(f"/{role}", types[role], ns,
-                                           _status(ns) if role == "nav_status" else _raw(ns)))
+                                           _status(ns, "DONE" if done_at and k >= done_at else "AVOID")
+                                           if role == "nav_status" else _raw(ns)))
         return BagContents(tmp_path / "b.mcap", info, msgs)
 
     plan = make_plan(bag({4: "clock"}))
@@ -313,5 +315,9 @@ def test_a_recording_that_ends_raggedly_is_fed_up_to_its_first_incomplete_step(t
     assert plan.incomplete == [200_000_000, 250_000_000] and plan.missing == "/clock"
     full = make_plan(bag({}))
     assert len(full.steps) == 5 and not full.incomplete
-    with pytest.raises(BagError, match="first step has no /scan"):
+    with pytest.raises(BagError, match=r"0.100 s has no /clock message, before the run's end \(DONE at 0.150 s\)"):
+        make_plan(bag({2: "clock"}))
+    with pytest.raises(BagError, match="never reached DONE"):
+        make_plan(bag({4: "clock"}, done_at=None))
+    with pytest.raises(BagError, match="0.050 s has no /scan"):
         make_plan(bag({1: "scan"}))

@@ -119,3 +119,14 @@ def test_the_scenario_check_flies_each_scenario_with_its_own_overrides():
     rows = study.scenario_check(base, {})
     assert [r["scenario"] for r in rows][:1] == ["s1_straight"] and len(rows) == 6
     assert all(r["base"] == r["chosen"] and not r["base"]["missed"] for r in rows)
+
+
+def test_fuzzy_manoeuvre_flies_as_an_equipped_intruder_with_its_own_speed_range():
+    """An equipped intruder's stack has its own v_max (encounters.intruder_stack): the tuned
+    guidance still applies (same turn rate, lags and sensor)."""
+    from uav_fuzzy_sim import encounters as enc
+    prof = load_profile("agile")
+    es = enc.generate(3, 4, prof)
+    es = enc.EncounterSet(**{**es.__dict__, "duration_s": 6.0})
+    res = mc.run_set(es, "fuzzy_manoeuvre", prof, intruder_controller="fuzzy_manoeuvre", progress=False)
+    assert np.isfinite(res["min_sep_m"]).all()

@@ -60,13 +60,18 @@ class Plan:
     missing: str = ""                                     # the topic that step lacks
 
 
-def status_stamp(raw: bytes) -> int | None:
+def status_value(raw: bytes, key: str) -> str | None:
     from diagnostic_msgs.msg import DiagnosticStatus
     from rclpy.serialization import deserialize_message
     for kv in deserialize_message(raw, DiagnosticStatus).values:
-        if kv.key == "stamp_ns":
-            return int(kv.value) if kv.value else None
+        if kv.key == key:
+            return kv.value
     return None
+
+
+def status_stamp(raw: bytes) -> int | None:
+    value = status_value(raw, "stamp_ns")
+    return int(value) if value else None
 
 
 def output_stamp(role: str, raw: bytes) -> int | None:
@@ -117,11 +122,18 @@ def make_plan(contents: BagContents) -> Plan:
         raise BagError(f"{where}: no odometry on {topics['odom']}: nothing to replay")
     if mission is None:
         raise BagError(f"{where}: no mission on {topics['mission']}")
-    # The graph is stopped while the sim still steps: the recording may end raggedly. The steps
-    # are fed up to the first one whose inputs are incomplete; the rest are reported, not fed.
+    # The graph is stopped while the sim still steps: the recording may end raggedly after the
+    # run's end (the controller's DONE). The steps are then fed up to the first one whose inputs are
+    # incomplete, the rest reported, not fed; an incomplete step before DONE is refused.
     gap = next(((i, role) for i, s in enumerate(steps) for role in INPUTS if s not in inputs[role]), None)
-    if gap is not None and gap[0] == 0:
-        raise BagError(f"{where}: the first step has no {topics[gap[1]]} message: the recording is incomplete")
+    if gap is not None:
+        done = min((st for st, raws in expected["nav_status"].items()
+                    if any(status_value(r, "mode") == "DONE" for r in raws)), default=None)
+        at = steps[gap[0]]
+        if gap[0] == 0 or done is None or at <= done:
+            end = "the run never reached DONE" if done is None else f"before the run's end (DONE at {done / 1e9:.3f} s)"
+            raise BagError(f"{where}: step at {at / 1e9:.3f} s has no {topics[gap[1]]} message, {end}: the "
+                           "recording is incomplete")
     plan = Plan(info, topics, types, steps[:gap[0]] if gap else steps, inputs, expected, mission)
     if gap is not None:
         plan.incomplete = steps[gap[0]:]
@@ -444,8 +456,8 @@ def main(argv: list[str] | None = None) -> int:
     if plan.steps:
         print(f"  fed t={plan.steps[0] / 1e9:.3f}..{plan.steps[-1] / 1e9:.3f} s")
     if plan.incomplete:
-        print(f"  {len(plan.incomplete)} steps not fed: the recording has no {plan.missing} message at "
-              f"t={plan.incomplete[0] / 1e9:.3f} s (it ends raggedly there)")
+        print(f"  {len(plan.incomplete)} steps after the run's end not fed: the recording has no {plan.missing} "
+              f"message at t={plan.incomplete[0] / 1e9:.3f} s (it ends raggedly there)")
     if plan.dropped:
         print(f"  {len(plan.dropped)} trailing step not fed: the recording stopped while it was answered "
               f"(t={plan.dropped[0] / 1e9:.3f} s)")

@@ -100,7 +100,9 @@ W_NMAC, W_INDUCED, W_NUISANCE = 5.0, 20.0, 0.2
 
 
 def objective(m: dict) -> float:
-    return m["p_los"] + W_NMAC * m["nmac_resolvable_rate"] + W_INDUCED * m["induced_rate"] + W_NUISANCE * m["nuisance"]
+    """The figure the tuning minimizes; inf where a term is undefined (e.g. no resolvable encounter)."""
+    j = m["p_los"] + W_NMAC * m["nmac_resolvable_rate"] + W_INDUCED * m["induced_rate"] + W_NUISANCE * m["nuisance"]
+    return j if math.isfinite(j) else math.inf
 
 
 def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -200,6 +202,9 @@ def tune(pname: str, base: Profile, train: list[Bench], args, log) -> dict:
         if prof.guidance.intruder_resolution == "manoeuvre" and m["objective"] < best_j:
             best_label, best_j = label, m["objective"]
             best_cfg = {k: getattr(prof.guidance, k) for c in OPTIONS for k in c[1]}
+    if best_cfg is None:
+        raise ValueError("no option row with the manoeuvre resolution has a finite objective on the training "
+                         "sets (too few encounters: no resolvable or no quiet one?)")
     rng = np.random.default_rng(args.search_seed)
     start = {k: getattr(with_guidance(base, **best_cfg).guidance, k) for k in SPACE}
     start["manoeuvre_horizon_s"] = start["manoeuvre_horizon_s"] or start["lookahead_s"]
@@ -302,6 +307,9 @@ def write_report(out: Path, report: dict) -> None:
         L.append(f"| {s['name']} | {s['role']} | {s['n']} | {s['seed']} | {s['own_speed_m_s']} | "
                  f"{s['miss_m'][0]}..{s['miss_m'][1]} | {s['speed_ratio'][0]}..{s['speed_ratio'][1]} | "
                  f"{s['t_cpa_s'][0]}..{s['t_cpa_s'][1]} |")
+    src = report.get("source") or {}
+    if src.get("commit"):
+        L.append(f"\nSource: commit {src['commit'][:12]}{' with uncommitted changes' if src.get('dirty') else ''}.")
     L.append(f"\nObjective on the training sets: p_los + {W_NMAC} x NMAC rate among resolvable + {W_INDUCED} x "
              f"induced-LOS rate + {W_NUISANCE} x nuisance alert rate. Search: {report['samples']} random points "
              f"(seed {report['search_seed']}) and {report['refine']} refinements. Wall time "
@@ -315,8 +323,10 @@ def write_report(out: Path, report: dict) -> None:
             L.append(f"| {o['option']} | {_f(o['objective'], 4)} | {_f(o['p_los'])} | {_f(o['p_nmac'])} | "
                      f"{_f(o['nmac_resolvable_rate'], 4)} | {o['induced']} | {_f(o['nuisance'])} |")
         ch = p["tuning"]["chosen"]
+        space = report["space"]
+        bound = lambda k, v: " (on the search bound)" if k in space and v in space[k] else ""  # noqa: E731
         L.append(f"\nKept: {p['tuning']['best_option']}. Chosen parameters: "
-                 + ", ".join(f"`{k}` {v}" for k, v in ch.items()) + ".\n")
+                 + ", ".join(f"`{k}` {v}{bound(k, v)}" for k, v in ch.items()) + ".\n")
         ct = p["tuning"]["chosen_training"]
         L.append(f"On the training sets: objective {_f(ct['objective'], 4)}, p_los {_f(ct['p_los'])}, "
                  f"NMAC rate resolvable {_f(ct['nmac_resolvable_rate'], 4)}, induced {ct['induced']}, "
@@ -385,6 +395,21 @@ def sets(args) -> tuple[list[SetSpec], list[SetSpec]]:
     return tr, [s for s in te if s.n > 0]
 
 
+def source_version() -> dict:
+    """The git commit of the source tree and whether it had uncommitted changes (None outside git)."""
+    import subprocess
+    here = Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
+                               capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+    if commit.returncode != 0:
+        return {"commit": None, "dirty": None}
+    return {"commit": commit.stdout.strip(), "dirty": bool(dirty.stdout.strip())}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m uav_fuzzy_sim.study", description=__doc__.splitlines()[0])
     ap.add_argument("--profile", nargs="+", default=["agile", "paper"])
@@ -435,7 +460,11 @@ def main(argv: list[str] | None = None) -> int:
               + [{**asdict(s), "role": "test"} for s in test_specs],
               "samples": args.samples, "refine": args.refine, "search_seed": args.search_seed,
               "objective": {"W_NMAC": W_NMAC, "W_INDUCED": W_INDUCED, "W_NUISANCE": W_NUISANCE},
-              "space": SPACE, "nmac_m": NMAC_M, "profiles": {}}
+              "space": SPACE, "options": [[label, change] for label, change in OPTIONS],
+              "test_controllers": list(TEST_CONTROLLERS), "nmac_m": NMAC_M, "source": source_version(),
+              "generator": {"intruders": 1, "classes": list(enc.CLASSES), "tail_s": 15.0, "fields": 0},
+              "bootstrap": {"reps": 2000, "seed": 0, "interval": "percentile 95 %"},
+              "base_guidance": {p: asdict(prof.guidance) for p, prof in profiles.items()}, "profiles": {}}
     try:
         for pname, base in profiles.items():
             log(f"{pname}: training sets")

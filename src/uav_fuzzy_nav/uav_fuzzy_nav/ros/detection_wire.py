@@ -66,7 +66,7 @@ def intruder_rows(det: Detection, meta: np.ndarray, positions: np.ndarray, veloc
     return rows
 
 
-def detection_from_rows(rows: np.ndarray, psi: float, v: float = 0.0) -> tuple[Detection, np.ndarray, np.ndarray]:
+def detection_from_rows(rows: np.ndarray, psi: float, v: float) -> tuple[Detection, np.ndarray, np.ndarray]:
     """Rebuild the Detection (B = 1) the guidance needs, the intruder ids and their track
     numbers, in row order. v_r (eq. 3) is the own velocity (speed ``v`` along ``psi``) minus
     each row's intruder velocity (vx, vy): the ``manoeuvre`` resolution flies against it."""
