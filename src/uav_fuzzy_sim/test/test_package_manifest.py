@@ -26,7 +26,8 @@ def _imports(folder: Path) -> set[str]:
                 names |= {a.name.split(".")[0] for a in node.names}
             elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
                 names.add(node.module.split(".")[0])
-    return names - set(sys.stdlib_module_names) - OURS - {"__future__"}
+    local = {p.stem for p in folder.rglob("*.py")}  # a test module importing a sibling's helpers
+    return names - set(sys.stdlib_module_names) - OURS - local - {"__future__"}
 
 
 def test_colcon_sees_two_ament_python_packages():
