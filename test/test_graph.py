@@ -433,7 +433,9 @@ def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp
         assert dev <= 1e-6, (name, dev)
         m = json.loads((tmp_path / str(DOMAIN - 50) / name / "metrics.json").read_text())
         assert m["steps_without_status"] == 0 and m["steps_without_fresh_command"] == 0, name
-        truth = read_truth(tmp_path / str(DOMAIN - 50) / name / "truth.csv")
+        # the run's steps (to DONE): the sim steps on while the graph stops, and the recording
+        # may end raggedly after them (bringup's own check allows that tail, and only that)
+        truth = [t for t in read_truth(tmp_path / str(DOMAIN - 50) / name / "truth.csv") if t.k < n]
         check_bag(bags / name, truth)
         # the replay must feed at least every truth step (its recording may end raggedly after)
         (bags / f"{name}.truth_end_s").write_text(f"{max(t.k for t in truth) * AGILE.dt_s:.3f}")

@@ -272,6 +272,17 @@ def test_the_truth_check_counts_resent_states_and_names_missing_steps():
     assert not c["ok"] and c["position_mismatch_steps"] == [1], c  # not the state the sim flew
     c = check_against_truth(BagContents(Path("b"), {}, msgs[:4] + [odom(7, 7.0)] + [tf()] * 5), truth, 0.05)
     assert not c["ok"] and c["unexpected_stamps_ns"] == [350_000_000], c
+    # the run ended after step 1 (DONE), the sim stepped on while the graph stopped: a ragged end of
+    # the bag after the run is a tail, not a loss ...
+    c = check_against_truth(BagContents(Path("b"), {}, msgs[:3] + [tf()] * 3), truth, 0.05, run_steps=2)
+    assert c["ok"] and c["tail_missing"] == 1 and c["n_missing"] == 0, c
+    # ... but a step of the run missing is, and so is a gap in the tail with later steps recorded
+    c = check_against_truth(BagContents(Path("b"), {}, [msgs[0], msgs[3], tf(), tf()]), truth, 0.05, run_steps=2)
+    assert not c["ok"] and c["missing_steps"] == [1], c
+    truth4 = truth + [TruthRow(3, 0.15, 3.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0, "controller", 5.0, False, {})]
+    c = check_against_truth(BagContents(Path("b"), {}, msgs[:3] + [odom(3, 3.0)] + [tf()] * 4), truth4, 0.05,
+                            run_steps=2)
+    assert not c["ok"] and c["missing_steps"] == [2], c
 
 
 def _raw(stamp_ns: int) -> bytes:

@@ -360,11 +360,14 @@ def read_bag(path: str | Path) -> BagContents:
     return BagContents(f, info, msgs)
 
 
-def check_against_truth(contents: BagContents, truth, dt_s: float, odom_topic: str = "/odom") -> dict:
+def check_against_truth(contents: BagContents, truth, dt_s: float, odom_topic: str = "/odom",
+                        run_steps: int | None = None) -> dict:
     """Odometry of the bag against the sim's truth (``truth.read_truth`` rows): every truth step
-    must have its odometry (stamp k x dt, same position to the bit); the one state the sim sent
-    after its last truth step (the answer it was waiting for when stopped) may be there too;
-    repeats of a stamp (the sim's re-sent states) are counted, not missing steps."""
+    of the run (the first ``run_steps``, default all) must have its odometry (stamp k x dt, same
+    position to the bit); the steps the sim took after the run's end while the graph was being
+    stopped may be missing at the end of the bag (counted as ``tail_missing``), never moved; the
+    one state the sim sent after its last truth step (the answer it was waiting for when stopped)
+    may be there too; repeats of a stamp (the sim's re-sent states) are counted, not missing steps."""
     from nav_msgs.msg import Odometry
     from rclpy.serialization import deserialize_message
     step_ns = {int(round(r.k * dt_s * 1e9)): r for r in truth}
@@ -378,11 +381,18 @@ def check_against_truth(contents: BagContents, truth, dt_s: float, odom_topic: s
         if ns in seen:
             resent += 1
         seen[ns] = (odom.pose.pose.position.x, odom.pose.pose.position.y)
-    missing = sorted(r.k for ns, r in step_ns.items() if ns not in seen)
+    absent = sorted(r.k for ns, r in step_ns.items() if ns not in seen)
+    limit = len(truth) if run_steps is None else run_steps
+    missing = [k for k in absent if k < limit]
+    tail = [k for k in absent if k >= limit]
+    if tail and max((r.k for r in truth if int(round(r.k * dt_s * 1e9)) in seen), default=-1) > tail[0]:
+        missing += tail  # a gap in the tail with later steps recorded is a loss, not a ragged end
+        tail = []
     moved = sorted(r.k for ns, r in step_ns.items() if ns in seen and seen[ns] != (r.x_m, r.y_m))
     extra = sorted(ns for ns in seen if ns not in step_ns and ns != pending)
     tf = len(contents.on(TF_TOPIC))
     return {"truth_steps": len(truth), "odom_messages": messages, "odom_steps": len(set(seen) & set(step_ns)),
             "resent": resent, "pending_state": pending in seen, "missing_steps": missing[:20],
-            "n_missing": len(missing), "position_mismatch_steps": moved[:20], "unexpected_stamps_ns": extra[:20],
+            "n_missing": len(missing), "tail_missing": len(tail), "position_mismatch_steps": moved[:20],
+            "unexpected_stamps_ns": extra[:20],
             "tf_messages": tf, "ok": not missing and not moved and not extra and tf == messages}

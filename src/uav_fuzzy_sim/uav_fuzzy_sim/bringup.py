@@ -513,7 +513,7 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     write_outputs(scenario, metrics, trace, d, plot=True)
     if bag is not None:
         from .bag import check_against_truth, read_bag
-        check = check_against_truth(read_bag(bag.path), read_truth(truth_path), dt, bag.odom_topic)
+        check = check_against_truth(read_bag(bag.path), read_truth(truth_path), dt, bag.odom_topic, run_steps=cut)
         metrics["bag"] = {"path": str(bag.mcap), "messages": dict(bag.counts), **check,
                           "warnings": bag.warnings}
         (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
