@@ -27,3 +27,32 @@ def background_load():
     which the control stack still gets the CPU it asks for (with equal-priority CPU hogs no
     process on a general-purpose OS is promised its period; README "Fault campaign")."""
     yield from _spinners(10)
+
+
+@pytest.fixture
+def foreign_rclpy(monkeypatch):
+    """``make(name, domain) -> (node, executor)``: a plain rclpy node in its own context, in that
+    domain on localhost (set before init; the environment restored after), shut down at teardown."""
+    made = []
+
+    def make(name: str, domain: int):
+        import os
+
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx)
+        node = rclpy.create_node(f"{name}_{os.getpid()}", context=ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        made.append((ctx, node, executor))
+        return node, executor
+
+    yield make
+    import rclpy
+    for ctx, node, executor in made:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)

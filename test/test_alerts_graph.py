@@ -34,21 +34,9 @@ NONE, PREVENTIVE, CORRECTIVE, WARNING = 0, 1, 2, 3
 
 
 @pytest.fixture
-def foreign_node(monkeypatch):
-    """A plain rclpy node in its own context, in this test's domain (set before init, restored after)."""
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node(f"foreign_alert_listener_{os.getpid()}", context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
-    yield node, executor
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.shutdown(context=ctx)
+def foreign_node(foreign_rclpy):
+    """A plain rclpy node in its own context, in this test's domain."""
+    return foreign_rclpy("foreign_alert_listener", DOMAIN)
 
 
 def cloud_rows(msg) -> dict[str, np.ndarray]:

@@ -89,18 +89,10 @@ def test_lockstep_graph_equals_the_in_process_runner_on_a_busy_machine(tmp_path,
     assert min(float(a["v_m_s"]) for a in g) < 1.5  # it slowed down: speed is a resolution dimension here
 
 
-def test_realtime_under_load_keeps_separation_and_reports_the_manoeuvre(tmp_path, background_load, monkeypatch):
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN + 10))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    import rclpy
+def test_realtime_under_load_keeps_separation_and_reports_the_manoeuvre(tmp_path, background_load, foreign_rclpy):
     from diagnostic_msgs.msg import DiagnosticStatus
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node(f"foreign_status_reader_{os.getpid()}", context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
+    node, executor = foreign_rclpy("foreign_status_reader", DOMAIN + 10)
     statuses = []
     node.create_subscription(DiagnosticStatus, "nav_status", lambda s: statuses.append(
         {kv.key: kv.value for kv in s.values}), QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE))
@@ -114,9 +106,6 @@ def test_realtime_under_load_keeps_separation_and_reports_the_manoeuvre(tmp_path
                 kids, looked = kids | set(children(proc.pid)), time.monotonic()
     finally:
         run = finish(proc, log, tmp_path, "realtime", kids)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
     m = json.loads((run / "metrics.json").read_text())
     assert m["clock"] == "realtime" and m["goal_reached"]
     assert truth_min_separation(run) > R_A

@@ -75,14 +75,12 @@ def test_detect_kernel_equals_the_numpy_reference_on_random_batches(N, sense):
     assert set(np.unique(b.static_side)) == {-1, 0, 1}
 
 
-@pytest.mark.parametrize("profile", ["agile", "agile_tuned", "paper"])
-@pytest.mark.parametrize("N", [0, 1, 4])
-def test_cascade_kernel_equals_the_numpy_reference_on_random_states(profile, N):
-    prof = load_profile(profile)
+def check_cascade_kernel(prof, seed: int, B: int, N: int):
+    """The compiled cascade step against its numpy reference on B random states with N intruders
+    (drawn nearer, so that conflicts engage); returns the reference command."""
     ctrl = CascadeController.from_config(prof)
     assert ctrl.compiled
-    rng = np.random.default_rng(100 + N)
-    B = 600
+    rng = np.random.default_rng(seed)
     pos, vel, psi, v, ranges, angles, ip, iv = random_scene(rng, B, N, prof)
     ip = pos[:, None, :] + 0.5 * (ip - pos[:, None, :])  # closer: more conflicts engage
     det = detect_reference(pos, vel, psi, ranges, angles, ip, iv, prof.sensing, prof.guidance)
@@ -95,6 +93,13 @@ def test_cascade_kernel_equals_the_numpy_reference_on_random_states(profile, N):
     cmd_b, st_b = ctrl.step_reference(det, pos, psi, v, omega, waypoint, final, state)
     assert_same(cmd_a, cmd_b)
     assert_same(st_a, st_b)
+    return cmd_b
+
+
+@pytest.mark.parametrize("profile", ["agile", "agile_tuned", "paper"])
+@pytest.mark.parametrize("N", [0, 1, 4])
+def test_cascade_kernel_equals_the_numpy_reference_on_random_states(profile, N):
+    cmd_b = check_cascade_kernel(load_profile(profile), 100 + N, 600, N)
     assert len(set(np.unique(cmd_b.mode))) == 3  # CRUISE, AVOID and TRACK all occurred
     if N:
         assert (cmd_b.critical_kind == 2).any()

@@ -11,11 +11,10 @@ from uav_fuzzy_nav import conflict as cf
 from uav_fuzzy_nav import manoeuvre as mv
 from uav_fuzzy_nav.bands import first_loss, propagate
 from uav_fuzzy_nav.configio import ConfigError, from_mapping
-from uav_fuzzy_nav.guidance import INTRUDER, CascadeController, GuidanceState
-from uav_fuzzy_nav.perception import detect_reference
+from uav_fuzzy_nav.guidance import INTRUDER
 from uav_fuzzy_nav.profile import GuidanceConfig, load_profile
 
-from test_compiled import assert_same, random_scene
+from test_compiled import check_cascade_kernel
 
 pytestmark = pytest.mark.skipif(not compiled.AVAILABLE, reason="numba not installed")
 
@@ -77,23 +76,7 @@ def test_compiled_choice_equals_the_numpy_reference(profile, options):
 
 @pytest.mark.parametrize("options", OPTIONS, ids=lambda o: ",".join(f"{k}={v}" for k, v in o.items()) or "default")
 def test_cascade_kernel_equals_the_reference_with_the_manoeuvre_resolution(options):
-    prof = manoeuvre_profile("agile", **options)
-    ctrl = CascadeController.from_config(prof)
-    assert ctrl.compiled
-    rng = np.random.default_rng(101)
-    B, N = 300, 2
-    pos, vel, psi, v, ranges, angles, ip, iv = random_scene(rng, B, N, prof)
-    ip = pos[:, None, :] + 0.5 * (ip - pos[:, None, :])
-    det = detect_reference(pos, vel, psi, ranges, angles, ip, iv, prof.sensing, prof.guidance)
-    omega = rng.uniform(-0.5, 0.5, B)
-    waypoint = pos + rng.uniform(-30, 30, (B, 2))
-    final = rng.random(B) < 0.5
-    state = GuidanceState(mode=rng.integers(0, 3, B), direction=rng.choice([-1, 0, 0, 1], (B, N)),
-                          static_direction=rng.choice([-1, 0, 1], B))
-    cmd_a, st_a = ctrl.step(det, pos, psi, v, omega, waypoint, final, state)
-    cmd_b, st_b = ctrl.step_reference(det, pos, psi, v, omega, waypoint, final, state)
-    assert_same(cmd_a, cmd_b)
-    assert_same(st_a, st_b)
+    cmd_b = check_cascade_kernel(manoeuvre_profile("agile", **options), 101, 300, 2)
     assert (cmd_b.critical_kind == INTRUDER).sum() > 20
 
 
