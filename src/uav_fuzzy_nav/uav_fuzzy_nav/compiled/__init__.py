@@ -6,23 +6,9 @@ dynamics live in ``uav_fuzzy_sim.compiled``) operation for operation, so that th
 rounding and the discrete outputs are identical; the tests check exactly that. Kernels are
 serial (no numba threads): parallelism is across processes, which stays fork-safe.
 
-Without numba, ``AVAILABLE`` is False and every caller uses the numpy reference.
+Without numba, ``AVAILABLE`` is False and every caller uses the numpy reference. ``kernel`` and
+the cache configuration live in ``uav_fuzzy_nav.jit``.
 """
 from __future__ import annotations
 
-try:
-    import numba
-except ImportError:  # pragma: no cover
-    numba = None
-
-AVAILABLE = numba is not None
-
-
-def kernel(fn=None, *, inline: bool = False):
-    """``numba.njit`` with numpy's float semantics (x / 0 -> inf, no exception) and the on-disk
-    cache; the identity without numba."""
-    def wrap(f):
-        if numba is None:  # pragma: no cover
-            return f
-        return numba.njit(cache=True, error_model="numpy", inline="always" if inline else "never")(f)
-    return wrap(fn) if fn is not None else wrap
+from ..jit import AVAILABLE, kernel, numba  # noqa: F401  (re-exported: the kernels' decorator)

@@ -27,10 +27,9 @@ import numpy as np
 
 from .definition import FuzzyDefinition, load_definition
 
-try:  # the compiled path; without numba the numpy path below gives the same numbers, slower
-    import numba
-except ImportError:  # pragma: no cover
-    numba = None
+# the compiled path (None without numba: the numpy path below gives the same numbers, slower);
+# from ..jit so that the on-disk cache is keyed by the kernels' sources (jit/cache.py)
+from ..jit import numba
 
 ArrayLike = float | np.ndarray
 
