@@ -26,7 +26,7 @@ from uav_fuzzy_nav.baselines import make_controller
 
 from .dynamics import UAVState
 from .loop import LoopState, StepRecord, closed_loop_step, start_state
-from .metrics import StepRow, Trace, build_metrics
+from .metrics import StepRow, Trace, build_metrics, check_expected, step_row
 from .scenario import EXTERNAL, Scenario, Vehicle
 from .world import World
 
@@ -96,7 +96,6 @@ def traffic_names(scenario: Scenario, i: int) -> list[str]:
 def run_multi(scenario: Scenario) -> tuple[dict[str, Any], dict[str, Trace]]:
     """Every vehicle of a multi-UAV scenario in fast time, together; (metrics, trace per vehicle).
     The run ends at the first collision, when every mission is complete, or at the duration."""
-    from .run import step_row
     wall0 = time.perf_counter()
     agents = start_agents(scenario)
     dt = scenario.profile.vehicle.dt_s
@@ -207,8 +206,7 @@ def fleet_metrics(scenario: Scenario, rows: dict[str, list[StepRow]], runner: st
 def check_expected_multi(metrics: dict[str, Any]) -> list[str]:
     """The misses of a multi-UAV run: the scenario's ``expected`` (``collided``, ``goal_reached``:
     every vehicle, ``min_separation_gt_m``: every pair and every vehicle to everything,
-    ``max_losses_of_separation``) and each vehicle's own (``run.check_expected``)."""
-    from .run import check_expected
+    ``max_losses_of_separation``) and each vehicle's own (``metrics.check_expected``)."""
     exp, misses = metrics.get("expected") or {}, []
     for key in ("goal_reached", "collided"):
         if key in exp and metrics[key] != exp[key]:

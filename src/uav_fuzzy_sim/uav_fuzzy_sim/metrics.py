@@ -11,6 +11,10 @@ from typing import Any
 
 import numpy as np
 
+from uav_fuzzy_nav import mission as ms
+from uav_fuzzy_nav.conflict import direction_name
+from uav_fuzzy_nav.guidance import INTRUDER, MODE_NAMES, STATIC
+
 from .scenario import Scenario
 
 
@@ -152,3 +156,44 @@ def write_trajectory_csv(trace: Trace, path) -> None:
         for i in range(len(trace.t)):
             f.write(f"{trace.t[i]!r},{trace.xy[i, 0]!r},{trace.xy[i, 1]!r},{trace.psi[i]!r},{trace.v[i]!r},"
                     f"{trace.mode[i]},{trace.cmd_v[i]!r},{trace.cmd_omega[i]!r}\n")
+
+
+def step_row(t: float, state, rec, mission_after) -> StepRow:
+    """The StepRow of vehicle 0 for one closed-loop step."""
+    cmd, det = rec.command, rec.detection
+    kind = int(cmd.critical_kind[0])
+    pos, psi = state.uav.position[0], float(state.uav.psi_rad[0])
+    if kind == STATIC:
+        rng, brg = float(det.static_range_m[0]), psi + float(det.static_bearing_rad[0])
+        critical, point = "static", (pos[0] + rng * np.cos(brg), pos[1] + rng * np.sin(brg))
+    elif kind == INTRUDER:
+        critical, point = f"intruder:{int(cmd.critical_index[0])}", None
+    else:
+        critical, point = "none", None
+    status = mission_after.status[0]
+    return StepRow(t=t, x=float(pos[0]), y=float(pos[1]), psi=psi, v=float(state.uav.v_m_s[0]),
+                   mode=MODE_NAMES[int(cmd.mode[0])], critical=critical, critical_xy=point,
+                   direction=direction_name(int(cmd.direction[0])), cmd_v=float(cmd.v_m_s[0]),
+                   cmd_omega=float(cmd.omega_rad_s[0]),
+                   reached=tuple(int(i) for i in np.flatnonzero(status == ms.REACHED)),
+                   aborted=tuple(int(i) for i in np.flatnonzero(status == ms.ABORTED)))
+
+
+def check_expected(metrics: dict[str, Any]) -> list[str]:
+    """Compare a run against the ``expected`` block of its scenario file; list the misses."""
+    exp, misses = metrics.get("expected") or {}, []
+    for key in ("goal_reached", "collided"):
+        if key in exp and metrics[key] != exp[key]:
+            misses.append(f"{key} = {metrics[key]}, expected {exp[key]}")
+    if "all_waypoints_handled" in exp and exp["all_waypoints_handled"]:
+        if metrics["waypoints_reached"] + metrics["waypoints_aborted"] != metrics["waypoints_total"]:
+            misses.append("not every waypoint was reached or aborted")
+    if "min_separation_gt_m" in exp and not metrics["min_separation_m"] > exp["min_separation_gt_m"]:
+        misses.append(f"min_separation_m = {metrics['min_separation_m']}, expected > {exp['min_separation_gt_m']}")
+    if "aborted_waypoints" in exp and metrics["aborted_waypoints"] != exp["aborted_waypoints"]:
+        misses.append(f"aborted_waypoints = {metrics['aborted_waypoints']}, expected {exp['aborted_waypoints']}")
+    if "resolution_direction" in exp:
+        dirs = [r["direction"] for r in metrics["resolutions"] if r.get("kind") == "intruder"]
+        if not dirs or dirs[0] != exp["resolution_direction"]:
+            misses.append(f"intruder resolution {dirs[:1]}, expected {exp['resolution_direction']}")
+    return misses
