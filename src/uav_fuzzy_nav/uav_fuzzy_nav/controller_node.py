@@ -4,7 +4,8 @@ Adapter only: messages -> ``freshness.StepSync`` (one step per odometry stamp, e
 for its conflicts and scan) -> ``mission.advance`` and ``CascadeController.step`` (the same
 calls, in the same order, as the in-process loop) -> Twist (or TwistStamped).
 
-In real time a command leaves every control period while the process lives:
+In real time a command leaves every control period while the process lives (the policy is
+``command_policy``, pure and tested on its own; this node gathers the facts and calls it):
 
 * **normal**: conflicts usable for the step (its own stamp, or at most
   ``input_deadline_periods`` older): the cascade;
@@ -38,6 +39,7 @@ from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import String
 
+from . import command_policy as policy
 from . import conflict as cf
 from . import mission as ms
 from .alerting import LEVEL_NAMES
@@ -64,7 +66,8 @@ PARAMS = [
               choices=("scan", "none"), read_only=True),
     ParamSpec("odom_deadline_periods", 2.5, "FAILSAFE (loiter) when no odometry was accepted for this long "
               "(periods)", 1.0, 100.0, read_only=True),
-    ParamSpec("failsafe_turn_fraction", 0.5, "loiter turn rate as a fraction of omega_max (left turn)", 0.0, 1.0),
+    ParamSpec("failsafe_turn_fraction", policy.DEFAULT_TURN_FRACTION, "loiter turn rate as a fraction of omega_max "
+              "(left turn)", 0.0, 1.0),
     *timing_specs(),
     *track_specs(),
     *frame_specs(),
@@ -105,22 +108,7 @@ def make_config(values: dict) -> ControllerConfig:
                             values["intruder_timeout_s"], values["track_gate_m"])
 
 
-@dataclasses.dataclass
-class Outcome:
-    """What one published command was, for nav_status and /diagnostics."""
-
-    kind: str                 # step, degraded, loiter, hold, waiting
-    mode: str
-    level: str                # OK, WARN, ERROR
-    reason: str
-    stale: tuple[str, ...] = ()
-    eta: float = 1.0
-    critical: str = "none"
-    track: int = -1
-    direction: int = 0
-    point: tuple[float, float] | None = None
-    answers_step: bool = True  # False for the timer's commands (hold, loiter, waiting)
-    alert: tuple[int, int] | None = None  # (level, track) most severe in the conflicts flown on; None: none used
+Outcome = policy.Outcome  # kept importable here
 
 
 class FuzzyController(ManagedNode):
@@ -149,13 +137,13 @@ class FuzzyController(ManagedNode):
         self.rejected_mission = 0
         self.mission: ms.MissionState | None = None
         self.gstate = GuidanceState.start(1, 0)
-        self.latched: dict[int, int] = {}  # intruder track -> latched resolution direction
+        self.latched = policy.DirectionLatch()  # per conflicts track
         self.tracks = TrackTable(cfg.intruder_timeout_s, cfg.track_gate_m)  # own tracks, for the degraded mode
-        self.latched_own: dict[int, int] = {}
+        self.latched_own = policy.DirectionLatch()  # per own track
         self.rejected_intruders = 0
         self.mode = "WAITING"
         self.stepped = False                # a step has been computed (WAITING until then)
-        self.counts = {k: 0 for k in ("step", "degraded", "loiter", "hold", "waiting")}
+        self.counts = {k: 0 for k in policy.KINDS}
         self._last_cmd: tuple[int, float, float] | None = None  # (stamp, v, omega) of the last step command
         self._last_cmd_wall = -float("inf")
         self._outcome = Outcome("waiting", "WAITING", "OK", "no mission yet")
@@ -248,9 +236,10 @@ class FuzzyController(ManagedNode):
         if verdict == stamps.RESET:
             self.get_logger().warn(f"time went backward ({last} -> {ns} ns): guidance state reset")
             self.sync.reset()
-            self.gstate, self.latched = GuidanceState.start(1, 0), {}
+            self.gstate = GuidanceState.start(1, 0)
+            self.latched.clear()
             self.tracks.clear()
-            self.latched_own = {}
+            self.latched_own.clear()
         self.sync.accept_trigger(ns, time.monotonic(), (msg, state))
         self._try()
 
@@ -311,26 +300,18 @@ class FuzzyController(ManagedNode):
                 self.diagnostics.update(self._outcome.level, self._outcome.reason,
                                         lambda: self._values_for(self._outcome))
             return
-        if now - self._last_cmd_wall >= cfg.period_s:
-            if not self.stepped:
-                self._loiter(Outcome("waiting", "WAITING", "OK",
-                                     "no mission yet" if self.mission is None else "no odometry yet"))
-            elif self.sync.trigger_stale(now):
-                age = self.sync.trigger.wall_age_s(now)
-                self._loiter(Outcome("loiter", "FAILSAFE", "ERROR", f"odometry stale for {age:.2f} s "
-                                     f"({self.sync.trigger.rejected} rejected): loitering", ("odom",)))
-            elif now - self._last_cmd_wall >= 1.25 * cfg.period_s and self._last_cmd is not None:
-                self.counts["hold"] += 1
-                out = dataclasses.replace(self._outcome, kind="hold", level="WARN", answers_step=False,
-                                          reason="odometry slower than the control rate: last command held")
-                self._publish(self.get_clock().now().to_msg(), self._last_cmd[1], self._last_cmd[2], out)
+        out = policy.timer_outcome(stepped=self.stepped, has_mission=self.mission is not None,
+                                   odom_stale=self.stepped and self.sync.trigger_stale(now),
+                                   odom_age_s=self.sync.trigger.wall_age_s(now),
+                                   odom_rejected=self.sync.trigger.rejected, since_command_s=now - self._last_cmd_wall,
+                                   period_s=cfg.period_s, last=self._outcome,
+                                   has_last_command=self._last_cmd is not None)
+        if out is not None:
+            self.counts[out.kind] += 1
+            v_c, w_c = (self._last_cmd[1:] if out.kind == "hold"
+                        else policy.loiter_command(self.lim, cfg.failsafe_turn_fraction))
+            self._publish(self.get_clock().now().to_msg(), v_c, w_c, out)
         self.diagnostics.update(self._outcome.level, self._outcome.reason, lambda: self._values_for(self._outcome))
-
-    def _loiter(self, out: Outcome) -> None:
-        out.answers_step = False
-        self.counts[out.kind] += 1
-        self._publish(self.get_clock().now().to_msg(), self.lim.v_min_m_s,
-                      self.config.failsafe_turn_fraction * self.lim.omega_max_rad_s, out)
 
     # --- one control step -------------------------------------------------------------------
     def _try(self, now: float | None = None) -> None:
@@ -353,10 +334,7 @@ class FuzzyController(ManagedNode):
                 msg = msg[0]
                 v_c, w_c, out = self.lim.v_min_m_s, 0.0, Outcome("degraded", "FAILSAFE", "ERROR",
                                                                  f"internal error: {exc!r}")
-            if not (np.isfinite(v_c) and np.isfinite(w_c)):  # never publish a non-finite command
-                v_c, w_c = self.lim.v_min_m_s, 0.0
-            v_c = float(np.clip(v_c, self.lim.v_min_m_s, self.lim.v_max_m_s))
-            w_c = float(np.clip(w_c, -self.lim.omega_max_rad_s, self.lim.omega_max_rad_s))
+            v_c, w_c = policy.safe_command(v_c, w_c, self.lim)  # never non-finite, never out of limits
             self.stepped = True
             self.counts[out.kind] += 1
             self._last_cmd = (d.stamp_ns, v_c, w_c)
@@ -368,8 +346,7 @@ class FuzzyController(ManagedNode):
         stale = self.sync.stale_inputs(d.stamp_ns)
         pos = np.array([[x, y]])
         if rows is None and ranges is None:
-            return (self.lim.v_min_m_s, self.config.failsafe_turn_fraction * self.lim.omega_max_rad_s,
-                    Outcome("loiter", "FAILSAFE", "ERROR", "conflicts and scan stale: loitering", stale))
+            return (*policy.loiter_command(self.lim, self.config.failsafe_turn_fraction), policy.blind_outcome(stale))
         if ranges is None:
             ranges = np.full(len(self.angles), np.inf)
         points = scan_points(pos, np.array([psi]), self.angles, ranges[None])
@@ -383,29 +360,24 @@ class FuzzyController(ManagedNode):
         if rows is None:
             return self._degraded(d, pos, psi, v, omega, ranges, stale)
         det, ids, tracks = detection_from_rows(rows, psi, v)
-        state0 = dataclasses.replace(self.gstate, direction=np.array([[self.latched.get(int(t), 0) for t in tracks]],
-                                                                     dtype=int))
+        state0 = dataclasses.replace(self.gstate, direction=self.latched.directions(tracks))
         cmd, self.gstate = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
                                           self.mission.active_waypoint(), self.mission.is_final(), state0)
-        self.latched = {int(t): int(dd) for t, dd in zip(tracks, self.gstate.direction[0]) if dd != 0}
+        self.latched.update(tracks, self.gstate.direction[0])
         mode = MODE_NAMES[int(cmd.mode[0])]
         kind, crit, direction = int(cmd.critical_kind[0]), int(cmd.critical_index[0]), int(cmd.direction[0])
         late = tuple(n for n in d.late if n == "conflicts" or n in self.config.sync_inputs)
-        missing = tuple(n for n in ("scan",) if n in self.config.sync_inputs and d.use.get(n) is None)
-        level = "WARN" if late or missing else "OK"
-        reason = self._reason(kind, crit, det, ids, direction)
-        if missing:
-            reason += "; scan stale: waypoint abort check blind"
-        elif late:
-            reason += f"; late input: {', '.join(late)}"
+        scan_missing = "scan" in self.config.sync_inputs and d.use.get("scan") is None
         point = None
         if kind == STATIC:
             point = (x + det.static_range_m[0] * np.cos(psi + det.static_bearing_rad[0]),
                      y + det.static_range_m[0] * np.sin(psi + det.static_bearing_rad[0]))
         critical = "static" if kind == STATIC else (f"intruder:{int(ids[crit])}" if kind == INTRUDER else "none")
         return (float(cmd.v_m_s[0]), float(cmd.omega_rad_s[0]),
-                Outcome("step", mode, level, reason, stale, float(cmd.eta[0]), critical,
-                        int(tracks[crit]) if kind == INTRUDER else -1, direction, point, alert=top_alert(rows)))
+                policy.step_outcome(mode, self._reason(kind, crit, det, ids, direction), late, scan_missing, stale,
+                                    eta=float(cmd.eta[0]), critical=critical,
+                                    track=int(tracks[crit]) if kind == INTRUDER else -1, direction=direction,
+                                    point=point, alert=top_alert(rows)))
 
     def _degraded(self, d, pos, psi, v, omega, ranges, stale) -> tuple[float, float, Outcome]:
         """No usable conflicts: the detection core on the own scan and the own intruder tracks;
@@ -416,23 +388,23 @@ class FuzzyController(ManagedNode):
         det = detect(pos, np.array([[v * np.cos(psi), v * np.sin(psi)]]), np.array([psi]), ranges[None],
                      self.angles, tr[None, :, 0:2], tr[None, :, 2:4], prof.sensing, prof.guidance)
         tracks = meta[:, 2].astype(np.int64)
-        state = dataclasses.replace(self.gstate, direction=np.array(
-            [[self.latched_own.get(int(t), 0) for t in tracks]], dtype=int))
+        state = dataclasses.replace(self.gstate, direction=self.latched_own.directions(tracks))
         cmd, self.gstate = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
                                           self.mission.active_waypoint(), self.mission.is_final(), state)
-        self.latched_own = {int(t): int(dd) for t, dd in zip(tracks, self.gstate.direction[0]) if dd != 0}
+        self.latched_own.update(tracks, self.gstate.direction[0])
         kind, crit = int(cmd.critical_kind[0]), int(cmd.critical_index[0])
         n = self.sync.sources["conflicts"].rejected_in_a_row
         why = f"the last {n} rejected" if n else "none within the deadline"
+        v_c, w_c = policy.degraded_command(float(cmd.v_m_s[0]), float(cmd.omega_rad_s[0]), kind == INTRUDER,
+                                           prof.vehicle)
         if kind == INTRUDER:
-            return (float(cmd.v_m_s[0]), float(cmd.omega_rad_s[0]),
-                    Outcome("degraded", "FAILSAFE", "ERROR", f"conflicts stale ({why}): own detection, resolving "
-                            f"intruder {int(meta[crit, 0])} {cf.direction_name(int(cmd.direction[0]))}", stale,
-                            0.0, f"intruder:{int(meta[crit, 0])}", -1, int(cmd.direction[0])))
-        return (prof.vehicle.v_min_m_s, float(cmd.omega_rad_s[0]),
-                Outcome("degraded", "FAILSAFE", "ERROR", f"conflicts stale ({why}): own detection (scan and "
-                        f"{len(tracks)} intruder tracks) at v_min", stale, 0.0,
-                        "static" if kind == STATIC else "none"))
+            return v_c, w_c, Outcome("degraded", "FAILSAFE", "ERROR", f"conflicts stale ({why}): own detection, "
+                                     f"resolving intruder {int(meta[crit, 0])} "
+                                     f"{cf.direction_name(int(cmd.direction[0]))}", stale, 0.0,
+                                     f"intruder:{int(meta[crit, 0])}", -1, int(cmd.direction[0]))
+        return v_c, w_c, Outcome("degraded", "FAILSAFE", "ERROR", f"conflicts stale ({why}): own detection (scan "
+                                 f"and {len(tracks)} intruder tracks) at v_min", stale, 0.0,
+                                 "static" if kind == STATIC else "none")
 
     def _reason(self, kind, crit, det, ids, direction) -> str:
         if kind == STATIC:

@@ -31,6 +31,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan, PointCloud2
 from visualization_msgs.msg import Marker, MarkerArray
 
+from uav_fuzzy_nav.command_policy import loiter_command
 from uav_fuzzy_nav.profile import Profile
 from uav_fuzzy_nav.ros import convert, qos
 from uav_fuzzy_nav.ros.diagnostics import Diagnostics
@@ -364,8 +365,7 @@ class UavSim(ManagedNode):
                 if c.cmd_source != "vehicle_failsafe":
                     self.get_logger().warn(f"no {c.prefix}cmd_vel for {self.config.cmd_timeout_s} s: vehicle "
                                            f"failsafe (loiter)")
-                lim = c.profile.vehicle
-                c.cmd, c.cmd_source = (lim.v_min_m_s, 0.5 * lim.omega_max_rad_s), "vehicle_failsafe"
+                c.cmd, c.cmd_source = loiter_command(c.profile.vehicle), "vehicle_failsafe"  # the controller's loiter
                 c.failsafe_steps += 1
         self._advance()
 

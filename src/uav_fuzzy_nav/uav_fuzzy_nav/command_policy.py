@@ -1,0 +1,123 @@
+"""What the controller commands, and why, around the cascade: the real-time command policy.
+
+Pure (no ROS): the controller node gathers the facts (freshness, the mission, the cascade's
+command) and calls these functions; the tests call them directly.
+
+* **normal step**: the cascade's command (``step_outcome`` says why);
+* **degraded**: no usable conflicts; the cascade on the controller's own detection, at v_min
+  unless an intruder is being resolved (its resolution heading assumes the speed:
+  ``degraded_command``);
+* **loiter**: no odometry for the deadline, or neither conflicts nor scan: v_min and a left turn
+  at a fraction of omega_max (``loiter_command``; the vehicle cannot stop, a circle keeps it near
+  where it was); the sim's own vehicle failsafe flies the same command;
+* **hold**: odometry slower than the control rate but not stale: the last command again;
+* **waiting**: before the first step, the loiter command.
+
+``timer_outcome`` decides which of waiting, loiter and hold a control period with no step
+gets; ``safe_command`` is the last word on every command published (finite, within Table 3).
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .profile import VehicleLimits
+
+#: the kinds of command, counted in nav_status (``commands_<kind>``)
+KINDS = ("step", "degraded", "loiter", "hold", "waiting")
+#: a period with no step command holds the last one once this many periods have passed
+HOLD_AFTER_PERIODS = 1.25
+#: the loiter turn as a fraction of omega_max, unless the node's parameter says otherwise
+DEFAULT_TURN_FRACTION = 0.5
+
+
+@dataclasses.dataclass
+class Outcome:
+    """What one published command was, for nav_status and /diagnostics."""
+
+    kind: str                 # one of KINDS
+    mode: str
+    level: str                # OK, WARN, ERROR
+    reason: str
+    stale: tuple[str, ...] = ()
+    eta: float = 1.0
+    critical: str = "none"
+    track: int = -1
+    direction: int = 0
+    point: tuple[float, float] | None = None
+    answers_step: bool = True  # False for the timer's commands (hold, loiter, waiting)
+    alert: tuple[int, int] | None = None  # (level, track) most severe in the conflicts flown on; None: none used
+
+
+def loiter_command(limits: VehicleLimits, turn_fraction: float = DEFAULT_TURN_FRACTION) -> tuple[float, float]:
+    """(v, omega) of the loiter: v_min and a left turn at ``turn_fraction`` of omega_max."""
+    return limits.v_min_m_s, turn_fraction * limits.omega_max_rad_s
+
+
+def safe_command(v_m_s: float, omega_rad_s: float, limits: VehicleLimits) -> tuple[float, float]:
+    """The command as published: a non-finite one becomes v_min straight, then both are clipped
+    to the Table 3 limits."""
+    if not (np.isfinite(v_m_s) and np.isfinite(omega_rad_s)):
+        v_m_s, omega_rad_s = limits.v_min_m_s, 0.0
+    return (float(np.clip(v_m_s, limits.v_min_m_s, limits.v_max_m_s)),
+            float(np.clip(omega_rad_s, -limits.omega_max_rad_s, limits.omega_max_rad_s)))
+
+
+def timer_outcome(*, stepped: bool, has_mission: bool, odom_stale: bool, odom_age_s: float, odom_rejected: int,
+                  since_command_s: float, period_s: float, last: Outcome, has_last_command: bool) -> Outcome | None:
+    """The command a control period with no step command gets, or None (a command left less
+    than a period ago, or nothing to hold). Loiter and waiting fly ``loiter_command``, hold the
+    last command."""
+    if since_command_s < period_s:
+        return None
+    if not stepped:
+        return Outcome("waiting", "WAITING", "OK", "no mission yet" if not has_mission else "no odometry yet",
+                       answers_step=False)
+    if odom_stale:
+        return Outcome("loiter", "FAILSAFE", "ERROR", f"odometry stale for {odom_age_s:.2f} s ({odom_rejected} "
+                       "rejected): loitering", ("odom",), answers_step=False)
+    if since_command_s >= HOLD_AFTER_PERIODS * period_s and has_last_command:
+        return dataclasses.replace(last, kind="hold", level="WARN", answers_step=False,
+                                   reason="odometry slower than the control rate: last command held")
+    return None
+
+
+def blind_outcome(stale: tuple[str, ...]) -> Outcome:
+    """A step with neither conflicts nor scan: loiter."""
+    return Outcome("loiter", "FAILSAFE", "ERROR", "conflicts and scan stale: loitering", stale)
+
+
+def step_outcome(mode: str, reason: str, late: tuple[str, ...], scan_missing: bool, stale: tuple[str, ...],
+                 **facts) -> Outcome:
+    """A normal step's outcome: WARN when an input it waits for was late or missing, and why."""
+    if scan_missing:
+        reason += "; scan stale: waypoint abort check blind"
+    elif late:
+        reason += f"; late input: {', '.join(late)}"
+    return Outcome("step", mode, "WARN" if late or scan_missing else "OK", reason, stale, **facts)
+
+
+def degraded_command(v_m_s: float, omega_rad_s: float, resolving_intruder: bool,
+                     limits: VehicleLimits) -> tuple[float, float]:
+    """The degraded mode's command: the cascade's, at v_min unless an intruder is being resolved."""
+    return (v_m_s if resolving_intruder else limits.v_min_m_s), omega_rad_s
+
+
+class DirectionLatch:
+    """The resolution direction latched per intruder track between steps (the cascade's state
+    is per row; tracks come and go between messages, so the direction is kept by track id)."""
+
+    def __init__(self) -> None:
+        self.by_track: dict[int, int] = {}
+
+    def directions(self, tracks: np.ndarray) -> np.ndarray:
+        """The (1, N) latched directions for this step's tracks (0: none)."""
+        return np.array([[self.by_track.get(int(t), 0) for t in tracks]], dtype=int)
+
+    def update(self, tracks: np.ndarray, directions: np.ndarray) -> None:
+        """Keep the non-zero directions the cascade left for ``tracks`` (one row)."""
+        self.by_track = {int(t): int(d) for t, d in zip(tracks, directions) if d != 0}
+
+    def clear(self) -> None:
+        self.by_track = {}
