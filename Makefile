@@ -12,7 +12,7 @@ BUILD_INPUTS := $(wildcard src/*/package.xml src/*/setup.py src/*/setup.cfg) col
                 $(shell find src/*/config -name '*.yaml' 2>/dev/null)
 ENV := source $(VENV)/bin/activate && source install/setup.bash &&
 
-.PHONY: all venv build demo test bench montecarlo study faults clean distclean
+.PHONY: all venv build demo test docs bench montecarlo study faults clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -25,12 +25,12 @@ $(VENV_STAMP): requirements.txt constraints.txt
 build: $(BUILD_STAMP)
 $(BUILD_STAMP): $(VENV_STAMP) $(BUILD_INPUTS)
 	source $(VENV)/bin/activate && colcon build --symlink-install --event-handlers console_cohesion- summary-
-	$(ENV) python -m uav_fuzzy_sim.compiled  # numba kernels into the on-disk cache, once
+	$(ENV) python -m uav_fuzzy_sim.warmup  # numba kernels into the on-disk cache, once
 	touch $@
 
 # The six paper scenarios through the ROS graph (three node processes, lockstep) into
-# results/, each also recorded into a bag (results/bags/<scenario>/<scenario>.mcap, README
-# "Recording and replay"), the five multi-UAV scenarios through the graph (one sim, a detector
+# results/, each also recorded into a bag (results/bags/<scenario>/<scenario>.mcap,
+# docs/ros-interface.md "Recording and replay"), the five multi-UAV scenarios through the graph (one sim, a detector
 # and a controller per UAV) into results/multi/, then the six in-process under the `paper`
 # profile (Table 3 as written, 5 deg/s).
 DEMO_DOMAIN ?= $(or $(ROS_DOMAIN_ID),42)
@@ -42,26 +42,35 @@ demo: build
 	$(ENV) python -m uav_fuzzy_sim.run --scenario all --profile paper --out $(OUT)/paper_profile --no-plot
 	@echo; cat $(OUT)/summary.md; echo; cat $(OUT)/multi/summary.md; echo; cat $(OUT)/paper_profile/summary.md
 
-# colcon test over both packages, then the top-level test/ (scenario claims).
+# The import contracts (.importlinter), colcon test over both packages, then the top-level
+# test/: everything but the real-time tests on pytest-xdist workers, then the real-time tests
+# alone (docs/testing.md). Each pytest process leases its own ROS domain (uav_fuzzy_nav.testing).
+PYTEST_WORKERS ?= 2
 test: build
+	$(ENV) lint-imports
 	$(ENV) colcon test --event-handlers console_direct+ --return-code-on-test-failure \
-	    --pytest-args -q -p no:cacheprovider
+	    --pytest-args -q -p no:cacheprovider -n $(PYTEST_WORKERS) --dist loadgroup
 	$(ENV) colcon test-result --all
-	$(ENV) python -m pytest -q -p no:cacheprovider test
+	$(ENV) python -m pytest -q -p no:cacheprovider -n $(PYTEST_WORKERS) --dist loadgroup -m "not realtime" test
+	$(ENV) python -m pytest -q -p no:cacheprovider -m realtime test
 
-# Performance figures with same-run references and ratios -> results/bench.json (issue 4).
+# docs/ as a site in site/ (mkdocs-material); --strict: a broken link or anchor is an error.
+docs: venv
+	source $(VENV)/bin/activate && NO_MKDOCS_2_WARNING=1 mkdocs build --strict
+
+# Performance figures with same-run references and ratios -> results/bench.json (docs/performance.md).
 bench: build
 	$(ENV) python bench/run_bench.py --out $(OUT)/bench.json
 
-# Safety evaluation (issue 5): every controller on a seeded encounter set, both profiles, with
+# Safety evaluation (docs/evaluation.md): every controller on a seeded encounter set, both profiles, with
 # sensor-fault sweeps, and fuzzy and ORCA against equipped intruders (none, fuzzy, orca) on the
-# first 500 encounters -> results/montecarlo/{montecarlo.json,report.md,*.png} (README "Safety").
+# first 500 encounters -> results/montecarlo/{montecarlo.json,report.md,*.png} (docs/evaluation.md "Safety").
 MC_ARGS ?= --generate 2000 --seed 7 --profile agile paper --sweep noise drop --sweep-n 300 \
            --intruder-controller none fuzzy orca --equipped-controllers fuzzy orca --equipped-n 500
 montecarlo: build
 	$(ENV) python -m uav_fuzzy_sim.montecarlo $(MC_ARGS) --out $(OUT)/montecarlo
 
-# Honest tuning (issue 13): the manoeuvre cascade tuned on training encounter sets, then every
+# Honest tuning (docs/evaluation.md "Beating ORCA"): the manoeuvre cascade tuned on training encounter sets, then every
 # controller on unseen test sets (10,000 + 10,000 nuisance + 2,000 differently shaped, both
 # profiles) on a local Dask cluster -> results/study/{study.json,study.md,*_manoeuvre.yaml}
 # (about 45 min). STUDY_ARGS += --write-profiles src/uav_fuzzy_nav/config/profiles replaces the
@@ -70,14 +79,14 @@ STUDY_ARGS ?=
 study: build
 	$(ENV) python -m uav_fuzzy_sim.study --out $(OUT)/study $(STUDY_ARGS)
 
-# Real-time fault campaign (issue 9): every fault injected just before the resolution of a
+# Real-time fault campaign (docs/fault-campaign.md): every fault injected just before the resolution of a
 # head-on encounter -> results/faults/{faults.json,faults.md} (about 7 min).
 FAULTS_DOMAIN ?= $(or $(ROS_DOMAIN_ID),43)
 faults: build
 	$(ENV) ROS_DOMAIN_ID=$(FAULTS_DOMAIN) python -m uav_fuzzy_sim.campaign --out $(OUT)/faults
 
 clean:
-	rm -rf build install log $(OUT)
+	rm -rf build install log site $(OUT)
 
 distclean: clean
 	rm -rf $(VENV)

@@ -9,7 +9,7 @@ memory of each node process, sampled early and at the end of the real-time run, 
 memory of a 10,000-encounter batch of the in-process core (a child process; reference: the same
 process with everything imported and the controller built, before the batch).
 
-Every run uses a private ROS_DOMAIN_ID with LOCALHOST discovery and stops every process it
+Every run uses a private ROS_DOMAIN_ID (``domain.private_domain``) with LOCALHOST discovery and stops every process it
 started (exit codes reported).
 """
 from __future__ import annotations
@@ -25,9 +25,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from uav_fuzzy_nav.ros import domain
+
 BENCH = Path(__file__).resolve().parent
-os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 80))
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+DOMAIN_LEASE = domain.private_domain()  # the caller's ROS_DOMAIN_ID if usable, else a leased one
 
 
 def circuit_scenario(duration_s: float, path: Path) -> Path:

@@ -1,15 +1,15 @@
-"""Studies behind figures quoted in README (not benchmarks; each prints what README quotes).
+"""Studies behind figures quoted in docs/ (not benchmarks; each prints what the docs quote).
 
   python bench/studies.py sensitivity [--boundaries 7 7.5 8 8.5 9] [--scenarios ...]
-      min separation per scenario against the safety boundary (README "Sensitivity")
+      min separation per scenario against the safety boundary (docs/results.md "Sensitivity")
   python bench/studies.py parity [--scenarios ...]
-      lockstep ROS graph against the in-process runner: max position deviation (README "Parity")
+      lockstep ROS graph against the in-process runner: max position deviation (docs/ros-interface.md "Parity")
   python bench/studies.py surface [--grids 101x271 201x541 401x1081]
-      bilinear compiled control surface against the exact engine (README "Performance")
+      bilinear compiled control surface against the exact engine (docs/performance.md "Performance")
   python bench/studies.py profile [--scenario s1_straight] [--steps 400]
-      cProfile of the in-process closed loop, per step (README "Performance")
+      cProfile of the in-process closed loop, per step (docs/performance.md "Performance")
   python bench/studies.py sign-condition
-      where theta_e * omega_c <= 0 (eq. 19-20) fails on the OAFLC grid (README "Stability claim")
+      where theta_e * omega_c <= 0 (eq. 19-20) fails on the OAFLC grid (docs/algorithm.md "Stability claim")
 """
 from __future__ import annotations
 
@@ -30,6 +30,7 @@ import numpy as np
 
 from uav_fuzzy_nav.fuzzy import FuzzySystem
 from uav_fuzzy_nav.guidance import CascadeController, eq20_error_angle
+from uav_fuzzy_nav.ros import domain
 from uav_fuzzy_sim.dynamics import UAVState
 from uav_fuzzy_sim.loop import closed_loop_step, start_state
 from uav_fuzzy_sim.run import run_scenario
@@ -57,7 +58,8 @@ def _xy(path: Path) -> np.ndarray:
 def parity(args) -> None:
     names = args.scenarios or scenario_names()
     with tempfile.TemporaryDirectory() as tmp:
-        env = {**os.environ, "ROS_DOMAIN_ID": os.environ.get("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))}
+        env = dict(os.environ)
+        held = domain.private_domain(env)  # noqa: F841  (held while the graphs run)
         for n in names:
             for module, out in (("uav_fuzzy_sim.bringup", "graph"), ("uav_fuzzy_sim.run", "inproc")):
                 extra = ["--no-plot"] if out == "inproc" else []

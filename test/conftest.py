@@ -4,6 +4,9 @@ import sys
 
 import pytest
 
+# one leased ROS domain per pytest process (and ``lease_domain`` for more): uav_fuzzy_nav.testing
+from uav_fuzzy_nav.testing import *  # noqa: F401,F403
+
 
 def _spinners(nice: int):
     procs = [subprocess.Popen(["nice", "-n", str(nice), sys.executable, "-c", "while True: pass"]) for _ in range(2)]
@@ -25,7 +28,7 @@ def busy_machine():
 def background_load():
     """Both cores kept busy by two spinning background processes (nice 10): a loaded machine on
     which the control stack still gets the CPU it asks for (with equal-priority CPU hogs no
-    process on a general-purpose OS is promised its period; README "Fault campaign")."""
+    process on a general-purpose OS is promised its period; docs/fault-campaign.md "Fault campaign")."""
     yield from _spinners(10)
 
 

@@ -20,8 +20,9 @@ import yaml
 
 from procs import alive, children
 
-DOMAIN = 220 + os.getpid() % 20
+DOMAIN = int(os.environ["ROS_DOMAIN_ID"])  # leased for this pytest process (uav_fuzzy_nav.testing)
 R_A = 1.7
+pytestmark = pytest.mark.realtime
 SCENARIO = {
     "name": "t_alert_turn", "profile": "agile", "duration_s": 40.0,
     "description": "east to a waypoint, then north; an intruder crossing from the north-west",

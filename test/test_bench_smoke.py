@@ -8,9 +8,9 @@ from pathlib import Path
 BENCH = Path(__file__).resolve().parents[1] / "bench" / "run_bench.py"
 
 
-def test_bench_smoke_writes_every_row(tmp_path):
+def test_bench_smoke_writes_every_row(tmp_path, lease_domain):
     out = tmp_path / "bench.json"
-    env = {**os.environ, "ROS_DOMAIN_ID": str(20 + os.getpid() % 20), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    env = {**os.environ, "ROS_DOMAIN_ID": str(lease_domain()), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     proc = subprocess.run([sys.executable, str(BENCH), "--smoke", "--out", str(out)], capture_output=True,
                           text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr

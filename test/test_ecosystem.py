@@ -8,9 +8,6 @@ import sys
 import time
 from pathlib import Path
 
-os.environ["ROS_DOMAIN_ID"] = str(160 + os.getpid() % 20)
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-
 import pytest  # noqa: E402
 import rclpy  # noqa: E402
 import yaml  # noqa: E402

@@ -19,9 +19,7 @@ import numpy as np
 import pytest
 import yaml
 
-DOMAIN = 100 + os.getpid() % 100
-os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+DOMAIN = int(os.environ["ROS_DOMAIN_ID"])  # leased for this pytest process (uav_fuzzy_nav.testing)
 
 import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
@@ -130,6 +128,7 @@ def s5_run(ros, tmp_path_factory):
     return probe, topics
 
 
+@pytest.mark.xdist_group("s5_run")  # one scenario-5 run shared by the module fixture
 def test_every_topic_exists_with_its_documented_type(s5_run):
     _, topics = s5_run
     expected = {
@@ -145,6 +144,7 @@ def test_every_topic_exists_with_its_documented_type(s5_run):
         assert typ in topics.get(name, []), (name, topics.get(name))
 
 
+@pytest.mark.xdist_group("s5_run")  # one scenario-5 run shared by the module fixture
 def test_every_cmd_vel_is_finite_and_within_table_3_limits(s5_run):
     probe, _ = s5_run
     cmd = np.array(probe.cmd)
@@ -154,6 +154,7 @@ def test_every_cmd_vel_is_finite_and_within_table_3_limits(s5_run):
     assert (np.abs(cmd[:, 1]) <= AGILE.omega_max_rad_s + 1e-12).all()
 
 
+@pytest.mark.xdist_group("s5_run")  # one scenario-5 run shared by the module fixture
 def test_scenario_5_switches_modes_and_resolves_anticlockwise(s5_run):
     probe, _ = s5_run
     assert "AVOID" in probe.modes and "CRUISE" in probe.modes and probe.modes[-1] == "DONE"
@@ -196,6 +197,7 @@ def test_an_injected_intruder_on_a_collision_course_is_avoided(ros, tmp_path):
     assert odom[-1, 2] > 45.0  # and it got to its waypoint
 
 
+@pytest.mark.realtime
 def test_a_foreign_vehicle_replaces_the_sim_and_is_steered(ros, tmp_path):
     """Detector and controller only; a test node publishes odometry and the mission, flies the commands."""
     probe = Probe("probe_vehicle", stamped=False)
@@ -337,6 +339,7 @@ def test_bringup_in_a_namespace(ros, tmp_path):
     assert set(m["node_exit_codes"].values()) == {0}
 
 
+@pytest.mark.realtime
 def test_lost_odometry_puts_the_controller_in_failsafe_within_three_periods(ros, tmp_path):
     """Real time at 20 Hz; the sim is killed; the next command must be the loiter command and
     arrive within three control periods of the last odometry."""
@@ -403,45 +406,51 @@ def demo_bags(tmp_path_factory):
     return tmp_path_factory.mktemp("demo_bags")
 
 
-def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp_path, busy_machine, demo_bags):
+@pytest.mark.timeout(1800)  # two graphs of the six scenarios on a busy machine (up to 900 s each)
+@pytest.mark.xdist_group("demo_bags")
+def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp_path, busy_machine, demo_bags,
+                                                                       lease_domain):
     """All six scenarios, twice at once in two other domains, with both cores kept busy: the
     sim's truth files are identical byte for byte, and every trajectory equals the in-process
     runner's. No wall-clock timeout decides what a lockstep step computes. The first run also
     records a bag per scenario (as make demo does): each opens with rosbags and with mcap and
     holds the odometry of every truth step (replayed by the next test)."""
     bags = demo_bags
+    d1, d2 = lease_domain(), lease_domain()
     procs = [bringup("--scenario", "all", "--out", str(tmp_path / str(d)), *(("--record", str(bags)) if i == 0 else ()),
                      env={**os.environ, "ROS_DOMAIN_ID": str(d)})
-             for i, d in enumerate((DOMAIN - 50, DOMAIN - 60))]
+             for i, d in enumerate((d1, d2))]
     outs = [p.communicate(timeout=900) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], [o[1][-1000:] for o in outs]
     inproc = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.run", "--scenario", "all", "--out",
                              str(tmp_path / "inproc"), "--no-plot"], capture_output=True, text=True)
     assert inproc.returncode == 0, inproc.stderr
-    names = sorted(p.name for p in (tmp_path / str(DOMAIN - 50)).iterdir() if p.is_dir())
+    names = sorted(p.name for p in (tmp_path / str(d1)).iterdir() if p.is_dir())
     assert len(names) == 6
     for name in names:
         # the run ends at DONE; the sim may take a few more steps before it is stopped
-        n = json.loads((tmp_path / str(DOMAIN - 50) / name / "metrics.json").read_text())["steps"]
+        n = json.loads((tmp_path / str(d1) / name / "metrics.json").read_text())["steps"]
         a, b = ((tmp_path / str(d) / name / "truth.csv").read_text().splitlines()[: n + 1]
-                for d in (DOMAIN - 50, DOMAIN - 60))
+                for d in (d1, d2))
         assert a == b and len(a) == n + 1, name
-        g = read_csv(tmp_path / str(DOMAIN - 50) / name / "trajectory.csv")
+        g = read_csv(tmp_path / str(d1) / name / "trajectory.csv")
         i = read_csv(tmp_path / "inproc" / name / "trajectory.csv")
         assert len(g) == len(i), name
         dev = max(math.hypot(float(x["x_m"]) - float(y["x_m"]), float(x["y_m"]) - float(y["y_m"])) for x, y in zip(g, i))
         assert dev <= 1e-6, (name, dev)
-        m = json.loads((tmp_path / str(DOMAIN - 50) / name / "metrics.json").read_text())
+        m = json.loads((tmp_path / str(d1) / name / "metrics.json").read_text())
         assert m["steps_without_status"] == 0 and m["steps_without_fresh_command"] == 0, name
         # the run's steps (to DONE): the sim steps on while the graph stops, and the recording
         # may end raggedly after them (bringup's own check allows that tail, and only that)
-        truth = [t for t in read_truth(tmp_path / str(DOMAIN - 50) / name / "truth.csv") if t.k < n]
+        truth = [t for t in read_truth(tmp_path / str(d1) / name / "truth.csv") if t.k < n]
         check_bag(bags / name, truth)
         # the replay must feed at least every truth step (its recording may end raggedly after)
         (bags / f"{name}.truth_end_s").write_text(f"{max(t.k for t in truth) * AGILE.dt_s:.3f}")
 
 
-def test_every_recorded_scenario_replays_to_the_same_outputs(ros, tmp_path, demo_bags):
+@pytest.mark.timeout(1200)  # records the six itself when the determinism test ran elsewhere
+@pytest.mark.xdist_group("demo_bags")
+def test_every_recorded_scenario_replays_to_the_same_outputs(ros, tmp_path, demo_bags, lease_domain):
     """The bags of the six scenarios (recorded by the determinism test, or here if it did not
     run) fed back into fresh detector and controller nodes give the recorded outputs, step by
     step; three replays at a time, each in its own domain."""
@@ -452,9 +461,10 @@ def test_every_recorded_scenario_replays_to_the_same_outputs(ros, tmp_path, demo
         assert proc.returncode == 0, err[-2000:]
         names = sorted(p.name for p in demo_bags.iterdir() if p.is_dir())
     assert len(names) == 6, names
+    domains = [lease_domain() for _ in range(3)]
     for batch in (names[:3], names[3:]):
         procs = [(name, subprocess.Popen([sys.executable, "-m", "uav_fuzzy_sim.replay", str(demo_bags / name)],
-                                         env={**os.environ, "ROS_DOMAIN_ID": str(DOMAIN - 70 - i)},
+                                         env={**os.environ, "ROS_DOMAIN_ID": str(domains[i])},
                                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
                  for i, name in enumerate(batch)]
         for name, proc in procs:

@@ -17,7 +17,7 @@ import yaml
 
 from procs import alive, children
 
-DOMAIN = 1 + os.getpid() % 9  # and DOMAIN + 10: 1..19, no other test file uses them
+DOMAIN = int(os.environ["ROS_DOMAIN_ID"])  # leased for this pytest process (uav_fuzzy_nav.testing)
 R_A = 1.7
 #: overtaking a slow intruder slightly to the left of the route (5 s to the unmitigated CPA, 0.3 m miss)
 SCENARIO = {
@@ -89,14 +89,15 @@ def test_lockstep_graph_equals_the_in_process_runner_on_a_busy_machine(tmp_path,
     assert min(float(a["v_m_s"]) for a in g) < 1.5  # it slowed down: speed is a resolution dimension here
 
 
+@pytest.mark.realtime
 def test_realtime_under_load_keeps_separation_and_reports_the_manoeuvre(tmp_path, background_load, foreign_rclpy):
     from diagnostic_msgs.msg import DiagnosticStatus
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    node, executor = foreign_rclpy("foreign_status_reader", DOMAIN + 10)
+    node, executor = foreign_rclpy("foreign_status_reader", DOMAIN)
     statuses = []
     node.create_subscription(DiagnosticStatus, "nav_status", lambda s: statuses.append(
         {kv.key: kv.value for kv in s.values}), QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE))
-    proc, log, _ = run_bringup(tmp_path, "realtime", DOMAIN + 10)
+    proc, log, _ = run_bringup(tmp_path, "realtime", DOMAIN)
     kids: set[int] = set()
     try:
         deadline, looked = time.monotonic() + 240, 0.0

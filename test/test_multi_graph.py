@@ -20,9 +20,7 @@ from pathlib import Path
 
 import pytest
 
-DOMAIN = 60 + os.getpid() % 20
-os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+DOMAIN = int(os.environ["ROS_DOMAIN_ID"])  # leased for this pytest process (uav_fuzzy_nav.testing)
 
 from uav_fuzzy_sim.fleet import check_expected_multi, run_multi  # noqa: E402
 from uav_fuzzy_sim.scenario import load_scenario  # noqa: E402
@@ -87,6 +85,7 @@ DRIVER = textwrap.dedent("""
 """)
 
 
+@pytest.mark.realtime
 def test_an_equipped_uav_avoids_a_vehicle_driven_from_outside_in_real_time_under_load(tmp_path, background_load):
     driver = subprocess.Popen([sys.executable, "-c", DRIVER])
     try:

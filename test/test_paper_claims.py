@@ -11,6 +11,9 @@ import pytest
 from uav_fuzzy_sim.run import check_expected, run_scenario
 from uav_fuzzy_sim.scenario import load_scenario
 
+#: the module-scoped fixture is shared: every test of this file on one xdist worker
+pytestmark = pytest.mark.xdist_group("paper_runs")
+
 R_A = 1.7
 
 
@@ -42,7 +45,7 @@ def test_scenario_3_aborts_the_hazardous_waypoint(runs):
 def test_scenario_4_local_minimum_ends_without_collision(runs):
     m = runs["s4_local_minimum"]
     assert not m["collided"] and m["goal_reached"]
-    # What happens (README): the UAV breaks through a 2.2 m gap, so r_a cannot be kept.
+    # What happens (docs/results.md): the UAV breaks through a 2.2 m gap, so r_a cannot be kept.
     assert m["min_separation_m"] < R_A and m["separation_violations"] >= 1
 
 

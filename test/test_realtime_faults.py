@@ -5,9 +5,7 @@ a head-on encounter, and the result is measured from the sim's truth file and a 
 topics."""
 import os
 
-DOMAIN = 150 + os.getpid() % 50
-os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+DOMAIN = int(os.environ["ROS_DOMAIN_ID"])  # leased for this pytest process (uav_fuzzy_nav.testing)
 
 import pytest  # noqa: E402
 import rclpy  # noqa: E402
@@ -16,6 +14,7 @@ from uav_fuzzy_sim.campaign import SHORT, run_fault  # noqa: E402
 from uav_fuzzy_sim.truth import read_truth  # noqa: E402
 
 R_A = 1.7
+pytestmark = pytest.mark.realtime
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +40,7 @@ def test_a_fault_before_the_resolution_keeps_commands_flowing_and_the_truth_comp
     if fault in ("stop:conflict_detector", "conflicts_rejected"):
         # FAILSAFE within 3 periods of the conflicts going stale. What follows is degraded
         # control (own scan only, the intruder unknown): the separation is whatever the truth
-        # says (README "Fault campaign" reports it; with every conflict rejected it collides).
+        # says (docs/fault-campaign.md "Fault campaign" reports it; with every conflict rejected it collides).
         assert r.failsafe_entry_s is not None and r.failsafe_after_stale_periods <= 3.0, r
         assert r.diagnostics_errors.get("fuzzy_controller", 0) >= 1  # ERROR on /diagnostics in FAILSAFE
     else:  # a foreign publisher reusing the intruder's id, a ghost odometry, a best-effort scan,

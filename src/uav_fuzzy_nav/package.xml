@@ -29,8 +29,10 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <!-- uav_fuzzy_nav.testing: the pytest plugin (one leased ROS domain per test process) that our
+       tests, and a user's tests that start our nodes, load from their conftest -->
+  <exec_depend>python3-pytest</exec_depend>
 
-  <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <!-- pip-only (test): scikit-fuzzy and pyfuzzylite (GPL-3.0, tests only), the oracles the engine
        is checked against -->

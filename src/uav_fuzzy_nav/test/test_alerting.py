@@ -2,9 +2,6 @@
 the ``alert`` field of the conflicts stream and the detector's /diagnostics."""
 import os
 
-os.environ["ROS_DOMAIN_ID"] = str(220 + os.getpid() % 20)
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-
 import dataclasses  # noqa: E402
 
 import numpy as np  # noqa: E402

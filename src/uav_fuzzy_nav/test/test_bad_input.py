@@ -5,9 +5,6 @@ published must be finite and within the Table 3 limits."""
 import math
 import os
 
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402

@@ -4,9 +4,6 @@ of ours imported for the decoding): the detector node is built in-process and fe
 encounter through its handlers."""
 import os
 
-os.environ["ROS_DOMAIN_ID"] = str(200 + os.getpid() % 20)
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -35,7 +32,6 @@ def decode(msg: PointCloud2) -> np.ndarray:
 
 @pytest.fixture
 def graph():
-    os.environ["ROS_DOMAIN_ID"] = str(200 + os.getpid() % 20)
     rclpy.init()
     from uav_fuzzy_nav.detector_node import ConflictDetector
     det = ConflictDetector().started()
@@ -79,7 +75,7 @@ def test_a_plain_subscriber_reads_the_bands_of_a_head_on_encounter(graph):
                      "min_separation"]
     assert [(f.offset, f.datatype) for f in msg.fields[:3]] == [(0, PointField.FLOAT32), (4, PointField.FLOAT32),
                                                                 (8, PointField.FLOAT32)]
-    assert [f.offset for f in msg.fields[3:]] == list(range(16, 80, 8)) and msg.point_step == 80  # README table
+    assert [f.offset for f in msg.fields[3:]] == list(range(16, 80, 8)) and msg.point_step == 80  # docs/ros-interface.md table
     assert all(f.datatype == PointField.FLOAT64 for f in msg.fields[3:]) and msg.height == 1 and msg.is_dense
     rows = decode(msg)
     head, speed = rows[rows["kind"] == 0], rows[rows["kind"] == 1]

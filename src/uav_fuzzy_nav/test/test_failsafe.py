@@ -3,9 +3,6 @@
 behaviour in real time, as separate processes, is tested in test/test_realtime_faults.py."""
 import os
 
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402

@@ -6,9 +6,6 @@ import subprocess
 import sys
 import time
 
-os.environ["ROS_DOMAIN_ID"] = str(140 + os.getpid() % 20)
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-
 import pytest  # noqa: E402
 import rclpy  # noqa: E402
 from geometry_msgs.msg import Twist  # noqa: E402

@@ -3,9 +3,6 @@ import os
 import subprocess
 import sys
 
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-
 import math  # noqa: E402
 
 import numpy as np  # noqa: E402

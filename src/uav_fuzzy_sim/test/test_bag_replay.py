@@ -17,8 +17,10 @@ import numpy as np
 import pytest
 import yaml
 
-DOMAIN = "63"
-ENV = {**os.environ, "ROS_DOMAIN_ID": DOMAIN, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+#: the module-scoped fixture is shared: every test of this file on one xdist worker
+pytestmark = pytest.mark.xdist_group("recording")
+
+ENV = dict(os.environ)  # this pytest process's leased domain (uav_fuzzy_nav.testing), localhost only
 STEPS = 100  # 5 s at dt 0.05 s
 GRAPH_TOPICS = {
     "/clock": "rosgraph_msgs/msg/Clock", "/odom": "nav_msgs/msg/Odometry", "/scan": "sensor_msgs/msg/LaserScan",

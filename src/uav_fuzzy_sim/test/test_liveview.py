@@ -137,9 +137,10 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def ros_env(domain: int) -> dict[str, str]:
+def ros_env() -> dict[str, str]:
+    """This pytest process's leased domain (uav_fuzzy_nav.testing), localhost only, unbuffered."""
     env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    env.update(PYTHONUNBUFFERED="1")
     return env
 
 
@@ -256,7 +257,7 @@ def fake_graph_and_view(tmp_path):
     script = tmp_path / "fake_graph.py"
     script.write_text(PUBLISHER)
     port = free_port()
-    env = ros_env(71)
+    env = ros_env()
     procs = []
     try:
         procs.append(subprocess.Popen([sys.executable, str(script)], env=env, start_new_session=True,
@@ -276,7 +277,7 @@ def test_liveview_serves_the_contract(fake_graph_and_view, monkeypatch):
     port, procs, tmp = fake_graph_and_view
     ctx = rclpy.Context()
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    rclpy.init(context=ctx, domain_id=71)
+    rclpy.init(context=ctx, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
     probe = rclpy.create_node("liveview_probe", context=ctx)
 
     async def scenario():
@@ -419,7 +420,7 @@ def test_bringup_foxglove_serves_the_real_graph(tmp_path):
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "uav_fuzzy_sim.bringup", "--scenario", str(tmp_path / "s1_live.yaml"),
                              "--clock", "realtime", "--out", str(out), "--foxglove", str(port), "--timeout-s", "40"],
-                            env=ros_env(73), start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            env=ros_env(), start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True)
     topics = ["/odom", "/tf", "/mission", "/world_markers", "/cmd_vel", "/scan"]
     try:

@@ -116,8 +116,7 @@ def test_every_config_file_error_exits_2_naming_file_and_key(tmp_path, kind, tex
     if kind == "profile":
         node = subprocess.run([sys.executable, "-m", "uav_fuzzy_nav.controller_node", "--ros-args", "-p",
                                f"profile:={bad}"], capture_output=True, text=True, timeout=60,
-                              env={**os.environ, "ROS_DOMAIN_ID": str(100 + os.getpid() % 100),
-                                   "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+                              env=os.environ)
         assert node.returncode == 2 and message in node.stderr, node.stderr[-800:]
 
 
@@ -133,3 +132,14 @@ def test_the_detector_and_controller_files_agree_on_every_shared_value(tmp_path)
     (tmp_path / "fuzzy_controller.yaml").write_text(text)
     with pytest.raises(ConfigError, match="intruder_timeout_s: 1.0 and 2.0 differ"):
         check_shared_parameters({**files, "fuzzy_controller": tmp_path / "fuzzy_controller.yaml"})
+
+
+@pytest.mark.parametrize("module", ["uav_fuzzy_sim.bringup", "uav_fuzzy_sim.replay", "uav_fuzzy_sim.campaign"])
+def test_a_graph_command_given_an_unmappable_domain_id_exits_2_naming_it(tmp_path, module):
+    """Fast DDS would end every node of the graph with status 1 and no word (ros/domain.py)."""
+    args = {"uav_fuzzy_sim.bringup": ["--scenario", "s1_straight", "--out", str(tmp_path)],
+            "uav_fuzzy_sim.replay": [str(tmp_path)], "uav_fuzzy_sim.campaign": ["--out", str(tmp_path)]}[module]
+    proc = subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "ROS_DOMAIN_ID": "235"})
+    assert proc.returncode == 2, (proc.returncode, proc.stderr[-1000:])
+    assert "ROS_DOMAIN_ID=235 is outside 0-232" in proc.stderr, proc.stderr[-1000:]

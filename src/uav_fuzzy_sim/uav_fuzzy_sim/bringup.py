@@ -26,6 +26,7 @@ import yaml
 
 from uav_fuzzy_nav.configio import ConfigError, load_yaml, params_file
 from uav_fuzzy_nav.profile import profile_to_mapping
+from uav_fuzzy_nav.ros import domain
 
 from .bag import BagError
 from .metrics import StepRow, build_metrics
@@ -578,7 +579,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"{', '.join(multi)}: --record and --foxglove are for single-UAV scenarios (not yet "
                               f"for multi-UAV ones)")
         check_shared_parameters({n: params_file(n) for n in ("conflict_detector", "fuzzy_controller")})
-    except ConfigError as exc:
+        domain_warning = domain.warning(domain.check_environment())
+    except (ConfigError, domain.DomainIdError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     try:
@@ -586,6 +588,8 @@ def main(argv: list[str] | None = None) -> int:
     except BagError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    if domain_warning:
+        print(f"warning: {domain_warning}", file=sys.stderr)
     if not args.network:
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     import rclpy
@@ -598,7 +602,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     all_metrics = []
     view = None
-    if args.foxglove is not None:  # live Foxglove view (README "Live view (Foxglove)")
+    if args.foxglove is not None:  # live Foxglove view (docs/ros-interface.md "Live view (Foxglove)")
         from . import liveview
         out.mkdir(parents=True, exist_ok=True)
         view = liveview.spawn(args.foxglove, args.namespace, out / "liveview.log")

@@ -36,6 +36,7 @@ import yaml
 
 from uav_fuzzy_nav.configio import kind_dir
 from uav_fuzzy_nav.profile import profile_to_mapping
+from uav_fuzzy_nav.ros import domain
 
 from .bringup import Graph
 from .scenario import load_scenario
@@ -357,6 +358,11 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [f for f in faults if f not in FAULTS]
     if unknown:
         print(f"error: unknown fault {unknown[0]!r} (known: {', '.join(FAULTS)})", file=sys.stderr)
+        return 2
+    try:
+        domain.check_environment()
+    except domain.DomainIdError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     import rclpy

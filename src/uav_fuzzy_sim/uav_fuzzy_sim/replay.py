@@ -36,6 +36,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from uav_fuzzy_nav.ros import domain
+
 from .bag import BagContents, BagError, cdr_stamp_ns, msg_class, params_files, read_bag
 
 INPUTS = ("clock", "intruders", "scan", "odom")     # what the sim publishes per step, in its order
@@ -412,9 +414,10 @@ def main(argv: list[str] | None = None) -> int:
         if not getattr(args, flag) > 0:
             parser.error(f"--{flag.replace('_', '-')} must be positive")
     try:
+        domain.check_environment()
         contents = read_bag(args.bag)
         plan = make_plan(contents)
-    except BagError as exc:
+    except (BagError, domain.DomainIdError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     info = plan.info

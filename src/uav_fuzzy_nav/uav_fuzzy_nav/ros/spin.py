@@ -21,6 +21,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from ..configio import ConfigError
+from . import domain
 from .params import ParameterError, ParamSpec
 
 #: executors a node can be spun with (its ``executor`` parameter)
@@ -74,6 +75,11 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, on_stop)
+    try:  # an id Fast DDS cannot use would end the process with status 1 and no word at the first node
+        domain.check_environment()
+    except domain.DomainIdError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     rclpy.init(args=args)
     node = None
     executor = None
