@@ -1,4 +1,4 @@
-"""bench/studies.py keeps working (the README quotes its output); tiny sizes, no timing assertions."""
+"""bench/studies.py keeps working (docs/ quote its output); tiny sizes, no timing assertions."""
 import subprocess
 import sys
 from pathlib import Path

@@ -65,7 +65,7 @@ def test_membership_functions_cover_every_input_universe():
 def test_section_4_2_sign_condition_over_a_dense_grid():
     """theta_e * omega_c <= 0 (eq. 19-20), checked on a 201 x 541 grid of (d_o, theta_o1).
 
-    Result (README "Stability claim"): it holds wherever the obstacle is ahead of the beam,
+    Result (docs/algorithm.md "Stability claim"): it holds wherever the obstacle is ahead of the beam,
     |theta_o1| <= 90 deg, which is where the cascade uses the OAFLC. It fails behind the
     beam: eq. 20 flips the sign of theta_e past 90 deg while Table 1's NB/PB columns keep
     turning away from the obstacle (PS/PM and NS/NM in the close and very_close rows).

@@ -1,4 +1,4 @@
-"""DAIDALUS-style alert levels with hysteresis (no rclpy, no messages; README "Alert levels").
+"""DAIDALUS-style alert levels with hysteresis (no rclpy, no messages; docs/algorithm.md "Alert levels").
 
 Each intruder gets a level NONE < PREVENTIVE < CORRECTIVE < WARNING from the CPA metrics of
 ``conflict.py``: a level is *satisfied* when d_c (eq. 7) is below its d_c threshold with the

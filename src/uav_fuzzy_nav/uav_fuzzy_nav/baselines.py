@@ -362,7 +362,7 @@ class Orca(Baseline):
 
 
 #: the tuned variant's theta_w scaling, chosen on a 500-encounter set (seed 1) from {1, 2, 3, 5}:
-#: 1 -> p_los 0.130, 2 -> 0.100, 3 -> 0.098, 5 -> 0.100 (README "Safety")
+#: 1 -> p_los 0.130, 2 -> 0.100, 3 -> 0.098, 5 -> 0.100 (docs/evaluation.md "Safety")
 TUNED_HEADING_GAIN = 3.0
 
 
@@ -454,7 +454,7 @@ class BandsResolution:
 
 
 #: ``fuzzy_manoeuvre``'s profiles: ``<profile>_manoeuvre`` (config/profiles), the guidance chosen by
-#: ``python -m uav_fuzzy_sim.study`` for that profile (README "Beating ORCA")
+#: ``python -m uav_fuzzy_sim.study`` for that profile (docs/evaluation.md "Beating ORCA")
 MANOEUVRE_SUFFIX = "_manoeuvre"
 
 

@@ -4,7 +4,7 @@ frozen dataclasses.
 Every error names the file and the dotted key (``ConfigError: agile.yaml: omega_max_deg_s:
 must be > 0, got -1``) so that a wrong value can be found without reading code.
 
-Each package owns its configuration (README "Configuration"): ``uav_fuzzy_nav`` the fuzzy
+Each package owns its configuration (docs/architecture.md, "Configuration lives in the package that uses it"): ``uav_fuzzy_nav`` the fuzzy
 systems (``fuzzy/``), the profiles (``profiles/``) and the detector's and controller's
 parameter files (``params/``); ``uav_fuzzy_sim`` the scenarios (``scenarios/``), the fault
 campaign (``faults/``) and the sim's parameter file. A package's ``config/`` is found by the

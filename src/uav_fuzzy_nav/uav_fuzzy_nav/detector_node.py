@@ -2,7 +2,7 @@
 
 Adapter only: messages -> ``freshness.StepSync`` (one step per odometry stamp, each waiting
 for its inputs) and ``tracks.TrackTable`` (intruder identity per source) -> ``conflict_table``
--> the ``conflicts`` point cloud (README "Topics").
+-> the ``conflicts`` point cloud (docs/ros-interface.md "Topics").
 
 A conflicts message vouches for every required input (``sync_inputs``): when one has nothing
 usable for a stamp (none within ``input_deadline_periods``, or every message rejected) the

@@ -15,7 +15,7 @@ every intruder in view, straight at constant velocity. A candidate is *free* whe
 comes within d_m over the horizon.
 
 **Options** (GuidanceConfig, each a named choice; the study measures them added one after the
-other, README "Beating ORCA"):
+other, docs/evaluation.md "Beating ORCA"):
 
 * ``resolution_speed``: ``hold`` flies the candidates at the present speed only (eq. 12-13's
   gamma held); ``when_needed`` adds the candidates at v_min, then at v_max, when no heading at

@@ -48,7 +48,7 @@ class SensingConfig:
 
 
 INTRUDER_RESOLUTIONS = ("virtual_obstacle", "heading", "manoeuvre")
-#: issue 13's options of the ``manoeuvre`` resolution (README "Beating ORCA"), each one named
+#: issue 13's options of the ``manoeuvre`` resolution (docs/evaluation.md "Beating ORCA"), each one named
 RESOLUTION_SPEEDS = ("hold", "when_needed", "always")   #: speed as a resolution dimension
 MANOEUVRE_SENSES = ("rule", "least_cost")     #: which side the manoeuvre may take
 MANOEUVRE_PREFERENCES = ("current", "waypoint")  #: the free heading nearest which
@@ -57,7 +57,7 @@ RELEASE_RULES = ("d_c", "clear_path")         #: when an intruder conflict is re
 
 @dataclass(frozen=True)
 class GuidanceConfig:
-    """Switching, detection and mission settings of the cascade (our choices; README)."""
+    """Switching, detection and mission settings of the cascade (our choices; docs/algorithm.md)."""
 
     r_a_m: float = field(default=1.7, metadata=bounded(0.0, lo_open=True, doc="Table 3 minimum separation"))
     safety_boundary_m: float = field(default=5.0, metadata=bounded(0.0, lo_open=True, doc="compromising distance: U_F engages inside it"))
@@ -77,7 +77,7 @@ class GuidanceConfig:
     approach_slowdown_m: float = field(default=4.0, metadata=bounded(0.0, doc="U_I slows to v_min over this distance to the final waypoint"))
     #: how an intruder conflict reaches the fuzzy cascade: ``virtual_obstacle`` (the default: the
     #: eq. 4-6 intercept point presented to the OAFLC) or ``heading`` (the tuned variant: the
-    #: PTFLC steers onto the eq. 11-13 resolution heading; README "Safety")
+    #: PTFLC steers onto the eq. 11-13 resolution heading; docs/evaluation.md "Safety")
     intruder_resolution: str = "virtual_obstacle"
     #: the reciprocity rule (``conflict.sense_code``): ``smaller_turn`` (the default: the solution
     #: needing the smaller heading change), ``right`` (cw whenever feasible), ``miss_side`` (the
@@ -142,7 +142,7 @@ class AlertThresholds:
 
 @dataclass(frozen=True)
 class AlertConfig:
-    """Alert levels of the conflicts stream and /diagnostics (our addition; README "Alert levels").
+    """Alert levels of the conflicts stream and /diagnostics (our addition; docs/algorithm.md "Alert levels").
 
     The defaults are the ``paper`` profile's; ``0`` for a d_c or tau threshold means eq. 10's
     d_m or T (the guidance's, or the detector's override), so the corrective level *is* the eq. 10

@@ -1,5 +1,5 @@
 """Both package.xml files are valid ament_python manifests and declare every third-party module
-their code imports: as a rosdep key, or as a pip-only comment (README "Install")."""
+their code imports: as a rosdep key, or as a pip-only comment (docs/architecture.md "Dependencies")."""
 import ast
 import subprocess
 import sys

@@ -1,7 +1,7 @@
 """Recording the node graph into a rosbag2 MCAP bag (``BagRecorder``) and reading it back.
 
 ``BagRecorder`` takes an rclpy node and subscribes with ``raw=True`` to every topic of the
-graph's contract (README "Topics"): ``/clock`` (``/<ns>/clock`` in a namespace, as bringup
+graph's contract (docs/ros-interface.md "Topics"): ``/clock`` (``/<ns>/clock`` in a namespace, as bringup
 remaps it), ``odom``, ``scan``,
 ``intruders``, ``mission``, ``world_markers``, ``conflicts``, ``conflict_markers``,
 ``cmd_vel``, ``nav_mode``, ``nav_status`` and ``/diagnostics``. A topic is subscribed once a

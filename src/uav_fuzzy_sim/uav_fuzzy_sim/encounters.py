@@ -97,7 +97,7 @@ def course_waypoints(es: EncounterSet, beyond_m: float = 50.0) -> np.ndarray:
 
 
 #: an equipped intruder's stack is configured for its speed rounded up to this grid (m/s), so that
-#: a batch needs one controller per grid value, not one per vehicle (README "Safety")
+#: a batch needs one controller per grid value, not one per vehicle (docs/evaluation.md "Safety")
 STACK_SPEED_STEP_M_S = 0.1
 
 

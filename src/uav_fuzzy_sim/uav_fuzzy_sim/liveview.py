@@ -1,7 +1,7 @@
 """A live Foxglove view of the graph: ``python -m uav_fuzzy_sim.liveview`` (or ``bringup --foxglove``).
 
 ``LiveView`` starts foxglove-sdk's WebSocket server (protocol ``foxglove.websocket.v1``) and
-serves the graph's topics (README "Topics") as they are: each ROS message is taken serialized
+serves the graph's topics (docs/ros-interface.md "Topics") as they are: each ROS message is taken serialized
 (``raw=True``) and forwarded unchanged on a channel with ``message_encoding="cdr"`` and a
 ``ros2msg`` schema (the concatenated message definition, as ``ros2 bag`` writes it into MCAP),
 so Foxglove decodes it as it would from foxglove_bridge. ``/tf`` (tf2_msgs/msg/TFMessage, map ->
@@ -62,7 +62,7 @@ class ViewTopic:
     latched: bool = False
 
 
-#: The graph's topics the view serves (README "Topics").
+#: The graph's topics the view serves (docs/ros-interface.md "Topics").
 TOPICS: tuple[ViewTopic, ...] = (
     ViewTopic("odom", ("nav_msgs/msg/Odometry",)),
     ViewTopic("scan", ("sensor_msgs/msg/LaserScan",)),

@@ -11,7 +11,7 @@ The split, recorded in ``study.json`` and ``study.md`` with every generator sett
 
 For each profile (``--profile``, both by default), on the training sets only:
 
-1. **Options** (README "Beating ORCA"), cumulatively from ``fuzzy_tuned``'s resolution (the
+1. **Options** (docs/evaluation.md "Beating ORCA"), cumulatively from ``fuzzy_tuned``'s resolution (the
    eq. 11-13 heading steered by the PTFLC): the ``manoeuvre`` resolution (turn-rate-aware, the
    candidates flown with the rate limit and lags), speed as a resolution dimension, the sense that
    costs least, the ``clear_path`` release rule, preferring the waypoint's bearing. Each row is
@@ -95,7 +95,7 @@ OPTIONS: tuple[tuple[str, dict], ...] = (
 )
 TEST_CONTROLLERS = ("none", "fuzzy", "fuzzy_tuned", "fuzzy_manoeuvre", "orca")
 #: objective weights: p_los + W_NMAC x NMAC rate among resolvable + W_INDUCED x induced-LOS rate
-#: + W_NUISANCE x nuisance alert rate (README "Beating ORCA")
+#: + W_NUISANCE x nuisance alert rate (docs/evaluation.md "Beating ORCA")
 W_NMAC, W_INDUCED, W_NUISANCE = 5.0, 20.0, 0.2
 
 
@@ -284,7 +284,7 @@ def profile_yaml(pname: str, base: Profile, chosen: dict, provenance: list[str])
     changes = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in chosen.items() if getattr(g0, k) != v}
     doc = {"base": pname, "name": pname + MANOEUVRE_SUFFIX,
            "description": f"{pname} with the manoeuvre resolution and the parameters chosen by the study "
-                          f"on its training set (README \"Beating ORCA\")",
+                          f"on its training set (docs/evaluation.md \"Beating ORCA\")",
            "guidance": changes}
     head = "".join(f"# {line}\n" for line in provenance)
     return head + yaml.safe_dump(doc, sort_keys=False, width=110)

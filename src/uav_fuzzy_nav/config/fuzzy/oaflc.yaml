@@ -1,7 +1,7 @@
 # Obstacle-avoidance FLC (OAFLC), paper section 3.1, Table 1.
 # Mamdani max-min, centroid defuzzification. Angles in degrees, positive anticlockwise
 # (ENU); omega positive = turn left. The paper's membership figures (Figs. 10-11) are
-# missing from the text: every parameter below is our choice; see README "Modelling choices".
+# missing from the text: every parameter below is our choice; see docs/algorithm.md "Modelling choices".
 name: oaflc
 description: Obstacle distance and obstacle angle -> linear velocity and turn rate.
 inputs:
@@ -9,7 +9,7 @@ inputs:
     # Distance from the UAV to the nearest point of the obstacle, m. 0..10 m = sensing range
     # r_s (Table 3). very_close is full up to 2.5 m = r_a (1.7 m) + 0.8 m margin: the OAFLC
     # circles an obstacle where its turn rate balances v / R, which lands between close
-    # and very_close; this placement keeps that equilibrium outside r_a (README).
+    # and very_close; this placement keeps that equilibrium outside r_a (docs/algorithm.md).
     universe: [0.0, 10.0]
     terms:
       very_close: {shape: trapezoid, params: [0.0, 0.0, 2.5, 4.0]}
@@ -43,7 +43,7 @@ outputs:
       high:      {shape: triangle, params: [1.6, 2.0, 2.4]}
   omega:
     # Turn rate, deg/s, Table 3 limit +-5 deg/s. Extremes symmetric about +-5 (see v).
-    # The controller scales this to the vehicle profile's omega_max (README).
+    # The controller scales this to the vehicle profile's omega_max (docs/algorithm.md).
     universe: [-6.5, 6.5]
     default: 0.0
     terms:

@@ -1,7 +1,7 @@
 # Path-tracking FLC (PTFLC), paper section 3.2, Table 2.
 # Mamdani max-min, centroid defuzzification. Angles in degrees, positive anticlockwise
 # (ENU); omega positive = turn left. Membership parameters are our choice (Figs. 14-15
-# are missing); see README "Modelling choices".
+# are missing); see docs/algorithm.md "Modelling choices".
 name: ptflc
 description: Waypoint angle and obstacle angle -> linear velocity and turn rate.
 inputs:

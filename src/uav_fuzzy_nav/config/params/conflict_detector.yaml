@@ -1,4 +1,4 @@
-# Parameters of the conflict_detector node (uav_fuzzy_nav.detector_node); see README "Parameters".
+# Parameters of the conflict_detector node (uav_fuzzy_nav.detector_node); see docs/ros-interface.md "Parameters".
 # Keyed /**/conflict_detector so that the file applies under any namespace (bringup --namespace, a foreign launch).
 /**/conflict_detector:
   ros__parameters:

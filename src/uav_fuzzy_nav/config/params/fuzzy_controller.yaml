@@ -1,4 +1,4 @@
-# Parameters of the fuzzy_controller node (uav_fuzzy_nav.controller_node); see README "Parameters".
+# Parameters of the fuzzy_controller node (uav_fuzzy_nav.controller_node); see docs/ros-interface.md "Parameters".
 # Keyed /**/fuzzy_controller so that the file applies under any namespace (bringup --namespace, a foreign launch).
 /**/fuzzy_controller:
   ros__parameters:

@@ -1,4 +1,4 @@
-# agile (Table 3 with omega_max 30 deg/s) with the tuned intruder resolution of README "Safety":
+# agile (Table 3 with omega_max 30 deg/s) with the tuned intruder resolution of docs/evaluation.md "Safety":
 # the PTFLC steers onto the eq. 11-13 heading (theta_w scaled by 3). Every other value is agile's.
 base: agile
 name: agile_tuned

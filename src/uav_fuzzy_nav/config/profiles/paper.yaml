@@ -1,6 +1,6 @@
 # Table 3 as written. The 5 deg/s turn rate gives a turn radius of 11.5 m at 1 m/s,
 # larger than the 10 m sensing range: most encounters cannot keep r_a = 1.7 m with it
-# (README "Profiles"). The guidance engages at the full sensing range to give it room.
+# (docs/algorithm.md "Profiles"). The guidance engages at the full sensing range to give it room.
 name: paper
 description: Table 3 of the paper as written (omega_max 5 deg/s).
 vehicle:
@@ -30,7 +30,7 @@ guidance:
   speed_gain_1_s: 1.0
   cruise_speed_m_s: 2.0
   approach_slowdown_m: 4.0
-# Alert levels (DAIDALUS-like; README "Alert levels"). An intruder is inside a level when
+# Alert levels (DAIDALUS-like; docs/algorithm.md "Alert levels"). An intruder is inside a level when
 # d_c < d_c_m with 0 <= tau < tau_s (eq. 7, 9), or nearer than range_m whatever its motion;
 # the highest level it is inside wins. 0 for d_c_m / tau_s = eq. 10's d_m / T (3 m, 15 s here),
 # so the levels follow the detector's d_m_m / lookahead_s overrides. For our vehicles (d_m 3 m,
@@ -51,7 +51,7 @@ alerts:
   hold_s: 1.0
   release_margin_m: 0.6
   release_margin_s: 0.5
-# Kinematic bands (README "Bands"): candidate headings every 5 deg, speeds every 0.1 m/s, each
+# Kinematic bands (docs/algorithm.md "Bands"): candidate headings every 5 deg, speeds every 0.1 m/s, each
 # manoeuvre predicted at the vehicle's own step (time_step_s 0 = vehicle.dt_s) over the
 # guidance's lookahead_s against d_m_m. The same grids suit agile (30 deg/s).
 bands:

@@ -4,7 +4,7 @@
 # search: 24 random points (seed 0), 8 refinements; the test sets (seeds 2001..2003) were not used.
 base: paper
 name: paper_manoeuvre
-description: paper with the manoeuvre resolution and the parameters chosen by the study on its training set (README
+description: paper with the manoeuvre resolution and the parameters chosen by the study on its training set (docs/evaluation.md
   "Beating ORCA")
 guidance:
   intruder_resolution: manoeuvre

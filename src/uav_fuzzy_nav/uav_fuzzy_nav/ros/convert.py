@@ -1,7 +1,7 @@
 """Message <-> core conversions. Pure functions; every decoder validates and raises
 ``MessageError`` (with what is wrong) instead of letting a malformed message reach the core.
 
-Wire formats (README "Topics"): the two point clouds' layout and row bounds live in
+Wire formats (docs/ros-interface.md "Topics"): the two point clouds' layout and row bounds live in
 ``uav_fuzzy_nav.wire`` (one contract for encoders and decoders).
 """
 from __future__ import annotations

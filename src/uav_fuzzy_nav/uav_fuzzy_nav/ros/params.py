@@ -95,7 +95,7 @@ def on_set(specs: list[ParamSpec], apply: Callable[[dict[str, Any]], None]) -> C
 
 
 def timing_specs() -> list[ParamSpec]:
-    """The step-timing parameters both the detector and the controller take (README "Freshness")."""
+    """The step-timing parameters both the detector and the controller take (docs/ros-interface.md, "Freshness and FAILSAFE")."""
     return [
         ParamSpec("rate_hz", 20.0, "control rate: the odometry rate the deadlines are expressed in (Hz)", 0.5, 1000.0,
                   read_only=True),
@@ -123,7 +123,7 @@ def track_specs() -> list[ParamSpec]:
 
 
 def frame_specs(odom: bool = True) -> list[ParamSpec]:
-    """The frame parameters (README "Frames"); the sim, which publishes in one world frame, takes
+    """The frame parameters (docs/ros-interface.md, "Frames"); the sim, which publishes in one world frame, takes
     no ``odom_frame``."""
     specs = [ParamSpec("map_frame", "map", "world frame of positions (odometry pose, intruders, conflicts, "
                        "mission); namespaced names welcome (uav1/map)", read_only=True)]

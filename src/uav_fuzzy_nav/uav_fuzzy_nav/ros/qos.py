@@ -1,4 +1,4 @@
-"""Named QoS profiles of the topic contract (README "Topics")."""
+"""Named QoS profiles of the topic contract (docs/ros-interface.md "Topics")."""
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 #: Streams that the control loop consumes step by step (odom, scan, intruders, conflicts, cmd_vel).

@@ -1,4 +1,4 @@
-# Parameters of the uav_sim node (uav_fuzzy_sim.sim_node); see README "Parameters".
+# Parameters of the uav_sim node (uav_fuzzy_sim.sim_node); see docs/ros-interface.md "Parameters".
 # Keyed /**/uav_sim so that the file applies under any namespace (bringup --namespace, a foreign launch).
 /**/uav_sim:
   ros__parameters:
@@ -12,7 +12,7 @@
     cmd_timeout_s: 0.5
     truth_file: ""
     stop_on_collision: true
-    # sensor faults on what is published (README "Faults"); all off by default
+    # sensor faults on what is published (docs/fault-campaign.md "Faults"); all off by default
     fault_intruder_pos_sigma_m: 0.0
     fault_intruder_vel_sigma_m_s: 0.0
     fault_range_sigma_m: 0.0
