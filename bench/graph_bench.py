@@ -104,14 +104,14 @@ class TrivialChain:
                 stderr=subprocess.STDOUT, start_new_session=True)
 
     def dead(self):
-        from uav_fuzzy_sim.bringup import NodeDied
+        from uav_fuzzy_sim.graph.bringup import NodeDied
         for name, p in self.procs.items():
             if p.poll() is not None:
                 return NodeDied(name, p.returncode)
         return None
 
     def stop(self):
-        from uav_fuzzy_sim.bringup import Graph
+        from uav_fuzzy_sim.graph.bringup import Graph
         return Graph.stop(self)
 
 
@@ -119,8 +119,8 @@ def run_case(kind: str, clock: str, seconds: float, workdir: Path, rclpy) -> dic
     """Run one graph for ``seconds`` of wall time after its first step; return the probe's record
     and memory samples of the node processes."""
     from uav_fuzzy_nav.profile import profile_to_mapping
-    from uav_fuzzy_sim.bringup import Graph
-    from uav_fuzzy_sim.scenario import load_scenario
+    from uav_fuzzy_sim.graph.bringup import Graph
+    from uav_fuzzy_sim.sim.scenario import load_scenario
 
     log_dir = workdir / f"{kind}_{clock}"
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -202,7 +202,7 @@ sys.path.insert(0, {str(BENCH)!r})
 import run_bench as rb
 from uav_fuzzy_nav.guidance import CascadeController
 from uav_fuzzy_nav.profile import load_profile
-from uav_fuzzy_sim.world import World
+from uav_fuzzy_sim.sim.world import World
 ctrl = CascadeController.from_config(load_profile("agile"))
 p0, vel = rb.encounters(8, seed=5)
 rb.run_batch(p0, vel, World(), ctrl, 2)  # compile and warm up

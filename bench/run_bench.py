@@ -28,12 +28,12 @@ import graph_bench  # noqa: E402  (sets a private ROS_DOMAIN_ID and LOCALHOST di
 from uav_fuzzy_nav.fuzzy import FuzzySystem  # noqa: E402
 from uav_fuzzy_nav.guidance import CascadeController  # noqa: E402
 from uav_fuzzy_nav.perception import detect, scan_angles  # noqa: E402
-from uav_fuzzy_nav.profile import load_profile  # noqa: E402
-from uav_fuzzy_sim.dynamics import UAVState  # noqa: E402
-from uav_fuzzy_sim import encounters as enc  # noqa: E402
-from uav_fuzzy_sim import montecarlo as mc  # noqa: E402
-from uav_fuzzy_sim.loop import FusedLoop, closed_loop_step, start_state  # noqa: E402
-from uav_fuzzy_sim.scenario import load_scenario, scenario_names  # noqa: E402
+from uav_fuzzy_nav.profile import load_profile, with_cruise_speed  # noqa: E402
+from uav_fuzzy_sim.sim.dynamics import UAVState  # noqa: E402
+from uav_fuzzy_sim.evaluation import encounters as enc  # noqa: E402
+from uav_fuzzy_sim.evaluation import montecarlo as mc  # noqa: E402
+from uav_fuzzy_sim.sim.loop import FusedLoop, closed_loop_step, start_state  # noqa: E402
+from uav_fuzzy_sim.sim.scenario import load_scenario, scenario_names  # noqa: E402
 
 
 def median_time(fn, repeats: int, number: int) -> float:
@@ -214,12 +214,11 @@ def run_batch(p0, vel, world, controller, steps):
 def row_monte_carlo(s):
     """The Monte Carlo runner itself (montecarlo.run_set, the cascade, both cores) on generated
     60 s encounters; reference: the same runner with the numpy reference engine (same cores)."""
-    from dataclasses import replace as _replace
     prof = load_profile("agile")
     out = []
     for label, n_fields in (("open air", 0), ("static fields (4 polygons each)", 8)):
         es = enc.generate(s["mc_batch"], 4, prof, fields=n_fields, t_cpa_s=(15.0, 45.0))
-        pc = _replace(prof, guidance=_replace(prof.guidance, cruise_speed_m_s=es.own_speed_m_s))
+        pc = with_cruise_speed(prof, es.own_speed_m_s)
         mc.run_set(es.take(slice(0, 2)), "fuzzy", pc, progress=False)  # load the compiled kernels
         t0 = time.perf_counter()
         res = mc.run_set(es, "fuzzy", pc, workers=2, progress=False)

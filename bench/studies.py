@@ -30,11 +30,12 @@ import numpy as np
 
 from uav_fuzzy_nav.fuzzy import FuzzySystem
 from uav_fuzzy_nav.guidance import CascadeController, eq20_error_angle
+from uav_fuzzy_nav.profile import with_guidance
 from uav_fuzzy_nav.ros import domain
-from uav_fuzzy_sim.dynamics import UAVState
-from uav_fuzzy_sim.loop import closed_loop_step, start_state
-from uav_fuzzy_sim.run import run_scenario
-from uav_fuzzy_sim.scenario import load_scenario, scenario_names
+from uav_fuzzy_sim.sim.dynamics import UAVState
+from uav_fuzzy_sim.sim.loop import closed_loop_step, start_state
+from uav_fuzzy_sim.evaluation.run import run_scenario
+from uav_fuzzy_sim.sim.scenario import load_scenario, scenario_names
 
 
 def sensitivity(args) -> None:
@@ -44,7 +45,7 @@ def sensitivity(args) -> None:
         cells = []
         for n in names:
             sc = load_scenario(n)
-            sc = replace(sc, profile=replace(sc.profile, guidance=replace(sc.profile.guidance, safety_boundary_m=boundary)))
+            sc = replace(sc, profile=with_guidance(sc.profile, safety_boundary_m=boundary))
             m, _ = run_scenario(sc)
             cells.append(f"{m['min_separation_m']:5.2f}{'X' if m['collided'] else ' '}")
         print(f"{boundary:17.1f}  " + "  ".join(cells))

@@ -22,8 +22,8 @@ import pytest
 
 DOMAIN = int(os.environ["ROS_DOMAIN_ID"])  # leased for this pytest process (uav_fuzzy_nav.testing)
 
-from uav_fuzzy_sim.fleet import check_expected_multi, run_multi  # noqa: E402
-from uav_fuzzy_sim.scenario import load_scenario  # noqa: E402
+from uav_fuzzy_sim.evaluation.fleet import check_expected_multi, run_multi  # noqa: E402
+from uav_fuzzy_sim.sim.scenario import load_scenario  # noqa: E402
 
 from procs import alive, descendants  # noqa: E402
 

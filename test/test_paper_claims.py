@@ -8,8 +8,8 @@ resolves anticlockwise (v_u < v_a), scenario 6 clockwise (v_u > v_a). The `paper
 """
 import pytest
 
-from uav_fuzzy_sim.run import check_expected, run_scenario
-from uav_fuzzy_sim.scenario import load_scenario
+from uav_fuzzy_sim.evaluation.run import check_expected, run_scenario
+from uav_fuzzy_sim.sim.scenario import load_scenario
 
 #: the module-scoped fixture is shared: every test of this file on one xdist worker
 pytestmark = pytest.mark.xdist_group("paper_runs")

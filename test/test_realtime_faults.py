@@ -10,8 +10,8 @@ DOMAIN = int(os.environ["ROS_DOMAIN_ID"])  # leased for this pytest process (uav
 import pytest  # noqa: E402
 import rclpy  # noqa: E402
 
-from uav_fuzzy_sim.campaign import SHORT, run_fault  # noqa: E402
-from uav_fuzzy_sim.truth import read_truth  # noqa: E402
+from uav_fuzzy_sim.graph.campaign import SHORT, run_fault  # noqa: E402
+from uav_fuzzy_sim.graph.truth import read_truth  # noqa: E402
 
 R_A = 1.7
 pytestmark = pytest.mark.realtime

@@ -32,8 +32,8 @@ setup(
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={"console_scripts": [
-        "run = uav_fuzzy_sim.run:main",
-        "uav_sim = uav_fuzzy_sim.sim_node:main",
-        "bringup = uav_fuzzy_sim.bringup:main",
+        "run = uav_fuzzy_sim.evaluation.run:main",
+        "uav_sim = uav_fuzzy_sim.graph.sim_node:main",
+        "bringup = uav_fuzzy_sim.graph.bringup:main",
     ]},
 )

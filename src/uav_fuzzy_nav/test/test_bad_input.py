@@ -200,7 +200,7 @@ def test_each_kind_of_bad_message_is_counted(pair):
 
 
 def test_sim_command_handler_and_fuzzy_entry_points(pair):
-    from uav_fuzzy_sim.sim_node import UavSim
+    from uav_fuzzy_sim.graph.sim_node import UavSim
     sim = UavSim().started()
     try:
         rng = np.random.default_rng(0)

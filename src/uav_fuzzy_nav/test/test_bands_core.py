@@ -1,6 +1,6 @@
 """Kinematic bands: the compiled kernel against the numpy reference, the grids and the profile
 section, run-length bands and the choice rule. (Against brute-force manoeuvres flown by the
-simulator's dynamics: uav_fuzzy_sim/test/test_bands.py.)"""
+simulator's dynamics: uav_fuzzy_sim/test/evaluation/test_bands.py.)"""
 from dataclasses import replace
 
 import numpy as np

@@ -14,7 +14,7 @@ from uav_fuzzy_nav.fuzzy import FuzzySystem, load_definition
 from uav_fuzzy_nav.fuzzy.definition import definition_from_mapping
 from uav_fuzzy_nav.guidance import CascadeController, GuidanceState
 from uav_fuzzy_nav.perception import detect, detect_reference, scan_angles, scan_points
-from uav_fuzzy_nav.profile import load_profile
+from uav_fuzzy_nav.profile import load_profile, with_guidance
 
 pytestmark = pytest.mark.skipif(not compiled.AVAILABLE, reason="numba not installed")
 
@@ -62,7 +62,7 @@ def random_scene(rng, B, N, prof, static_share=0.2):
 @pytest.mark.parametrize("N", [0, 1, 5])
 def test_detect_kernel_equals_the_numpy_reference_on_random_batches(N, sense):
     prof = load_profile("agile")
-    prof = replace(prof, guidance=replace(prof.guidance, resolution_sense=sense))
+    prof = with_guidance(prof, resolution_sense=sense)
     rng = np.random.default_rng(10 + N)
     pos, vel, psi, _, ranges, angles, ip, iv = random_scene(rng, 400, N, prof)
     a = detect(pos, vel, psi, ranges, angles, ip, iv, prof.sensing, prof.guidance)

@@ -1,7 +1,6 @@
 """The ``manoeuvre`` resolution (issue 13): the compiled choice equals the numpy reference under
 every option, the cascade kernel equals its reference with it, and the choices mean what the
 options say on hand-built encounters."""
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -12,7 +11,7 @@ from uav_fuzzy_nav import manoeuvre as mv
 from uav_fuzzy_nav.bands import first_loss, propagate
 from uav_fuzzy_nav.configio import ConfigError, from_mapping
 from uav_fuzzy_nav.guidance import INTRUDER
-from uav_fuzzy_nav.profile import GuidanceConfig, load_profile
+from uav_fuzzy_nav.profile import GuidanceConfig, load_profile, with_guidance
 
 from test_compiled import check_cascade_kernel
 
@@ -30,8 +29,7 @@ OPTIONS = [
 
 def manoeuvre_profile(name="agile", **changes):
     prof = load_profile(name)
-    return replace(prof, guidance=replace(prof.guidance, intruder_resolution="manoeuvre",
-                                          intruder_heading_gain=3.0, **changes))
+    return with_guidance(prof, intruder_resolution="manoeuvre", intruder_heading_gain=3.0, **changes)
 
 
 def plan_compiled(pos, psi, v, omega, wp, valid, ip, iv, side, prof):
@@ -109,7 +107,7 @@ def test_at_the_paper_turn_rate_speed_resolves_a_crossing_no_heading_can():
     ip, iv, valid = np.array([[[12.0, 9.0]]]), np.array([[[0.0, -1.5]]]), np.ones((1, 1), bool)
     wp, side = np.array([[50.0, 0.0]]), np.array([cf.ACW])
     _, _, free_hold = mv.plan_reference(pos, psi, v, omega, wp, valid, ip, iv, side, prof)
-    prof_speed = replace(prof, guidance=replace(prof.guidance, resolution_speed="when_needed"))
+    prof_speed = with_guidance(prof, resolution_speed="when_needed")
     _, speed, free_speed = mv.plan_reference(pos, psi, v, omega, wp, valid, ip, iv, side, prof_speed)
     assert not free_hold[0]
     assert free_speed[0] and speed[0] == prof.vehicle.v_min_m_s

@@ -37,7 +37,7 @@ from .guidance import AVOID, CRUISE, INTRUDER, NONE, STATIC, CascadeController, 
     inverse_dynamics_cruise, resolution_or_turn_away
 from .bands import choose, compute_bands, compute_bands_reference
 from .perception import Detection, scan_angles, take_rows
-from .profile import Profile
+from .profile import Profile, with_cruise_speed, with_guidance
 
 
 def heading_command(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.ndarray, psi_d: np.ndarray,
@@ -367,8 +367,8 @@ TUNED_HEADING_GAIN = 3.0
 
 
 def _tuned(profile: Profile) -> CascadeController:
-    g = replace(profile.guidance, intruder_resolution="heading", intruder_heading_gain=TUNED_HEADING_GAIN)
-    return CascadeController.from_config(replace(profile, guidance=g))
+    return CascadeController.from_config(with_guidance(profile, intruder_resolution="heading",
+                                                       intruder_heading_gain=TUNED_HEADING_GAIN))
 
 
 class BandsResolution:
@@ -473,8 +473,8 @@ def _manoeuvre(profile: Profile) -> CascadeController:
     if any(getattr(tuned.vehicle, k) != getattr(profile.vehicle, k) for k in keys) or tuned.sensing != profile.sensing:
         raise ValueError(f"fuzzy_manoeuvre: {profile.name}{MANOEUVRE_SUFFIX} has another turn rate, lag or sensor "
                          f"than {profile.name}: its guidance was tuned for those")
-    g = replace(tuned.guidance, cruise_speed_m_s=profile.guidance.cruise_speed_m_s)
-    return CascadeController.from_config(replace(profile, guidance=g, alerts=tuned.alerts))
+    own = with_cruise_speed(replace(profile, guidance=tuned.guidance, alerts=tuned.alerts), profile.guidance.cruise_speed_m_s)
+    return CascadeController.from_config(own)
 
 
 CONTROLLERS: dict[str, Callable[[Profile], object]] = {

@@ -50,7 +50,7 @@ from .perception import detect, scan_angles, scan_points
 from .profile import Profile, load_profile
 from .ros import convert, qos
 from .ros.detection_wire import detection_from_rows, top_alert
-from .ros.diagnostics import LEVELS, Diagnostics, Readiness
+from .ros.diagnostics import LEVELS, STAMP_KEY, Diagnostics, Readiness
 from .ros.managed import ManagedNode
 from .ros.params import ParamSpec, check_topics, declare, frame_specs, frames_of, on_set, timing_specs, track_specs
 from .ros.spin import executor_spec, run
@@ -462,7 +462,7 @@ class FuzzyController(ManagedNode):
         return values
 
     def _publish_status(self, stamp, v_c: float, w_c: float, out: Outcome) -> None:
-        values = {"stamp_ns": str(convert.stamp_to_ns(stamp)) if out.answers_step else "", **self._values_for(out),
+        values = {STAMP_KEY: str(convert.stamp_to_ns(stamp)) if out.answers_step else "", **self._values_for(out),
                   "cmd_v": repr(v_c), "cmd_omega": repr(w_c)}
         self.pub_status.publish(DiagnosticStatus(level=LEVELS[out.level], name="fuzzy_controller", message=out.mode,
                                                  hardware_id="uav", values=[KeyValue(key=k, value=v)

@@ -6,7 +6,7 @@ exposed in radians through properties for the core.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .conflict import RESOLUTION_SENSES
@@ -242,8 +242,19 @@ def load_profile(name_or_path: str) -> Profile:
     return from_mapping(Profile, data, label)
 
 
+def with_guidance(profile: Profile, **changes) -> Profile:
+    """The profile with these guidance fields changed (validated as at load): the one way a runner
+    overrides guidance, for example an encounter set's own-ship cruise speed."""
+    return replace(profile, guidance=replace(profile.guidance, **changes))
+
+
+def with_cruise_speed(profile: Profile, cruise_speed_m_s: float) -> Profile:
+    """The profile cruising at ``cruise_speed_m_s`` (U_I's speed)."""
+    return with_guidance(profile, cruise_speed_m_s=cruise_speed_m_s)
+
+
 __all__ = ["VehicleLimits", "SensingConfig", "GuidanceConfig", "AlertThresholds", "AlertConfig", "BandsConfig",
-           "Profile", "load_profile", "profile_mapping", "ConfigError"]
+           "Profile", "load_profile", "profile_mapping", "with_guidance", "with_cruise_speed", "ConfigError"]
 
 
 def profile_to_mapping(profile: Profile) -> dict:

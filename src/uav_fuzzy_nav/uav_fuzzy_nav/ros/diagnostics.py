@@ -14,6 +14,23 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from . import qos
 
 LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
+#: nav_status's key for the step a command answers: the odometry stamp in ns, empty for a
+#: command from the timer (waiting, hold, loiter), which answers no step.
+STAMP_KEY = "stamp_ns"
+
+
+def status_values(msg: DiagnosticStatus | bytes) -> dict[str, str]:
+    """A status's key/value pairs as a dict (from the message or its serialized CDR bytes)."""
+    if isinstance(msg, (bytes, bytearray, memoryview)):
+        from rclpy.serialization import deserialize_message
+        msg = deserialize_message(bytes(msg), DiagnosticStatus)
+    return {kv.key: kv.value for kv in msg.values}
+
+
+def answered_stamp(values: dict[str, str]) -> int | None:
+    """The step (odometry stamp, ns) a nav_status answers, or None for a timer command."""
+    value = values.get(STAMP_KEY)
+    return int(value) if value else None
 
 
 def status(name: str, level: str, message: str, values: dict[str, object], hardware_id: str = "uav") -> DiagnosticStatus:

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from uav_fuzzy_nav.profile import VehicleLimits
-from uav_fuzzy_sim.dynamics import UAVState, step
-from uav_fuzzy_sim.world import Circle, Intruder, Polygon, World
+from uav_fuzzy_sim.sim.dynamics import UAVState, step
+from uav_fuzzy_sim.sim.world import Circle, Intruder, Polygon, World
 
 LIM = VehicleLimits(omega_max_deg_s=30.0)
 

@@ -9,8 +9,8 @@ import pytest
 from uav_fuzzy_nav.baselines import CONTROLLERS
 from uav_fuzzy_nav.configio import ConfigError
 from uav_fuzzy_nav.profile import load_profile
-from uav_fuzzy_sim import encounters as enc
-from uav_fuzzy_sim import montecarlo as mc
+from uav_fuzzy_sim.evaluation import encounters as enc
+from uav_fuzzy_sim.evaluation import montecarlo as mc
 
 AGILE = load_profile("agile")
 

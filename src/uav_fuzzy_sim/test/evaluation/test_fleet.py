@@ -10,15 +10,15 @@ import yaml
 from uav_fuzzy_nav.configio import ConfigError
 from uav_fuzzy_nav.conflict import CW
 from uav_fuzzy_nav.guidance import INTRUDER
-from uav_fuzzy_sim.fleet import check_expected_multi, run_multi, start_agents, step_agents, traffic
-from uav_fuzzy_sim.scenario import load_scenario, multi_names, scenario_from_mapping
+from uav_fuzzy_nav.profile import with_guidance
+from uav_fuzzy_sim.evaluation.fleet import check_expected_multi, run_multi, start_agents, step_agents, traffic
+from uav_fuzzy_sim.sim.scenario import load_scenario, multi_names, scenario_from_mapping
 
 MULTI = ["m1_head_on", "m2_crossing", "m3_four_swap", "m4_eight_antipodal", "m5_mixed"]
 
 
 def with_sense(sc, sense):
-    return replace(sc, vehicles=tuple(replace(v, profile=replace(v.profile, guidance=replace(
-        v.profile.guidance, resolution_sense=sense))) for v in sc.vehicles))
+    return replace(sc, vehicles=tuple(replace(v, profile=with_guidance(v.profile, resolution_sense=sense)) for v in sc.vehicles))
 
 
 def test_the_multi_uav_scenarios_are_listed_apart_from_the_paper_ones():
@@ -153,7 +153,7 @@ def test_a_head_on_pair_engages_each_other_as_intruders_and_latches_cw():
      "resolution_sense"),
 ])
 def test_a_bad_multi_uav_scenario_is_refused_naming_file_and_key(change, message):
-    path = Path(__file__).resolve().parents[1] / "config" / "multi" / "m1_head_on.yaml"
+    path = Path(__file__).resolve().parents[2] / "config" / "multi" / "m1_head_on.yaml"
     data = yaml.safe_load(path.read_text())
     change(data)
     with pytest.raises(ConfigError, match=message) as exc:

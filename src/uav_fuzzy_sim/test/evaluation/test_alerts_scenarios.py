@@ -4,9 +4,9 @@ import numpy as np
 
 from uav_fuzzy_nav import alerting as al
 from uav_fuzzy_nav.guidance import CascadeController
-from uav_fuzzy_sim.dynamics import UAVState
-from uav_fuzzy_sim.loop import closed_loop_step, start_state
-from uav_fuzzy_sim.scenario import load_scenario
+from uav_fuzzy_sim.sim.dynamics import UAVState
+from uav_fuzzy_sim.sim.loop import closed_loop_step, start_state
+from uav_fuzzy_sim.sim.scenario import load_scenario
 
 
 def alert_trace(name: str) -> dict[str, np.ndarray]:

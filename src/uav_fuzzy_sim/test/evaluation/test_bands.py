@@ -9,7 +9,7 @@ from uav_fuzzy_nav import bands as bd
 from uav_fuzzy_nav import conflict as cf
 from uav_fuzzy_nav.perception import detect, scan_angles
 from uav_fuzzy_nav.profile import load_profile
-from uav_fuzzy_sim.dynamics import UAVState, step
+from uav_fuzzy_sim.sim.dynamics import UAVState, step
 
 #: a candidate whose brute-force minimum separation is this close to d_m may fall either way
 #: (the bands measure along each step's chord, the brute force at the samples: they differ by
@@ -170,8 +170,8 @@ def test_head_on_intruder_blocks_the_present_heading_and_leaves_the_beam_free():
 
 
 def test_fuzzy_bands_resolves_and_its_numpy_reference_flies_the_same():
-    from uav_fuzzy_sim import encounters as enc
-    from uav_fuzzy_sim import montecarlo as mc
+    from uav_fuzzy_sim.evaluation import encounters as enc
+    from uav_fuzzy_sim.evaluation import montecarlo as mc
     prof = load_profile("agile")
     es = enc.generate(24, 9, prof)
     none = mc.run_set(es, "none", prof, chunk=24, progress=False)["min_sep_m"]

@@ -71,7 +71,7 @@ def run(args: list[str], timeout_s: float, marker: str) -> subprocess.CompletedP
 def recorded(tmp_path_factory):
     """Scenario 1 for 5 s through the graph, recorded: (bag directory, run directory)."""
     tmp = tmp_path_factory.mktemp("bag")
-    src = Path(__file__).resolve().parents[3] / "config" / "scenarios" / "s1_straight.yaml"
+    src = Path(__file__).resolve().parents[4] / "config" / "scenarios" / "s1_straight.yaml"
     if not src.is_file():
         from uav_fuzzy_nav.configio import config_dir
         src = config_dir() / "scenarios" / "s1_straight.yaml"
@@ -105,7 +105,7 @@ def test_rosbags_reads_every_topic_and_the_run_info(recorded):
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
-    from uav_fuzzy_sim.truth import read_truth
+    from uav_fuzzy_sim.graph.truth import read_truth
     bag, run_dir, _ = recorded
     truth = read_truth(run_dir / "truth.csv")
     assert len(truth) == STEPS
@@ -226,7 +226,7 @@ def test_replay_refuses_what_is_not_a_bag(tmp_path):
 
 
 def test_record_paths_one_bag_per_scenario(tmp_path):
-    from uav_fuzzy_sim.bag import BagError, bag_path, prepare_path
+    from uav_fuzzy_sim.graph.bag import BagError, bag_path, prepare_path
     assert bag_path("out/s1.mcap", "s1_straight", False) == Path("out/s1")
     assert bag_path("out/bags", "s1_straight", False) == Path("out/bags")
     assert bag_path("out/bags", "s2_zigzag", True) == Path("out/bags/s2_zigzag")
@@ -252,8 +252,8 @@ def test_the_truth_check_counts_resent_states_and_names_missing_steps():
     from rclpy.serialization import serialize_message
 
     from uav_fuzzy_nav.ros import convert
-    from uav_fuzzy_sim.bag import BagContents, BagMessage, check_against_truth
-    from uav_fuzzy_sim.truth import TruthRow
+    from uav_fuzzy_sim.graph.bag import BagContents, BagMessage, check_against_truth
+    from uav_fuzzy_sim.graph.truth import TruthRow
 
     def odom(k, x):
         return BagMessage("/odom", "nav_msgs/msg/Odometry", 0, serialize_message(
@@ -304,8 +304,8 @@ def test_a_recording_that_ends_raggedly_is_fed_up_to_its_first_incomplete_step(t
     """The graph is stopped while the sim still steps: the steps after the run's end (DONE) may
     lack an input. The plan feeds the steps before the first such step and names what is missing;
     a gap before DONE, or in a run that never reached DONE, is refused."""
-    from uav_fuzzy_sim.bag import BagContents, BagMessage
-    from uav_fuzzy_sim.replay import BagError, make_plan
+    from uav_fuzzy_sim.graph.bag import BagContents, BagMessage
+    from uav_fuzzy_sim.graph.replay import BagError, make_plan
     types = {"clock": "rosgraph_msgs/msg/Clock", "intruders": "sensor_msgs/msg/PointCloud2",
              "scan": "sensor_msgs/msg/LaserScan", "odom": "nav_msgs/msg/Odometry",
              "conflicts": "sensor_msgs/msg/PointCloud2", "cmd_vel": "geometry_msgs/msg/TwistStamped",

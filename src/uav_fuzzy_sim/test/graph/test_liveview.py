@@ -31,10 +31,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from uav_fuzzy_sim import liveview
+from uav_fuzzy_sim.graph import liveview
 
 SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk 0.30.3's server accepts (foxglove.websocket.v1: HTTP 400)
-LAYOUT = Path(__file__).resolve().parents[1] / "foxglove" / "uav_fuzzy_nav.layout.json"
+LAYOUT = Path(__file__).resolve().parents[2] / "foxglove" / "uav_fuzzy_nav.layout.json"
 EXPECTED_TYPES = {
     "/odom": "nav_msgs/msg/Odometry", "/scan": "sensor_msgs/msg/LaserScan",
     "/intruders": "sensor_msgs/msg/PointCloud2", "/conflicts": "sensor_msgs/msg/PointCloud2",
@@ -323,7 +323,7 @@ def test_liveview_serves_the_contract(fake_graph_and_view, monkeypatch):
         probe.destroy_node()
         rclpy.shutdown(context=ctx)
 
-    from uav_fuzzy_sim.liveview import msg_class
+    from uav_fuzzy_sim.graph.liveview import msg_class
     def deserialize(topic, payload):
         if topic == "/tf":  # no tf2_msgs wheel: rosbags' typestore reads it
             return liveview.typestore().deserialize_cdr(payload, liveview.TF_TYPE)
@@ -412,7 +412,7 @@ def test_bringup_foxglove_serves_the_real_graph(tmp_path):
     from rclpy.serialization import deserialize_message
 
     from uav_fuzzy_nav.configio import kind_dir
-    from uav_fuzzy_sim.liveview import msg_class
+    from uav_fuzzy_sim.graph.liveview import msg_class
     sc = yaml.safe_load((kind_dir("scenarios") / "s1_straight.yaml").read_text())
     sc["name"], sc["duration_s"] = "s1_live", 10.0
     (tmp_path / "s1_live.yaml").write_text(yaml.safe_dump(sc))

@@ -10,9 +10,9 @@ from uav_fuzzy_nav.configio import ConfigError
 from uav_fuzzy_nav.guidance import GuidanceState
 from uav_fuzzy_nav.perception import detect, scan_angles
 from uav_fuzzy_nav.profile import load_profile
-from uav_fuzzy_sim import encounters as enc
-from uav_fuzzy_sim import montecarlo as mc
-from uav_fuzzy_sim.faults import FaultInjector, SensorFaults
+from uav_fuzzy_sim.evaluation import encounters as enc
+from uav_fuzzy_sim.evaluation import montecarlo as mc
+from uav_fuzzy_sim.sim.faults import FaultInjector, SensorFaults
 
 AGILE = load_profile("agile")
 

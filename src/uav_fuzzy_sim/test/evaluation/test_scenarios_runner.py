@@ -10,9 +10,9 @@ import pytest
 
 from uav_fuzzy_nav.configio import ConfigError, load_yaml, resolve
 from uav_fuzzy_nav.guidance import CascadeController
-from uav_fuzzy_sim.dynamics import UAVState
-from uav_fuzzy_sim.loop import closed_loop_step, start_state
-from uav_fuzzy_sim.scenario import load_scenario, scenario_from_mapping, scenario_names
+from uav_fuzzy_sim.sim.dynamics import UAVState
+from uav_fuzzy_sim.sim.loop import closed_loop_step, start_state
+from uav_fuzzy_sim.sim.scenario import load_scenario, scenario_from_mapping, scenario_names
 
 NAMES = ["s1_straight", "s2_zigzag", "s3_aligned_hazard", "s4_local_minimum",
          "s5_slow_uav_intruder", "s6_fast_uav_intruder"]
@@ -124,7 +124,7 @@ def test_the_detector_and_controller_files_agree_on_every_shared_value(tmp_path)
     """One value per shared parameter: the shipped files agree; a differing one is refused at
     bringup naming both files and the key."""
     from uav_fuzzy_nav.configio import ConfigError, params_file
-    from uav_fuzzy_sim.bringup import check_shared_parameters
+    from uav_fuzzy_sim.graph.bringup import check_shared_parameters
     files = {n: params_file(n) for n in ("conflict_detector", "fuzzy_controller")}
     check_shared_parameters(files)
     text = files["fuzzy_controller"].read_text().replace("intruder_timeout_s: 1.0", "intruder_timeout_s: 2.0")

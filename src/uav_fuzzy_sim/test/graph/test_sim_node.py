@@ -9,7 +9,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from uav_fuzzy_nav.perception import scan_angles  # noqa: E402
 from uav_fuzzy_nav.ros import convert  # noqa: E402
-from uav_fuzzy_sim.sim_node import UavSim  # noqa: E402
+from uav_fuzzy_sim.graph.sim_node import UavSim  # noqa: E402
 
 
 @pytest.fixture
@@ -55,7 +55,7 @@ def test_lockstep_steps_on_a_command_and_rejects_non_finite_ones(sim):
 
 def test_lockstep_takes_only_the_command_stamped_for_the_current_state_and_logs_truth(tmp_path):
     from geometry_msgs.msg import TwistStamped
-    from uav_fuzzy_sim.truth import read_truth
+    from uav_fuzzy_sim.graph.truth import read_truth
     rclpy.init()
     truth = tmp_path / "truth.csv"
     node = UavSim(parameter_overrides=[Parameter("scenario", value="s6_fast_uav_intruder"),
@@ -93,8 +93,8 @@ def test_lockstep_takes_only_the_command_stamped_for_the_current_state_and_logs_
 
 
 def test_truth_tail_follows_the_file_and_starts_over_when_it_is_written_anew(tmp_path):
-    from uav_fuzzy_sim.scenario import load_scenario
-    from uav_fuzzy_sim.truth import TruthLog, TruthTail, read_truth
+    from uav_fuzzy_sim.sim.scenario import load_scenario
+    from uav_fuzzy_sim.graph.truth import TruthLog, TruthTail, read_truth
     sc = load_scenario("s6_fast_uav_intruder")
     path = tmp_path / "truth.csv"
     log = TruthLog(path, sc)

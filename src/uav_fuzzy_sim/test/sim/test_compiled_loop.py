@@ -7,17 +7,17 @@ import pytest
 
 from uav_fuzzy_nav import compiled as nav_compiled
 from uav_fuzzy_nav.guidance import CascadeController
-from uav_fuzzy_nav.profile import load_profile
-from uav_fuzzy_sim import compiled
-from uav_fuzzy_sim import encounters as enc
-from uav_fuzzy_sim import montecarlo as mc
-from uav_fuzzy_sim.dynamics import UAVState, step
-from uav_fuzzy_sim.loop import FusedLoop, closed_loop_step, start_state
-from uav_fuzzy_sim.scenario import load_scenario, scenario_names
-from uav_fuzzy_sim.world import Circle, Polygon, World
+from uav_fuzzy_nav.profile import load_profile, with_cruise_speed
+from uav_fuzzy_sim.sim import compiled
+from uav_fuzzy_sim.evaluation import encounters as enc
+from uav_fuzzy_sim.evaluation import montecarlo as mc
+from uav_fuzzy_sim.sim.dynamics import UAVState, step
+from uav_fuzzy_sim.sim.loop import FusedLoop, closed_loop_step, start_state
+from uav_fuzzy_sim.sim.scenario import load_scenario, scenario_names
+from uav_fuzzy_sim.sim.world import Circle, Polygon, World
 
 pytestmark = pytest.mark.skipif(not nav_compiled.AVAILABLE, reason="numba not installed")
-DATA = Path(__file__).resolve().parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def random_world(rng, n_poly=6, n_circles=4):
@@ -139,8 +139,7 @@ def test_monte_carlo_results_are_unchanged_by_the_compiled_path_on_a_saved_set()
     the same per-encounter results, so the same p_los and p_nmac."""
     es = enc.load(DATA / "mc_saved_set.yaml")
     prof = load_profile("agile")
-    from dataclasses import replace
-    prof = replace(prof, guidance=replace(prof.guidance, cruise_speed_m_s=es.own_speed_m_s))
+    prof = with_cruise_speed(prof, es.own_speed_m_s)
     for ctrl in ("fuzzy", "fuzzy_tuned", "velocity_obstacle"):
         a = mc.run_set(es, ctrl, prof, chunk=40, progress=False)
         b = mc.run_set(es, ctrl, prof, chunk=40, progress=False, engine="reference")
@@ -159,10 +158,9 @@ def test_monte_carlo_results_are_unchanged_by_the_compiled_path_on_a_saved_set()
 def test_the_manoeuvre_resolution_flies_the_same_encounters_in_both_engines(profile):
     """fuzzy_manoeuvre (the study's profile: the fused kernel's plan_row against manoeuvre.py's
     numpy reference) on the first encounters of the saved set: the same per-encounter results."""
-    from dataclasses import replace
     es = enc.load(DATA / "mc_saved_set.yaml").take(slice(0, 6))
     prof = load_profile(profile)
-    prof = replace(prof, guidance=replace(prof.guidance, cruise_speed_m_s=es.own_speed_m_s))
+    prof = with_cruise_speed(prof, es.own_speed_m_s)
     a = mc.run_set(es, "fuzzy_manoeuvre", prof, chunk=6, progress=False)
     b = mc.run_set(es, "fuzzy_manoeuvre", prof, chunk=6, progress=False, engine="reference")
     for key in ("min_sep_m", "alerted", "path_m", "progress_m"):

@@ -8,9 +8,9 @@ import sys
 import numpy as np
 import pytest
 
-from uav_fuzzy_nav.profile import load_profile
-from uav_fuzzy_sim import montecarlo as mc
-from uav_fuzzy_sim import study
+from uav_fuzzy_nav.profile import load_profile, with_cruise_speed
+from uav_fuzzy_sim.evaluation import montecarlo as mc
+from uav_fuzzy_sim.evaluation import study
 
 #: the module-scoped fixture is shared: every test of this file on one xdist worker
 pytestmark = pytest.mark.xdist_group("study")
@@ -88,7 +88,7 @@ def test_the_written_profile_is_the_chosen_guidance_and_reproduces_its_test_row(
     # flown again here through montecarlo's own runner: the figure of the report's row
     spec = next(s for s in study.sets(study_args())[1] if s.name == "test")
     es = spec.generate(prof)
-    res = mc.run_set(es, "fuzzy_manoeuvre", study.with_guidance(prof, cruise_speed_m_s=spec.own_speed_m_s),
+    res = mc.run_set(es, "fuzzy_manoeuvre", with_cruise_speed(prof, spec.own_speed_m_s),
                      progress=False)
     p_los = float(np.mean(res["min_sep_m"] < prof.guidance.r_a_m))
     assert p_los == pytest.approx(report["profiles"]["agile"]["test"]["test"]["fuzzy_manoeuvre"]["p_los"], abs=1e-12)
@@ -127,7 +127,7 @@ def test_the_scenario_check_flies_each_scenario_with_its_own_overrides():
 def test_fuzzy_manoeuvre_flies_as_an_equipped_intruder_with_its_own_speed_range():
     """An equipped intruder's stack has its own v_max (encounters.intruder_stack): the tuned
     guidance still applies (same turn rate, lags and sensor)."""
-    from uav_fuzzy_sim import encounters as enc
+    from uav_fuzzy_sim.evaluation import encounters as enc
     prof = load_profile("agile")
     es = enc.generate(3, 4, prof)
     es = enc.EncounterSet(**{**es.__dict__, "duration_s": 6.0})

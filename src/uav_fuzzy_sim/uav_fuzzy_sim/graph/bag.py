@@ -1,0 +1,392 @@
+"""Recording the node graph into a rosbag2 MCAP bag (``BagRecorder``) and reading it back.
+
+``BagRecorder`` takes an rclpy node and subscribes with ``raw=True`` to every topic of the
+graph's contract (docs/ros-interface.md "Topics"): ``/clock`` (``/<ns>/clock`` in a namespace, as bringup
+remaps it), ``odom``, ``scan``,
+``intruders``, ``mission``, ``world_markers``, ``conflicts``, ``conflict_markers``,
+``cmd_vel``, ``nav_mode``, ``nav_status`` and ``/diagnostics``. A topic is subscribed once a
+publisher of it is seen (its type is the publisher's, so ``cmd_vel`` is TwistStamped in
+lockstep and Twist in real time), with a QoS matching the publishers: transient-local
+publishers (the latched topics) get a reliable transient-local reader, reliable ones a
+reliable reader, and a topic with any best-effort publisher a best-effort reader; every reader
+keeps 10,000 messages, so a recorder that falls behind loses nothing (its owner must drain the
+queue: one ``spin_once`` takes one message). Bytes are written as received, with the
+``rosbags`` writer (rosbag2 version 9, MCAP storage).
+
+**Timestamps.** The log time of every message is **sim time**, not receive time (rosbag2's
+convention): in lockstep, the wall clock says nothing about the run. It is the message's own
+sim-time stamp where it carries one (``header.stamp`` of odom, scan, intruders, conflicts and
+a stamped ``cmd_vel``; ``/clock``'s value; ``nav_status``'s ``stamp_ns``), otherwise (mission,
+world_markers, conflict_markers, nav_mode, ``/diagnostics``, an unstamped command, a status
+answering no step) the newest ``/clock`` the recorder had taken when it took the message.
+
+**/tf** (tf2_msgs/msg/TFMessage, from the rosbags Jazzy typestore; there are no tf2 wheels):
+one transform per odometry message, ``header.frame_id -> child_frame_id`` (``map ->
+base_link``) with the odometry's pose and stamp, so that a viewer can place the vehicle.
+
+**Run info.** The bag's ``custom_data`` (metadata.yaml, and the MCAP's own ``rosbag2``
+metadata record) holds ``RUN_INFO_KEY``: JSON with the scenario, the effective profile (YAML),
+the clock mode, the namespace and each node's params file, which is what ``replay`` starts the
+nodes with.
+
+**Layout.** A bag is a directory (as ``ros2 bag record -o DIR``): ``DIR/metadata.yaml`` and
+``DIR/<DIR name>.mcap``; the MCAP file alone is a complete bag for Foxglove, the ``mcap``
+readers and ``ros2 bag``. Everything here that reads takes the directory or its MCAP file.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import struct
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+RUN_INFO_KEY = "uav_fuzzy_nav.run_info"
+TF_TOPIC = "/tf"
+TF_TYPE = "tf2_msgs/msg/TFMessage"
+
+#: The graph's topics (relative names are resolved in the recorder node's namespace) and where
+#: each message's sim-time stamp is: header (the CDR header stamp), clock (the value), status
+#: (nav_status's stamp_ns), recv (the newest /clock when taken).
+TOPICS = (("/clock", "clock"), ("odom", "header"), ("scan", "header"), ("intruders", "header"),
+          ("mission", "recv"), ("world_markers", "recv"), ("conflicts", "header"), ("conflict_markers", "recv"),
+          ("bands", "header"), ("bands_markers", "recv"),
+          ("cmd_vel", "header"), ("nav_mode", "recv"), ("nav_status", "status"), ("/diagnostics", "recv"))
+#: The topics without which a run is not worth recording: the recorder waits this long for the rest.
+CORE = ("/clock", "odom", "scan", "intruders", "mission", "conflicts", "cmd_vel", "nav_status")
+ALL_TOPICS_WAIT_S = 10.0
+HEADER_TYPES = {"nav_msgs/msg/Odometry", "sensor_msgs/msg/LaserScan", "sensor_msgs/msg/PointCloud2",
+                "geometry_msgs/msg/TwistStamped", "rosgraph_msgs/msg/Clock"}
+
+
+class BagError(ValueError):
+    """A bag that cannot be read (the message names the path and what is wrong)."""
+
+
+def typestore():
+    from rosbags.typesys import Stores, get_typestore
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def cdr_stamp_ns(raw: bytes) -> int:
+    """The builtin_interfaces/Time at the start of a CDR message (a header's stamp, Clock.clock)."""
+    fmt = "<iI" if raw[1] == 1 else ">iI"  # encapsulation: CDR_LE (0x0001) or CDR_BE (0x0000)
+    sec, nsec = struct.unpack_from(fmt, raw, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def msg_class(type_name: str):
+    """``pkg/msg/Name`` -> the rclpy message class."""
+    import importlib
+    pkg, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def bag_path(arg: str | Path, scenario: str, several: bool) -> Path:
+    """The bag directory of ``scenario`` for ``--record ARG``: ARG with ``{scenario}`` filled
+    in; without ``{scenario}``, ARG itself for one scenario, ``ARG/<scenario>`` for several.
+    A ``.mcap`` suffix names the file: the directory is ARG without it."""
+    text = str(arg)
+    strip = lambda p: p.with_suffix("") if p.suffix == ".mcap" else p  # noqa: E731
+    if "{scenario}" in text:
+        return strip(Path(text.format(scenario=scenario)))
+    return strip(Path(text)) / scenario if several else strip(Path(text))
+
+
+def prepare_path(path: Path) -> None:
+    """Remove an earlier bag at ``path`` (a directory holding only metadata.yaml and .mcap files);
+    refuse anything else that exists there."""
+    if not path.exists():
+        return
+    if path.is_dir() and all(p.is_file() and (p.name == "metadata.yaml" or p.suffix == ".mcap")
+                             for p in path.iterdir()):
+        shutil.rmtree(path)
+        return
+    raise BagError(f"{path}: exists and is not a bag directory (only metadata.yaml and .mcap files); not overwriting")
+
+
+def params_files(graph) -> dict[str, Path]:
+    """The params file each node of a ``bringup.Graph`` was started with (from its command line)."""
+    out = {}
+    for name, cmd in graph.cmds.items():
+        for flag, value in zip(cmd, cmd[1:]):
+            if flag == "--params-file":
+                out[name] = Path(value)
+    return out
+
+
+def mcap_file(path: str | Path) -> Path:
+    """The MCAP file of a bag given as its directory or as the file."""
+    p = Path(path)
+    if p.is_file():
+        if p.suffix != ".mcap":
+            raise BagError(f"{p}: not an MCAP file (expected a .mcap file or a bag directory)")
+        return p
+    if not p.exists() and p.suffix == ".mcap" and p.with_suffix("").is_dir():
+        p = p.with_suffix("")  # --record NAME.mcap wrote the directory NAME
+    if not p.exists():
+        raise BagError(f"{p}: no such file or directory")
+    meta = p / "metadata.yaml"
+    if not meta.is_file():
+        raise BagError(f"{p}: not a bag directory (no metadata.yaml)")
+    try:
+        info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+        files = [p / Path(f).name for f in info["relative_file_paths"]]
+    except (yaml.YAMLError, KeyError, TypeError) as exc:
+        raise BagError(f"{meta}: not rosbag2 metadata ({exc!r})") from None
+    if info.get("storage_identifier") != "mcap" or len(files) != 1:
+        raise BagError(f"{meta}: expected one MCAP file, got storage {info.get('storage_identifier')!r}, "
+                       f"files {[f.name for f in files]}")
+    if not files[0].is_file():
+        raise BagError(f"{files[0]}: missing (named in {meta})")
+    return files[0]
+
+
+class BagRecorder:
+    """Records the graph around ``node`` (which someone else spins) into the bag directory ``path``."""
+
+    def __init__(self, node, path: str | Path, run_info: dict, on_message=None):
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        self.node = node
+        self.path = Path(path)
+        self.on_message = on_message
+        self.ts = typestore()
+        prepare_path(self.path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.set_custom_data(RUN_INFO_KEY, json.dumps(run_info, sort_keys=True))
+        self.writer.open()
+        self.topics = {self._resolve(name): kind for name, kind in TOPICS}
+        self.core = {self._resolve(name) for name in CORE}
+        self.odom_topic = node.resolve_topic_name("odom")
+        self.subs: dict[str, object] = {}
+        self.counts: Counter = Counter()
+        self.clock_ns = 0
+        self.closed = False
+        self.warnings: list[str] = []
+        self._tf_conn = self.writer.add_connection(TF_TOPIC, TF_TYPE, typestore=self.ts)
+        self._odom_cls = None
+        self._since = None
+
+    def _resolve(self, name: str) -> str:
+        """A contract topic's name in this graph: relative names in the node's namespace, and
+        /clock as bringup remaps it for a namespaced graph (/<ns>/clock)."""
+        ns = self.node.get_namespace().rstrip("/")
+        if name == "/clock" and ns:
+            return f"{ns}/clock"
+        return self.node.resolve_topic_name(name)
+
+    @property
+    def mcap(self) -> Path:
+        return self.path / f"{self.path.name}.mcap"
+
+    # --- subscriptions -------------------------------------------------------------------------
+    def poll(self) -> None:
+        """Subscribe to every contract topic that has a publisher now (call it while waiting)."""
+        from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+        from uav_fuzzy_nav.ros import qos
+        for topic, kind in self.topics.items():
+            if topic in self.subs or self.closed:
+                continue
+            infos = self.node.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            types = {i.topic_type for i in infos}
+            if len(types) != 1:
+                self._warn(f"{topic}: publishers of several types {sorted(types)}: not recorded")
+                self.subs[topic] = None
+                continue
+            type_name = types.pop()
+            if any(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos):
+                profile = qos.RECORD_LATCHED
+            elif all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos):
+                profile = qos.RECORD
+            else:
+                profile = qos.RECORD_BEST_EFFORT
+            stamp = kind if kind != "header" or type_name in HEADER_TYPES else "recv"
+            if kind == "clock" and type_name != "rosgraph_msgs/msg/Clock":
+                stamp = "recv"
+            conn = self.writer.add_connection(topic, type_name, typestore=self.ts,
+                                              offered_qos_profiles=self._qos(infos))
+            self.subs[topic] = self.node.create_subscription(
+                msg_class(type_name), topic, lambda raw, c=conn, s=stamp, t=topic: self._on(c, s, t, raw),
+                profile, raw=True)
+
+    @staticmethod
+    def _qos(infos) -> list:
+        """The publishers' offered QoS, as rosbag2 stores it with a topic (informative only)."""
+        from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+        out = []
+        for i in infos:
+            q = i.qos_profile
+            try:
+                zero = QosTime(0, 0)
+                out.append(Qos(QosHistory(int(q.history)), int(q.depth), QosReliability(int(q.reliability)),
+                               QosDurability(int(q.durability)), zero, zero, QosLiveliness(int(q.liveliness)), zero,
+                               False))
+            except (ValueError, TypeError):
+                pass
+        return out
+
+    def ready(self, now_s: float) -> bool:
+        """Every contract topic is subscribed and matched to every publisher of it (or, after
+        ``ALL_TOPICS_WAIT_S``, at least the core ones, with a warning naming the rest)."""
+        self.poll()
+
+        def matched(topic):
+            sub = self.subs.get(topic)
+            return sub is not None and sub.get_publisher_count() >= max(1, self.node.count_publishers(topic))
+
+        if all(matched(t) for t in self.topics):
+            return True
+        if not all(matched(t) for t in self.core):
+            self._since = None
+            return False
+        if self._since is None:
+            self._since = now_s
+        if now_s - self._since < ALL_TOPICS_WAIT_S:
+            return False
+        missing = sorted(t for t in self.topics if not matched(t))
+        self._warn(f"recording without {', '.join(missing)}: no publisher matched within {ALL_TOPICS_WAIT_S:.0f} s")
+        return True
+
+    def _warn(self, text: str) -> None:
+        if text not in self.warnings:
+            self.warnings.append(text)
+            self.node.get_logger().warn(text)
+
+    # --- messages ------------------------------------------------------------------------------
+    def _on(self, conn, stamp: str, topic: str, raw: bytes) -> None:
+        if self.closed:
+            return
+        if stamp in ("header", "clock"):
+            t = cdr_stamp_ns(raw)
+            if stamp == "clock":
+                self.clock_ns = t
+        elif stamp == "status":
+            t = self._status_stamp(raw)
+        else:
+            t = self.clock_ns
+        self.writer.write(conn, t, raw)
+        self.counts[topic] += 1
+        if topic == self.odom_topic:
+            self._write_tf(raw)
+        if self.on_message is not None:
+            self.on_message()
+
+    def _status_stamp(self, raw: bytes) -> int:
+        from uav_fuzzy_nav.ros.diagnostics import answered_stamp, status_values
+        stamp = answered_stamp(status_values(raw))
+        return self.clock_ns if stamp is None else stamp
+
+    def _write_tf(self, raw: bytes) -> None:
+        from rclpy.serialization import deserialize_message
+        if self._odom_cls is None:
+            from nav_msgs.msg import Odometry
+            self._odom_cls = Odometry
+        odom = deserialize_message(raw, self._odom_cls)
+        T = self.ts.types
+        p, q = odom.pose.pose.position, odom.pose.pose.orientation
+        s = odom.header.stamp
+        tf = T[TF_TYPE](transforms=[T["geometry_msgs/msg/TransformStamped"](
+            header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=s.sec, nanosec=s.nanosec),
+                                            frame_id=odom.header.frame_id),
+            child_frame_id=odom.child_frame_id,
+            transform=T["geometry_msgs/msg/Transform"](
+                translation=T["geometry_msgs/msg/Vector3"](x=p.x, y=p.y, z=p.z),
+                rotation=T["geometry_msgs/msg/Quaternion"](x=q.x, y=q.y, z=q.z, w=q.w)))])
+        t = s.sec * 1_000_000_000 + s.nanosec
+        self.writer.write(self._tf_conn, t, bytes(self.ts.serialize_cdr(tf, TF_TYPE)))
+        self.counts[TF_TOPIC] += 1
+
+    def close(self) -> dict[str, int]:
+        """Stop recording and write the bag's index and metadata; returns messages per topic."""
+        if not self.closed:
+            self.closed = True
+            for sub in self.subs.values():
+                if sub is not None:
+                    self.node.destroy_subscription(sub)
+            self.writer.close()
+        return dict(self.counts)
+
+
+# --- reading ------------------------------------------------------------------------------------
+@dataclass
+class BagMessage:
+    topic: str
+    type_name: str
+    log_time_ns: int
+    data: bytes
+
+
+@dataclass
+class BagContents:
+    path: Path
+    run_info: dict
+    messages: list[BagMessage] = field(default_factory=list)  # in the order they were recorded
+
+    def on(self, topic: str) -> list[BagMessage]:
+        return [m for m in self.messages if m.topic == topic]
+
+
+def read_bag(path: str | Path) -> BagContents:
+    """Every message of a bag in recorded (file) order, with its run info (``{}`` if none)."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+    f = mcap_file(path)
+    try:
+        with open(f, "rb") as fh:
+            reader = make_reader(fh)
+            info = {}
+            for meta in reader.iter_metadata():
+                if meta.name == "rosbag2" and "serialized_metadata" in meta.metadata:
+                    custom = (yaml.safe_load(meta.metadata["serialized_metadata"]) or {}).get("custom_data") or {}
+                    if RUN_INFO_KEY in custom:
+                        info = json.loads(custom[RUN_INFO_KEY])
+            msgs = [BagMessage(ch.topic, schema.name if schema else "", m.log_time, bytes(m.data))
+                    for schema, ch, m in reader.iter_messages(log_time_order=False)]
+    except (McapError, OSError, ValueError, struct.error) as exc:
+        raise BagError(f"{f}: not a readable MCAP file ({exc})") from None
+    return BagContents(f, info, msgs)
+
+
+def check_against_truth(contents: BagContents, truth, dt_s: float, odom_topic: str = "/odom",
+                        run_steps: int | None = None) -> dict:
+    """Odometry of the bag against the sim's truth (``truth.read_truth`` rows): every truth step
+    of the run (the first ``run_steps``, default all) must have its odometry (stamp k x dt, same
+    position to the bit); the steps the sim took after the run's end while the graph was being
+    stopped may be missing at the end of the bag (counted as ``tail_missing``), never moved; the
+    one state the sim sent after its last truth step (the answer it was waiting for when stopped)
+    may be there too; repeats of a stamp (the sim's re-sent states) are counted, not missing steps."""
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    step_ns = {int(round(r.k * dt_s * 1e9)): r for r in truth}
+    pending = int(round(len(truth) * dt_s * 1e9))
+    seen: dict[int, tuple[float, float]] = {}
+    messages = resent = 0
+    for m in contents.on(odom_topic):
+        messages += 1
+        odom = deserialize_message(m.data, Odometry)
+        ns = odom.header.stamp.sec * 1_000_000_000 + odom.header.stamp.nanosec
+        if ns in seen:
+            resent += 1
+        seen[ns] = (odom.pose.pose.position.x, odom.pose.pose.position.y)
+    absent = sorted(r.k for ns, r in step_ns.items() if ns not in seen)
+    limit = len(truth) if run_steps is None else run_steps
+    missing = [k for k in absent if k < limit]
+    tail = [k for k in absent if k >= limit]
+    if tail and max((r.k for r in truth if int(round(r.k * dt_s * 1e9)) in seen), default=-1) > tail[0]:
+        missing += tail  # a gap in the tail with later steps recorded is a loss, not a ragged end
+        tail = []
+    moved = sorted(r.k for ns, r in step_ns.items() if ns in seen and seen[ns] != (r.x_m, r.y_m))
+    extra = sorted(ns for ns in seen if ns not in step_ns and ns != pending)
+    tf = len(contents.on(TF_TOPIC))
+    return {"truth_steps": len(truth), "odom_messages": messages, "odom_steps": len(set(seen) & set(step_ns)),
+            "resent": resent, "pending_state": pending in seen, "missing_steps": missing[:20],
+            "n_missing": len(missing), "tail_missing": len(tail), "position_mismatch_steps": moved[:20],
+            "unexpected_stamps_ns": extra[:20],
+            "tf_messages": tf, "ok": not missing and not moved and not extra and tf == messages}

@@ -1,0 +1,488 @@
+"""``uav_sim``: the scenario's world and the point-mass UAV behind standard topics.
+
+Adapter only: ``loop.sense`` and ``dynamics.step`` from the core; publishes /clock, odom,
+scan, intruders (PointCloud2), mission (Path, latched) and world_markers (latched); subscribes
+to cmd_vel; writes the ground truth of every step (``truth.TruthLog``) when ``truth_file`` is
+set. Clock modes:
+
+* ``lockstep``: the next step once the command *for the current state* has arrived (with
+  ``cmd_vel_stamped`` its stamp must be the state's; an unstamped Twist is taken as the
+  answer to whatever state is current). No wall clock decides what a step computes: a command
+  that does not come within ``lockstep_resend_s`` is a stall, reported (log, /diagnostics) and
+  answered by re-sending the same state, which every node recognises by its stamp.
+* ``realtime``: one step per dt of wall time with the newest command; a vehicle that has had
+  no command for ``cmd_timeout_s`` flies its own failsafe (loiter), as an autopilot does
+  when its offboard setpoints stop.
+
+The first step waits until every node named in ``wait_for_nodes`` subscribes to odom (and a
+cmd_vel publisher exists), then ``start_delay_s``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Point, Twist, TwistStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.clock import Clock as RclClock, ClockType
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import LaserScan, PointCloud2
+from visualization_msgs.msg import Marker, MarkerArray
+
+from uav_fuzzy_nav.command_policy import loiter_command
+from uav_fuzzy_nav.profile import Profile
+from uav_fuzzy_nav.ros import convert, qos
+from uav_fuzzy_nav.ros.diagnostics import Diagnostics
+from uav_fuzzy_nav.ros.managed import ManagedNode
+from uav_fuzzy_nav.ros.params import ParameterError, ParamSpec, declare, frame_specs, frames_of, on_set
+from uav_fuzzy_nav.ros.spin import executor_spec, run
+
+from ..sim.dynamics import UAVState, clamp_command, step
+from ..sim.faults import FaultInjector, SensorFaults
+from ..sim.loop import sense
+from ..sim.scenario import Scenario, Vehicle, load_scenario
+from .truth import TruthLog, truth_path_of
+
+_HANDSHAKE_S = 0.25  # lockstep: the first state is sent again this often until the first command arrives
+_READY_WAIT_S = 10.0  # longest wait for the awaited nodes to report their inputs matched
+
+PARAMS = [
+    executor_spec(),
+    ParamSpec("scenario", "s1_straight", "scenario name in config/scenarios or a YAML path", read_only=True),
+    ParamSpec("profile", "", "override the scenario's profile ('' = the scenario's)", read_only=True),
+    ParamSpec("clock_mode", "lockstep", "lockstep or realtime", read_only=True, choices=("lockstep", "realtime")),
+    ParamSpec("lockstep_resend_s", 2.0, "lockstep: no command within this wall time is a stall: report it and "
+              "re-send the same state (s)", 0.01, 600.0),
+    ParamSpec("wait_for_nodes", ["conflict_detector", "fuzzy_controller"], "nodes (names in this namespace) that "
+              "must subscribe to odom before the first step ([none]: start at once)", read_only=True),
+    ParamSpec("start_delay_s", 0.5, "wall time between graph connected and the first step (s)", 0.0, 60.0),
+    ParamSpec("cmd_vel_stamped", False, "subscribe to geometry_msgs/TwistStamped instead of Twist", read_only=True),
+    ParamSpec("cmd_timeout_s", 0.5, "realtime: the vehicle loiters on its own after this long without a command (s)",
+              0.01, 600.0),
+    ParamSpec("truth_file", "", "write the ground truth of every step to this CSV file ('' = none)", read_only=True),
+    ParamSpec("stop_on_collision", True, "end the run at the first step with a collision", read_only=True),
+    # the one world frame everything is published in (set it to odom to feed a REP 105 odom stack)
+    *frame_specs(odom=False),
+    # sensor faults (faults.SensorFaults): on what is published, never on the truth the sim flies
+    ParamSpec("fault_intruder_pos_sigma_m", 0.0, "Gaussian noise on published intruder positions (m)", 0.0, 100.0,
+              read_only=True),
+    ParamSpec("fault_intruder_vel_sigma_m_s", 0.0, "Gaussian noise on published intruder velocities (m/s)", 0.0, 100.0,
+              read_only=True),
+    ParamSpec("fault_range_sigma_m", 0.0, "Gaussian noise on published scan ranges (m)", 0.0, 100.0, read_only=True),
+    ParamSpec("fault_drop_rate", 0.0, "probability that a step's scan and intruder update is lost (realtime: not "
+              "sent; lockstep: the last one sent again, as in-process)", 0.0, 1.0, read_only=True),
+    ParamSpec("fault_delay_steps", 0, "scan and intruders published this many steps late", 0, 100, read_only=True),
+    ParamSpec("fault_seed", 0, "seed of the fault random numbers", 0, 2**31 - 1, read_only=True),
+    ParamSpec("fault_odom_every_steps", 1, "realtime: publish odometry only every n-th step (a slow odometry)", 1, 100,
+              read_only=True),
+    ParamSpec("fault_scan_best_effort", False, "publish the scan best-effort (sensor-data QoS)", read_only=True),
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """The sim node's parameters, gathered once (and replaced on a valid update)."""
+
+    scenario: Scenario
+    clock_mode: str
+    lockstep_resend_s: float
+    wait_for_nodes: tuple[str, ...]
+    start_delay_s: float
+    cmd_vel_stamped: bool
+    cmd_timeout_s: float
+    truth_file: str
+    stop_on_collision: bool
+    faults: SensorFaults
+    fault_drop_rate: float
+    fault_seed: int
+    fault_odom_every_steps: int
+    fault_scan_best_effort: bool
+
+
+def make_config(values: dict) -> SimConfig:
+    lockstep = values["clock_mode"] == "lockstep"
+    if lockstep and values["fault_odom_every_steps"] != 1:
+        raise ParameterError("parameter fault_odom_every_steps: must be 1 in lockstep (each step needs a command, "
+                             "and commands answer odometry)")
+    # lockstep: a lost update is the last one again (the in-process model, deterministic);
+    # realtime: the message is really not sent
+    faults = SensorFaults(values["fault_intruder_pos_sigma_m"], values["fault_intruder_vel_sigma_m_s"],
+                          values["fault_range_sigma_m"], values["fault_drop_rate"] if lockstep else 0.0,
+                          values["fault_delay_steps"])
+    nodes = tuple(n for n in values["wait_for_nodes"] if n and n != "none")
+    return SimConfig(load_scenario(values["scenario"], values["profile"] or None), values["clock_mode"],
+                     values["lockstep_resend_s"], nodes, values["start_delay_s"], values["cmd_vel_stamped"],
+                     values["cmd_timeout_s"], values["truth_file"], values["stop_on_collision"], faults,
+                     values["fault_drop_rate"], values["fault_seed"], values["fault_odom_every_steps"],
+                     values["fault_scan_best_effort"])
+
+
+@dataclasses.dataclass
+class Craft:
+    """One simulated own-ship: its state, its topics (under ``prefix``: '' for the single UAV of a
+    paper scenario, '<name>/' for each vehicle of a multi-UAV one) and its command bookkeeping."""
+
+    vehicle: Vehicle
+    prefix: str
+    uav: UAVState
+    cmd: tuple[float, float]
+    inject: FaultInjector
+    pub_odom: object = None
+    pub_scan: object = None
+    pub_intruders: object = None
+    pub_mission: object = None
+    sub_cmd: object = None
+    truth: TruthLog | None = None
+    cmd_source: str = "initial"
+    cmd_k: int = 0                  # step at which the applied command arrived
+    cmd_wall: float | None = None   # wall time of the newest command
+    answered: bool = False          # lockstep: the command for the current state has come
+    failsafe_steps: int = 0
+
+    @property
+    def profile(self) -> Profile:
+        return self.vehicle.profile
+
+
+class UavSim(ManagedNode):
+    def __init__(self, **kwargs):
+        self.crafts: list[Craft] = []
+        super().__init__("uav_sim", **kwargs)
+
+    # the single-UAV view (a paper scenario has one craft; tests and tools read these)
+    pub_odom = property(lambda self: self.crafts[0].pub_odom)
+    pub_scan = property(lambda self: self.crafts[0].pub_scan)
+    pub_intruders = property(lambda self: self.crafts[0].pub_intruders)
+    uav = property(lambda self: self.crafts[0].uav)
+    cmd_source = property(lambda self: self.crafts[0].cmd_source)
+
+    def configure(self) -> None:
+        """Parameters, scenario, vehicle states, truth logs, publishers (lifecycle configure)."""
+        values = declare(self, PARAMS)
+        self.config = cfg = make_config(values)
+        self.frames = frames_of(values)
+        self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
+        self.lockstep = cfg.clock_mode == "lockstep"
+        self.scenario = sc = cfg.scenario
+        self.profile = sc.profile
+        self.dt = self.profile.vehicle.dt_s
+        self.n_max = int(round(sc.duration_s / self.dt))
+        self.k = 0
+        self.waiting_since: float | None = None
+        self.started = False
+        self.finished = False
+        self.end_reason = ""
+        self.stalls = 0
+        self.rejected = 0
+        self.stale_cmds = 0
+        self.dropped = 0
+        self._sent: list = []
+        self._connected_at: float | None = None
+        self._ready_warned = False
+        self._ready_at: float | None = None
+        w = sc.world
+        self.drop_rng = np.random.default_rng(cfg.fault_seed + 1)
+        names = [v.name for v in sc.vehicles]
+        self.radii = np.array([i.radius_m for i in w.intruders])
+        stream = qos.SENSOR_IN if cfg.fault_scan_best_effort else qos.STREAM_OUT
+        self.crafts = []
+        for i, v in enumerate(sc.vehicles):
+            prefix = f"{v.name}/" if v.name else ""
+            others = tuple(n for j, n in enumerate(names) if j != i)
+            c = Craft(v, prefix, UAVState.make(v.start.x_m, v.start.y_m, np.radians(v.start.psi_deg), v.start.v_m_s),
+                      (float(v.start.v_m_s), 0.0), FaultInjector(cfg.faults, cfg.fault_seed + 7919 * i,
+                                                                  v.profile.sensing.range_m))
+            c.truth = TruthLog(truth_path_of(cfg.truth_file, v.name), sc, others) if cfg.truth_file else None
+            c.pub_odom = self.create_publisher(Odometry, f"{prefix}odom", qos.STREAM_OUT)
+            c.pub_scan = self.create_publisher(LaserScan, f"{prefix}scan", stream)
+            c.pub_intruders = self.create_publisher(PointCloud2, f"{prefix}intruders", qos.STREAM_OUT)
+            c.pub_mission = self.create_publisher(Path, f"{prefix}mission", qos.LATCHED)
+            self.crafts.append(c)
+        self.pub_clock = self.create_publisher(Clock, "/clock", qos.CLOCK_OUT)
+        self.pub_world = self.create_publisher(MarkerArray, "world_markers", qos.LATCHED)
+        self.diagnostics = Diagnostics(self)
+        self._node_ready: dict[str, str] = {}  # node full name -> its 'ready' on /diagnostics
+
+    def activate(self) -> None:
+        """Command and diagnostics subscriptions, the latched missions and world, the step timers
+        (lifecycle activate; the timers are destroyed on deactivate, which pauses the vehicles)."""
+        cfg = self.config
+        self._diag_sub = self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics,
+                                                  qos.DIAGNOSTICS)
+        stamped = cfg.cmd_vel_stamped
+        for i, c in enumerate(self.crafts):
+            c.sub_cmd = self.create_subscription(TwistStamped if stamped else Twist, f"{c.prefix}cmd_vel",
+                                                 lambda m, i=i: self._on_cmd(m, i), qos.STREAM)
+            c.pub_mission.publish(convert.path(convert.ns_to_stamp(0), c.vehicle.waypoints, self.frames.map))
+        self.pub_world.publish(self._world_markers())
+        steady = RclClock(clock_type=ClockType.STEADY_TIME)
+        if self.lockstep:
+            self.create_timer(0.01, self._lockstep_timer, clock=steady)
+            if not stamped:
+                self.get_logger().warn("lockstep with unstamped cmd_vel: any Twist answers the current state "
+                                       "(set cmd_vel_stamped for commands matched by stamp)")
+        else:
+            self.create_timer(self.dt, self._realtime_timer, clock=steady)
+        self.create_timer(1.0, self._diagnose, clock=steady)
+        vehicles = f", vehicles {', '.join(c.vehicle.name for c in self.crafts)}" if self.scenario.multi else ""
+        self.get_logger().info(f"scenario {self.scenario.name}, profile {self.profile.name}, "
+                               f"{cfg.clock_mode}, {self.n_max} steps{vehicles}")
+
+    def _update(self, updates: dict) -> None:
+        keep = ("lockstep_resend_s", "start_delay_s", "cmd_timeout_s")
+        self.config = dataclasses.replace(self.config, **{k: v for k, v in updates.items() if k in keep})
+
+    def on_cleanup(self, state):
+        self._close_truth()
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state):
+        self._close_truth()
+        return super().on_shutdown(state)
+
+    def _close_truth(self) -> None:
+        for c in self.crafts:
+            if c.truth is not None:
+                c.truth.close()
+                c.truth = None
+
+    def destroy_node(self):
+        self._close_truth()
+        return super().destroy_node()
+
+    def _stamp_ns(self, k: int) -> int:
+        return int(round(k * self.dt * 1e9))
+
+    # --- commands -----------------------------------------------------------------------------
+    def _on_cmd(self, msg, i: int = 0) -> None:
+        c = self.crafts[i]
+        t = msg.twist if isinstance(msg, TwistStamped) else msg
+        v, w = t.linear.x, t.angular.z
+        if not (np.isfinite(v) and np.isfinite(w)):
+            self.rejected += 1
+            self.get_logger().warn(f"rejected non-finite {c.prefix}cmd_vel ({self.rejected} so far)",
+                                   throttle_duration_sec=2.0)
+            return
+        if self.lockstep:
+            if self.waiting_since is None or c.answered:
+                self.stale_cmds += 1  # not waiting for one (before the start, or a duplicate answer)
+                return
+            if isinstance(msg, TwistStamped) and convert.stamp_to_ns(msg.header.stamp) != self._stamp_ns(self.k):
+                self.stale_cmds += 1  # the answer to another state
+                return
+        c.cmd, c.cmd_source, c.cmd_k, c.cmd_wall = (float(v), float(w)), "controller", self.k, time.monotonic()
+        if self.lockstep:
+            c.answered = True
+            if all(x.answered for x in self.crafts):  # every vehicle has answered this state
+                self._advance()
+
+    def _on_diagnostics(self, msg) -> None:
+        if self.started:
+            return
+        for st in msg.status:
+            for kv in st.values:
+                if kv.key == "ready":
+                    self._node_ready[st.name] = kv.value
+
+    # --- clocking ------------------------------------------------------------------------------
+    def _awaited(self) -> list[tuple[str, str, list[Craft]]]:
+        """(node, namespace, the crafts whose odom it must subscribe to) of every awaited node: a
+        plain name is a node of this namespace that reads every vehicle's odom (a recorder); in a
+        multi-UAV scenario ``<vehicle>/<node>`` is that vehicle's node, in namespace ns/<vehicle>."""
+        ns = self.get_namespace().rstrip("/")
+        out = []
+        for name in self.config.wait_for_nodes:
+            sub, _, node = name.rpartition("/")
+            crafts = [c for c in self.crafts if c.vehicle.name == sub] if sub else self.crafts
+            out.append((node, f"{ns}/{sub}" if sub else (ns or "/"), crafts))
+        return out
+
+    def _ready(self) -> bool:
+        if self.started:
+            return True
+        awaited = self._awaited()
+        subs = {id(c): {(i.node_name, i.node_namespace) for i in self.get_subscriptions_info_by_topic(
+            c.pub_odom.topic_name)} for c in self.crafts}
+        # every subscription the graph knows of on our streams is matched (none would miss step 0)
+        pubs = [self.pub_clock] + [p for c in self.crafts for p in (c.pub_odom, c.pub_scan, c.pub_intruders)]
+        matched = all(pub.get_subscription_count() >= len(self.get_subscriptions_info_by_topic(pub.topic_name))
+                      for pub in pubs)
+        # an awaited node that reports on /diagnostics must say its own inputs are matched
+        reporting = {(i.node_name, i.node_namespace) for i in self.get_publishers_info_by_topic("/diagnostics")}
+        said_ready = all(self._node_ready.get(f"{ns.strip('/')}/{n}".lstrip("/")) in ("1", "True")
+                         for n, ns, _ in awaited if (n, ns) in reporting)
+        connected = (all(crafts and all((n, ns) in subs[id(c)] for c in crafts) for n, ns, crafts in awaited)
+                     and matched and (not awaited or all(c.sub_cmd.get_publisher_count() >= 1 for c in self.crafts)))
+        now = time.monotonic()
+        if not connected:
+            self._connected_at = self._ready_at = None
+            return False
+        if self._connected_at is None:
+            self._connected_at = now
+        if not said_ready:
+            if now - self._connected_at < _READY_WAIT_S:
+                return False
+            if not self._ready_warned:  # e.g. a QoS-incompatible publisher that can never match
+                self._ready_warned = True
+                self.get_logger().warn(f"awaited nodes did not report their inputs matched within {_READY_WAIT_S} s "
+                                       f"({self._node_ready}); starting anyway")
+        if self._ready_at is None:
+            self._ready_at = now
+        if now - self._ready_at >= self.config.start_delay_s:
+            self.started = True
+            names = self.config.wait_for_nodes
+            self.get_logger().info(f"graph connected ({', '.join(names) or 'no nodes awaited'}): starting")
+            self._publish_state()
+        return self.started
+
+    def _lockstep_timer(self) -> None:
+        if not self._ready() or self.finished or self.waiting_since is None:
+            return
+        waited = time.monotonic() - self.waiting_since
+        if any(c.cmd_source == "initial" for c in self.crafts) and waited > _HANDSHAKE_S:
+            # the first state may reach a node before all its links are matched (discovery under
+            # load): send it again until the first command comes; the same state, so nothing changes
+            for pub, m in self._sent:
+                pub.publish(m)
+            self.waiting_since = time.monotonic()
+        elif waited > self.config.lockstep_resend_s:
+            self.stalls += 1
+            late = [c.prefix.rstrip("/") or "cmd_vel" for c in self.crafts if not c.answered]
+            self.get_logger().error(f"lockstep stall: no command for step {self.k} within {waited:.1f} s "
+                                    f"({', '.join(late)}); re-sending its state ({self.stalls} stalls)",
+                                    throttle_duration_sec=2.0)
+            for pub, m in self._sent:
+                pub.publish(m)
+            self.waiting_since = time.monotonic()
+
+    def _realtime_timer(self) -> None:
+        if not self._ready() or self.finished:
+            return
+        for c in self.crafts:
+            if c.cmd_wall is not None and time.monotonic() - c.cmd_wall > self.config.cmd_timeout_s:
+                if c.cmd_source != "vehicle_failsafe":
+                    self.get_logger().warn(f"no {c.prefix}cmd_vel for {self.config.cmd_timeout_s} s: vehicle "
+                                           f"failsafe (loiter)")
+                c.cmd, c.cmd_source = loiter_command(c.profile.vehicle), "vehicle_failsafe"  # the controller's loiter
+                c.failsafe_steps += 1
+        self._advance()
+
+    def _advance(self) -> None:
+        self.waiting_since = None
+        xy = np.array([[float(c.uav.x_m[0]), float(c.uav.y_m[0])] for c in self.crafts])
+        radius = np.array([c.vehicle.radius_m for c in self.crafts])
+        collided = False
+        for i, c in enumerate(self.crafts):
+            v_c, w_c = clamp_command(np.array([c.cmd[0]]), np.array([c.cmd[1]]), c.profile.vehicle)
+            u = c.uav
+            if c.truth is not None:
+                state = (float(u.x_m[0]), float(u.y_m[0]), float(u.psi_rad[0]), float(u.v_m_s[0]),
+                         float(u.omega_rad_s[0]))
+                others = np.arange(len(self.crafts)) != i
+                collided |= c.truth.write(self.k, self.k * self.dt, state, (float(v_c[0]), float(w_c[0])),
+                                          self.k - c.cmd_k, c.cmd_source, xy[others], radius[others])
+            c.uav = step(c.uav, v_c, w_c, c.profile.vehicle)
+            c.answered = False
+        self.k += 1
+        if collided and self.config.stop_on_collision:
+            self._finish(f"collision at step {self.k - 1}")
+        elif self.k >= self.n_max:
+            self._finish(f"scenario duration reached at step {self.k}")
+        else:
+            self._publish_state()
+
+    def _finish(self, reason: str) -> None:
+        self.finished, self.end_reason = True, reason
+        self.get_logger().info(reason)
+        self._diagnose()
+
+    def _traffic(self, i: int, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What vehicle ``i`` is told of the traffic (as ADS-B or Remote ID would): the other
+        vehicles, then the world's intruders (``fleet.traffic``'s order, each row's id its index
+        there: the track numbers of this vehicle's own traffic source); its detector applies its
+        own field of regard and range (``perception.detect``), the one home of the sensing model.
+        Returns (p, v, radius, id)."""
+        p, v = self.scenario.world.intruder_states(t_s)
+        others = [c for j, c in enumerate(self.crafts) if j != i]
+        if others:
+            p = np.concatenate([np.stack([c.uav.position[0] for c in others]), p])
+            v = np.concatenate([np.stack([c.uav.velocity[0] for c in others]), v])
+        radii = np.concatenate([[c.vehicle.radius_m for c in others], self.radii])
+        return p, v, radii, np.arange(len(p), dtype=float)
+
+    def _publish_state(self) -> None:
+        stamp = convert.ns_to_stamp(self._stamp_ns(self.k))
+        t = self.k * self.dt
+        sent = [(self.pub_clock, Clock(clock=stamp))]
+        drop = (not self.lockstep and self.config.fault_drop_rate
+                and self.drop_rng.random() < self.config.fault_drop_rate)
+        if drop:
+            self.dropped += 1
+        for i, c in enumerate(self.crafts):
+            p, v, radii, ids = self._traffic(i, t)
+            ranges, rel = sense(self.scenario.world, c.uav, c.profile)
+            ranges, p, v = c.inject(ranges, p[None], v[None])  # identity unless faults are configured
+            u = c.uav
+            if not drop:
+                sent += [(c.pub_intruders, convert.intruder_cloud(stamp, p[0], v[0], radii, ids, self.frames.map)),
+                         (c.pub_scan, convert.laser_scan(stamp, rel, ranges[0], c.profile.sensing.range_m,
+                                                         self._frame(c, self.frames.base)))]
+            if self.lockstep or self.k % self.config.fault_odom_every_steps == 0:
+                sent.append((c.pub_odom, convert.odometry(stamp, u.x_m[0], u.y_m[0], u.psi_rad[0], u.v_m_s[0],
+                                                          u.omega_rad_s[0], self.frames.map,
+                                                          self._frame(c, self.frames.base))))
+        for pub, m in sent:
+            pub.publish(m)
+        self._sent = sent
+        if self.lockstep:
+            self.waiting_since = time.monotonic()
+
+    def _frame(self, c: Craft, frame: str) -> str:
+        """A vehicle's own body frame: ``<vehicle>/base_link`` in a multi-UAV scenario (REP 105
+        with one tf prefix per robot), the frame as set for the single UAV."""
+        return f"{c.prefix}{frame}" if c.prefix and not frame.startswith(c.prefix) else frame
+
+    def _diagnose(self) -> None:
+        if self.finished:
+            level, message = "OK", f"finished: {self.end_reason}"
+        elif self.lockstep and self.waiting_since is not None and \
+                time.monotonic() - self.waiting_since > self.config.lockstep_resend_s:
+            level, message = "ERROR", f"lockstep stall at step {self.k}"
+        elif any(c.cmd_source == "vehicle_failsafe" for c in self.crafts):
+            level, message = "ERROR", "no command: vehicle failsafe"
+        else:
+            level, message = ("OK", f"step {self.k}") if self.started else ("OK", "waiting for the graph")
+        self.diagnostics.update(level, message, lambda: {
+            "step": self.k, "clock_mode": self.config.clock_mode, "stalls": self.stalls,
+            "rejected_cmd_vel": self.rejected, "stale_cmd_vel": self.stale_cmds, "dropped_updates": self.dropped,
+            "vehicle_failsafe_steps": sum(c.failsafe_steps for c in self.crafts), "finished": int(self.finished),
+            **({"vehicles": len(self.crafts)} if len(self.crafts) > 1 else {})})
+
+    def _world_markers(self) -> MarkerArray:
+        arr = MarkerArray()
+        w = self.scenario.world
+        for i, poly in enumerate(w.polygons):
+            m = Marker(ns="obstacles", id=i, type=Marker.LINE_STRIP, action=Marker.ADD)
+            m.header.frame_id = self.frames.map
+            m.pose.orientation.w, m.scale.x, m.color.a = 1.0, 0.1, 1.0
+            m.points = [Point(x=float(x), y=float(y)) for x, y in np.vstack([poly.vertices, poly.vertices[:1]])]
+            arr.markers.append(m)
+        for j, c in enumerate(w.circles):
+            m = Marker(ns="obstacles", id=len(w.polygons) + j, type=Marker.CYLINDER, action=Marker.ADD)
+            m.header.frame_id = self.frames.map
+            m.pose.position.x, m.pose.position.y = float(c.center[0]), float(c.center[1])
+            m.pose.orientation.w = 1.0
+            m.scale.x = m.scale.y = 2 * c.radius_m
+            m.scale.z, m.color.a = 0.5, 1.0
+            arr.markers.append(m)
+        return arr
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(UavSim, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

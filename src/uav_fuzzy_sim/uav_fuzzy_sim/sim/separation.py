@@ -1,0 +1,37 @@
+"""Separation and collision: the one rule every evaluation applies to the simulator's truth.
+
+Separation to a static obstacle is the signed distance to its boundary (negative inside); to an
+intruder or another vehicle, the distance between centres. A loss of separation is a separation
+below r_a; a **collision** is a static separation <= 0, or a centre distance below the other
+object's collision radius (docs/architecture.md "Conventions"). The metrics of both runners, the
+sim's truth file and the multi-UAV metrics call these; the Monte Carlo kernel mirrors them.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def min_separation(static_m: np.ndarray, centre_m: np.ndarray) -> np.ndarray:
+    """The smallest separation over the last axis of both (inf with no object)."""
+    return np.minimum(static_m.min(axis=-1, initial=np.inf), centre_m.min(axis=-1, initial=np.inf))
+
+
+def inside_static(static_m: np.ndarray) -> np.ndarray:
+    """Inside (or on) a static obstacle, over the last axis."""
+    return (static_m <= 0).any(axis=-1)
+
+
+def within_radius(centre_m: np.ndarray, radius_m: np.ndarray) -> np.ndarray:
+    """Closer to an object's centre than its collision radius (``radius_m`` broadcast against
+    ``centre_m``), over the last axis."""
+    return (centre_m < radius_m).any(axis=-1)
+
+
+def collided(static_m: np.ndarray, centre_m: np.ndarray, radius_m: np.ndarray) -> np.ndarray:
+    """The collision rule: ``inside_static`` or ``within_radius``."""
+    return inside_static(static_m) | within_radius(centre_m, radius_m)
+
+
+def centre_separation(own_xy: np.ndarray, others_xy: np.ndarray) -> np.ndarray:
+    """Centre distances from ``own_xy`` (..., 2) to ``others_xy`` (..., N, 2): (..., N)."""
+    return np.linalg.norm(others_xy - own_xy[..., None, :], axis=-1)
