@@ -104,14 +104,14 @@ class TrivialChain:
                 stderr=subprocess.STDOUT, start_new_session=True)
 
     def dead(self):
-        from uav_fuzzy_sim.graph.bringup import NodeDied
+        from uav_fuzzy_sim.graph.supervisor import NodeDied
         for name, p in self.procs.items():
             if p.poll() is not None:
                 return NodeDied(name, p.returncode)
         return None
 
     def stop(self):
-        from uav_fuzzy_sim.graph.bringup import Graph
+        from uav_fuzzy_sim.graph.supervisor import Graph
         return Graph.stop(self)
 
 
@@ -119,7 +119,7 @@ def run_case(kind: str, clock: str, seconds: float, workdir: Path, rclpy) -> dic
     """Run one graph for ``seconds`` of wall time after its first step; return the probe's record
     and memory samples of the node processes."""
     from uav_fuzzy_nav.profile import profile_to_mapping
-    from uav_fuzzy_sim.graph.bringup import Graph
+    from uav_fuzzy_sim.graph.supervisor import Graph
     from uav_fuzzy_sim.sim.scenario import load_scenario
 
     log_dir = workdir / f"{kind}_{clock}"

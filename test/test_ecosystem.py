@@ -17,7 +17,7 @@ from std_msgs.msg import String  # noqa: E402
 
 from uav_fuzzy_nav.profile import profile_to_mapping  # noqa: E402
 from uav_fuzzy_nav.ros import qos  # noqa: E402
-from uav_fuzzy_sim.graph.bringup import Graph  # noqa: E402
+from uav_fuzzy_sim.graph.supervisor import Graph  # noqa: E402
 from uav_fuzzy_sim.sim.scenario import load_scenario  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]

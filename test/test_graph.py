@@ -32,7 +32,7 @@ from std_msgs.msg import String  # noqa: E402
 from uav_fuzzy_nav.configio import kind_dir  # noqa: E402
 from uav_fuzzy_nav.profile import load_profile, profile_to_mapping  # noqa: E402
 from uav_fuzzy_nav.ros import convert, qos  # noqa: E402
-from uav_fuzzy_sim.graph.bringup import Graph  # noqa: E402
+from uav_fuzzy_sim.graph.supervisor import Graph  # noqa: E402
 from uav_fuzzy_sim.sim.scenario import load_scenario  # noqa: E402
 from uav_fuzzy_sim.graph.truth import read_truth  # noqa: E402
 

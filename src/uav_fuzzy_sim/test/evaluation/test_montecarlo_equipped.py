@@ -107,7 +107,7 @@ def test_cli_flies_every_row_on_the_same_encounters(tmp_path, monkeypatch):
         seen.update(jobs)
         return run_jobs(jobs, *args, **kw)
 
-    monkeypatch.setattr(mc, "run_jobs", spy)
+    monkeypatch.setattr(mc.jobs, "run_jobs", spy)
     out = tmp_path / "mc"
     assert mc.main(["--generate", "8", "--seed", "3", "--t-cpa-s", "8", "12", "--out", str(out), "--controller",
                     "fuzzy", "--intruder-controller", "none", "orca", "--equipped-controllers", "fuzzy", "geometric",

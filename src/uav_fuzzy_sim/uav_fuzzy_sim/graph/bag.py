@@ -109,7 +109,7 @@ def prepare_path(path: Path) -> None:
 
 
 def params_files(graph) -> dict[str, Path]:
-    """The params file each node of a ``bringup.Graph`` was started with (from its command line)."""
+    """The params file each node of a ``supervisor.Graph`` was started with (from its command line)."""
     out = {}
     for name, cmd in graph.cmds.items():
         for flag, value in zip(cmd, cmd[1:]):

@@ -39,7 +39,7 @@ from uav_fuzzy_nav.profile import profile_to_mapping
 from uav_fuzzy_nav.ros import domain
 from uav_fuzzy_nav.ros.diagnostics import answered_stamp
 
-from .bringup import Graph
+from .supervisor import Graph
 from ..sim.scenario import load_scenario
 from .truth import read_truth
 

@@ -282,7 +282,7 @@ def run_replay(plan: Plan, log_dir: Path, step_timeout_s: float, ready_timeout_s
     """Feed the plan to fresh nodes; returns (the outputs they sent, run facts)."""
     from rclpy.executors import SingleThreadedExecutor
 
-    from .bringup import Graph
+    from .supervisor import Graph
     prof = log_dir / "profile.yaml"
     prof.write_text(plan.info["profile_yaml"])
     node = make_node(plan)

@@ -1,0 +1,253 @@
+"""The graph's processes and their lifecycle: what bringup, replay and the fault campaign share.
+
+``Graph`` starts the sim, the detector and the controller (one detector and controller per
+equipped vehicle in a multi-UAV scenario) as separate processes with their params files,
+profile, namespace and remappings, and stops them by process group (SIGINT, SIGTERM, SIGKILL).
+``bring_up`` / ``bring_down`` drive their ``lifecycle_msgs`` services as a supervisor does.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from uav_fuzzy_nav.configio import ConfigError, load_yaml, params_file
+
+NODES = (("uav_sim", "uav_fuzzy_sim.sim_node"),
+         ("conflict_detector", "uav_fuzzy_nav.detector_node"),
+         ("fuzzy_controller", "uav_fuzzy_nav.controller_node"))
+
+
+class NodeDied(RuntimeError):
+    def __init__(self, name: str, code: int):
+        super().__init__(f"node {name} exited with code {code}")
+        self.name, self.code = name, code
+
+
+class Graph:
+    """The three node processes of one run."""
+
+    def __init__(self, scenario: str, profile_path: Path, clock: str, namespace: str, log_dir: Path,
+                 extra: dict[str, list[str]] | None = None, only: tuple[str, ...] | None = None,
+                 truth: Path | None = None, wait_for: tuple[str, ...] = (), managed: bool = False,
+                 vehicles: dict[str, Path] | None = None):
+        """``managed``: start the nodes unconfigured (``autostart:=false``) for a lifecycle
+        supervisor (:func:`bring_up`) to configure and activate; else they autostart.
+        ``vehicles`` (a multi-UAV scenario): vehicle name -> its profile file; each gets its own
+        detector and controller in namespace ``<namespace>/<vehicle>`` (process names
+        ``<vehicle>/conflict_detector``, ...), the sim one process for all."""
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.cmds: dict[str, list[str]] = {}
+        self.respawns: dict[str, int] = {}
+        self.log_dir = log_dir
+        self.logs = []
+        ns = namespace.strip("/")
+        stacks = [("", profile_path)] if vehicles is None else list(vehicles.items())
+        plan = [("uav_sim", NODES[0][1], "", profile_path)] + [
+            (f"{v}/{name}" if v else name, module, v, prof) for v, prof in stacks for name, module in NODES[1:]]
+        for proc_name, module, vehicle, prof in plan:
+            name = proc_name.rpartition("/")[2]
+            if only is not None and name not in only:
+                continue
+            cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file(name)),
+                   "-p", f"profile:={prof}"]
+            node_ns = "/".join(x for x in (ns, vehicle) if x)
+            if node_ns:
+                cmd += ["-r", f"__ns:=/{node_ns}"]
+            if ns:
+                # /clock is absolute: each namespaced graph gets its own, so that graphs side by side
+                # in one domain do not share a time base
+                cmd += ["-r", f"/clock:=/{ns}/clock"]
+            if vehicle:  # the sim publishes each vehicle's body frame under its name (REP 105 prefix)
+                cmd += ["-p", f"base_frame:={vehicle}/base_link"]
+            if name == "uav_sim":
+                own = ("conflict_detector", "fuzzy_controller")
+                stack_nodes = own if vehicles is None else tuple(f"{v}/{n}" for v, _ in stacks for n in own)
+                waits = ",".join(stack_nodes + tuple(wait_for))
+                cmd += ["-p", f"scenario:={scenario}", "-p", f"clock_mode:={clock}", "-p", f"wait_for_nodes:=[{waits}]"]
+                if truth is not None:
+                    cmd += ["-p", f"truth_file:={truth}"]
+            if clock == "lockstep":
+                # No wall clock decides a lockstep step: the nodes wait for each stamp's inputs,
+                # and commands carry the stamp of the state they answer.
+                if name != "uav_sim":
+                    cmd += ["-p", "lockstep:=true"]
+                if name != "conflict_detector":
+                    cmd += ["-p", "cmd_vel_stamped:=true"]
+            cmd += ["-p", f"autostart:={'false' if managed else 'true'}"]
+            cmd += (extra or {}).get(name, [])
+            self.cmds[proc_name] = cmd
+            self._start(proc_name, "w")
+
+    def _start(self, name: str, mode: str) -> None:
+        log = open(self.log_dir / f"{name.replace('/', '.')}.log", mode)  # noqa: SIM115 - closed in stop()
+        self.logs.append(log)
+        self.procs[name] = subprocess.Popen(self.cmds[name], stdout=log, stderr=subprocess.STDOUT,
+                                            start_new_session=True)
+
+    def respawn(self, name: str) -> None:
+        """Start ``name`` again (same command line; its log is appended to)."""
+        self.respawns[name] = self.respawns.get(name, 0) + 1
+        cmd = self.cmds[name]
+        if "autostart:=false" in cmd:  # no supervisor steps in mid-run: the new process starts itself
+            self.cmds[name] = [("autostart:=true" if a == "autostart:=false" else a) for a in cmd]
+        self._start(name, "a")
+
+    def dead(self) -> NodeDied | None:
+        for name, p in self.procs.items():
+            code = p.poll()
+            if code is not None:
+                return NodeDied(name, code)
+        return None
+
+    def stop(self, grace_s: float = 5.0) -> dict[str, int]:
+        """SIGINT, then SIGTERM, then SIGKILL to whole process groups; returns exit codes."""
+        for sig, wait in ((signal.SIGINT, grace_s), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+            alive = [p for p in self.procs.values() if p.poll() is None]
+            if not alive:
+                break
+            for p in alive:
+                try:
+                    if sig == signal.SIGKILL:  # last resort: leave the hung node's stacks in its log
+                        os.kill(p.pid, signal.SIGUSR1)
+                        time.sleep(0.2)
+                    os.killpg(p.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + wait
+            for p in alive:
+                try:
+                    p.wait(timeout=max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        for log in self.logs:
+            log.close()
+        return {name: p.returncode for name, p in self.procs.items()}
+
+
+#: parameters that mean one thing for the detector and the controller (``sync_inputs`` and the
+#: deadlines do not: each node's own)
+SHARED_PARAMETERS = ("use_sim_time", "profile", "rate_hz", "lockstep", "intruder_topics", "intruder_timeout_s",
+                     "track_gate_m", "map_frame", "odom_frame", "base_frame")
+
+
+def check_shared_parameters(files: dict[str, Path]) -> None:
+    """A shared parameter (``SHARED_PARAMETERS``) that both the detector's and the controller's
+    file set must have one value: raise ConfigError naming both files and the key if not."""
+    values = {}
+    for name, path in files.items():
+        data = load_yaml(path)
+        section = next((v for k, v in data.items() if str(k).rstrip("/").split("/")[-1] == name), None)
+        if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
+            raise ConfigError(f"{path}: no '/**/{name}: ros__parameters:' section")
+        values[name] = section["ros__parameters"]
+    (a, va), (b, vb) = values.items()
+    for key in sorted(set(va) & set(vb) & set(SHARED_PARAMETERS)):
+        if va[key] != vb[key]:
+            raise ConfigError(f"{files[a]} and {files[b]}: {key}: {va[key]!r} and {vb[key]!r} differ; a value "
+                              f"shared by the detector and the controller must be the same in both")
+
+
+class ConfigureFailed(RuntimeError):
+    """A node refused its configure transition (a bad parameter: the reason is in its log)."""
+
+
+def _last_error(log: Path) -> str:
+    try:
+        lines = [ln for ln in log.read_text(errors="replace").splitlines() if "failed" in ln or "error" in ln]
+    except OSError:
+        return ""
+    return lines[-1].strip() if lines else ""
+
+
+def lifecycle_calls(node, executor, calls: dict[str, tuple[str, int, subprocess.Popen | None]],
+                    timeout_s: float) -> dict[str, bool | NodeDied]:
+    """``lifecycle_msgs/srv/ChangeState`` calls to several nodes at once (name -> (service,
+    transition id, process)): True/False per transition's success, or NodeDied for a node whose
+    process is found dead while waiting. Concurrent, so that the nodes configure side by side."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
+    clients = {name: node.create_client(ChangeState, service) for name, (service, _, _) in calls.items()}
+    results: dict[str, bool | NodeDied] = {}
+    futures = {}
+    try:
+        deadline = time.monotonic() + timeout_s
+        while len(results) < len(calls):
+            for name, (service, transition, proc) in calls.items():
+                if name in results:
+                    continue
+                if proc is not None and proc.poll() is not None:
+                    results[name] = NodeDied(name, proc.returncode)
+                elif name not in futures and clients[name].service_is_ready():
+                    futures[name] = clients[name].call_async(ChangeState.Request(transition=Transition(id=transition)))
+                elif name in futures and futures[name].done():
+                    results[name] = bool(futures[name].result().success)
+            if len(results) == len(calls):
+                break
+            if time.monotonic() > deadline:
+                late = [calls[n][0] for n in calls if n not in results]
+                raise TimeoutError(f"lifecycle service {', '.join(late)} did not answer within {timeout_s:.0f} s")
+            executor.spin_once(timeout_sec=0.02)
+        return results
+    finally:
+        for client in clients.values():
+            node.destroy_client(client)
+
+
+def lifecycle_call(node, executor, service: str, transition_id: int, timeout_s: float,
+                   proc: subprocess.Popen | None = None, name: str = "") -> bool:
+    """One ChangeState call; True when the transition succeeded (NodeDied if ``proc`` dies)."""
+    result = lifecycle_calls(node, executor, {name or service: (service, transition_id, proc)}, timeout_s)
+    value = next(iter(result.values()))
+    if isinstance(value, NodeDied):
+        raise value
+    return value
+
+
+def bring_up(graph: Graph, node, executor, namespace: str, respawn: bool = False, timeout_s: float = 60.0) -> None:
+    """Drive the graph's lifecycle as a supervisor does: configure every node (side by side),
+    then activate the detector and the controller, then the sim (which starts stepping once
+    they are active). A node that dies meanwhile ends the run (NodeDied) or, with ``respawn``,
+    is started again with autostart (no supervisor steps in for it mid-run)."""
+    from lifecycle_msgs.msg import Transition
+
+    prefix = f"/{namespace.strip('/')}" if namespace.strip("/") else ""
+    names = list(graph.procs)  # the sim first (Graph starts it first)
+    respawned: set[str] = set()
+    for transition, label, groups in ((Transition.TRANSITION_CONFIGURE, "configure", [names]),
+                                      (Transition.TRANSITION_ACTIVATE, "activate", [names[1:], names[:1]])):
+        for group in groups:
+            calls = {n: (f"{prefix}/{n}/change_state", transition, graph.procs[n]) for n in group if n not in respawned}
+            for name, result in lifecycle_calls(node, executor, calls, timeout_s).items():
+                if isinstance(result, NodeDied):
+                    if not respawn:
+                        raise result
+                    print(f"warning: {result}; respawning it ({graph.respawns.get(name, 0) + 1})", file=sys.stderr)
+                    graph.respawn(name)
+                    respawned.add(name)
+                elif not result:
+                    reason = _last_error(graph.log_dir / f"{name.replace('/', '.')}.log")
+                    raise ConfigureFailed(f"node {name} refused to {label}" + (f": {reason}" if reason else ""))
+
+
+def bring_down(graph: Graph, node, executor, namespace: str, timeout_s: float = 3.0) -> None:
+    """Deactivate, then shut down every node through its lifecycle services (the process exits 0);
+    ``Graph.stop`` after it signals whatever did not stop."""
+    from lifecycle_msgs.msg import Transition
+
+    prefix = f"/{namespace.strip('/')}" if namespace.strip("/") else ""
+    for name in list(graph.procs):  # the sim first: no step is taken by a half-stopped graph
+        proc = graph.procs.get(name)
+        if proc is None or proc.poll() is not None:
+            continue
+        service = f"{prefix}/{name}/change_state"
+        try:
+            lifecycle_call(node, executor, service, Transition.TRANSITION_DEACTIVATE, timeout_s)
+            if lifecycle_call(node, executor, service, Transition.TRANSITION_INACTIVE_SHUTDOWN, timeout_s):
+                proc.wait(timeout=timeout_s)  # finalized: the process exits by itself
+        except (TimeoutError, subprocess.TimeoutExpired):
+            continue
