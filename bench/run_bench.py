@@ -33,6 +33,7 @@ from uav_fuzzy_sim.sim.dynamics import UAVState  # noqa: E402
 from uav_fuzzy_sim.evaluation import encounters as enc  # noqa: E402
 from uav_fuzzy_sim.evaluation import montecarlo as mc  # noqa: E402
 from uav_fuzzy_sim.sim.loop import FusedLoop, closed_loop_step, start_state  # noqa: E402
+from uav_fuzzy_sim.sim.engines import COMPILED, REFERENCE  # noqa: E402
 from uav_fuzzy_sim.sim.scenario import load_scenario, scenario_names  # noqa: E402
 
 
@@ -155,7 +156,7 @@ def loop_time(scenario, controller, steps, reference=False):
     state = _start(scenario)
     t0 = time.perf_counter()
     for _ in range(steps):
-        state, _ = closed_loop_step(state, scenario.world, controller, reference=reference)
+        state, _ = closed_loop_step(state, scenario.world, controller, engine=REFERENCE if reference else COMPILED)
     return (time.perf_counter() - t0) / steps
 
 
@@ -183,7 +184,7 @@ def row_loop(s):
                     "stages_us_per_step": t_stages * 1e6,
                     "reference_us_per_step": t_ref * 1e6, "ratio": t_ref / t_ours})
     return {"row": 4, "what": "in-process closed loop per step, fused compiled step (whole scenario)", "points": out,
-            "reference": "the numpy reference of every stage (closed_loop_step(reference=True)); "
+            "reference": "the numpy reference of every stage (closed_loop_step(engine=REFERENCE)); "
                          "'stages' = closed_loop_step with its compiled stages",
             "target": ">= 1,000x real time (<= 50 us per step)"}
 

@@ -137,6 +137,8 @@ def resolution_or_turn_away(heading_cw: np.ndarray, heading_acw: np.ndarray, fea
 class CascadeController:
     """The paper's autopilot: U_I, OAFLC and PTFLC in cascade, eq. 14. Built once, stepped often."""
 
+    name = "fuzzy"  # its variants (fuzzy_tuned, fuzzy_manoeuvre) are the same stage under other guidance
+
     def __init__(self, oaflc: FuzzySystem, ptflc: FuzzySystem, profile: Profile):
         self.oaflc, self.ptflc, self.profile = oaflc, ptflc, profile
         lim = profile.vehicle
@@ -180,6 +182,14 @@ class CascadeController:
     def compiled(self) -> bool:
         """Whether ``step`` runs the compiled kernel (both fuzzy systems compiled, numba present)."""
         return self._kernel is not None
+
+    @property
+    def kernel(self) -> tuple | None:
+        """(parameter vector, OAFLC tables, scratch, PTFLC tables, scratch) for the fused kernels, or None."""
+        return self._kernel
+
+    def observe_scan(self, ranges: np.ndarray) -> None:
+        """The cascade reads the scan through ``detect`` only: nothing to keep."""
 
     @classmethod
     def from_config(cls, profile: Profile, oaflc: str = "oaflc", ptflc: str = "ptflc") -> "CascadeController":

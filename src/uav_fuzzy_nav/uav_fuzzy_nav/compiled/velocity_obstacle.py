@@ -1,5 +1,5 @@
 """The candidate-heading CPA search of the ``velocity_obstacle`` baseline, compiled (the numpy
-original is ``baselines.VelocityObstacle.worst_cpa_reference``)."""
+original is ``resolution.VelocityObstacle.worst_cpa_reference``)."""
 from __future__ import annotations
 
 import math

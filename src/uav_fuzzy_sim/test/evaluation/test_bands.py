@@ -188,7 +188,7 @@ def test_fuzzy_bands_resolves_and_its_numpy_reference_flies_the_same():
 def test_fuzzy_bands_hands_the_band_heading_to_the_cascade_and_the_speed_when_blocked():
     from dataclasses import replace as dc_replace
 
-    from uav_fuzzy_nav.baselines import BandsResolution
+    from uav_fuzzy_nav.resolution import BandsResolution
     from uav_fuzzy_nav.guidance import INTRUDER, GuidanceState
     prof = load_profile("agile")
     ctrl = BandsResolution(prof)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from uav_fuzzy_nav import conflict as cf
-from uav_fuzzy_nav.baselines import CONTROLLERS, make_controller
+from uav_fuzzy_nav.resolution import CONTROLLERS, make_controller
 from uav_fuzzy_nav.configio import ConfigError
 from uav_fuzzy_nav.guidance import GuidanceState
 from uav_fuzzy_nav.perception import detect, scan_angles

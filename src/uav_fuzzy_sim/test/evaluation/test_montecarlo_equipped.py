@@ -6,7 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from uav_fuzzy_nav.baselines import CONTROLLERS
+from uav_fuzzy_nav.resolution import CONTROLLERS
 from uav_fuzzy_nav.configio import ConfigError
 from uav_fuzzy_nav.profile import load_profile
 from uav_fuzzy_sim.evaluation import encounters as enc
@@ -90,13 +90,13 @@ def test_equipped_chunks_equal_one_encounter_at_a_time_and_on_dask():
 
 def test_per_vehicle_stacks_may_differ_only_in_speeds():
     stacks = [enc.intruder_stack(AGILE, 1.2), enc.intruder_stack(AGILE, 2.6)]
-    ctrl = mc.PerVehicle("none", stacks, np.array([[1.0, 1.0], [1.2, 2.6]]))
+    ctrl = mc.MixedStackStage("none", stacks, np.array([[1.0, 1.0], [1.2, 2.6]]))
     assert len(ctrl.groups) == 2 and ctrl.profile.vehicle.v_max_m_s == pytest.approx(2.6)
     other = replace(stacks[1], sensing=replace(AGILE.sensing, range_m=9.0))
     with pytest.raises(ValueError, match="may differ only"):
-        mc.PerVehicle("none", [stacks[0], other], np.ones((2, 2)))
+        mc.MixedStackStage("none", [stacks[0], other], np.ones((2, 2)))
     with pytest.raises(ValueError, match="v_range_m_s"):
-        mc.PerVehicle("none", stacks, np.ones((2, 3)))
+        mc.MixedStackStage("none", stacks, np.ones((2, 3)))
 
 
 def test_cli_flies_every_row_on_the_same_encounters(tmp_path, monkeypatch):

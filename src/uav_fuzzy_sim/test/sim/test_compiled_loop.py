@@ -13,6 +13,8 @@ from uav_fuzzy_sim.evaluation import encounters as enc
 from uav_fuzzy_sim.evaluation import montecarlo as mc
 from uav_fuzzy_sim.sim.dynamics import UAVState, step
 from uav_fuzzy_sim.sim.loop import FusedLoop, closed_loop_step, start_state
+from uav_fuzzy_sim.sim.engines import REFERENCE
+from uav_fuzzy_sim.sim.faults import SensorFaults
 from uav_fuzzy_sim.sim.scenario import load_scenario, scenario_names
 from uav_fuzzy_sim.sim.world import Circle, Polygon, World
 
@@ -89,7 +91,7 @@ def _recorded(name):
                      len(sc.world.intruders))
     out = []
     for _ in range(int(round(sc.duration_s / sc.profile.vehicle.dt_s))):
-        new, rec = closed_loop_step(st, sc.world, ctrl, reference=True)
+        new, rec = closed_loop_step(st, sc.world, ctrl, engine=REFERENCE)
         out.append((st, new, rec))
         st = new
     return sc, ctrl, out
@@ -171,4 +173,4 @@ def test_the_manoeuvre_resolution_flies_the_same_encounters_in_both_engines(prof
 def test_bad_engine_is_refused():
     es = enc.generate(2, 0, load_profile("agile"))
     with pytest.raises(ValueError, match="engine"):
-        mc.run_chunk(es, "fuzzy", load_profile("agile"), mc.SensorFaults(), 0, engine="fast")
+        mc.run_chunk(es, "fuzzy", load_profile("agile"), SensorFaults(), 0, engine="fast")

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from uav_fuzzy_nav.baselines import CONTROLLERS
+from uav_fuzzy_nav.resolution import CONTROLLERS
 from uav_fuzzy_nav.configio import ConfigError
 from uav_fuzzy_nav.perception import in_field_of_regard
 from uav_fuzzy_nav.profile import Profile, VehicleLimits, with_cruise_speed

@@ -1,7 +1,7 @@
 """Several own-ships in one world, each flown by its own avoidance stack and sensing the others
 (no rclpy).
 
-An :class:`Agent` is a batch of B vehicles flown by one controller: one vehicle of a multi-UAV
+An :class:`VehicleBatch` is a batch of B vehicles flown by one controller: one vehicle of a multi-UAV
 scenario (B = 1), or one side of B Monte Carlo encounters. :func:`step_agents` advances every
 agent by one step *simultaneously*: each senses every other agent as it is now (true position
 and velocity, as an intruder; its own field of regard and range decide what it sees, in
@@ -22,19 +22,20 @@ from typing import Any, Callable
 
 import numpy as np
 
-from uav_fuzzy_nav.baselines import make_controller
+from uav_fuzzy_nav.resolution import make_controller
 
 from ..sim.dynamics import UAVState
+from ..sim.engines import COMPILED, LoopEngine
 from ..sim.loop import LoopState, StepRecord, closed_loop_step, start_state
 from .metrics import StepRow, Trace, build_metrics, check_expected, step_row
-from ..sim.scenario import EXTERNAL, Scenario, Vehicle
+from ..sim.scenario import EXTERNAL, Scenario, VehicleSpec
 from ..sim.separation import centre_separation, collided
 from ..sim.world import World
 
 
 @dataclass
-class Agent:
-    """B vehicles flown by one controller (``CascadeController`` or a baselines stage);
+class VehicleBatch:
+    """B vehicles flown by one controller (any ``resolution.ResolutionStage``);
     ``perceive``: an optional sensor-fault model of this agent's sensing (``closed_loop_step``'s)."""
 
     name: str
@@ -43,7 +44,7 @@ class Agent:
     perceive: Callable | None = None
 
 
-def traffic(agents: list[Agent], i: int, extra_p: np.ndarray | None = None,
+def traffic(agents: list[VehicleBatch], i: int, extra_p: np.ndarray | None = None,
             extra_v: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """What agent ``i`` senses as intruders: every other agent's vehicle (in agent order), then
     the ``extra`` straight-flying intruders (B, M, 2). Returns positions and velocities (B, N, 2)."""
@@ -59,15 +60,15 @@ def traffic(agents: list[Agent], i: int, extra_p: np.ndarray | None = None,
     return np.concatenate(p, axis=1), np.concatenate(v, axis=1)
 
 
-def step_agents(agents: list[Agent], world: World, extra_p: np.ndarray | None = None,
-                extra_v: np.ndarray | None = None, reference: bool = False) -> list[StepRecord]:
+def step_agents(agents: list[VehicleBatch], world: World, extra_p: np.ndarray | None = None,
+                extra_v: np.ndarray | None = None, engine: LoopEngine = COMPILED) -> list[StepRecord]:
     """One simultaneous step of every agent (each senses the others before anyone moves);
     the agents' states are replaced. ``extra_p``/``extra_v``: (B or 1, M, 2) straight intruders;
-    ``reference``: the numpy reference stages (``closed_loop_step``)."""
+    ``engine``: which implementation of the stages (``sim.engines``)."""
     new, records = [], []
     for i, a in enumerate(agents):
         p, v = traffic(agents, i, extra_p, extra_v)
-        state, rec = closed_loop_step(a.state, world, a.controller, p, v, perceive=a.perceive, reference=reference)
+        state, rec = closed_loop_step(a.state, world, a.controller, p, v, perceive=a.perceive, engine=engine)
         new.append(state)
         records.append(rec)
     for a, state in zip(agents, new):
@@ -75,17 +76,17 @@ def step_agents(agents: list[Agent], world: World, extra_p: np.ndarray | None = 
     return records
 
 
-def vehicle_controller(vehicle: Vehicle):
+def vehicle_controller(vehicle: VehicleSpec):
     """The stage that flies ``vehicle`` in-process (``external``: its waypoints, no avoidance)."""
     return make_controller("none" if vehicle.controller == EXTERNAL else vehicle.controller, vehicle.profile)
 
 
-def start_agents(scenario: Scenario) -> list[Agent]:
+def start_agents(scenario: Scenario) -> list[VehicleBatch]:
     n_traffic = len(scenario.vehicles) - 1 + len(scenario.world.intruders)
     agents = []
     for v in scenario.vehicles:
         uav = UAVState.make(v.start.x_m, v.start.y_m, np.radians(v.start.psi_deg), v.start.v_m_s)
-        agents.append(Agent(v.name, vehicle_controller(v), start_state(uav, v.waypoints, n_traffic)))
+        agents.append(VehicleBatch(v.name, vehicle_controller(v), start_state(uav, v.waypoints, n_traffic)))
     return agents
 
 

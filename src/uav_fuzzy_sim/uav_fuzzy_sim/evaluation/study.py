@@ -43,13 +43,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from uav_fuzzy_nav.baselines import MANOEUVRE_SUFFIX, TUNED_HEADING_GAIN
+from uav_fuzzy_nav.resolution import MANOEUVRE_SUFFIX, TUNED_HEADING_GAIN
 from uav_fuzzy_nav.configio import ConfigError
-from uav_fuzzy_nav.profile import GuidanceConfig, Profile, load_profile, with_cruise_speed, with_guidance
+from uav_fuzzy_nav.profile import Profile, load_profile, with_cruise_speed, with_guidance
 
 from . import encounters as enc
 from . import montecarlo as mc
 from .statistics import bootstrap_ratio, induced_los, nuisance_alert_rate
+from .study_report import targets, write_report
 
 NMAC_M = 0.5
 
@@ -118,7 +119,7 @@ def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
 
 
 @dataclass
-class Bench:
+class PreparedSet:
     """One training or test set ready to fly: encounters, their classes, the unequipped reference."""
 
     spec: SetSpec
@@ -127,13 +128,13 @@ class Bench:
     ref: dict | None = None
 
 
-def prepare(spec: SetSpec, profile: Profile, args) -> Bench:
+def prepare(spec: SetSpec, profile: Profile, args) -> PreparedSet:
     es = spec.generate(profile)
     prof = with_cruise_speed(profile, spec.own_speed_m_s)
-    return Bench(spec, es, mc.classify_set(es, prof, NMAC_M, args.workers, args.scheduler))
+    return PreparedSet(spec, es, mc.classify_set(es, prof, NMAC_M, args.workers, args.scheduler))
 
 
-def fly(benches: list[Bench], variants: dict[str, tuple[str, Profile]], args) -> dict[str, list[dict]]:
+def fly(benches: list[PreparedSet], variants: dict[str, tuple[str, Profile]], args) -> dict[str, list[dict]]:
     """Every variant (name: (controller, profile)) on every bench, in one stream of chunks."""
     jobs = {}
     for i, b in enumerate(benches):
@@ -144,7 +145,7 @@ def fly(benches: list[Bench], variants: dict[str, tuple[str, Profile]], args) ->
     return {name: [runs[f"{i}|{name}"] for i in range(len(benches))] for name in variants}
 
 
-def training_metrics(res: list[dict], train: list[Bench], profile: Profile) -> dict:
+def training_metrics(res: list[dict], train: list[PreparedSet], profile: Profile) -> dict:
     """The objective's terms on the training sets (conflicts, nuisance)."""
     r_a = profile.guidance.r_a_m
     conf, nuis = res
@@ -178,7 +179,7 @@ def valid(profile: Profile, changes: dict) -> Profile | None:
         return None
 
 
-def tune(pname: str, base: Profile, train: list[Bench], args, log) -> dict:
+def tune(pname: str, base: Profile, train: list[PreparedSet], args, log) -> dict:
     """Options, then random search, then refinement, all on the training sets."""
     for b in train:
         b.ref = fly([b], {"none": ("none", base)}, args)["none"][0]
@@ -231,7 +232,7 @@ def tune(pname: str, base: Profile, train: list[Bench], args, log) -> dict:
                                                      "nuisance", "objective")}}
 
 
-def test_rows(res: dict[str, list[dict]], benches: list[Bench], profile: Profile) -> dict:
+def test_rows(res: dict[str, list[dict]], benches: list[PreparedSet], profile: Profile) -> dict:
     """montecarlo.summarize's row per controller and test set, with 95 % intervals of p_los and of
     the risk ratio over resolvable encounters."""
     out = {}
@@ -286,100 +287,6 @@ def profile_yaml(pname: str, base: Profile, chosen: dict, provenance: list[str])
     return head + yaml.safe_dump(doc, sort_keys=False, width=110)
 
 
-def _f(v, digits=3):
-    return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{digits}f}"
-
-
-def _ci(pair):
-    return f"{_f(pair[0])}-{_f(pair[1])}"
-
-
-def write_report(out: Path, report: dict) -> None:
-    L = ["# Study: the cascade's resolution tuned on a training set, scored on unseen test sets\n",
-         "Encounter sets (`encounters.generate`; the test sets were never flown during the tuning):\n",
-         "| set | role | encounters | seed | own speed m/s | miss m | speed ratio | CPA time s |",
-         "|---|---|---|---|---|---|---|---|"]
-    for s in report["sets"]:
-        L.append(f"| {s['name']} | {s['role']} | {s['n']} | {s['seed']} | {s['own_speed_m_s']} | "
-                 f"{s['miss_m'][0]}..{s['miss_m'][1]} | {s['speed_ratio'][0]}..{s['speed_ratio'][1]} | "
-                 f"{s['t_cpa_s'][0]}..{s['t_cpa_s'][1]} |")
-    src = report.get("source") or {}
-    if src.get("commit"):
-        L.append(f"\nSource: commit {src['commit'][:12]}{' with uncommitted changes' if src.get('dirty') else ''}.")
-    L.append(f"\nObjective on the training sets: p_los + {W_NMAC} x NMAC rate among resolvable + {W_INDUCED} x "
-             f"induced-LOS rate + {W_NUISANCE} x nuisance alert rate. Search: {report['samples']} random points "
-             f"(seed {report['search_seed']}) and {report['refine']} refinements. Wall time "
-             f"{report['wall_time_s'] / 60:.1f} min.\n")
-    for pname, p in report["profiles"].items():
-        L.append(f"## Profile `{pname}`\n")
-        L.append("Options, cumulative, on the training sets:\n")
-        L.append("| option | objective | p_los | p_nmac | NMAC rate, resolvable | induced LOS | nuisance alert rate |")
-        L.append("|---|---|---|---|---|---|---|")
-        for o in p["tuning"]["options"]:
-            L.append(f"| {o['option']} | {_f(o['objective'], 4)} | {_f(o['p_los'])} | {_f(o['p_nmac'])} | "
-                     f"{_f(o['nmac_resolvable_rate'], 4)} | {o['induced']} | {_f(o['nuisance'])} |")
-        ch = p["tuning"]["chosen"]
-        space = report["space"]
-        bound = lambda k, v: " (on the search bound)" if k in space and v in space[k] else ""  # noqa: E731
-        L.append(f"\nKept: {p['tuning']['best_option']}. Chosen parameters: "
-                 + ", ".join(f"`{k}` {v}{bound(k, v)}" for k, v in ch.items()) + ".\n")
-        ct = p["tuning"]["chosen_training"]
-        L.append(f"On the training sets: objective {_f(ct['objective'], 4)}, p_los {_f(ct['p_los'])}, "
-                 f"NMAC rate resolvable {_f(ct['nmac_resolvable_rate'], 4)}, induced {ct['induced']}, "
-                 f"nuisance {_f(ct['nuisance'])}.\n")
-        for set_name, rows in p["test"].items():
-            L.append(f"Test set `{set_name}`:\n")
-            L.append("| controller | p_los (95 % CI) | p_nmac | risk ratio (95 % CI) | risk ratio, resolvable (95 % CI) "
-                     "| induced LOS | alert rate, no conflict | alert rate | path overhead % |")
-            L.append("|---|---|---|---|---|---|---|---|---|")
-            for name, r in rows.items():
-                rr = f"{_f(r.get('risk_ratio'))} ({_ci(r['risk_ratio_ci95'])})" if "risk_ratio" in r else "—"
-                rrr = (f"{_f(r.get('risk_ratio_resolvable'))} ({_ci(r['risk_ratio_resolvable_ci95'])})"
-                       if "risk_ratio_resolvable" in r else "—")
-                L.append(f"| {name} | {_f(r['p_los'])} ({_ci(r['p_los_ci95'])}) | {_f(r['p_nmac'], 4)} | {rr} | {rrr} | "
-                         f"{r.get('induced_los', '—')} | {_f(r['alert_rate_no_conflict'])} | {_f(r['alert_rate'])} | "
-                         f"{_f(r['path_overhead_pct'], 1)} |")
-            L.append("")
-        if p["scenarios"]:
-            L.append("The paper's six scenarios (a check, not used for the choice): min separation m, expected outcomes\n")
-            L.append(f"| scenario | `{pname}` | chosen guidance |")
-            L.append("|---|---|---|")
-        for r in p["scenarios"]:
-            cells = [f"{r[k]['min_separation_m']:.2f}, " + ("met" if not r[k]["missed"] else "MISSED: " + "; ".join(r[k]["missed"]))
-                     for k in ("base", "chosen")]
-            L.append(f"| {r['scenario']} | {cells[0]} | {cells[1]} |")
-        L.append("")
-        L.append("Targets (fuzzy_manoeuvre against orca on the test sets):\n")
-        for t in p["targets"]:
-            L.append(f"- {'met' if t['met'] else 'NOT met'}: {t['what']}")
-        L.append("")
-    (out / "study.md").write_text("\n".join(L) + "\n")
-
-
-def targets(test: dict) -> list[dict]:
-    """Issue 13's targets for fuzzy_manoeuvre against orca on the test sets."""
-    out = []
-    for set_name in ("test", "test_shaped"):
-        if set_name not in test:
-            continue
-        f, o = test[set_name]["fuzzy_manoeuvre"], test[set_name]["orca"]
-        out.append({"what": f"{set_name}: risk ratio over resolvable {_f(f['risk_ratio_resolvable'])} below orca's "
-                            f"{_f(o['risk_ratio_resolvable'])}",
-                    "met": bool(f["risk_ratio_resolvable"] < o["risk_ratio_resolvable"])})
-        out.append({"what": f"{set_name}: p_los {_f(f['p_los'])} below orca's {_f(o['p_los'])}",
-                    "met": bool(f["p_los"] < o["p_los"])})
-    for set_name, rows in test.items():
-        f = rows["fuzzy_manoeuvre"]
-        out.append({"what": f"{set_name}: zero induced losses of separation ({f['induced_los']})",
-                    "met": f["induced_los"] == 0})
-    if "test_nuisance" in test:
-        f, o = test["test_nuisance"]["fuzzy_manoeuvre"], test["test_nuisance"]["orca"]
-        out.append({"what": f"test_nuisance: nuisance alert rate {_f(f['alert_rate_no_conflict'])} below orca's "
-                            f"manoeuvre rate {_f(o['alert_rate_no_conflict'])} in the same encounters",
-                    "met": bool(f["alert_rate_no_conflict"] < o["alert_rate_no_conflict"])})
-    return out
-
-
 def sets(args) -> tuple[list[SetSpec], list[SetSpec]]:
     tr = [SetSpec("train", args.train_n, args.train_seed, 1.5, (-2.0, 2.0), (0.5, 1.5), (15.0, 55.0)),
           SetSpec("train_nuisance", args.train_nuisance_n, args.train_seed + 1, 1.5, (-8.0, 8.0), (0.5, 1.5),
@@ -406,7 +313,7 @@ def source_version() -> dict:
     return {"commit": commit.stdout.strip(), "dirty": bool(dirty.stdout.strip())}
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m uav_fuzzy_sim.study", description=__doc__.splitlines()[0])
     ap.add_argument("--profile", nargs="+", default=["agile", "paper"])
     ap.add_argument("--train-n", type=int, default=1000)
@@ -426,7 +333,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--write-profiles", metavar="DIR", help="write <profile>_manoeuvre.yaml into DIR")
     ap.add_argument("--skip-scenarios", action="store_true", help="do not fly the six scenarios as a check")
     ap.add_argument("--quiet", action="store_true")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def check_args(args: argparse.Namespace) -> list[str]:
+    """What is wrong with the flags, one message each (empty when nothing is)."""
     bad = [f"--{k.replace('_', '-')} must be >= {lo}" for k, lo in (
         ("train_n", 1), ("train_nuisance_n", 1), ("test_n", 0), ("test_nuisance_n", 0), ("shaped_n", 0),
         ("samples", 0), ("refine", 0), ("workers", 1), ("chunk", 1)) if getattr(args, k) < lo]
@@ -434,6 +345,41 @@ def main(argv: list[str] | None = None) -> int:
         bad.append("--test-seed must not overlap the training seeds (train-seed, train-seed + 1)")
     if args.write_profiles and not Path(args.write_profiles).is_dir():
         bad.append(f"--write-profiles {args.write_profiles}: not a directory")
+    return bad
+
+
+def study_profile(pname: str, base: Profile, train_specs: list[SetSpec], test_specs: list[SetSpec], out: Path,
+                  args: argparse.Namespace, log) -> dict:
+    """One profile: tuned on the training sets, its profile file written, scored on the test sets."""
+    log(f"{pname}: training sets")
+    train = [prepare(s, base, args) for s in train_specs]
+    tuning = tune(pname, base, train, args, log)
+    chosen = with_guidance(base, **tuning["chosen"])
+    provenance = [f"Chosen by python -m uav_fuzzy_sim.study (issue 13) on its training sets only:",
+                  *(f"  {s.name}: {s.n} encounters, seed {s.seed}, own {s.own_speed_m_s} m/s, miss "
+                    f"{s.miss_m[0]}..{s.miss_m[1]} m, speed ratio {s.speed_ratio[0]}..{s.speed_ratio[1]}, "
+                    f"CPA {s.t_cpa_s[0]}..{s.t_cpa_s[1]} s" for s in train_specs),
+                  f"search: {args.samples} random points (seed {args.search_seed}), {args.refine} refinements;"
+                  f" the test sets (seeds {args.test_seed}..{args.test_seed + 2}) were not used."]
+    text = profile_yaml(pname, base, tuning["chosen"], provenance)
+    (out / f"{pname}{MANOEUVRE_SUFFIX}.yaml").write_text(text)
+    if args.write_profiles:
+        (Path(args.write_profiles) / f"{pname}{MANOEUVRE_SUFFIX}.yaml").write_text(text)
+    test = {}
+    if test_specs:
+        log(f"{pname}: test sets")
+        benches = [prepare(s, base, args) for s in test_specs]
+        variants = {n: ("fuzzy" if n == "fuzzy_manoeuvre" else n, chosen if n == "fuzzy_manoeuvre" else base)
+                    for n in TEST_CONTROLLERS}
+        test = test_rows(fly(benches, variants, args), benches, base)
+    log(f"{pname}: the six scenarios")
+    return {"tuning": tuning, "test": test, "targets": targets(test) if test else [],
+            "scenarios": [] if args.skip_scenarios else scenario_check(base, tuning["chosen"])}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    bad = check_args(args)
     if bad:
         print("error: " + "; ".join(bad), file=sys.stderr)
         return 2
@@ -463,30 +409,7 @@ def main(argv: list[str] | None = None) -> int:
               "base_guidance": {p: asdict(prof.guidance) for p, prof in profiles.items()}, "profiles": {}}
     try:
         for pname, base in profiles.items():
-            log(f"{pname}: training sets")
-            train = [prepare(s, base, args) for s in train_specs]
-            tuning = tune(pname, base, train, args, log)
-            chosen = with_guidance(base, **tuning["chosen"])
-            provenance = [f"Chosen by python -m uav_fuzzy_sim.study (issue 13) on its training sets only:",
-                          *(f"  {s.name}: {s.n} encounters, seed {s.seed}, own {s.own_speed_m_s} m/s, miss "
-                            f"{s.miss_m[0]}..{s.miss_m[1]} m, speed ratio {s.speed_ratio[0]}..{s.speed_ratio[1]}, "
-                            f"CPA {s.t_cpa_s[0]}..{s.t_cpa_s[1]} s" for s in train_specs),
-                          f"search: {args.samples} random points (seed {args.search_seed}), {args.refine} refinements;"
-                          f" the test sets (seeds {args.test_seed}..{args.test_seed + 2}) were not used."]
-            text = profile_yaml(pname, base, tuning["chosen"], provenance)
-            (out / f"{pname}{MANOEUVRE_SUFFIX}.yaml").write_text(text)
-            if args.write_profiles:
-                (Path(args.write_profiles) / f"{pname}{MANOEUVRE_SUFFIX}.yaml").write_text(text)
-            test = {}
-            if test_specs:
-                log(f"{pname}: test sets")
-                benches = [prepare(s, base, args) for s in test_specs]
-                variants = {n: ("fuzzy" if n == "fuzzy_manoeuvre" else n, chosen if n == "fuzzy_manoeuvre" else base)
-                            for n in TEST_CONTROLLERS}
-                test = test_rows(fly(benches, variants, args), benches, base)
-            log(f"{pname}: the six scenarios")
-            report["profiles"][pname] = {"tuning": tuning, "test": test, "targets": targets(test) if test else [],
-                                         "scenarios": [] if args.skip_scenarios else scenario_check(base, tuning["chosen"])}
+            report["profiles"][pname] = study_profile(pname, base, train_specs, test_specs, out, args, log)
     finally:
         if cluster is not None:
             cluster.close()

@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from uav_fuzzy_nav.bands import compute_bands
-from uav_fuzzy_nav.baselines import make_controller
+from uav_fuzzy_nav.resolution import make_controller
 from uav_fuzzy_nav.perception import describe_static, scan_angles
 from uav_fuzzy_nav.profile import load_profile
 

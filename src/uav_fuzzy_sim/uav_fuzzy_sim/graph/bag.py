@@ -44,17 +44,11 @@ from pathlib import Path
 
 import yaml
 
-RUN_INFO_KEY = "uav_fuzzy_nav.run_info"
-TF_TOPIC = "/tf"
-TF_TYPE = "tf2_msgs/msg/TFMessage"
+from .messages import GRAPH_TOPICS, TF_TOPIC, TF_TYPE, cdr_stamp_ns, msg_class, tf_from_odometry_cdr, typestore  # noqa: F401
 
-#: The graph's topics (relative names are resolved in the recorder node's namespace) and where
-#: each message's sim-time stamp is: header (the CDR header stamp), clock (the value), status
-#: (nav_status's stamp_ns), recv (the newest /clock when taken).
-TOPICS = (("/clock", "clock"), ("odom", "header"), ("scan", "header"), ("intruders", "header"),
-          ("mission", "recv"), ("world_markers", "recv"), ("conflicts", "header"), ("conflict_markers", "recv"),
-          ("bands", "header"), ("bands_markers", "recv"),
-          ("cmd_vel", "header"), ("nav_mode", "recv"), ("nav_status", "status"), ("/diagnostics", "recv"))
+RUN_INFO_KEY = "uav_fuzzy_nav.run_info"
+#: (topic, where its stamp is) of every graph topic (messages.GRAPH_TOPICS)
+TOPICS = tuple((t.name, t.stamp) for t in GRAPH_TOPICS)
 #: The topics without which a run is not worth recording: the recorder waits this long for the rest.
 CORE = ("/clock", "odom", "scan", "intruders", "mission", "conflicts", "cmd_vel", "nav_status")
 ALL_TOPICS_WAIT_S = 10.0
@@ -64,25 +58,6 @@ HEADER_TYPES = {"nav_msgs/msg/Odometry", "sensor_msgs/msg/LaserScan", "sensor_ms
 
 class BagError(ValueError):
     """A bag that cannot be read (the message names the path and what is wrong)."""
-
-
-def typestore():
-    from rosbags.typesys import Stores, get_typestore
-    return get_typestore(Stores.ROS2_JAZZY)
-
-
-def cdr_stamp_ns(raw: bytes) -> int:
-    """The builtin_interfaces/Time at the start of a CDR message (a header's stamp, Clock.clock)."""
-    fmt = "<iI" if raw[1] == 1 else ">iI"  # encapsulation: CDR_LE (0x0001) or CDR_BE (0x0000)
-    sec, nsec = struct.unpack_from(fmt, raw, 4)
-    return sec * 1_000_000_000 + nsec
-
-
-def msg_class(type_name: str):
-    """``pkg/msg/Name`` -> the rclpy message class."""
-    import importlib
-    pkg, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def bag_path(arg: str | Path, scenario: str, several: bool) -> Path:
@@ -289,18 +264,8 @@ class BagRecorder:
             from nav_msgs.msg import Odometry
             self._odom_cls = Odometry
         odom = deserialize_message(raw, self._odom_cls)
-        T = self.ts.types
-        p, q = odom.pose.pose.position, odom.pose.pose.orientation
         s = odom.header.stamp
-        tf = T[TF_TYPE](transforms=[T["geometry_msgs/msg/TransformStamped"](
-            header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=s.sec, nanosec=s.nanosec),
-                                            frame_id=odom.header.frame_id),
-            child_frame_id=odom.child_frame_id,
-            transform=T["geometry_msgs/msg/Transform"](
-                translation=T["geometry_msgs/msg/Vector3"](x=p.x, y=p.y, z=p.z),
-                rotation=T["geometry_msgs/msg/Quaternion"](x=q.x, y=q.y, z=q.z, w=q.w)))])
-        t = s.sec * 1_000_000_000 + s.nanosec
-        self.writer.write(self._tf_conn, t, bytes(self.ts.serialize_cdr(tf, TF_TYPE)))
+        self.writer.write(self._tf_conn, s.sec * 1_000_000_000 + s.nanosec, tf_from_odometry_cdr(odom))
         self.counts[TF_TOPIC] += 1
 
     def close(self) -> dict[str, int]:

@@ -256,7 +256,7 @@ def record_paths(record: str | None, names: list[str]) -> dict[str, Path | None]
     return bags
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m uav_fuzzy_sim.bringup", description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", required=True, help="scenario name (config/scenarios or config/multi), a YAML "
                         "path, 'all' (the single-UAV scenarios) or 'multi' (the multi-UAV ones)")
@@ -278,7 +278,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
                         help="serve a live Foxglove view on ws://127.0.0.1:PORT (default 8765) during the run "
                              "(uav_fuzzy_sim.liveview, its own process; log in OUT/liveview.log)")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     try:
         refs = expand(args.scenario)
         scenarios = [(load_scenario(r), r) for r in refs]

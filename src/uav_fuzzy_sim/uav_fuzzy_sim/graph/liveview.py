@@ -46,56 +46,17 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from .messages import GRAPH_TOPICS, TF_TOPIC, TF_TYPE, GraphTopic, full_name, msg_class, tf_from_odometry_cdr, typestore  # noqa: F401
+
 DEFAULT_PORT = 8765
-TF_TOPIC = "/tf"
-TF_TYPE = "tf2_msgs/msg/TFMessage"
 #: how often the view looks at the graph for new topics (s)
 DISCOVERY_PERIOD_S = 0.5
 #: how often subscriptions follow the clients' subscriptions (s)
 RECONCILE_PERIOD_S = 0.05
 
 
-@dataclass(frozen=True)
-class ViewTopic:
-    name: str  # relative names are resolved in the view's namespace
-    types: tuple[str, ...]  # accepted types, first match wins
-    latched: bool = False
-
-
-#: The graph's topics the view serves (docs/ros-interface.md "Topics").
-TOPICS: tuple[ViewTopic, ...] = (
-    ViewTopic("odom", ("nav_msgs/msg/Odometry",)),
-    ViewTopic("scan", ("sensor_msgs/msg/LaserScan",)),
-    ViewTopic("intruders", ("sensor_msgs/msg/PointCloud2",)),
-    ViewTopic("conflicts", ("sensor_msgs/msg/PointCloud2",)),
-    ViewTopic("mission", ("nav_msgs/msg/Path",), latched=True),
-    ViewTopic("world_markers", ("visualization_msgs/msg/MarkerArray",), latched=True),
-    ViewTopic("conflict_markers", ("visualization_msgs/msg/MarkerArray",)),
-    ViewTopic("bands", ("sensor_msgs/msg/PointCloud2",)),
-    ViewTopic("bands_markers", ("visualization_msgs/msg/MarkerArray",)),
-    ViewTopic("nav_mode", ("std_msgs/msg/String",), latched=True),
-    ViewTopic("nav_status", ("diagnostic_msgs/msg/DiagnosticStatus",)),
-    ViewTopic("/diagnostics", ("diagnostic_msgs/msg/DiagnosticArray",)),
-    ViewTopic("cmd_vel", ("geometry_msgs/msg/Twist", "geometry_msgs/msg/TwistStamped")),
-)
-
-
-def full_name(name: str, namespace: str) -> str:
-    if name.startswith("/"):
-        return name
-    ns = namespace.strip("/")
-    return f"/{ns}/{name}" if ns else f"/{name}"
-
-
-_TYPESTORE = None
-
-
-def typestore():
-    global _TYPESTORE
-    if _TYPESTORE is None:
-        from rosbags.typesys import Stores, get_typestore
-        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-    return _TYPESTORE
+#: The graph's topics the view serves (docs/ros-interface.md "Topics"): all but /clock.
+TOPICS = tuple(t for t in GRAPH_TOPICS if t.name != "/clock")
 
 
 def ros2msg_schema(type_name: str) -> str:
@@ -104,32 +65,9 @@ def ros2msg_schema(type_name: str) -> str:
     return typestore().generate_msgdef(type_name, ros_version=2)[0]
 
 
-def tf_from_odometry_cdr(odom) -> bytes:
-    """tf2_msgs/msg/TFMessage (CDR) with one transform: odom's frame -> its child frame."""
-    ts = typestore()
-    T = ts.types
-    h = odom.header
-    p, q = odom.pose.pose.position, odom.pose.pose.orientation
-    msg = T[TF_TYPE](transforms=[T["geometry_msgs/msg/TransformStamped"](
-        header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=h.stamp.sec, nanosec=h.stamp.nanosec),
-                                        frame_id=h.frame_id),
-        child_frame_id=odom.child_frame_id,
-        transform=T["geometry_msgs/msg/Transform"](
-            translation=T["geometry_msgs/msg/Vector3"](x=p.x, y=p.y, z=p.z),
-            rotation=T["geometry_msgs/msg/Quaternion"](x=q.x, y=q.y, z=q.z, w=q.w)))])
-    return bytes(ts.serialize_cdr(msg, TF_TYPE))
-
-
-def msg_class(type_name: str):
-    """The rclpy message class of ``pkg/msg/Type``."""
-    import importlib
-    pkg, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-
-
 @dataclass
 class _Served:
-    topic: ViewTopic
+    topic: GraphTopic
     ros_name: str
     type_name: str | None = None
     channel: object | None = None

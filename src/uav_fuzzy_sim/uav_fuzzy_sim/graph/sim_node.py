@@ -42,7 +42,7 @@ from uav_fuzzy_nav.ros.spin import executor_spec, run
 from ..sim.dynamics import UAVState, clamp_command, step
 from ..sim.faults import FaultInjector, SensorFaults
 from ..sim.loop import sense
-from ..sim.scenario import Scenario, Vehicle, load_scenario
+from ..sim.scenario import Scenario, VehicleSpec, load_scenario
 from .truth import TruthLog, truth_path_of
 
 _HANDSHAKE_S = 0.25  # lockstep: the first state is sent again this often until the first command arrives
@@ -120,11 +120,11 @@ def make_config(values: dict) -> SimConfig:
 
 
 @dataclasses.dataclass
-class Craft:
+class SimVehicle:
     """One simulated own-ship: its state, its topics (under ``prefix``: '' for the single UAV of a
     paper scenario, '<name>/' for each vehicle of a multi-UAV one) and its command bookkeeping."""
 
-    vehicle: Vehicle
+    vehicle: VehicleSpec
     prefix: str
     uav: UAVState
     cmd: tuple[float, float]
@@ -148,7 +148,7 @@ class Craft:
 
 class UavSim(ManagedNode):
     def __init__(self, **kwargs):
-        self.crafts: list[Craft] = []
+        self.crafts: list[SimVehicle] = []
         super().__init__("uav_sim", **kwargs)
 
     # the single-UAV view (a paper scenario has one craft; tests and tools read these)
@@ -191,7 +191,7 @@ class UavSim(ManagedNode):
         for i, v in enumerate(sc.vehicles):
             prefix = f"{v.name}/" if v.name else ""
             others = tuple(n for j, n in enumerate(names) if j != i)
-            c = Craft(v, prefix, UAVState.make(v.start.x_m, v.start.y_m, np.radians(v.start.psi_deg), v.start.v_m_s),
+            c = SimVehicle(v, prefix, UAVState.make(v.start.x_m, v.start.y_m, np.radians(v.start.psi_deg), v.start.v_m_s),
                       (float(v.start.v_m_s), 0.0), FaultInjector(cfg.faults, cfg.fault_seed + 7919 * i,
                                                                   v.profile.sensing.range_m))
             c.truth = TruthLog(truth_path_of(cfg.truth_file, v.name), sc, others) if cfg.truth_file else None
@@ -287,7 +287,7 @@ class UavSim(ManagedNode):
                     self._node_ready[st.name] = kv.value
 
     # --- clocking ------------------------------------------------------------------------------
-    def _awaited(self) -> list[tuple[str, str, list[Craft]]]:
+    def _awaited(self) -> list[tuple[str, str, list[SimVehicle]]]:
         """(node, namespace, the crafts whose odom it must subscribe to) of every awaited node: a
         plain name is a node of this namespace that reads every vehicle's odom (a recorder); in a
         multi-UAV scenario ``<vehicle>/<node>`` is that vehicle's node, in namespace ns/<vehicle>."""
@@ -439,7 +439,7 @@ class UavSim(ManagedNode):
         if self.lockstep:
             self.waiting_since = time.monotonic()
 
-    def _frame(self, c: Craft, frame: str) -> str:
+    def _frame(self, c: SimVehicle, frame: str) -> str:
         """A vehicle's own body frame: ``<vehicle>/base_link`` in a multi-UAV scenario (REP 105
         with one tf prefix per robot), the frame as set for the single UAV."""
         return f"{c.prefix}{frame}" if c.prefix and not frame.startswith(c.prefix) else frame

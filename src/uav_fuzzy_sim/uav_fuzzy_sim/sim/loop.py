@@ -13,11 +13,13 @@ import numpy as np
 from uav_fuzzy_nav import mission as ms
 from uav_fuzzy_nav.conflict import sense_code
 from uav_fuzzy_nav.guidance import CascadeController, Command, GuidanceState
-from uav_fuzzy_nav.perception import Detection, detect, detect_reference, scan_angles, scan_points
+from uav_fuzzy_nav.perception import Detection, scan_angles
 from uav_fuzzy_nav.profile import Profile
+from uav_fuzzy_nav.resolution.stage import ResolutionStage
 
 from . import compiled
 from .dynamics import UAVState, step
+from .engines import COMPILED, LoopEngine
 from .world import World
 
 
@@ -42,25 +44,22 @@ def start_state(uav: UAVState, waypoints: np.ndarray, n_intruders: int) -> LoopS
     return LoopState(0.0, uav, ms.MissionState.start(waypoints, batch), GuidanceState.start(batch, n_intruders))
 
 
-def sense(world: World, uav: UAVState, profile: Profile, reference: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """Scan ranges (B, K) over the field of regard and the beam angles (K,)."""
+def sense(world: World, uav: UAVState, profile: Profile, engine: LoopEngine = COMPILED) -> tuple[np.ndarray, np.ndarray]:
+    """Scan ranges (B, K) over the field of regard and the beam angles (K,). Ranges are float32
+    on the wire (sensor_msgs/LaserScan): quantized here too, so that the in-process loop and the
+    ROS graph see the same numbers."""
     rel = scan_angles(profile.sensing)
-    if reference:
-        ranges = world.cast_reference(uav.position, uav.psi_rad[:, None] + rel[None, :], profile.sensing.range_m)
-        return ranges.astype(np.float32).astype(np.float64), rel
-    # Ranges are float32 on the wire (sensor_msgs/LaserScan): quantized here too, so that the
-    # in-process loop and the ROS graph see the same numbers.
-    return world.cast(uav.position, uav.psi_rad[:, None] + rel[None, :], profile.sensing.range_m, quantize=True), rel
+    return engine.cast(world, uav.position, uav.psi_rad[:, None] + rel[None, :], profile.sensing.range_m), rel
 
 
-def closed_loop_step(state: LoopState, world: World, controller: CascadeController,
+def closed_loop_step(state: LoopState, world: World, controller: ResolutionStage,
                      intruder_p: np.ndarray | None = None,
                      intruder_v: np.ndarray | None = None,
-                     perceive: Callable | None = None, reference: bool = False) -> tuple[LoopState, StepRecord]:
+                     perceive: Callable | None = None, engine: LoopEngine = COMPILED) -> tuple[LoopState, StepRecord]:
     """Advance every vehicle one step. Intruder states default to the world's at ``state.t_s``
     (shared by the batch); pass (B, N, 2) arrays for per-encounter intruders. ``perceive``
     (e.g. a ``faults.FaultInjector``) maps the true (ranges, intruder_p, intruder_v) to what the
-    avoidance stack sees."""
+    avoidance stack sees. ``engine``: which implementation of every stage (``engines``)."""
     profile = controller.profile
     uav = state.uav
     batch = len(uav.x_m)
@@ -68,25 +67,18 @@ def closed_loop_step(state: LoopState, world: World, controller: CascadeControll
         p, v = world.intruder_states(state.t_s)
         intruder_p = np.broadcast_to(p, (batch,) + p.shape)
         intruder_v = np.broadcast_to(v, (batch,) + v.shape)
-    ranges, rel = sense(world, uav, profile, reference)
+    ranges, rel = sense(world, uav, profile, engine)
     if perceive is not None:
         ranges, intruder_p, intruder_v = perceive(ranges, intruder_p, intruder_v)
     position, velocity = uav.position, uav.velocity
     g = profile.guidance
-    if reference:
-        mission, _, _ = ms.advance(state.mission, position, scan_points(position, uav.psi_rad, rel, ranges),
-                                   g.waypoint_radius_m, g.abort_radius_m)
-    else:
-        mission, _, _ = ms.advance_scan(state.mission, position, uav.psi_rad, rel, ranges, g.waypoint_radius_m,
-                                        g.abort_radius_m)
-    observe = getattr(controller, "observe_scan", None)  # baselines that use every return
-    if observe is not None:
-        observe(ranges)
-    det = (detect_reference if reference else detect)(position, velocity, uav.psi_rad, ranges, rel, intruder_p,
-                                                      intruder_v, profile.sensing, profile.guidance)
-    step_fn = getattr(controller, "step_reference", controller.step) if reference else controller.step
-    cmd, gstate = step_fn(det, position, uav.psi_rad, uav.v_m_s, uav.omega_rad_s,
-                                  mission.active_waypoint(), mission.is_final(), state.guidance)
+    mission, _, _ = engine.advance_mission(state.mission, position, uav.psi_rad, rel, ranges, g.waypoint_radius_m,
+                                           g.abort_radius_m)
+    controller.observe_scan(ranges)  # for the stages that use every return
+    det = engine.detect(position, velocity, uav.psi_rad, ranges, rel, intruder_p, intruder_v, profile.sensing,
+                        profile.guidance)
+    cmd, gstate = engine.resolve(controller)(det, position, uav.psi_rad, uav.v_m_s, uav.omega_rad_s,
+                                             mission.active_waypoint(), mission.is_final(), state.guidance)
     done = mission.done
     # Once the mission is complete the vehicle holds v_min and straight flight.
     v_c = np.where(done, profile.vehicle.v_min_m_s, cmd.v_m_s)
@@ -106,7 +98,7 @@ class FusedLoop:
     """
 
     def __init__(self, state: LoopState, world: World, controller: CascadeController):
-        if not getattr(controller, "compiled", False):
+        if not controller.compiled:
             raise ValueError("FusedLoop needs a CascadeController with compiled fuzzy systems")
         prof = controller.profile
         self.world, self.controller, self.t_s = world, controller, state.t_s
@@ -120,8 +112,8 @@ class FusedLoop:
         self.sensing = np.array([prof.sensing.half_for_rad, prof.sensing.range_m, gd.d_m_m, gd.lookahead_s,
                                  np.radians(gd.track_angle_deg), gd.waypoint_radius_m, gd.abort_radius_m,
                                  float(sense_code(gd.resolution_sense))])
-        self.kernel_args = (*world.kernel_arrays, self.sensing, *controller._kernel[:1],
-                            compiled.dynamics_params(prof.vehicle), *controller._kernel[1:])
+        self.kernel_args = (*world.kernel_arrays, self.sensing, *controller.kernel[:1],
+                            compiled.dynamics_params(prof.vehicle), *controller.kernel[1:])
         n = self.g_dir.shape[1]
         self.scratch = (np.empty(len(self.rel)), compiled.detection_scratch(n), np.empty(2))
         self.cmd = np.zeros((len(self.x), 7))

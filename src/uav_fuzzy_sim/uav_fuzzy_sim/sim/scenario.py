@@ -36,14 +36,14 @@ class Start:
 
 
 @dataclass(frozen=True)
-class Vehicle:
+class VehicleSpec:
     """One own-ship of a multi-UAV scenario: its mission, its profile and who flies it."""
 
     name: str
     profile: Profile
     start: Start
     waypoints: np.ndarray  # (W, 2)
-    controller: str = "fuzzy"  # ``fuzzy``, a baselines.CONTROLLERS name, or EXTERNAL
+    controller: str = "fuzzy"  # ``fuzzy``, a resolution.CONTROLLERS name, or EXTERNAL
     radius_m: float = 0.5      # collision radius as seen by the others
     expected: dict[str, Any] = field(default_factory=dict)
 
@@ -67,7 +67,7 @@ class Scenario:
     #: the own-ships: one unnamed vehicle (start, waypoints, profile above) for a single-UAV
     #: scenario; for a multi-UAV one (``vehicles:`` in the file) every vehicle, the first also
     #: giving ``profile``, ``start`` and ``waypoints`` above
-    vehicles: tuple[Vehicle, ...] = ()
+    vehicles: tuple[VehicleSpec, ...] = ()
 
     @property
     def multi(self) -> bool:
@@ -152,7 +152,7 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str, profile_name: st
         raise ConfigError(f"{source}: expected: must be a mapping")
     return Scenario(str(data["name"]), str(data.get("description", "")), str(data.get("paper", "")),
                     profile, duration, start, waypoints, world, dict(expected), source,
-                    (Vehicle("", profile, start, waypoints),))
+                    (VehicleSpec("", profile, start, waypoints),))
 
 
 def _profile(name: str, overrides: Any, where: str) -> Profile:
@@ -173,7 +173,7 @@ def _waypoints(wps: Any, where: str) -> np.ndarray:
 def _multi_from_mapping(data: Mapping[str, Any], source: str, profile_name: str | None) -> Scenario:
     """A scenario with ``vehicles:``: several own-ships, each with its own mission and profile
     (the scenario's ``profile`` and ``profile_overrides`` unless the vehicle sets its own)."""
-    from uav_fuzzy_nav.baselines import CONTROLLERS
+    from uav_fuzzy_nav.resolution import CONTROLLERS
     for key in ("start", "waypoints"):
         if key in data:
             raise ConfigError(f"{source}: {key}: not with vehicles: (each vehicle has its own)")
@@ -202,7 +202,7 @@ def _multi_from_mapping(data: Mapping[str, Any], source: str, profile_name: str 
         exp = d.get("expected") or {}
         if not isinstance(exp, Mapping):
             raise ConfigError(f"{w}.expected: must be a mapping")
-        vehicles.append(Vehicle(name, prof, from_mapping(Start, d["start"], f"{w}.start"),
+        vehicles.append(VehicleSpec(name, prof, from_mapping(Start, d["start"], f"{w}.start"),
                                 _waypoints(d["waypoints"], f"{w}.waypoints"), controller,
                                 _number(d, "radius_m", w, True, 0.5), dict(exp)))
     world = _world(data, source)

@@ -2,7 +2,7 @@
 
 Runs an encounter set (``--encounters FILE`` or ``--generate N --seed S``) through the batched
 in-process core for each controller (``--controller``, default all of
-``uav_fuzzy_nav.baselines.CONTROLLERS``) and profile, in chunks, on ``--workers K`` local
+``uav_fuzzy_nav.resolution.CONTROLLERS``) and profile, in chunks, on ``--workers K`` local
 processes or on a Dask cluster (``--scheduler ADDRESS``), with a progress bar. The core is the
 compiled one (the cascade's chunks fly whole in one kernel call); ``--engine reference`` runs
 the numpy reference stages instead, with the same results. Writes ``DIR/montecarlo.json``,
@@ -20,7 +20,7 @@ path-length overhead, time to rejoin the route, NMACs among *resolvable* encount
 intruder flying controller X (``encounters.intruder_vehicle`` and ``intruder_stack``: its own
 speed; its course as its mission), one row per own controller (``--equipped-controllers``,
 default ``--controller``) and X (``fuzzy vs orca``), optionally on the first ``--equipped-n``
-encounters. The own-ship batch and each intruder index are ``fleet.Agent``s
+encounters. The own-ship batch and each intruder index are ``fleet.VehicleBatch``s
 stepped together by ``fleet.step_agents`` (each senses the others through its own field of
 regard and range); every figure comes from the true positions at every step. The reference of
 their risk ratio and induced LOS stays ``none`` against unequipped intruders on the same
@@ -30,7 +30,7 @@ the pair's minimum separation.
 """
 from __future__ import annotations
 
-from .engine import (ENGINES, EQUIPPED_PER_ENCOUNTER, MANOEUVRE_M, PER_ENCOUNTER, OwnTruth, PerVehicle,  # noqa: F401
+from .engine import (ENGINES, EQUIPPED_PER_ENCOUNTER, MANOEUVRE_M, PER_ENCOUNTER, OwnTruth, MixedStackStage,  # noqa: F401
                      _subset, run_chunk)
 from .jobs import Job, chunks, classify_set, map_tasks, run_equipped, run_jobs, run_set  # noqa: F401
 from .scoring import by_angle, summarize, summarize_equipped  # noqa: F401

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_fuzzy_nav.baselines import CONTROLLERS
+from uav_fuzzy_nav.resolution import CONTROLLERS
 from uav_fuzzy_nav.configio import ConfigError
 from uav_fuzzy_nav.profile import load_profile, with_cruise_speed
 

@@ -6,15 +6,15 @@ from typing import Sequence
 
 import numpy as np
 
-from uav_fuzzy_nav.baselines import make_controller
+from uav_fuzzy_nav.resolution import make_controller
 from uav_fuzzy_nav.guidance import CRUISE
 from uav_fuzzy_nav.profile import Profile
 
 from .. import encounters as enc
 from ...sim.dynamics import UAVState, clamp_command
 from ...sim.faults import FaultInjector, SensorFaults
-from ...sim import compiled
-from ..fleet import Agent, step_agents
+from ...sim import compiled, engines
+from ..fleet import VehicleBatch, step_agents
 from ...sim.loop import FusedLoop, closed_loop_step, start_state
 from ...sim.separation import centre_separation
 from ...sim.world import World
@@ -60,8 +60,8 @@ def run_chunk(es: enc.EncounterSet, controller: str, profile: Profile, faults: S
     truth = OwnTruth(B, world if f >= 0 else None, route_tol_m, dt)
     if intruder_controller is not None:
         return _fly_equipped(es, state, world, ctrl, intruder_controller, profile, steps, truth, inject,
-                             engine == "reference")
-    if engine == "compiled" and not faults.active and getattr(ctrl, "compiled", False):
+                             engines.engine(engine))
+    if engine == "compiled" and not faults.active and ctrl.compiled:
         return _fly_compiled(es, state, world, ctrl, steps, f >= 0, route_tol_m)
     for k in range(steps):
         t = k * dt
@@ -69,12 +69,12 @@ def run_chunk(es: enc.EncounterSet, controller: str, profile: Profile, faults: S
         pos = state.uav.position
         truth.before_step(pos, p)
         state, rec = closed_loop_step(state, world, ctrl, p, es.intruder_v, perceive=inject,
-                                      reference=engine == "reference")
+                                      engine=engines.engine(engine))
         truth.after_step(k, pos, state, rec.command.mode != CRUISE)
     return truth.results(state.uav.x_m)
 
 
-ENGINES = ("compiled", "reference")
+ENGINES = tuple(engines.ENGINES)  # compiled, reference
 
 
 class OwnTruth:
@@ -112,9 +112,9 @@ class OwnTruth:
                         self.rejoined, self.dt_s)
 
 
-class PerVehicle:
+class MixedStackStage:
     """One resolution stage (a ``CONTROLLERS`` name) for B vehicles that differ in speed (equipped
-    intruders), so that one ``fleet.Agent`` holds them all.
+    intruders), so that one ``fleet.VehicleBatch`` holds them all.
 
     ``stacks``: each row's stack configuration (``encounters.intruder_stack``); one controller per
     distinct one, stepping its rows (they may differ only in v_min, v_max and cruise speed: one
@@ -139,14 +139,21 @@ class PerVehicle:
                            vehicle=replace(prof.vehicle, v_min_m_s=lim.v_min_m_s, v_max_m_s=lim.v_max_m_s),
                            guidance=replace(prof.guidance, cruise_speed_m_s=first.guidance.cruise_speed_m_s))
             if same != replace(first, vehicle=lim):
-                raise ValueError("PerVehicle stacks may differ only in v_min_m_s, v_max_m_s and cruise_speed_m_s")
+                raise ValueError("MixedStackStage stacks may differ only in v_min_m_s, v_max_m_s and cruise_speed_m_s")
         self.name = name
         self.profile = replace(first, vehicle=lim)
         self.groups = [(make_controller(name, prof), _index(idx)) for prof, idx in rows.items()]
         self.ranges: np.ndarray | None = None
 
+    compiled = False  # several stacks: flown stage by stage, never as one fused kernel
+    kernel = None
+
     def observe_scan(self, ranges: np.ndarray) -> None:
         self.ranges = ranges
+
+    def warm_up(self) -> None:
+        for ctrl, _ in self.groups:
+            ctrl.warm_up()
 
     def step(self, det, position, psi, v, omega, waypoint, final, state):
         return self._step(False, det, position, psi, v, omega, waypoint, final, state)
@@ -160,10 +167,9 @@ class PerVehicle:
         rows = [r for _, r in self.groups]
         cmds, states = [], []
         for (ctrl, r), det_r, state_r in zip(self.groups, _split_rows(det, rows), _split_rows(state, rows)):
-            observe = getattr(ctrl, "observe_scan", None)
-            if observe is not None and self.ranges is not None:
-                observe(self.ranges[r])
-            fn = getattr(ctrl, "step_reference", ctrl.step) if reference else ctrl.step
+            if self.ranges is not None:
+                ctrl.observe_scan(self.ranges[r])
+            fn = ctrl.step_reference if reference else ctrl.step
             cmd, st = fn(det_r, position[r], psi[r], v[r], omega[r], waypoint[r], final[r], state_r)
             cmds.append(cmd)
             states.append(st)
@@ -211,9 +217,9 @@ def _merge(batch: int, rows: list, parts: list):
 
 
 def _fly_equipped(es, own_state, world, own_ctrl, intruder: str, profile: Profile, steps: int, truth: OwnTruth,
-                  inject, reference: bool) -> dict[str, np.ndarray]:
+                  inject, loop_engine: engines.LoopEngine) -> dict[str, np.ndarray]:
     """The chunk with equipped intruders: the own-ship batch and each intruder index one
-    ``fleet.Agent`` of B vehicles (the intruders flown by ``PerVehicle(intruder, ...)``: each its
+    ``fleet.VehicleBatch`` of B vehicles (the intruders flown by ``MixedStackStage(intruder, ...)``: each its
     ``encounters.intruder_vehicle`` and ``intruder_stack`` for its speed, its mission
     ``encounters.course_waypoints``), all stepped together by ``fleet.step_agents``. Every result
     comes from the true positions."""
@@ -221,13 +227,13 @@ def _fly_equipped(es, own_state, world, own_ctrl, intruder: str, profile: Profil
     speed = es.intruder_speed_m_s
     course = np.arctan2(es.intruder_v[..., 1], es.intruder_v[..., 0])
     goal = enc.course_waypoints(es)
-    agents = [Agent("own", own_ctrl, own_state, inject)]
+    agents = [VehicleBatch("own", own_ctrl, own_state, inject)]
     for j in range(N):
         vehicles = [enc.intruder_vehicle(profile, s) for s in speed[:, j]]
-        ctrl = PerVehicle(intruder, [enc.intruder_stack(profile, s) for s in speed[:, j]],
+        ctrl = MixedStackStage(intruder, [enc.intruder_stack(profile, s) for s in speed[:, j]],
                           np.array([[v.v_min_m_s for v in vehicles], [v.v_max_m_s for v in vehicles]]))
         uav = UAVState.make(es.intruder_p0[:, j, 0], es.intruder_p0[:, j, 1], course[:, j], speed[:, j])
-        agents.append(Agent(f"intruder_{j}", ctrl, start_state(uav, goal[:, j, None, :], N)))
+        agents.append(VehicleBatch(f"intruder_{j}", ctrl, start_state(uav, goal[:, j, None, :], N)))
     dt = profile.vehicle.dt_s
     int_alerted = np.zeros(B, dtype=bool)
     int_dev = np.zeros(B)
@@ -237,7 +243,7 @@ def _fly_equipped(es, own_state, world, own_ctrl, intruder: str, profile: Profil
         truth.before_step(pos, ip)
         int_dev = np.maximum(int_dev, np.linalg.norm(ip - (es.intruder_p0 + es.intruder_v * (k * dt)), axis=-1)
                              .max(axis=1))
-        records = step_agents(agents, world, reference=reference)
+        records = step_agents(agents, world, engine=loop_engine)
         truth.after_step(k, pos, agents[0].state, records[0].command.mode != CRUISE)
         for rec in records[1:]:
             int_alerted |= rec.command.mode != CRUISE

@@ -1,0 +1,39 @@
+"""The paper's cascade and its variants as stages: ``fuzzy``, ``fuzzy_tuned`` (heading mode),
+``fuzzy_manoeuvre`` (the study's guidance)."""
+from __future__ import annotations
+
+from dataclasses import replace
+from ..guidance import CascadeController
+from ..profile import Profile, with_cruise_speed, with_guidance
+
+
+TUNED_HEADING_GAIN = 3.0
+
+
+def _tuned(profile: Profile) -> CascadeController:
+    return CascadeController.from_config(with_guidance(profile, intruder_resolution="heading",
+                                                       intruder_heading_gain=TUNED_HEADING_GAIN))
+
+
+#: ``fuzzy_manoeuvre``'s profiles: ``<profile>_manoeuvre`` (config/profiles), the guidance chosen by
+#: ``python -m uav_fuzzy_sim.study`` for that profile (docs/evaluation.md "Beating ORCA")
+MANOEUVRE_SUFFIX = "_manoeuvre"
+
+
+def _manoeuvre(profile: Profile) -> CascadeController:
+    """``fuzzy_manoeuvre``: the cascade with the ``manoeuvre`` resolution and the guidance the study
+    chose for this profile (``<name>_manoeuvre.yaml``); a profile that already selects the
+    ``manoeuvre`` resolution (or is a ``*_manoeuvre`` profile) is flown as it is. The cruise speed stays the given profile's (the
+    Monte Carlo sets it to the encounter set's)."""
+    if profile.guidance.intruder_resolution == "manoeuvre" or profile.name.endswith(MANOEUVRE_SUFFIX):
+        return CascadeController.from_config(profile)
+    from ..profile import load_profile
+    tuned = load_profile(profile.name + MANOEUVRE_SUFFIX)
+    # the turn and lag limits and the sensor the guidance was tuned for (the speed range may differ:
+    # an equipped intruder's stack has its own, encounters.intruder_stack)
+    keys = ("omega_max_deg_s", "tau_v_s", "tau_theta_s", "a_max_m_s2", "dt_s")
+    if any(getattr(tuned.vehicle, k) != getattr(profile.vehicle, k) for k in keys) or tuned.sensing != profile.sensing:
+        raise ValueError(f"fuzzy_manoeuvre: {profile.name}{MANOEUVRE_SUFFIX} has another turn rate, lag or sensor "
+                         f"than {profile.name}: its guidance was tuned for those")
+    own = with_cruise_speed(replace(profile, guidance=tuned.guidance, alerts=tuned.alerts), profile.guidance.cruise_speed_m_s)
+    return CascadeController.from_config(own)
