@@ -176,8 +176,13 @@ def test_the_random_sequences_reached_the_control_step():
 
 def test_each_kind_of_bad_message_is_counted(pair):
     det, ctl, _ = pair
-    d0, c0, dr0, cr0 = det.rejected, ctl.rejected, det.rows_dropped["intruders"], ctl.rows_dropped
     stamp = convert.ns_to_stamp(1)
+    # a mission and an odometry in map first, so that this test does not depend on which test ran
+    # before it on this worker: the positions frame is then map (the odom-frame odometry below is
+    # refused, the conflicts below are read in map)
+    ctl._on_mission(convert.path(stamp, np.array([[50.0, 0.0]])))
+    ctl._on_odom(convert.odometry(stamp, 0.0, 0.0, 0.0, 1.0, 0.0))
+    d0, c0, dr0, cr0 = det.rejected, ctl.rejected, det.rows_dropped["intruders"], ctl.rows_dropped
     bad_odom = convert.odometry(stamp, math.nan, 0.0, 0.0, 1.0, 0.0)
     det._on_odom(bad_odom)
     ctl._on_odom(convert.odometry(stamp, 0.0, 0.0, 0.0, 1.0, 0.0, frame="odom"))

@@ -89,7 +89,8 @@ def test_a_suite_started_with_an_unmappable_id_runs_in_a_leased_one(tmp_path):
             node.destroy_node()
             rclpy.shutdown()
     """))
-    env = {**os.environ, "ROS_DOMAIN_ID": "235"}
+    # not the outer run's options: colcon passes them in PYTEST_ADDOPTS (-q, -n, its junit file)
+    env = {**{k: v for k, v in os.environ.items() if k != "PYTEST_ADDOPTS"}, "ROS_DOMAIN_ID": "235"}
 
     def suite(*extra):
         return subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider", *extra, str(tmp_path)],
