@@ -51,8 +51,8 @@ test: build
 	$(ENV) colcon test --event-handlers console_direct+ --return-code-on-test-failure \
 	    --pytest-args -q -p no:cacheprovider -n $(PYTEST_WORKERS) --dist loadgroup
 	$(ENV) colcon test-result --all
-	$(ENV) python -m pytest -q -p no:cacheprovider -n $(PYTEST_WORKERS) --dist loadgroup -m "not realtime" test
-	$(ENV) python -m pytest -q -p no:cacheprovider -m realtime test
+	$(ENV) python -m pytest -q -p no:cacheprovider --durations=15 -n $(PYTEST_WORKERS) --dist loadgroup -m "not realtime" test
+	$(ENV) python -m pytest -q -p no:cacheprovider --durations=15 -m realtime test
 
 # docs/ as a site in site/ (mkdocs-material); --strict: a broken link or anchor is an error.
 docs: venv

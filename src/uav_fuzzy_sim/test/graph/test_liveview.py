@@ -301,6 +301,12 @@ def test_liveview_serves_the_contract(fake_graph_and_view, monkeypatch):
         want = lambda c: all(len(c.frames.get(t, [])) >= (1 if t in LATCHED else 5) for t in EXPECTED_TYPES)  # noqa: E731
         ok = await c.pump(want, 20.0)
         assert ok, {t: len(c.frames.get(t, [])) for t in EXPECTED_TYPES}
+        # the frames came, so the view's subscriptions exist; the probe learns of them by discovery,
+        # which may lag on a busy machine: wait for it (with a deadline) rather than look once
+        deadline = time.monotonic() + 15.0
+        while not (view_subscribers(probe, "/odom") == 1 and view_subscribers(probe, "/scan") == 1) \
+                and time.monotonic() < deadline:
+            await asyncio.sleep(0.1)
         assert view_subscribers(probe, "/odom") == 1 and view_subscribers(probe, "/scan") == 1
         # a second client, late: the latched topics reach it too (sent again by the view)
         c2 = Client(port)
