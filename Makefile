@@ -43,16 +43,17 @@ demo: build
 	@echo; cat $(OUT)/summary.md; echo; cat $(OUT)/multi/summary.md; echo; cat $(OUT)/paper_profile/summary.md
 
 # The import contracts (.importlinter), colcon test over both packages, then the top-level
-# test/: everything but the real-time tests on pytest-xdist workers, then the real-time tests
-# alone (docs/testing.md). Each pytest process leases its own ROS domain (uav_fuzzy_nav.testing).
+# test/: everything but the real-time and the `alone` tests on pytest-xdist workers, then those
+# with nothing beside them (docs/testing.md). Each pytest process leases its own ROS domain (uav_fuzzy_nav.testing).
 PYTEST_WORKERS ?= 2
 test: build
 	$(ENV) lint-imports
 	$(ENV) colcon test --event-handlers console_direct+ --return-code-on-test-failure \
 	    --pytest-args -q -p no:cacheprovider -n $(PYTEST_WORKERS) --dist loadgroup
 	$(ENV) colcon test-result --all
-	$(ENV) python -m pytest -q -p no:cacheprovider --durations=15 -n $(PYTEST_WORKERS) --dist loadgroup -m "not realtime" test
-	$(ENV) python -m pytest -q -p no:cacheprovider --durations=15 -m realtime test
+	$(ENV) python -m pytest -q -p no:cacheprovider --durations=15 -n $(PYTEST_WORKERS) --dist loadgroup \
+	    -m "not realtime and not alone" test
+	$(ENV) python -m pytest -q -p no:cacheprovider --durations=15 -m "realtime or alone" test
 
 # docs/ as a site in site/ (mkdocs-material); --strict: a broken link or anchor is an error.
 docs: venv

@@ -408,6 +408,7 @@ def demo_bags(tmp_path_factory):
 
 @pytest.mark.timeout(1800)  # two graphs of the six scenarios on a busy machine (up to 900 s each)
 @pytest.mark.xdist_group("demo_bags")
+@pytest.mark.alone
 def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp_path, busy_machine, demo_bags,
                                                                        lease_domain):
     """All six scenarios, twice at once in two other domains, with both cores kept busy: the
@@ -450,6 +451,7 @@ def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp
 
 @pytest.mark.timeout(1200)  # records the six itself when the determinism test ran elsewhere
 @pytest.mark.xdist_group("demo_bags")
+@pytest.mark.alone
 def test_every_recorded_scenario_replays_to_the_same_outputs(ros, tmp_path, demo_bags, lease_domain):
     """The bags of the six scenarios (recorded by the determinism test, or here if it did not
     run) fed back into fresh detector and controller nodes give the recorded outputs, step by
