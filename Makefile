@@ -49,9 +49,9 @@ PYTEST_WORKERS ?= 2
 test: build
 	$(ENV) lint-imports
 	$(ENV) colcon test --event-handlers console_direct+ --return-code-on-test-failure \
-	    --pytest-args -q -p no:cacheprovider -n $(PYTEST_WORKERS) --dist loadgroup
+	    --pytest-args -q -p no:cacheprovider -n $(PYTEST_WORKERS) --dist loadfile
 	$(ENV) colcon test-result --all
-	$(ENV) python -m pytest -q -p no:cacheprovider --durations=15 -n $(PYTEST_WORKERS) --dist loadgroup \
+	$(ENV) python -m pytest -q -p no:cacheprovider --durations=15 -n $(PYTEST_WORKERS) --dist loadfile \
 	    -m "not realtime and not alone" test
 	$(ENV) python -m pytest -q -p no:cacheprovider --durations=15 -m "realtime or alone" test
 

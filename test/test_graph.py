@@ -128,7 +128,6 @@ def s5_run(ros, tmp_path_factory):
     return probe, topics
 
 
-@pytest.mark.xdist_group("s5_run")  # one scenario-5 run shared by the module fixture
 def test_every_topic_exists_with_its_documented_type(s5_run):
     _, topics = s5_run
     expected = {
@@ -144,7 +143,6 @@ def test_every_topic_exists_with_its_documented_type(s5_run):
         assert typ in topics.get(name, []), (name, topics.get(name))
 
 
-@pytest.mark.xdist_group("s5_run")  # one scenario-5 run shared by the module fixture
 def test_every_cmd_vel_is_finite_and_within_table_3_limits(s5_run):
     probe, _ = s5_run
     cmd = np.array(probe.cmd)
@@ -154,7 +152,6 @@ def test_every_cmd_vel_is_finite_and_within_table_3_limits(s5_run):
     assert (np.abs(cmd[:, 1]) <= AGILE.omega_max_rad_s + 1e-12).all()
 
 
-@pytest.mark.xdist_group("s5_run")  # one scenario-5 run shared by the module fixture
 def test_scenario_5_switches_modes_and_resolves_anticlockwise(s5_run):
     probe, _ = s5_run
     assert "AVOID" in probe.modes and "CRUISE" in probe.modes and probe.modes[-1] == "DONE"
@@ -407,7 +404,6 @@ def demo_bags(tmp_path_factory):
 
 
 @pytest.mark.timeout(1800)  # two graphs of the six scenarios on a busy machine (up to 900 s each)
-@pytest.mark.xdist_group("demo_bags")
 @pytest.mark.alone
 def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp_path, busy_machine, demo_bags,
                                                                        lease_domain):
@@ -450,7 +446,6 @@ def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(ros, tmp
 
 
 @pytest.mark.timeout(1200)  # records the six itself when the determinism test ran elsewhere
-@pytest.mark.xdist_group("demo_bags")
 @pytest.mark.alone
 def test_every_recorded_scenario_replays_to_the_same_outputs(ros, tmp_path, demo_bags, lease_domain):
     """The bags of the six scenarios (recorded by the determinism test, or here if it did not

@@ -12,7 +12,6 @@ from uav_fuzzy_sim.evaluation.run import check_expected, run_scenario
 from uav_fuzzy_sim.sim.scenario import load_scenario
 
 #: the module-scoped fixture is shared: every test of this file on one xdist worker
-pytestmark = pytest.mark.xdist_group("paper_runs")
 
 R_A = 1.7
 

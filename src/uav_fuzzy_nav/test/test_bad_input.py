@@ -32,6 +32,8 @@ frames = st.sampled_from(["map", "map", "map", "", "odom", "base_link", "earth",
 # mostly a few shared stamps (so that whole steps happen), sometimes anything: time may go backwards
 stamps = st.one_of(st.integers(0, 5), st.integers(0, 5), st.integers(0, 10**6)).map(lambda k: k * 50_000_000)
 STATS = {"commands": 0, "normal_steps": 0, "examples": 0, "bands": 0}
+#: the guard test reads what the property test counted in this process: make test runs each
+#: file on one xdist worker, in file order (--dist loadfile)
 
 
 @st.composite

@@ -13,7 +13,6 @@ from uav_fuzzy_sim.evaluation import montecarlo as mc
 from uav_fuzzy_sim.evaluation import study
 
 #: the module-scoped fixture is shared: every test of this file on one xdist worker
-pytestmark = pytest.mark.xdist_group("study")
 
 TINY = ["--profile", "agile", "--train-n", "24", "--train-nuisance-n", "12", "--test-n", "24", "--test-nuisance-n",
         "24", "--shaped-n", "12", "--samples", "2", "--refine", "1", "--quiet", "--chunk", "12", "--skip-scenarios"]

@@ -18,7 +18,6 @@ import pytest
 import yaml
 
 #: the module-scoped fixture is shared: every test of this file on one xdist worker
-pytestmark = pytest.mark.xdist_group("recording")
 
 ENV = dict(os.environ)  # this pytest process's leased domain (uav_fuzzy_nav.testing), localhost only
 STEPS = 100  # 5 s at dt 0.05 s
