@@ -67,19 +67,10 @@ def plot_trajectory(scenario, trace, metrics: dict[str, Any], path: str | Path) 
             ax.plot([], [], c=colour, lw=2, label=mode)
     ax.plot([], [], c="0.4", ls="--", label=f"r_a = {r_a} m")
     ax.plot([], [], c="0.75", ls=":", label="safety boundary")
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
-    ax.set_aspect("equal")
-    ax.set_xlabel("x east [m]")
-    ax.set_ylabel("y north [m]")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=7)
-    ax.set_title(f"{scenario.name} ({scenario.profile.name}): min sep {metrics['min_separation_m']:.2f} m, "
-                 f"goal {'reached' if metrics['goal_reached'] else 'not reached'}"
-                 f"{', COLLISION' if metrics['collided'] else ''}", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    _finish(fig, ax, lo, hi, path, 7,
+            f"{scenario.name} ({scenario.profile.name}): min sep {metrics['min_separation_m']:.2f} m, "
+            f"goal {'reached' if metrics['goal_reached'] else 'not reached'}"
+            f"{', COLLISION' if metrics['collided'] else ''}")
 
 
 def plot_fleet(scenario, traces: dict, metrics: dict[str, Any], path: str | Path) -> None:
@@ -116,16 +107,22 @@ def plot_fleet(scenario, traces: dict, metrics: dict[str, Any], path: str | Path
             ax.annotate(f"{name}: {p['min_separation_m']:.2f} m", (pa + pb) / 2, fontsize=7, xytext=(4, -10),
                         textcoords="offset points")
     ax.plot([], [], c="0.3", lw=3.0, label="thick: avoiding")
+    _finish(fig, ax, lo, hi, path, 6,
+            f"{scenario.name} ({metrics['runner']}): min pair sep {metrics['min_pair_separation_m']:.2f} m, "
+            f"{metrics['losses_of_separation']} LOS, goal {'all' if metrics['goal_reached'] else 'NOT all'}"
+            f"{', COLLISION' if metrics['collided'] else ''}")
+
+
+def _finish(fig, ax, lo, hi, path: Path, legend_size: int, title: str) -> None:
+    """Axes in metres east / north over the extent (lo, hi), legend and title; saved and closed."""
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
     ax.set_xlabel("x east [m]")
     ax.set_ylabel("y north [m]")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=6)
-    ax.set_title(f"{scenario.name} ({metrics['runner']}): min pair sep {metrics['min_pair_separation_m']:.2f} m, "
-                 f"{metrics['losses_of_separation']} LOS, goal {'all' if metrics['goal_reached'] else 'NOT all'}"
-                 f"{', COLLISION' if metrics['collided'] else ''}", fontsize=9)
+    ax.legend(loc="best", fontsize=legend_size)
+    ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -325,10 +325,7 @@ def main(argv: list[str] | None = None) -> int:
             all_metrics.append(m)
             print(f"{sc.name}: goal={m['goal_reached']} min_sep={m['min_separation_m']:.2f} m "
                   f"collided={m['collided']} steps={m['steps']} wall={m['wall_time_s']:.1f} s -> {out / sc.name}")
-    except (NodeDied, ConfigureFailed) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    except (TimeoutError, Stalled, RecordingIncomplete) as exc:
+    except (NodeDied, ConfigureFailed, TimeoutError, Stalled, RecordingIncomplete) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

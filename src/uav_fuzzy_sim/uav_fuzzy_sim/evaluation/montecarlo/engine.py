@@ -43,8 +43,7 @@ def run_chunk(es: enc.EncounterSet, controller: str, profile: Profile, faults: S
     runs the numpy reference of every stage. The results are the same (a test checks it on a saved
     set). ``intruder_controller``: the intruders fly that controller (``_fly_equipped``) instead
     of straight lines; sensor faults then apply to the own-ship's sensing only."""
-    if engine not in ENGINES:
-        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    loop_engine = engines.engine(engine)  # ValueError naming the choices
     fields = set(es.field.tolist())
     if len(fields) != 1:
         raise ValueError("a chunk must share one static field")
@@ -60,16 +59,15 @@ def run_chunk(es: enc.EncounterSet, controller: str, profile: Profile, faults: S
     truth = OwnTruth(B, world if f >= 0 else None, route_tol_m, dt)
     if intruder_controller is not None:
         return _fly_equipped(es, state, world, ctrl, intruder_controller, profile, steps, truth, inject,
-                             engines.engine(engine))
-    if engine == "compiled" and not faults.active and ctrl.compiled:
+                             loop_engine)
+    if loop_engine is engines.COMPILED and not faults.active and ctrl.compiled:
         return _fly_compiled(es, state, world, ctrl, steps, f >= 0, route_tol_m)
     for k in range(steps):
         t = k * dt
         p = es.intruder_p0 + es.intruder_v * t
         pos = state.uav.position
         truth.before_step(pos, p)
-        state, rec = closed_loop_step(state, world, ctrl, p, es.intruder_v, perceive=inject,
-                                      engine=engines.engine(engine))
+        state, rec = closed_loop_step(state, world, ctrl, p, es.intruder_v, perceive=inject, engine=loop_engine)
         truth.after_step(k, pos, state, rec.command.mode != CRUISE)
     return truth.results(state.uav.x_m)
 
