@@ -13,6 +13,15 @@ keeps 10,000 messages, so a recorder that falls behind loses nothing (its owner 
 queue: one ``spin_once`` takes one message). Bytes are written as received, with the
 ``rosbags`` writer (rosbag2 version 9, MCAP storage).
 
+**Readers before writers.** A reliable volatile writer sends nothing to a reader it has not yet
+matched, and a reader created once its writer is seen is matched by the writer's process only
+when that process has taken the reader's discovery data: on a loaded machine, seconds later
+(the first 4 s of ``cmd_vel`` were lost so). The topics named in ``expect`` (topic -> type, what
+the caller knows the graph will publish: ``expected_types``) therefore get their readers at
+once, before the graph's nodes start, and every writer created later matches them when it is
+created. A publisher seen with another type or a QoS such a reader cannot match gets a new
+reader as above.
+
 **Timestamps.** The log time of every message is **sim time**, not receive time (rosbag2's
 convention): in lockstep, the wall clock says nothing about the run. It is the message's own
 sim-time stamp where it carries one (``header.stamp`` of odom, scan, intruders, conflicts and
@@ -120,10 +129,19 @@ def mcap_file(path: str | Path) -> Path:
     return files[0]
 
 
-class BagRecorder:
-    """Records the graph around ``node`` (which someone else spins) into the bag directory ``path``."""
+def expected_types(lockstep: bool) -> dict[str, str]:
+    """Contract topic -> the type our graph publishes it with (``cmd_vel`` is stamped in lockstep)."""
+    out = {t.name: t.types[0] for t in GRAPH_TOPICS}
+    out["cmd_vel"] = "geometry_msgs/msg/TwistStamped" if lockstep else "geometry_msgs/msg/Twist"
+    return out
 
-    def __init__(self, node, path: str | Path, run_info: dict, on_message=None):
+
+class BagRecorder:
+    """Records the graph around ``node`` (which someone else spins) into the bag directory
+    ``path``; create it before the graph's nodes, with ``expect`` (``expected_types``)."""
+
+    def __init__(self, node, path: str | Path, run_info: dict | None = None, on_message=None,
+                 expect: dict[str, str] | None = None):
         from rosbags.rosbag2 import StoragePlugin, Writer
         self.node = node
         self.path = Path(path)
@@ -132,7 +150,8 @@ class BagRecorder:
         prepare_path(self.path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
-        self.writer.set_custom_data(RUN_INFO_KEY, json.dumps(run_info, sort_keys=True))
+        if run_info is not None:
+            self.set_run_info(run_info)
         self.writer.open()
         self.topics = {self._resolve(name): kind for name, kind in TOPICS}
         self.core = {self._resolve(name) for name in CORE}
@@ -145,6 +164,20 @@ class BagRecorder:
         self._tf_conn = self.writer.add_connection(TF_TOPIC, TF_TYPE, typestore=self.ts)
         self._odom_cls = None
         self._since = None
+        #: readers made before their publishers were seen: topic -> (type, QoS), until confirmed
+        self._early: dict[str, tuple[str, object]] = {}
+        latched = {self._resolve(t.name) for t in GRAPH_TOPICS if t.latched}
+        for name, type_name in (expect or {}).items():
+            topic = self._resolve(name)
+            if topic in self.topics:
+                from uav_fuzzy_nav.ros import qos
+                profile = qos.RECORD_LATCHED if topic in latched else qos.RECORD
+                self._subscribe(topic, type_name, profile, infos=None)
+                self._early[topic] = (type_name, profile)
+
+    def set_run_info(self, run_info: dict) -> None:
+        """The run info written with the bag (may be set until ``close``)."""
+        self.writer.set_custom_data(RUN_INFO_KEY, json.dumps(run_info, sort_keys=True))
 
     def _resolve(self, name: str) -> str:
         """A contract topic's name in this graph: relative names in the node's namespace, and
@@ -160,12 +193,13 @@ class BagRecorder:
 
     # --- subscriptions -------------------------------------------------------------------------
     def poll(self) -> None:
-        """Subscribe to every contract topic that has a publisher now (call it while waiting)."""
+        """Subscribe to every contract topic that has a publisher now (call it while waiting);
+        an early reader whose publishers need another type or QoS is made again."""
         from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
         from uav_fuzzy_nav.ros import qos
-        for topic, kind in self.topics.items():
-            if topic in self.subs or self.closed:
+        for topic in self.topics:
+            if (topic in self.subs and topic not in self._early) or self.closed:
                 continue
             infos = self.node.get_publishers_info_by_topic(topic)
             if not infos:
@@ -173,6 +207,7 @@ class BagRecorder:
             types = {i.topic_type for i in infos}
             if len(types) != 1:
                 self._warn(f"{topic}: publishers of several types {sorted(types)}: not recorded")
+                self._drop_early(topic)
                 self.subs[topic] = None
                 continue
             type_name = types.pop()
@@ -182,14 +217,39 @@ class BagRecorder:
                 profile = qos.RECORD
             else:
                 profile = qos.RECORD_BEST_EFFORT
-            stamp = kind if kind != "header" or type_name in HEADER_TYPES else "recv"
-            if kind == "clock" and type_name != "rosgraph_msgs/msg/Clock":
-                stamp = "recv"
-            conn = self.writer.add_connection(topic, type_name, typestore=self.ts,
-                                              offered_qos_profiles=self._qos(infos))
-            self.subs[topic] = self.node.create_subscription(
-                msg_class(type_name), topic, lambda raw, c=conn, s=stamp, t=topic: self._on(c, s, t, raw),
-                profile, raw=True)
+            if topic in self._early:
+                early_type, early_profile = self._early[topic]
+                # a reliable volatile reader takes every reliable writer (latched ones too)
+                if early_type == type_name and (early_profile is profile or (
+                        early_profile is qos.RECORD and profile is qos.RECORD_LATCHED)):
+                    del self._early[topic]  # the reader made before the graph fits its publishers
+                    continue
+                self._drop_early(topic)
+            self._subscribe(topic, type_name, profile, infos)
+
+    def _subscribe(self, topic: str, type_name: str, profile, infos) -> None:
+        """A raw reader of ``topic``; its bag connection is added with its first message (an
+        early reader of a topic nobody publishes leaves nothing in the bag)."""
+        kind = self.topics[topic]
+        stamp = kind if kind != "header" or type_name in HEADER_TYPES else "recv"
+        if kind == "clock" and type_name != "rosgraph_msgs/msg/Clock":
+            stamp = "recv"
+        offered = self._qos(infos) if infos is not None else None
+        conn: list = []
+
+        def on(raw):
+            if not conn:
+                conn.append(self.writer.add_connection(
+                    topic, type_name, typestore=self.ts,
+                    offered_qos_profiles=offered if offered is not None else
+                    self._qos(self.node.get_publishers_info_by_topic(topic))))
+            self._on(conn[0], stamp, topic, raw)
+
+        self.subs[topic] = self.node.create_subscription(msg_class(type_name), topic, on, profile, raw=True)
+
+    def _drop_early(self, topic: str) -> None:
+        if self._early.pop(topic, None) is not None and self.subs.get(topic) is not None:
+            self.node.destroy_subscription(self.subs.pop(topic))
 
     @staticmethod
     def _qos(infos) -> list:

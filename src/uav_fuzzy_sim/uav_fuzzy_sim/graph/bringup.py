@@ -85,18 +85,19 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
         p.unlink(missing_ok=True)
     recorder = StatusRecorder(namespace, tuple(vehicles) if vehicles is not None else ("",),
                               tuple(n for n in names if vehicles is not None and n not in vehicles))
+    bag = None
+    if record is not None:  # the bag's readers exist before the nodes (bag "Readers before writers"),
+        from .bag import BagRecorder, expected_types  # and the sim cannot start before they are matched
+        bag = BagRecorder(recorder, record, on_message=recorder.heard, expect=expected_types(clock == "lockstep"))
+        recorder.gate = bag.ready
     graph = Graph(scenario_ref, profile_path.resolve(), clock, namespace, d / "logs", truth=truth_path,
                   wait_for=("bringup_recorder",), managed=True, vehicles=vehicles)
+    if bag is not None:
+        bag.set_run_info(run_info(scenario, scenario_ref, clock, namespace, profile_path, graph))
     dt = scenario.profile.vehicle.dt_s
     tails = {n: TruthTail(p) for n, p in truth_paths.items()}
     executor = SingleThreadedExecutor()
     executor.add_node(recorder)
-    bag = None
-    if record is not None:  # the sim cannot start before the bag's readers are matched (recorder.gate)
-        from .bag import BagRecorder
-        bag = BagRecorder(recorder, record, run_info(scenario, scenario_ref, clock, namespace, profile_path, graph),
-                          on_message=recorder.heard)
-        recorder.gate = bag.ready
     try:
         bring_up(graph, recorder, executor, namespace, respawn)
         _fly(scenario, graph, recorder, executor, tails, respawn, stall_s, timeout_s, d / "logs")
