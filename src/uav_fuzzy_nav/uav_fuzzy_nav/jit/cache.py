@@ -119,11 +119,58 @@ def default_base() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "uav_fuzzy_nav" / "numba"
 
 
+#: (package name -> source dir, source key) of the last ``configure``: what ``_PackageLocator`` serves
+_CONFIGURED: tuple[dict[str, Path], str] | None = None
+
+
 def configure(dirs: Iterable[Path] | None = None, base: Path | None = None) -> Path:
     """Point numba's cache at ``base/<source key>`` for every kernel decorated from now on."""
     import numba
 
+    global _CONFIGURED
     dirs = list(dirs) if dirs is not None else package_dirs()
-    path = (base or default_base()) / source_key(kernel_sources(dirs), dirs)
+    key = source_key(kernel_sources(dirs), dirs)
+    path = (base or default_base()) / key
     numba.config.CACHE_DIR = str(path)
+    _CONFIGURED = ({d.name: d for d in dirs}, key)
+    _install_locator()
     return path
+
+
+def _install_locator() -> None:
+    """Put ``_PackageLocator`` first among numba's cache locators (once)."""
+    from numba.core import caching
+
+    global _PackageLocator
+    if _PackageLocator is not None:
+        return
+
+    class PackageLocator(caching.UserProvidedCacheLocator):
+        """A kernel of the configured packages is cached under its module's name within the
+        package (not the absolute path numba uses) and stamped with the source key (not the
+        file's mtime and size): the key already names these exact sources, so the same sources
+        installed anywhere (a vendored copy, a second workspace, a CI checkout) share one
+        compiled cache."""
+
+        def __init__(self, py_func, py_file):
+            super().__init__(py_func, py_file)
+            roots, _ = _CONFIGURED
+            self._cache_path = os.path.join(caching.config.CACHE_DIR, _dotted(Path(py_file).resolve(), roots))
+
+        def get_source_stamp(self):
+            return _CONFIGURED[1]
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if _CONFIGURED is None or not caching.config.CACHE_DIR:
+                return None
+            path = Path(py_file).resolve()
+            if not any(path.is_relative_to(root) for root in _CONFIGURED[0].values()):
+                return None
+            return super().from_function(py_func, py_file)
+
+    _PackageLocator = PackageLocator
+    caching.CacheImpl._locator_classes.insert(0, PackageLocator)
+
+
+_PackageLocator = None
