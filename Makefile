@@ -42,18 +42,25 @@ demo: build
 	$(ENV) python -m uav_fuzzy_sim.run --scenario all --profile paper --out $(OUT)/paper_profile --no-plot
 	@echo; cat $(OUT)/summary.md; echo; cat $(OUT)/multi/summary.md; echo; cat $(OUT)/paper_profile/summary.md
 
-# The import contracts (.importlinter), colcon test over both packages, then the top-level
-# test/: everything but the real-time and the `alone` tests on pytest-xdist workers, then those
-# with nothing beside them (docs/testing.md). Each pytest process leases its own ROS domain (uav_fuzzy_nav.testing).
+# The import contracts (.importlinter), then two streams at once (docs/testing.md): the real-time
+# tests one at a time at normal priority, and beside them at nice 10 (the background load those
+# tests are specified against) colcon test over both packages, then the rest of test/ on
+# pytest-xdist workers. Each pytest process leases its own ROS domain (uav_fuzzy_nav.testing).
 PYTEST_WORKERS ?= 2
 test: build
 	$(ENV) lint-imports
-	$(ENV) colcon test --event-handlers console_direct+ --return-code-on-test-failure \
+	$(MAKE) --no-print-directory -j2 --output-sync=target test-batch test-realtime
+
+.PHONY: test-batch test-realtime
+test-batch: build
+	$(ENV) nice -n 10 colcon test --event-handlers console_direct+ --return-code-on-test-failure \
 	    --pytest-args -q -p no:cacheprovider -n $(PYTEST_WORKERS) --dist loadfile
 	$(ENV) colcon test-result --all
-	$(ENV) python -m pytest -q -p no:cacheprovider --durations=15 -n $(PYTEST_WORKERS) --dist loadfile \
-	    -m "not realtime and not alone" test
-	$(ENV) python -m pytest -q -p no:cacheprovider --durations=15 -m "realtime or alone" test
+	$(ENV) nice -n 10 python -m pytest -q -p no:cacheprovider --durations=20 -n $(PYTEST_WORKERS) --dist loadfile \
+	    -m "not realtime" test
+
+test-realtime: build
+	$(ENV) python -m pytest -q -p no:cacheprovider --durations=20 -m realtime test
 
 # docs/ as a site in site/ (mkdocs-material); --strict: a broken link or anchor is an error.
 docs: venv

@@ -8,8 +8,33 @@ import pytest
 from uav_fuzzy_nav.testing import *  # noqa: F401,F403
 
 
+#: A CPU hog that keeps the cores busy without piling on: it spins (in 5 ms slices) while fewer
+#: other tasks than there are cores are runnable (``procs_running`` of /proc/stat, which counts
+#: the reader too), and sleeps while they fill the cores. On an idle machine the two of them are
+#: two plain spinners; beside other work (``make test``'s other workers) they fill only what that
+#: work leaves, so every core stays busy with work at their priority, and a test's load never
+#: takes CPU from the suite's other tests beyond that.
+TOP_UP = """
+import os, time
+cores = len(os.sched_getaffinity(0))
+def others():
+    with open("/proc/stat") as f:
+        for line in f:
+            if line.startswith("procs_running"):
+                return int(line.split()[1]) - 1
+    return 0
+while True:
+    if others() < cores:
+        end = time.perf_counter() + 0.005
+        while time.perf_counter() < end:
+            pass
+    else:
+        time.sleep(0.005)
+"""
+
+
 def _spinners(nice: int):
-    procs = [subprocess.Popen(["nice", "-n", str(nice), sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    procs = [subprocess.Popen(["nice", "-n", str(nice), sys.executable, "-c", TOP_UP]) for _ in range(2)]
     yield procs
     for p in procs:
         p.kill()
@@ -19,14 +44,14 @@ def _spinners(nice: int):
 
 @pytest.fixture
 def busy_machine():
-    """Both cores kept busy by two spinning processes at the nodes' own priority: nothing the
-    wall clock does may change a lockstep result."""
+    """Both cores kept busy by two spinning processes at the nodes' own priority (``TOP_UP``):
+    nothing the wall clock does may change a lockstep result."""
     yield from _spinners(0)
 
 
 @pytest.fixture
 def background_load():
-    """Both cores kept busy by two spinning background processes (nice 10): a loaded machine on
+    """Both cores kept busy by two spinning background processes (nice 10, ``TOP_UP``): a loaded machine on
     which the control stack still gets the CPU it asks for (with equal-priority CPU hogs no
     process on a general-purpose OS is promised its period; docs/fault-campaign.md "Fault campaign")."""
     yield from _spinners(10)
