@@ -5,6 +5,7 @@ SHELL := /bin/bash
 PYTHON ?= python3.11
 VENV := .venv
 VENV_STAMP := $(VENV)/.installed
+UV_VERSION := 0.13.8
 BUILD_STAMP := install/.built
 OUT ?= results
 # Sources whose change needs a new colcon build (python code is symlinked).
@@ -19,7 +20,12 @@ venv: $(VENV_STAMP)
 $(VENV_STAMP): requirements.txt constraints.txt
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found (set PYTHON=...)" >&2; exit 1; }
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
-	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.txt -c constraints.txt
+	@# uv installs the pinned set in seconds (parallel downloads; pip took 3.5 min here); pip if uv cannot be had
+	if $(VENV)/bin/python -m pip install --quiet --disable-pip-version-check uv==$(UV_VERSION); then \
+	    $(VENV)/bin/uv pip install --quiet --python $(VENV)/bin/python -r requirements.txt -c constraints.txt; \
+	else \
+	    $(VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.txt -c constraints.txt; \
+	fi
 	touch $@
 
 build: $(BUILD_STAMP)
