@@ -20,9 +20,10 @@ venv: $(VENV_STAMP)
 $(VENV_STAMP): requirements.txt constraints.txt
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found (set PYTHON=...)" >&2; exit 1; }
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
-	@# uv installs the pinned set in seconds (parallel downloads; pip took 3.5 min here); pip if uv cannot be had
+	@# uv installs the pinned set in seconds (parallel downloads; pip took 3.5 min here), byte-compiled as pip
+	@# does (every process imports rclpy, numpy, scipy: from source each time without); pip if uv cannot be had
 	if $(VENV)/bin/python -m pip install --quiet --disable-pip-version-check uv==$(UV_VERSION); then \
-	    $(VENV)/bin/uv pip install --quiet --python $(VENV)/bin/python -r requirements.txt -c constraints.txt; \
+	    $(VENV)/bin/uv pip install --quiet --compile-bytecode --python $(VENV)/bin/python -r requirements.txt -c constraints.txt; \
 	else \
 	    $(VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.txt -c constraints.txt; \
 	fi
