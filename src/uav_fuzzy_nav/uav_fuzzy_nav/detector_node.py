@@ -18,7 +18,6 @@ WARN while it is CORRECTIVE or WARNING (a fault's ERROR or WARN stays as it is).
 """
 from __future__ import annotations
 
-import dataclasses
 import time
 
 import numpy as np
@@ -33,71 +32,18 @@ from . import alerting, stamps
 from .bands import compute_bands
 from .freshness import READY, InputSpec, StepSync
 from .perception import scan_angles
-from .profile import Profile, load_profile
 from .ros import convert, qos
 from .ros.bands_wire import F as BF
 from .ros.bands_wire import bands_table
 from .ros.detection_wire import F, conflict_table, top_alert, with_alerts
 from .ros.diagnostics import Diagnostics, Readiness
 from .ros.managed import ManagedNode
-from .ros.params import (ParameterError, ParamSpec, check_topics, declare, frame_specs, frames_of, on_set,
-                         timing_specs, track_specs)
-from .ros.spin import executor_spec, run
+from .ros.params import ParameterError, declare, frames_of, on_set
+from .ros.spin import run
 from .tracks import TrackTable
 from .wire import BANDS_BOUNDS, CONFLICT_BOUNDS, valid_rows
 
-PARAMS = [
-    executor_spec(),
-    ParamSpec("profile", "agile", "vehicle/sensing/guidance profile (config/profiles)", read_only=True),
-    ParamSpec("d_m_m", 0.0, "minimum separation of the conflict test, eq. 10 (m; 0 = the profile's, its one "
-              "home: the controller's degraded mode uses the profile's too)", 0.0, 50.0),
-    ParamSpec("lookahead_s", 0.0, "look-ahead time T of eq. 10 (s; 0 = the profile's)", 0.0, 120.0),
-    ParamSpec("sync_inputs", ["scan", "intruders"], "inputs a conflicts message needs, fresh ([none]: odometry "
-              "alone, e.g. a foreign vehicle without scan or traffic)", choices=("scan", "intruders", "none"),
-              read_only=True),
-    *timing_specs(),
-    *track_specs(),
-    *frame_specs(),
-    ParamSpec("publish_markers", True, "publish conflict_markers (and bands_markers) for RViz / Foxglove"),
-    ParamSpec("markers_period_s", 0.1, "least wall time between two conflict_markers messages (s; 0 = every cycle)",
-              0.0, 10.0),
-    ParamSpec("publish_bands", True, "publish the own-ship's kinematic bands (bands) with every conflicts message, "
-              "and bands_markers (throttled as conflict_markers)"),
-]
-
-
-@dataclasses.dataclass(frozen=True)
-class DetectorConfig:
-    profile: Profile
-    sync_inputs: tuple[str, ...]
-    rate_hz: float
-    sync_wait_periods: float
-    input_deadline_periods: float
-    lockstep: bool
-    liveness_s: float
-    intruder_topics: tuple[str, ...]
-    intruder_timeout_s: float
-    track_gate_m: float
-    publish_markers: bool
-    markers_period_s: float
-    publish_bands: bool = True
-
-    @property
-    def period_s(self) -> float:
-        return 1.0 / self.rate_hz
-
-
-def make_config(values: dict) -> DetectorConfig:
-    prof = load_profile(values["profile"])
-    g = dataclasses.replace(prof.guidance, d_m_m=values["d_m_m"] or prof.guidance.d_m_m,
-                            lookahead_s=values["lookahead_s"] or prof.guidance.lookahead_s)
-    topics = check_topics("intruder_topics", values["intruder_topics"])
-    return DetectorConfig(dataclasses.replace(prof, guidance=g), tuple(values["sync_inputs"]), values["rate_hz"],
-                          values["sync_wait_periods"], values["input_deadline_periods"], values["lockstep"],
-                          values["liveness_s"], topics, values["intruder_timeout_s"], values["track_gate_m"],
-                          values["publish_markers"], values["markers_period_s"],
-                          publish_bands=values["publish_bands"])
-
+from .ros.detector_params import PARAMS, make_config  # the node's parameters (ros/detector_params.py)
 
 class ConflictDetector(ManagedNode):
     def __init__(self, **kwargs):

@@ -36,88 +36,19 @@ from uav_fuzzy_nav.profile import Profile
 from uav_fuzzy_nav.ros import convert, qos
 from uav_fuzzy_nav.ros.diagnostics import Diagnostics
 from uav_fuzzy_nav.ros.managed import ManagedNode
-from uav_fuzzy_nav.ros.params import ParameterError, ParamSpec, declare, frame_specs, frames_of, on_set
-from uav_fuzzy_nav.ros.spin import executor_spec, run
+from uav_fuzzy_nav.ros.params import declare, frames_of, on_set
+from uav_fuzzy_nav.ros.spin import run
 
 from ..sim.dynamics import UAVState, clamp_command, step
-from ..sim.faults import FaultInjector, SensorFaults
+from ..sim.faults import FaultInjector
 from ..sim.loop import sense
-from ..sim.scenario import Scenario, VehicleSpec, load_scenario
+from ..sim.scenario import VehicleSpec
 from .truth import TruthLog, truth_path_of
 
 _HANDSHAKE_S = 0.25  # lockstep: the first state is sent again this often until the first command arrives
 _READY_WAIT_S = 10.0  # longest wait for the awaited nodes to report their inputs matched
 
-PARAMS = [
-    executor_spec(),
-    ParamSpec("scenario", "s1_straight", "scenario name in config/scenarios or a YAML path", read_only=True),
-    ParamSpec("profile", "", "override the scenario's profile ('' = the scenario's)", read_only=True),
-    ParamSpec("clock_mode", "lockstep", "lockstep or realtime", read_only=True, choices=("lockstep", "realtime")),
-    ParamSpec("lockstep_resend_s", 2.0, "lockstep: no command within this wall time is a stall: report it and "
-              "re-send the same state (s)", 0.01, 600.0),
-    ParamSpec("wait_for_nodes", ["conflict_detector", "fuzzy_controller"], "nodes (names in this namespace) that "
-              "must subscribe to odom before the first step ([none]: start at once)", read_only=True),
-    ParamSpec("start_delay_s", 0.5, "wall time between graph connected and the first step (s)", 0.0, 60.0),
-    ParamSpec("cmd_vel_stamped", False, "subscribe to geometry_msgs/TwistStamped instead of Twist", read_only=True),
-    ParamSpec("cmd_timeout_s", 0.5, "realtime: the vehicle loiters on its own after this long without a command (s)",
-              0.01, 600.0),
-    ParamSpec("truth_file", "", "write the ground truth of every step to this CSV file ('' = none)", read_only=True),
-    ParamSpec("stop_on_collision", True, "end the run at the first step with a collision", read_only=True),
-    # the one world frame everything is published in (set it to odom to feed a REP 105 odom stack)
-    *frame_specs(odom=False),
-    # sensor faults (faults.SensorFaults): on what is published, never on the truth the sim flies
-    ParamSpec("fault_intruder_pos_sigma_m", 0.0, "Gaussian noise on published intruder positions (m)", 0.0, 100.0,
-              read_only=True),
-    ParamSpec("fault_intruder_vel_sigma_m_s", 0.0, "Gaussian noise on published intruder velocities (m/s)", 0.0, 100.0,
-              read_only=True),
-    ParamSpec("fault_range_sigma_m", 0.0, "Gaussian noise on published scan ranges (m)", 0.0, 100.0, read_only=True),
-    ParamSpec("fault_drop_rate", 0.0, "probability that a step's scan and intruder update is lost (realtime: not "
-              "sent; lockstep: the last one sent again, as in-process)", 0.0, 1.0, read_only=True),
-    ParamSpec("fault_delay_steps", 0, "scan and intruders published this many steps late", 0, 100, read_only=True),
-    ParamSpec("fault_seed", 0, "seed of the fault random numbers", 0, 2**31 - 1, read_only=True),
-    ParamSpec("fault_odom_every_steps", 1, "realtime: publish odometry only every n-th step (a slow odometry)", 1, 100,
-              read_only=True),
-    ParamSpec("fault_scan_best_effort", False, "publish the scan best-effort (sensor-data QoS)", read_only=True),
-]
-
-
-@dataclasses.dataclass(frozen=True)
-class SimConfig:
-    """The sim node's parameters, gathered once (and replaced on a valid update)."""
-
-    scenario: Scenario
-    clock_mode: str
-    lockstep_resend_s: float
-    wait_for_nodes: tuple[str, ...]
-    start_delay_s: float
-    cmd_vel_stamped: bool
-    cmd_timeout_s: float
-    truth_file: str
-    stop_on_collision: bool
-    faults: SensorFaults
-    fault_drop_rate: float
-    fault_seed: int
-    fault_odom_every_steps: int
-    fault_scan_best_effort: bool
-
-
-def make_config(values: dict) -> SimConfig:
-    lockstep = values["clock_mode"] == "lockstep"
-    if lockstep and values["fault_odom_every_steps"] != 1:
-        raise ParameterError("parameter fault_odom_every_steps: must be 1 in lockstep (each step needs a command, "
-                             "and commands answer odometry)")
-    # lockstep: a lost update is the last one again (the in-process model, deterministic);
-    # realtime: the message is really not sent
-    faults = SensorFaults(values["fault_intruder_pos_sigma_m"], values["fault_intruder_vel_sigma_m_s"],
-                          values["fault_range_sigma_m"], values["fault_drop_rate"] if lockstep else 0.0,
-                          values["fault_delay_steps"])
-    nodes = tuple(n for n in values["wait_for_nodes"] if n and n != "none")
-    return SimConfig(load_scenario(values["scenario"], values["profile"] or None), values["clock_mode"],
-                     values["lockstep_resend_s"], nodes, values["start_delay_s"], values["cmd_vel_stamped"],
-                     values["cmd_timeout_s"], values["truth_file"], values["stop_on_collision"], faults,
-                     values["fault_drop_rate"], values["fault_seed"], values["fault_odom_every_steps"],
-                     values["fault_scan_best_effort"])
-
+from .sim_params import PARAMS, make_config  # the node's parameters (sim_params.py)
 
 @dataclasses.dataclass
 class SimVehicle:
