@@ -49,26 +49,20 @@ demo: build
 	$(ENV) python -m uav_fuzzy_sim.run --scenario all --profile paper --out $(OUT)/paper_profile --no-plot
 	@echo; cat $(OUT)/summary.md; echo; cat $(OUT)/multi/summary.md; echo; cat $(OUT)/paper_profile/summary.md
 
-# The import contracts (.importlinter), then four jobs at once (docs/testing.md): the real-time
+# The import contracts (.importlinter), then two streams at once (docs/testing.md): the real-time
 # tests one at a time at normal priority, and beside them at nice 10 (the background load those
-# tests are specified against) each package's tests (colcon test, one package per job: colcon
-# would run them one after the other) and the rest of test/, each on pytest-xdist workers.
-# Each pytest process leases its own ROS domain (uav_fuzzy_nav.testing).
+# tests are specified against) colcon test over both packages, then the rest of test/ on
+# pytest-xdist workers. Each pytest process leases its own ROS domain (uav_fuzzy_nav.testing).
 PYTEST_WORKERS ?= 2
-COLCON_TEST_ARGS = --event-handlers console_direct+ --return-code-on-test-failure \
-    --pytest-args -q -p no:cacheprovider -n $(PYTEST_WORKERS) --dist loadfile
 test: build
 	$(ENV) lint-imports
-	$(MAKE) --no-print-directory -j4 --output-sync=target test-nav test-sim test-top test-realtime
+	$(MAKE) --no-print-directory -j2 --output-sync=target test-batch test-realtime
+
+.PHONY: test-batch test-realtime
+test-batch: build
+	$(ENV) nice -n 10 colcon test --event-handlers console_direct+ --return-code-on-test-failure \
+	    --pytest-args -q -p no:cacheprovider -n $(PYTEST_WORKERS) --dist loadfile
 	$(ENV) colcon test-result --all
-
-.PHONY: test-batch test-nav test-sim test-top test-realtime
-test-batch: test-nav test-sim test-top
-
-test-nav test-sim: test-%: build
-	$(ENV) nice -n 10 colcon --log-base log/test-$* test --packages-select uav_fuzzy_$* $(COLCON_TEST_ARGS)
-
-test-top: build
 	$(ENV) nice -n 10 python -m pytest -q -p no:cacheprovider --durations=20 -n $(PYTEST_WORKERS) --dist loadfile \
 	    -m "not realtime" test
 
