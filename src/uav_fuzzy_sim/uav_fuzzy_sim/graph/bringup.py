@@ -27,7 +27,7 @@ from uav_fuzzy_nav.configio import ConfigError, params_file
 from uav_fuzzy_nav.profile import profile_to_mapping
 from uav_fuzzy_nav.ros import domain
 
-from .bag import BagError
+from .bagread import BagError
 from ..evaluation.metrics import StepRow, build_metrics
 from ..evaluation.run import summary_table, write_outputs
 from ..sim.scenario import Scenario, expand, load_scenario
@@ -224,7 +224,7 @@ def _graph_metrics(scenario: Scenario, truths: dict[str, list[TruthRow]], record
 
 def _check_bag(scenario: Scenario, bag, truth_path: Path, dt: float, cut: int, metrics: dict, d: Path) -> None:
     """The bag against the truth (every step's odometry); the result into metrics.json."""
-    from .bag import check_against_truth, read_bag
+    from .bagread import check_against_truth, read_bag
     check = check_against_truth(read_bag(bag.path), read_truth(truth_path), dt, bag.odom_topic, run_steps=cut)
     metrics["bag"] = {"path": str(bag.mcap), "messages": dict(bag.counts), **check, "warnings": bag.warnings}
     (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")

@@ -38,7 +38,8 @@ from pathlib import Path
 
 from uav_fuzzy_nav.ros import domain
 
-from .bag import BagContents, BagError, params_files, read_bag
+from .bag import params_files
+from .bagread import BagContents, BagError, read_bag
 from .messages import cdr_stamp_ns, msg_class
 
 INPUTS = ("clock", "intruders", "scan", "odom")     # what the sim publishes per step, in its order
