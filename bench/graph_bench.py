@@ -2,8 +2,8 @@
 
 Row 6: steps per second of our three-node graph in lockstep, and of the trivial three-process
 chain (bench/trivial_chain.py) measured in the same run. Row 7: the same two graphs in real
-time at 20 Hz; a probe node records when each odometry message and the cmd_vel carrying its
-stamp (TwistStamped) arrive, so latency = t(cmd_vel) - t(odom) on one clock, and a period is
+time at 20 Hz; a probe node (``Probe``) records when each odometry message and the cmd_vel carrying
+its stamp (TwistStamped) arrive, so latency = t(cmd_vel) - t(odom) on one clock, and a period is
 missed when no command for a stamp arrives within dt. Row 9: peak (VmHWM) and current (VmRSS)
 memory of each node process, sampled early and at the end of the real-time run, and the peak
 memory of a 10,000-encounter batch of the in-process core (a child process; reference: the same
@@ -15,10 +15,11 @@ started (exit codes reported).
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
+import struct
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -67,28 +68,64 @@ def memory_kib(pid: int) -> dict[str, int]:
     return out
 
 
-def make_probe():
-    from geometry_msgs.msg import TwistStamped
-    from nav_msgs.msg import Odometry
-    from rclpy.node import Node
+def stamp_ns_from_cdr(data: bytes) -> int:
+    """header.stamp of a serialized message whose first field is a std_msgs/Header (Odometry,
+    TwistStamped): after the 4-byte encapsulation, int32 sec and uint32 nanosec."""
+    order = "<" if data[1] & 1 else ">"  # CDR_LE / CDR_BE
+    sec, nanosec = struct.unpack_from(order + "iI", data, 4)
+    return sec * 1_000_000_000 + nanosec
 
-    from uav_fuzzy_nav.ros import convert, qos
 
-    class Probe(Node):
-        def __init__(self):
-            super().__init__("bench_probe")
-            self.t_odom: dict[int, float] = {}
-            self.t_cmd: dict[int, float] = {}
-            self.cmd_sub = self.create_subscription(TwistStamped, "cmd_vel", self._on_cmd, qos.RECORD)
-            self.create_subscription(Odometry, "odom", self._on_odom, qos.RECORD)
+class Probe:
+    """Records when odometry and command stamps first reached this process. The time is the
+    middleware's reception time (``received_timestamp``, system clock), not the time a callback
+    ran; the messages are taken raw (no deserialization) by an executor spinning in a thread.
 
-        def _on_odom(self, msg):
-            self.t_odom.setdefault(convert.stamp_to_ns(msg.header.stamp), time.perf_counter())
+    ``depth`` is the reader's queue (best effort, keep last). In real time (20 Hz) it is deep:
+    the latency of every stamp is wanted. In lockstep the graph may run at thousands of steps
+    per second, faster than a Python reader on a busy machine takes messages; a shallow queue
+    keeps the probe on the newest ones (the rate is the stamps advanced over the time taken,
+    so a sample of them measures it) instead of on a backlog that grows without end."""
 
-        def _on_cmd(self, msg):
-            self.t_cmd.setdefault(convert.stamp_to_ns(msg.header.stamp), time.perf_counter())
+    def __init__(self, rclpy, depth: int):
+        from geometry_msgs.msg import TwistStamped
+        from nav_msgs.msg import Odometry
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile
 
-    return Probe()
+        from uav_fuzzy_nav.ros import qos
+
+        self.node = rclpy.create_node("bench_probe")
+        self.t = {"odom": {}, "cmd": {}}
+        self.last = {"odom": 0.0, "cmd": 0.0}  # reception time of the newest message taken
+        profile = QoSProfile(depth=depth, history=qos.RECORD_BEST_EFFORT.history,
+                             reliability=qos.RECORD_BEST_EFFORT.reliability,
+                             durability=qos.RECORD_BEST_EFFORT.durability)
+        for key, typ, topic in (("cmd", TwistStamped, "cmd_vel"), ("odom", Odometry, "odom")):
+            self.node.create_subscription(typ, topic, self._taker(key), profile, raw=True)
+        self.stopping = False
+        self.wake = self.node.create_guard_condition(lambda: None)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _taker(self, key: str):
+        def take(data: bytes, info) -> None:
+            self.last[key] = info["received_timestamp"] * 1e-9
+            self.t[key].setdefault(stamp_ns_from_cdr(data), self.last[key])
+        return take
+
+    def _spin(self) -> None:
+        while not self.stopping:
+            self.executor.spin_once()  # no timeout: woken by a message or by stop()'s guard condition
+
+    def stop(self) -> None:
+        self.stopping = True
+        self.wake.trigger()
+        self.thread.join(timeout=10.0)
+        self.executor.shutdown()
+        self.node.destroy_node()
 
 
 class TrivialChain:
@@ -124,7 +161,7 @@ def run_case(kind: str, clock: str, seconds: float, workdir: Path, rclpy) -> dic
 
     log_dir = workdir / f"{kind}_{clock}"
     log_dir.mkdir(parents=True, exist_ok=True)
-    probe = make_probe()
+    probe = Probe(rclpy, depth=5 if clock == "lockstep" else 10000)  # before the graph: it hears the first step
     if kind == "graph":
         # long enough for the run: lockstep is at most a few hundred times real time
         sc_path = circuit_scenario(max(120.0, seconds * 400 if clock == "lockstep" else seconds + 60), log_dir / "s.yaml")
@@ -139,8 +176,8 @@ def run_case(kind: str, clock: str, seconds: float, workdir: Path, rclpy) -> dic
     early, late = {}, {}
     try:
         deadline = time.monotonic() + 60.0
-        while not (probe.t_odom and probe.t_cmd):  # measure once the graph produces commands
-            rclpy.spin_once(probe, timeout_sec=0.05)
+        while not (probe.t["odom"] and probe.t["cmd"]):  # measure once the graph produces commands
+            time.sleep(0.02)
             died = graph.dead()
             if died:
                 raise died
@@ -148,35 +185,43 @@ def run_case(kind: str, clock: str, seconds: float, workdir: Path, rclpy) -> dic
                 raise TimeoutError(f"{kind} {clock}: no odometry and cmd_vel within 60 s")
         t_start = time.monotonic()
         while time.monotonic() - t_start < seconds:
-            rclpy.spin_once(probe, timeout_sec=0.01)
+            time.sleep(0.02)
             if not early and time.monotonic() - t_start > 0.2 * seconds:
                 early = {n: memory_kib(p.pid) for n, p in graph.procs.items()}
             died = graph.dead()
             if died:
                 raise died
         late = {n: memory_kib(p.pid) for n, p in graph.procs.items()}
-        end = time.monotonic() + 0.2
-        while time.monotonic() < end:
-            rclpy.spin_once(probe, timeout_sec=0.01)
+        t_end = time.time()  # the system clock, as received_timestamp
+        drain_until = time.monotonic() + max(2.0, seconds)  # let the probe take what arrived by t_end
+        while time.monotonic() < drain_until and min(probe.last.values()) <= t_end:
+            time.sleep(0.02)
     finally:
         codes = graph.stop()
-        probe.destroy_node()
-    return {"t_odom": probe.t_odom, "t_cmd": probe.t_cmd, "memory_early_kib": early, "memory_end_kib": late,
-            "exit_codes": codes}
+        probe.stop()
+    # a probe that still lags keeps only what it had taken in full on both topics
+    t_cut = min(t_end, *probe.last.values())
+    odom, cmd = ({k: v for k, v in probe.t[key].items() if v <= t_cut} for key in ("odom", "cmd"))
+    return {"t_odom": odom, "t_cmd": cmd, "memory_early_kib": early, "memory_end_kib": late, "exit_codes": codes}
 
 
 def lockstep_rate(rec: dict, dt: float, skip: int = 20) -> dict:
-    """Steps per second from the odometry arrival times (the ``skip`` steps after the first
-    command left out)."""
-    first = min(rec["t_cmd"])
-    stamps = [k for k in sorted(rec["t_odom"]) if k >= first][skip:]
+    """Steps per second from the odometry reception times, from ``skip`` steps after the first
+    command on. The probe samples the stream (see Probe): the rate is the stamps advanced over
+    the time taken, and the median step is taken over consecutive stamps received."""
+    dt_ns = int(round(dt * 1e9))
+    first = min(rec["t_cmd"]) + skip * dt_ns
+    stamps = np.array([k for k in sorted(rec["t_odom"]) if k >= first], dtype=np.int64)
+    if len(stamps) < 3:
+        return {"steps": 0, "received": len(stamps), "ms_per_step": float("nan"), "x_real_time": float("nan")}
     t = np.array([rec["t_odom"][s] for s in stamps])
-    if len(t) < 3:
-        return {"steps": len(t), "ms_per_step": float("nan"), "x_real_time": float("nan")}
-    per_step = float(np.median(np.diff(t)))
-    mean = (t[-1] - t[0]) / (len(t) - 1)
-    return {"steps": len(t), "ms_per_step": mean * 1e3, "median_ms_per_step": per_step * 1e3,
-            "x_real_time": dt / mean}
+    k = np.rint((stamps - stamps[0]) / dt_ns)
+    mean = (t[-1] - t[0]) / k[-1]
+    out = {"steps": int(k[-1]) + 1, "received": len(stamps), "ms_per_step": mean * 1e3, "x_real_time": dt / mean}
+    consecutive = np.diff(k) == 1
+    if consecutive.any():
+        out["median_ms_per_step"] = float(np.median(np.diff(t)[consecutive])) * 1e3
+    return out
 
 
 def latency(rec: dict, dt: float, skip: int = 10) -> dict:
