@@ -1,8 +1,18 @@
-"""The Mamdani engine against scikit-fuzzy (the reference) and its documented edge semantics."""
+"""The Mamdani engine against scikit-fuzzy (the reference) and its documented edge semantics.
+
+    python src/uav_fuzzy_nav/test/test_fuzzy_engine.py --regenerate
+
+writes the stored scikit-fuzzy outputs (data/skfuzzy_reference.npz) again, after a rule table,
+a membership function or scikit-fuzzy itself changed (the test says when it must be done).
+"""
+import hashlib
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
+import skfuzzy
 from uav_fuzzy_nav.fuzzy import FuzzySystem, load_definition
 from uav_fuzzy_nav.fuzzy.reference import skfuzzy_simulation
 from uav_fuzzy_nav.fuzzy.definition import definition_from_mapping
@@ -26,20 +36,67 @@ def random_inputs(defn, n, seed):
     return x
 
 
+REFERENCE = Path(__file__).resolve().parent / "data" / "skfuzzy_reference.npz"
+LIVE_CHECK = 300  # of the stored outputs recomputed by scikit-fuzzy on every run
+
+
+def skfuzzy_outputs(defn, x: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    sim = skfuzzy_system(defn)
+    for k, v in x.items():
+        sim.input[k] = v
+    sim.compute()
+    return {out.name: np.asarray(sim.output[out.name], dtype=float) for out in defn.outputs}
+
+
+def reference_key(defn, x: dict[str, np.ndarray]) -> str:
+    """What the stored outputs were computed from: the definition, the inputs, scikit-fuzzy's version."""
+    h = hashlib.sha256(repr(defn).encode() + skfuzzy.__version__.encode())
+    for k in sorted(x):
+        h.update(k.encode() + np.ascontiguousarray(x[k], dtype=float).tobytes())
+    return h.hexdigest()
+
+
+def stored_reference(name: str, defn, x: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """scikit-fuzzy's outputs on the 10,000 inputs, from data/skfuzzy_reference.npz (computing them
+    takes 35 s per system here). Refused when they were computed from another definition, other
+    inputs or another scikit-fuzzy; a sample of them is recomputed live on every run."""
+    with np.load(REFERENCE) as z:
+        key = str(z[f"{name}/key"])
+        assert key == reference_key(defn, x), (
+            f"{REFERENCE.name} holds scikit-fuzzy outputs of another {name} definition, other inputs or another "
+            f"scikit-fuzzy: run python {Path(__file__).name} --regenerate")
+        ref = {out.name: z[f"{name}/{out.name}"] for out in defn.outputs}
+    idx = np.random.default_rng(11).choice(len(next(iter(x.values()))), LIVE_CHECK, replace=False)
+    live = skfuzzy_outputs(defn, {k: v[idx] for k, v in x.items()})
+    for out in defn.outputs:  # the stored outputs are scikit-fuzzy's own
+        np.testing.assert_allclose(ref[out.name][idx], live[out.name], rtol=0, atol=1e-12 * out.span)
+    return ref
+
+
 @pytest.mark.parametrize("name", ["oaflc", "ptflc"])
 def test_agrees_with_skfuzzy_on_10000_random_inputs(name):
     """Both centroid rules (sampled, exact) within 1e-3 of the output range of scikit-fuzzy."""
     defn = load_definition(name)
     x = random_inputs(defn, N_RANDOM, seed=7)
-    sim = skfuzzy_system(defn)
-    for k, v in x.items():
-        sim.input[k] = v
-    sim.compute()
+    ref = stored_reference(name, defn, x)
     for centroid in ("sampled", "exact"):
         ours = FuzzySystem(replace(defn, centroid=centroid))(**x)
         for out in defn.outputs:
-            err = np.abs(ours[out.name] - sim.output[out.name]) / out.span
+            err = np.abs(ours[out.name] - ref[out.name]) / out.span
             assert err.max() <= 1e-3, (name, centroid, out.name, err.max(), {k: v[err.argmax()] for k, v in x.items()})
+
+
+def regenerate() -> None:
+    arrays = {}
+    for name in ("oaflc", "ptflc"):
+        defn = load_definition(name)
+        x = random_inputs(defn, N_RANDOM, seed=7)
+        arrays[f"{name}/key"] = np.array(reference_key(defn, x))
+        for out_name, values in skfuzzy_outputs(defn, x).items():
+            arrays[f"{name}/{out_name}"] = values
+    REFERENCE.parent.mkdir(exist_ok=True)
+    np.savez_compressed(REFERENCE, **arrays)
+    print(f"wrote {REFERENCE}")
 
 
 SHAPES_SYSTEM = {
@@ -151,3 +208,9 @@ def test_compiled_path_equals_the_numpy_path(name):
     for out in fis.definition.output_names:
         assert np.abs(fast[out] - slow[out]).max() <= 1e-12
         assert fis(**{k: float(v[3]) for k, v in x.items()})[out] == pytest.approx(one_slow[out], abs=1e-12)
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] != ["--regenerate"]:
+        sys.exit(f"usage: python {Path(__file__).name} --regenerate")
+    regenerate()
