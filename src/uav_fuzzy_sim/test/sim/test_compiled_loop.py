@@ -97,32 +97,58 @@ def _recorded(name):
     return sc, ctrl, out
 
 
+class StepCompare:
+    """Per-step values of both sides, compared once at the end (a numpy assertion per field and
+    step was a third of the test's time); a failure names the field and the first step."""
+
+    def __init__(self):
+        self.rows: dict[str, list] = {}
+
+    def add(self, k: int, field: str, got, want, atol: float | None) -> None:
+        self.rows.setdefault(field, []).append((k, np.ravel(np.asarray(got, dtype=float)),
+                                                np.ravel(np.asarray(want, dtype=float)), atol))
+
+    def check(self, name: str) -> None:
+        for field, rows in self.rows.items():
+            got, want = np.stack([r[1] for r in rows]), np.stack([r[2] for r in rows])
+            atol = rows[0][3]
+            same = (got == want) | (np.isnan(got) & np.isnan(want))
+            ok = same if atol is None else same | (np.abs(got - want) <= atol)
+            bad = ~ok.all(axis=1)
+            if bad.any():
+                i = int(np.argmax(bad))
+                pytest.fail(f"{name}: {field} differs first at step {rows[i][0]}: {got[i]} != {want[i]}"
+                            f" ({int(bad.sum())} of {len(rows)} steps)")
+
+
 @pytest.mark.parametrize("name", scenario_names())
 def test_compiled_steps_equal_the_reference_on_every_recorded_state_of_each_scenario(name):
     sc, ctrl, recorded = _recorded(name)
     modes = set()
+    cmp = StepCompare()
+    uav_fields = ("x_m", "y_m", "psi_rad", "v_m_s", "omega_rad_s")
     for k, (before, after, rec) in enumerate(recorded):
         c = rec.command
         modes.add(int(c.mode[0]))
         if k % 3 == 0:  # the compiled stages (what run.py and the baselines use)
             new, rec2 = closed_loop_step(before, sc.world, ctrl)
-            for field in ("x_m", "y_m", "psi_rad", "v_m_s", "omega_rad_s"):
-                np.testing.assert_allclose(getattr(new.uav, field), getattr(after.uav, field), rtol=0, atol=1e-9)
+            for field in uav_fields:
+                cmp.add(k, f"stages {field}", getattr(new.uav, field), getattr(after.uav, field), 1e-9)
             for field in ("mode", "critical_kind", "critical_index", "direction"):
-                np.testing.assert_array_equal(getattr(rec2.command, field), getattr(c, field))
+                cmp.add(k, f"stages {field}", getattr(rec2.command, field), getattr(c, field), None)
         fused = FusedLoop(before, sc.world, ctrl)  # the fused step (FusedLoop, the Monte Carlo)
         cmd = fused.step()
         new = fused.state()
-        np.testing.assert_allclose(cmd[:, [0, 1, 3]], np.stack([c.v_m_s, c.omega_rad_s, c.eta], 1), rtol=0, atol=1e-9)
-        np.testing.assert_array_equal(cmd[:, [2, 4, 5, 6]],
-                                      np.stack([c.mode, c.critical_kind, c.critical_index, c.direction], 1))
-        for field in ("x_m", "y_m", "psi_rad", "v_m_s", "omega_rad_s"):
-            np.testing.assert_allclose(getattr(new.uav, field), getattr(after.uav, field), rtol=0, atol=1e-9)
-        np.testing.assert_array_equal(new.mission.status, after.mission.status)
-        np.testing.assert_array_equal(new.mission.active, after.mission.active)
-        np.testing.assert_array_equal(new.guidance.mode, after.guidance.mode)
-        np.testing.assert_array_equal(new.guidance.direction, after.guidance.direction)
-        np.testing.assert_array_equal(new.guidance.static_direction, after.guidance.static_direction)
+        cmp.add(k, "fused v, omega, eta", cmd[:, [0, 1, 3]], np.stack([c.v_m_s, c.omega_rad_s, c.eta], 1), 1e-9)
+        cmp.add(k, "fused mode, critical kind and index, direction", cmd[:, [2, 4, 5, 6]],
+                np.stack([c.mode, c.critical_kind, c.critical_index, c.direction], 1), None)
+        for field in uav_fields:
+            cmp.add(k, f"fused {field}", getattr(new.uav, field), getattr(after.uav, field), 1e-9)
+        for part, field in (("mission", "status"), ("mission", "active"), ("guidance", "mode"),
+                            ("guidance", "direction"), ("guidance", "static_direction")):
+            cmp.add(k, f"fused {part}.{field}", getattr(getattr(new, part), field),
+                    getattr(getattr(after, part), field), None)
+    cmp.check(name)
     assert len(modes) >= 2  # the scenario left cruise
 
 
