@@ -32,6 +32,7 @@ nav:
   - Algorithm: algorithm.md
   - Results: results.md
   - Several UAVs: multi-uav.md
+  - Traffic from a receiver: traffic.md
   - Safety evaluation: evaluation.md
   - Fault campaign: fault-campaign.md
   - Performance: performance.md

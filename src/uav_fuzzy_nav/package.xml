@@ -17,6 +17,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- pip-only: pyrvo (RVO2's ORCA, the Monte Carlo peer baseline; imported only when used) -->
   <!-- pip-only: scikit-fuzzy (fuzzy/reference.py, the independent reference engine), with networkx -->
+  <!-- pip-only: pymap3d (traffic/geodetic.py: geodetic traffic reports to the local frame) -->
   <exec_depend>python3-networkx</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
@@ -35,7 +36,7 @@
 
   <test_depend>python3-hypothesis</test_depend>
   <!-- pip-only (test): scikit-fuzzy and pyfuzzylite (GPL-3.0, tests only), the oracles the engine
-       is checked against -->
+       is checked against; pymavlink (MAVLink's own encoder: test_traffic.py packs ADSB_VEHICLE with it) -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -34,5 +34,6 @@ setup(
         "fis = uav_fuzzy_nav.fis:main",
         "conflict_detector = uav_fuzzy_nav.detector_node:main",
         "fuzzy_controller = uav_fuzzy_nav.controller_node:main",
+        "traffic = uav_fuzzy_nav.traffic_node:main",
     ]},
 )

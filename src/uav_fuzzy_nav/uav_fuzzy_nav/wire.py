@@ -100,9 +100,17 @@ BANDS_BOUNDS = {
     "min_separation": Bound(0.0, 4 * MAX_POSITION_M, may_be_inf=True),
 }
 assert tuple(BANDS_BOUNDS) == BANDS_FIELDS
+#: the ``traffic`` stream (uav_fuzzy_nav.traffic_node's geodetic input, for a stack that already
+#: decodes ADS-B / Remote ID), one row per report: address (the aircraft's ICAO or other
+#: address, an integer); lat_deg, lon_deg (WGS84); alt_m above mean sea level; course_deg over
+#: ground, clockwise from true north; ground_speed_m_s; vertical_rate_m_s, positive up; tslc_s,
+#: the age of the information (time since last contact). NaN says "unknown" (a receiver's
+#: validity flag unset); rows are checked by the traffic core, not by bounds here.
+TRAFFIC_FIELDS = ("address", "lat_deg", "lon_deg", "alt_m", "course_deg", "ground_speed_m_s", "vertical_rate_m_s",
+                  "tslc_s")
 #: fields that hold integers (ids, flags): a foreign cloud may send them as any PointField integer type
 INTEGER_FIELDS = frozenset(n for b in (INTRUDER_BOUNDS, CONFLICT_BOUNDS, BANDS_BOUNDS) for n, x in b.items()
-                           if x.integer)
+                           if x.integer) | {"address"}
 
 
 class WireError(ValueError):

@@ -14,7 +14,8 @@ KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "numba": "python3-numb
         "hypothesis": "python3-hypothesis", "pytest": "python3-pytest", "websockets": "python3-websockets",
         "catkin_pkg": "python3-catkin-pkg"}
 PIP_ONLY = {"pyrvo": "pyrvo", "skfuzzy": "scikit-fuzzy", "rosbags": "rosbags", "mcap": "mcap",
-            "mcap_ros2": "mcap-ros2-support", "foxglove": "foxglove-sdk", "fuzzylite": "pyfuzzylite"}
+            "mcap_ros2": "mcap-ros2-support", "foxglove": "foxglove-sdk", "fuzzylite": "pyfuzzylite",
+            "pymap3d": "pymap3d", "pymavlink": "pymavlink"}
 OURS = {"uav_fuzzy_nav", "uav_fuzzy_sim"}
 
 

@@ -1,0 +1,175 @@
+"""``traffic``: cooperative traffic (geodetic reports) -> intruders in the local frame.
+
+Adapter only: ``ADSB_VEHICLE`` from a MAVLink link (``mavlink_url``) and rows of the
+``traffic`` cloud (another stack's decoder: ``wire.TRAFFIC_FIELDS``) -> ``traffic.TrafficTracker``;
+on every odometry message, the live tracks dead-reckoned to its stamp -> ``traffic/intruders``
+(the intruders cloud, in the odometry's frame, stamped with its stamp: the detector takes it as
+one of its ``intruder_topics``, synchronised like any other). The origin of the local frame
+is the first valid fix on ``fix`` (or the ``origin_*`` parameters).
+
+Until the origin is known nothing is published on ``traffic/intruders`` (an empty cloud would
+say "no traffic", which the node does not know) and ``/diagnostics`` says WARN. Reports are
+timed on arrival with the node's clock (sim time under ``use_sim_time``), which the odometry
+stamps share; their ``tslc`` says how old each one already was.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import NavSatFix, NavSatStatus, PointCloud2
+
+from .ros import convert, qos
+from .ros.diagnostics import Diagnostics
+from .ros.managed import ManagedNode
+from .ros.params import ParameterError, declare, on_set
+from .ros.spin import run
+from .ros.traffic_params import PARAMS, make_config
+from .traffic import LocalOrigin, TrafficTracker
+from .traffic.adsb_vehicle import adsb_vehicle_reports
+from .traffic.reports import reports_from_rows
+from .wire import INTRUDER_BOUNDS, TRAFFIC_FIELDS, valid_rows
+
+SOURCE_MAVLINK, SOURCE_TOPIC = 0, 1
+
+
+class TrafficNode(ManagedNode):
+    def __init__(self, **kwargs):
+        super().__init__("traffic", **kwargs)
+        self.link = None
+
+    def configure(self) -> None:
+        """Parameters, the tracker, the publisher (lifecycle configure)."""
+        self._values = declare(self, PARAMS)
+        try:
+            self.config = make_config(self._values)
+        except ValueError as exc:
+            raise ParameterError(f"parameter {exc}") from exc
+        self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
+        self.tracker = TrafficTracker(self.config.tracker)
+        self.origin: LocalOrigin | None = self.config.origin
+        self.rejected = {"odom": 0, "fix": 0, "traffic": 0}
+        self.beyond_wire = 0  # track rows outside the intruders cloud's bounds (id range, positions)
+        self.published = 0
+        self.pub = self.create_publisher(PointCloud2, "traffic/intruders", qos.STREAM)
+        self.diagnostics = Diagnostics(self)
+
+    def activate(self) -> None:
+        """Subscriptions, the MAVLink link, the diagnostics timer (lifecycle activate)."""
+        self.create_subscription(Odometry, "odom", self._guard("odom", self._on_odom), qos.SENSOR_IN)
+        self.create_subscription(NavSatFix, "fix", self._guard("fix", self._on_fix), qos.SENSOR_IN)
+        self.create_subscription(PointCloud2, "traffic", self._guard("traffic", self._on_traffic), qos.SENSOR_IN)
+        if self.config.mavlink_url:
+            from .traffic.link import AdsbLink
+            self.link = AdsbLink(self.config.mavlink_url, self._now_s)
+        self.create_timer(0.5, self._on_timer)
+
+    def _close_link(self) -> None:
+        if self.link is not None:
+            self.link.close()
+            self.link = None
+
+    def on_deactivate(self, state):
+        self._close_link()
+        return super().on_deactivate(state)
+
+    def on_shutdown(self, state):
+        self._close_link()
+        return super().on_shutdown(state)
+
+    def _update(self, updates: dict) -> None:
+        values = {**self._values, **updates}
+        self.config = make_config(values)
+        self.tracker.config = self.config.tracker
+        self._values = values
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _guard(self, name: str, handler):
+        """A message that cannot be used is counted and said, never raised (the node stays up)."""
+        def guarded(msg) -> None:
+            try:
+                handler(msg)
+            except (convert.MessageError, ValueError, TypeError, OverflowError) as exc:
+                self.rejected[name] += 1
+                self.get_logger().warn(f"{name} message rejected: {exc}", throttle_duration_sec=2.0)
+        return guarded
+
+    # --- inputs ---------------------------------------------------------------------------
+    def _on_fix(self, msg: NavSatFix) -> None:
+        if self.origin is not None:
+            return
+        if msg.status.status < NavSatStatus.STATUS_FIX:
+            return  # no fix yet: not an error
+        values = (msg.latitude, msg.longitude, msg.altitude)
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError(f"fix with non-finite latitude, longitude or altitude {values}")
+        self.origin = LocalOrigin.from_fix(*values, geoid_separation_m=self.config.geoid_separation_m)
+        self.get_logger().info(f"origin from the fix: lat {self.origin.lat_deg:.7f} deg, lon "
+                               f"{self.origin.lon_deg:.7f} deg, {self.origin.alt_m:.1f} m above mean sea level")
+
+    def _on_traffic(self, msg: PointCloud2) -> None:
+        rows = convert._uncloud(msg, TRAFFIC_FIELDS)
+        self.tracker.update(reports_from_rows(rows, self._now_s(), SOURCE_TOPIC), self._now_s())
+
+    def _drain_link(self) -> None:
+        if self.link is None:
+            return
+        pairs = self.link.drain()
+        if pairs:
+            times = np.array([t for t, _ in pairs])
+            self.tracker.update(adsb_vehicle_reports([m for _, m in pairs], times, SOURCE_MAVLINK), self._now_s())
+
+    def _on_odom(self, msg: Odometry) -> None:
+        stamp_ns = convert.stamp_to_ns(msg.header.stamp)
+        z = msg.pose.pose.position.z
+        if not math.isfinite(z):
+            raise ValueError(f"odometry z {z} is not finite")
+        self._drain_link()
+        if self.origin is None:
+            return
+        tracks = self.tracker.tracks(stamp_ns * 1e-9, self.origin, z)
+        rows = np.column_stack([tracks.p_enu_m[:, :2], tracks.v_enu_m_s[:, :2],
+                                np.full(len(tracks), self.config.intruder_radius_m), tracks.address.astype(float)])
+        # what the intruders cloud can carry (an address beyond its id range, an aircraft on the far
+        # side of the earth): the rest is counted, as the detector would drop it
+        rows, dropped = valid_rows(rows, INTRUDER_BOUNDS)
+        self.beyond_wire += dropped
+        out = convert.intruder_cloud(msg.header.stamp, rows[:, 0:2], rows[:, 2:4], rows[:, 4], rows[:, 5],
+                                     frame=msg.header.frame_id)
+        self.pub.publish(out)
+        self.published += 1
+
+    def _on_timer(self) -> None:
+        self._drain_link()
+        self.tracker.prune(self._now_s())
+        if self.origin is None:
+            level, text = "WARN", "no origin yet: waiting for a fix" if self.config.origin is None else "no origin"
+        elif self.link is not None and self.link.errors:
+            level, text = "WARN", f"MAVLink link: {self.link.errors[-1]}"
+        else:
+            level, text = "OK", f"{len(self.tracker)} tracks"
+        self.diagnostics.update(level, text, self._diagnostic_values)
+
+    def _diagnostic_values(self) -> dict[str, object]:
+        values: dict[str, object] = {"tracks": len(self.tracker), "published": self.published,
+                                     "rows_beyond_wire_bounds": self.beyond_wire}
+        values.update({f"reports_{k}": v for k, v in self.tracker.counts.items()})
+        values.update({f"rejected_{k}": v for k, v in self.rejected.items()})
+        if self.origin is not None:
+            values.update(origin_lat_deg=self.origin.lat_deg, origin_lon_deg=self.origin.lon_deg,
+                          origin_alt_m=self.origin.alt_m)
+        if self.link is not None:
+            values.update(mavlink_url=self.link.url, mavlink_received=self.link.received,
+                          mavlink_overflowed=self.link.overflowed)
+        return values
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(TrafficNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
