@@ -145,6 +145,46 @@ def row_detector(s):
             "target": "1,000 intruders <= 5 ms; growth no worse than linear"}
 
 
+def row_traffic(s):
+    """Row 11: the traffic core with N aircraft at 5 Hz: one batch of N reports merged
+    (``TrafficTracker.update``) and the tracks read at one odometry stamp (``tracks``), per
+    report cycle; beside the detector's own cycle over N intruders (row 8's ``detect``) in the
+    same run, and against the detector's 50 ms period."""
+    from uav_fuzzy_nav.traffic import LocalOrigin, TrafficReports, TrafficTracker
+
+    prof = load_profile("agile")
+    angles = scan_angles(prof.sensing)
+    origin = LocalOrigin(47.0, 8.0, 400.0)
+    rng = np.random.default_rng(5)
+    out = []
+    for n in s["traffic_aircraft"]:
+        tracker = TrafficTracker()
+        clock = [0.0]
+
+        def batch():
+            return TrafficReports(address=np.arange(n), lat_deg=47.0 + rng.uniform(-0.1, 0.1, n),
+                                  lon_deg=8.0 + rng.uniform(-0.1, 0.1, n), alt_m=rng.uniform(300, 3000, n),
+                                  course_rad=rng.uniform(0, 2 * np.pi, n), ground_speed_m_s=rng.uniform(0, 80, n),
+                                  vertical_rate_m_s=rng.uniform(-5, 5, n), tslc_s=rng.uniform(0, 2, n),
+                                  received_s=np.full(n, clock[0]), source=np.zeros(n))
+        batches = [batch() for _ in range(8)]
+
+        def cycle():
+            clock[0] += 0.2
+            b = batches[int(clock[0] * 5) % len(batches)]
+            tracker.update(TrafficReports(**{**b.__dict__, "received_s": np.full(n, clock[0])}), clock[0])
+            tracker.tracks(clock[0] + 0.05, origin, 50.0)
+        t = median_time(cycle, s["repeats"], s["detector_number"])
+        ranges = np.full((1, len(angles)), np.inf)
+        p, v = rng.uniform(-9, 9, (1, n, 2)), rng.uniform(-2, 2, (1, n, 2))
+        ref = median_time(lambda: detect(np.zeros((1, 2)), np.array([[2.0, 0.0]]), np.zeros(1), ranges, angles,
+                                         p, v, prof.sensing, prof.guidance), s["repeats"], s["detector_number"])
+        out.append({"aircraft": n, "ms_per_cycle": t * 1e3, "detector_ms": ref * 1e3, "ratio_to_detector": t / ref,
+                    "share_of_50ms_period": t / 0.05})
+    return {"row": 11, "what": "traffic core per 5 Hz report cycle (merge N reports, tracks at a stamp)",
+            "points": out, "target": "1,000 aircraft at 5 Hz inside the detector's budget (a small share of its 50 ms period)"}
+
+
 def _start(scenario):
     s0 = scenario.start
     return start_state(UAVState.make(s0.x_m, s0.y_m, np.radians(s0.psi_deg), s0.v_m_s), scenario.waypoints,
@@ -265,11 +305,11 @@ def row_monte_carlo_scale(s):
 
 SIZES = {
     "full": {"repeats": 5, "scalar_n": 300, "batch_n": 100_000, "skfuzzy_batch_n": 2_000, "fuzzylite_batch_n": 10_000, "accuracy_n": 10_000,
-             "intruders": [1, 10, 100, 1000, 10000], "detector_number": 20, "loop_steps": None, "loop_stage_steps": 400,
+             "intruders": [1, 10, 100, 1000, 10000], "detector_number": 20, "traffic_aircraft": [1, 100, 1000], "loop_steps": None, "loop_stage_steps": 400,
              "loop_ref_steps": 100, "mc_batch": 2000, "mc_reference": 40, "mc_scale": [10_000, 100_000],
              "lockstep_s": 10.0, "realtime_s": 30.0, "mem_batch": 10_000, "mem_batch_steps": 20},
     "smoke": {"repeats": 1, "scalar_n": 4, "batch_n": 200, "skfuzzy_batch_n": 50, "fuzzylite_batch_n": 100, "accuracy_n": 100,
-              "intruders": [1, 10], "detector_number": 2, "loop_steps": 5, "loop_stage_steps": 3, "loop_ref_steps": 2,
+              "intruders": [1, 10], "detector_number": 2, "traffic_aircraft": [1, 10], "loop_steps": 5, "loop_stage_steps": 3, "loop_ref_steps": 2,
               "mc_batch": 6, "mc_reference": 2, "mc_scale": [20, 40],
               "lockstep_s": 2.0, "realtime_s": 3.0, "mem_batch": 20, "mem_batch_steps": 2},
 }
@@ -287,7 +327,7 @@ def main(argv=None) -> int:
     rows = []
     for name in ("oaflc", "ptflc"):
         rows += [row_scalar(name, s), row_batch(name, s), row_accuracy(name, s)]
-    rows += [row_loop(s), row_monte_carlo(s), row_detector(s), row_monte_carlo_scale(s)]
+    rows += [row_loop(s), row_monte_carlo(s), row_detector(s), row_traffic(s), row_monte_carlo_scale(s)]
     rows += graph_bench.graph_rows(s)
     report = {"machine": {"python": platform.python_version(), "machine": platform.machine(),
                           "processor": platform.processor(), "cpus": __import__("os").cpu_count()},
@@ -324,6 +364,10 @@ def main(argv=None) -> int:
                   f"memory largest/smallest run {r['memory_ratio_largest_to_smallest']:.2f}")
         elif r["row"] == 8:
             pts = "; ".join(f"{p['intruders']}: {p['ms']:.3f} ms ({p['ratio_to_first']:.1f}x)" for p in r["points"])
+            print(f"{r['row']:>3}  {r['what']:72}  {pts}  [target {r['target']}]")
+        elif r["row"] == 11:
+            pts = "; ".join(f"{p['aircraft']}: {p['ms_per_cycle']:.3f} ms (detector {p['detector_ms']:.3f} ms, "
+                            f"{100 * p['share_of_50ms_period']:.1f} % of 50 ms)" for p in r["points"])
             print(f"{r['row']:>3}  {r['what']:72}  {pts}  [target {r['target']}]")
     graph_bench.print_rows([r for r in rows if r["row"] in (6, 7, 9)])
     print(f"written {args.out}")

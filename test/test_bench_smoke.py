@@ -15,7 +15,7 @@ def test_bench_smoke_writes_every_row(tmp_path, lease_domain):
                           text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(out.read_text())
-    assert sorted({r["row"] for r in report["rows"]}) == [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+    assert sorted({r["row"] for r in report["rows"]}) == [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]
     for r in report["rows"]:
         if r["row"] in (1, 2):
             assert r["value_us"] > 0 and all(v > 0 for v in r["ratios"].values())
