@@ -52,7 +52,12 @@ def odometry(draw):
 @st.composite
 def scan(draw):
     n = draw(st.sampled_from([len(ANGLES), len(ANGLES), 0, 1, len(ANGLES) - 1, len(ANGLES) + 1, 2000]))
-    ranges = draw(st.lists(st.one_of(st.floats(0.0, 12.0), wild), min_size=n, max_size=n))
+    # plain ranges from a seeded generator, and a few drawn values (wild ones among them) at drawn
+    # beams: hypothesis drawing every one of up to 2,000 floats was most of this test's time
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    ranges = list(rng.uniform(0.0, 12.0, n))
+    for value_ in draw(st.lists(st.one_of(st.floats(0.0, 12.0), wild), max_size=8)) if n else ():
+        ranges[draw(st.integers(0, n - 1))] = value_
     msg = convert.laser_scan(convert.ns_to_stamp(draw(stamps)), ANGLES, np.full(len(ANGLES), np.inf), 10.0,
                              frame=draw(st.sampled_from(["base_link", "base_link", "", "map"])))
     with np.errstate(over="ignore"):
