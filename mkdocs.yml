@@ -33,6 +33,7 @@ nav:
   - Results: results.md
   - Several UAVs: multi-uav.md
   - Traffic from a receiver: traffic.md
+  - ArduPilot (ROS 2 / DDS): ardupilot.md
   - Safety evaluation: evaluation.md
   - Fault campaign: fault-campaign.md
   - Performance: performance.md

@@ -35,5 +35,6 @@ setup(
         "conflict_detector = uav_fuzzy_nav.detector_node:main",
         "fuzzy_controller = uav_fuzzy_nav.controller_node:main",
         "traffic = uav_fuzzy_nav.traffic_node:main",
+        "ardupilot_bridge = uav_fuzzy_nav.ardupilot_node:main",
     ]},
 )

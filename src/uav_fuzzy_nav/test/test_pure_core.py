@@ -6,7 +6,8 @@ CORE = ["uav_fuzzy_nav.configio", "uav_fuzzy_nav.fuzzy", "uav_fuzzy_nav.fuzzy.fl
         "uav_fuzzy_nav.perception", "uav_fuzzy_nav.guidance", "uav_fuzzy_nav.mission", "uav_fuzzy_nav.profile",
         "uav_fuzzy_nav.fis", "uav_fuzzy_sim.dynamics", "uav_fuzzy_sim.world", "uav_fuzzy_sim.scenario",
         "uav_fuzzy_sim.loop", "uav_fuzzy_sim.run", "uav_fuzzy_sim.plots", "uav_fuzzy_nav.bands",
-        "uav_fuzzy_nav.traffic", "uav_fuzzy_nav.traffic.adsb_vehicle", "uav_fuzzy_nav.traffic.link"]
+        "uav_fuzzy_nav.traffic", "uav_fuzzy_nav.traffic.adsb_vehicle", "uav_fuzzy_nav.traffic.link",
+        "uav_fuzzy_nav.bridges.ardupilot"]
 
 
 def test_core_modules_import_no_ros():

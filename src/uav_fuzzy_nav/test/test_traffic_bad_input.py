@@ -87,11 +87,11 @@ class FakeLink:
         pass
 
 
-@pytest.fixture(scope="module", params=["parameter", "fix"])
+@pytest.fixture(scope="module", params=["parameters", "first_fix", "topic"])
 def node(request):
     rclpy.init()
     from uav_fuzzy_nav.traffic_node import TrafficNode
-    overrides = [Parameter("origin_from_fix", value=request.param == "fix"), Parameter("origin_lat_deg", value=47.0),
+    overrides = [Parameter("origin_source", value=request.param), Parameter("origin_lat_deg", value=47.0),
                  Parameter("origin_lon_deg", value=8.0), Parameter("origin_alt_m", value=400.0)]
     n = TrafficNode(parameter_overrides=overrides).started()
     n.sent = []

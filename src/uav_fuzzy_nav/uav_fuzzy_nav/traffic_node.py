@@ -5,7 +5,8 @@ Adapter only: ``ADSB_VEHICLE`` from a MAVLink link (``mavlink_url``) and rows of
 on every odometry message, the live tracks dead-reckoned to its stamp -> ``traffic/intruders``
 (the intruders cloud, in the odometry's frame, stamped with its stamp: the detector takes it as
 one of its ``intruder_topics``, synchronised like any other). The origin of the local frame
-is the first valid fix on ``fix`` (or the ``origin_*`` parameters).
+is the first valid fix on ``fix``, every message on ``fix`` (``origin_source:=topic``: the
+ArduPilot bridge's ``origin``, home), or the ``origin_*`` parameters.
 
 Until the origin is known nothing is published on ``traffic/intruders`` (an empty cloud would
 say "no traffic", which the node does not know) and ``/diagnostics`` says WARN. Reports are
@@ -58,7 +59,8 @@ class TrafficNode(ManagedNode):
     def activate(self) -> None:
         """Subscriptions, the MAVLink link, the diagnostics timer (lifecycle activate)."""
         self.create_subscription(Odometry, "odom", self._guard("odom", self._on_odom), qos.SENSOR_IN)
-        self.create_subscription(NavSatFix, "fix", self._guard("fix", self._on_fix), qos.SENSOR_IN)
+        fix_qos = qos.VIEW_LATCHED_IN if self.config.origin_source == "topic" else qos.SENSOR_IN  # a latched origin
+        self.create_subscription(NavSatFix, "fix", self._guard("fix", self._on_fix), fix_qos)
         self.create_subscription(PointCloud2, "traffic", self._guard("traffic", self._on_traffic), qos.SENSOR_IN)
         if self.config.mavlink_url:
             from .traffic.link import AdsbLink
@@ -99,16 +101,20 @@ class TrafficNode(ManagedNode):
 
     # --- inputs ---------------------------------------------------------------------------
     def _on_fix(self, msg: NavSatFix) -> None:
-        if self.origin is not None:
+        source = self.config.origin_source
+        if source == "parameters" or (source == "first_fix" and self.origin is not None):
             return
         if msg.status.status < NavSatStatus.STATUS_FIX:
             return  # no fix yet: not an error
         values = (msg.latitude, msg.longitude, msg.altitude)
         if not all(math.isfinite(v) for v in values):
             raise ValueError(f"fix with non-finite latitude, longitude or altitude {values}")
-        self.origin = LocalOrigin.from_fix(*values, geoid_separation_m=self.config.geoid_separation_m)
-        self.get_logger().info(f"origin from the fix: lat {self.origin.lat_deg:.7f} deg, lon "
-                               f"{self.origin.lon_deg:.7f} deg, {self.origin.alt_m:.1f} m above mean sea level")
+        origin = LocalOrigin.from_fix(*values, geoid_separation_m=self.config.geoid_separation_m)
+        if origin == self.origin:
+            return
+        self.origin = origin  # the tracks keep their geodetic reports: the next cloud is in the new frame
+        self.get_logger().info(f"origin ({source}): lat {origin.lat_deg:.7f} deg, lon {origin.lon_deg:.7f} deg, "
+                               f"{origin.alt_m:.1f} m above mean sea level")
 
     def _on_traffic(self, msg: PointCloud2) -> None:
         rows = convert._uncloud(msg, TRAFFIC_FIELDS)
@@ -146,7 +152,7 @@ class TrafficNode(ManagedNode):
         self._drain_link()
         self.tracker.prune(self._now_s())
         if self.origin is None:
-            level, text = "WARN", "no origin yet: waiting for a fix" if self.config.origin is None else "no origin"
+            level, text = "WARN", "no origin yet: waiting for a message on fix"
         elif self.link is not None and self.link.errors:
             level, text = "WARN", f"MAVLink link: {self.link.errors[-1]}"
         else:

@@ -10,13 +10,15 @@ from .spin import executor_spec
 
 PARAMS = [
     executor_spec(),
-    ParamSpec("origin_from_fix", True, "take the local origin from the first valid fix on the fix topic "
-              "(sensor_msgs/NavSatFix); false: the origin_* parameters", read_only=True),
-    ParamSpec("origin_lat_deg", 0.0, "origin latitude when origin_from_fix is false (deg, WGS84)", -90.0, 90.0,
+    ParamSpec("origin_source", "first_fix", "the local origin: first_fix (the first valid sensor_msgs/NavSatFix "
+              "on fix: a vehicle whose odometry starts where it first had a fix), topic (every message on fix is "
+              "the origin itself, e.g. the ArduPilot bridge's origin: home), parameters (origin_*)",
+              read_only=True, choices=("first_fix", "topic", "parameters")),
+    ParamSpec("origin_lat_deg", 0.0, "origin latitude with origin_source parameters (deg, WGS84)", -90.0, 90.0,
               read_only=True),
-    ParamSpec("origin_lon_deg", 0.0, "origin longitude when origin_from_fix is false (deg, WGS84)", -180.0, 180.0,
+    ParamSpec("origin_lon_deg", 0.0, "origin longitude with origin_source parameters (deg, WGS84)", -180.0, 180.0,
               read_only=True),
-    ParamSpec("origin_alt_m", 0.0, "origin altitude above mean sea level when origin_from_fix is false (m)",
+    ParamSpec("origin_alt_m", 0.0, "origin altitude above mean sea level with origin_source parameters (m)",
               -1000.0, 100000.0, read_only=True),
     ParamSpec("geoid_separation_m", 0.0, "geoid height above the WGS84 ellipsoid at the origin (m): a fix gives "
               "ellipsoid height, traffic gives altitude above mean sea level", -200.0, 200.0, read_only=True),
@@ -31,7 +33,8 @@ PARAMS = [
 
 @dataclasses.dataclass(frozen=True)
 class TrafficNodeConfig:
-    origin: LocalOrigin | None  # None: from the first fix
+    origin_source: str
+    origin: LocalOrigin | None  # the origin_* parameters' (origin_source parameters), else None
     geoid_separation_m: float
     mavlink_url: str
     tracker: TrafficConfig
@@ -39,7 +42,7 @@ class TrafficNodeConfig:
 
 
 def make_config(values: dict) -> TrafficNodeConfig:
-    origin = None if values["origin_from_fix"] else LocalOrigin(
-        values["origin_lat_deg"], values["origin_lon_deg"], values["origin_alt_m"])
-    return TrafficNodeConfig(origin, values["geoid_separation_m"], values["mavlink_url"],
+    origin = LocalOrigin(values["origin_lat_deg"], values["origin_lon_deg"], values["origin_alt_m"]) \
+        if values["origin_source"] == "parameters" else None
+    return TrafficNodeConfig(values["origin_source"], origin, values["geoid_separation_m"], values["mavlink_url"],
                              TrafficConfig(values["stale_after_s"]), values["intruder_radius_m"])
