@@ -42,6 +42,20 @@ def _spinners(nice: int):
         p.wait(timeout=10)
 
 
+#: The files in the order the xdist workers should take them (``--dist loadfile`` hands files
+#: out in collection order as workers free up): the longest first, so that no long file starts
+#: last and leaves one worker busy while the other idles (measured on fresh clones: the
+#: determinism file 280-390 s, test_graph about 250 s, the tour, the multi-UAV graph and the
+#: ecosystem files about 100 s each). Unlisted files follow in their usual order.
+LONGEST_FIRST = ("test_determinism.py", "test_graph.py", "test_paper_claims.py", "test_multi_graph.py",
+                 "test_docs.py", "test_ecosystem.py", "test_bench_smoke.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: a file's tests keep their order
+
+
 @pytest.fixture
 def busy_machine():
     """Both cores kept busy by two spinning processes at the nodes' own priority (``TOP_UP``):

@@ -12,7 +12,7 @@ from uav_fuzzy_nav import wire  # noqa: E402
 from uav_fuzzy_nav.configio import ConfigError  # noqa: E402
 from uav_fuzzy_nav.perception import scan_angles  # noqa: E402
 from uav_fuzzy_nav.profile import AlertConfig, AlertThresholds, load_profile  # noqa: E402
-from uav_fuzzy_nav.ros.detection_wire import F, conflict_table, top_alert, with_alerts  # noqa: E402
+from uav_fuzzy_nav.detection_rows import F, conflict_table, top_alert, with_alerts  # noqa: E402
 
 AGILE = load_profile("agile")
 VOL = al.AlertVolumes.of_profile(AGILE)  # d_c < 6 / 3 / 3 m, tau < 10 / 10 / 2.9 s, near range 3 / 0 / 0 m

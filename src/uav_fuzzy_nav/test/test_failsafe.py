@@ -12,7 +12,7 @@ import rclpy  # noqa: E402
 from uav_fuzzy_nav.perception import scan_angles  # noqa: E402
 from uav_fuzzy_nav.profile import SensingConfig  # noqa: E402
 from uav_fuzzy_nav.ros import convert  # noqa: E402
-from uav_fuzzy_nav.ros.detection_wire import F  # noqa: E402
+from uav_fuzzy_nav.detection_rows import F  # noqa: E402
 
 ANGLES = scan_angles(SensingConfig())
 

@@ -171,7 +171,7 @@ def test_every_row_the_detector_can_send_is_within_the_controllers_bounds():
     conflict rows within CONFLICT_BOUNDS (the id 1e8 case of the issue)."""
     from uav_fuzzy_nav.perception import scan_angles
     from uav_fuzzy_nav.profile import load_profile
-    from uav_fuzzy_nav.ros.detection_wire import conflict_table
+    from uav_fuzzy_nav.detection_rows import conflict_table
     prof = load_profile("agile")
     angles = scan_angles(prof.sensing)
     rng = np.random.default_rng(1)

@@ -14,7 +14,7 @@ from sensor_msgs.msg import PointField  # noqa: E402
 from uav_fuzzy_nav.perception import scan_angles  # noqa: E402
 from uav_fuzzy_nav.profile import SensingConfig  # noqa: E402
 from uav_fuzzy_nav.ros import convert  # noqa: E402
-from uav_fuzzy_nav.ros.detection_wire import F  # noqa: E402
+from uav_fuzzy_nav.detection_rows import F  # noqa: E402
 
 ANGLES = scan_angles(SensingConfig())
 STAMP = convert.ns_to_stamp(5_000_000_000)

@@ -48,7 +48,7 @@ from .freshness import InputSpec, StepSync
 from .guidance import INTRUDER, MODE_NAMES, STATIC, CascadeController, GuidanceState
 from .perception import detect, scan_angles, scan_points
 from .ros import convert, qos
-from .ros.detection_wire import detection_from_rows, top_alert
+from .detection_rows import detection_from_rows, top_alert
 from .ros.diagnostics import LEVELS, STAMP_KEY, Diagnostics, Readiness
 from .ros.managed import ManagedNode
 from .ros.params import declare, frames_of, on_set

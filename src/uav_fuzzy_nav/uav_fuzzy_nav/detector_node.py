@@ -33,9 +33,9 @@ from .bands import compute_bands
 from .freshness import READY, InputSpec, StepSync
 from .perception import scan_angles
 from .ros import convert, qos
-from .ros.bands_wire import F as BF
-from .ros.bands_wire import bands_table
-from .ros.detection_wire import F, conflict_table, top_alert, with_alerts
+from .bands_rows import F as BF
+from .bands_rows import bands_table
+from .detection_rows import F, conflict_table, top_alert, with_alerts
 from .ros.diagnostics import Diagnostics, Readiness
 from .ros.managed import ManagedNode
 from .ros.params import ParameterError, declare, frames_of, on_set

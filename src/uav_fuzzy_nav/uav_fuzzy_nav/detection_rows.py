@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import alerting
-from .. import conflict as cf
-from ..perception import Detection, StaticView, describe_static, detect, static_objects, take_rows
-from ..profile import Profile
-from ..wire import CONFLICT_FIELDS
+from . import alerting
+from . import conflict as cf
+from .perception import Detection, StaticView, describe_static, detect, static_objects, take_rows
+from .profile import Profile
+from .wire import CONFLICT_FIELDS
 
 F = {name: i for i, name in enumerate(CONFLICT_FIELDS)}
 STATIC, INTRUDER = 0.0, 1.0

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..bands import HEADING, SPEED, Bands
-from ..wire import BANDS_FIELDS
+from .bands import HEADING, SPEED, Bands
+from .wire import BANDS_FIELDS
 
 F = {name: i for i, name in enumerate(BANDS_FIELDS)}
 
