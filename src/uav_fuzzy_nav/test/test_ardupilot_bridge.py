@@ -5,9 +5,6 @@ AMSL NavSatFix): the odometry our nodes read, home as the origin, and our comman
 ArduPilot's ``cmd_vel`` reader takes it."""
 import math
 import os
-import signal
-import subprocess
-import sys
 import time
 
 import pymap3d
@@ -17,6 +14,8 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import NavSatFix, NavSatStatus
+
+from uav_fuzzy_nav.testing import node_process
 
 AP_QOS = QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -28,13 +27,8 @@ YAW = math.radians(45.0)
 @pytest.fixture
 def bridge():
     prefix, ns = f"/ap_{os.getpid()}", f"/uav_{os.getpid()}"
-    proc = subprocess.Popen([sys.executable, "-m", "uav_fuzzy_nav.ardupilot_node", "--ros-args", "-r", f"__ns:={ns}",
-                             "-p", f"ap_prefix:={prefix}"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    yield prefix, ns, proc
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=20)
-    assert proc.returncode == 0, out[-3000:]
+    with node_process("uav_fuzzy_nav.ardupilot_node", "-r", f"__ns:={ns}", "-p", f"ap_prefix:={prefix}") as proc:
+        yield prefix, ns, proc
 
 
 def test_arducopter_topics_become_our_odometry_origin_and_commands(bridge):

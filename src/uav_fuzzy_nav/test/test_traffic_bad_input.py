@@ -108,8 +108,8 @@ def node(request):
 @given(messages)
 def test_the_traffic_node_survives_any_input_and_publishes_only_valid_rows(node, msgs):
     node.sent.clear()
-    handlers = {"traffic": node._guard("traffic", node._on_traffic), "odom": node._guard("odom", node._on_odom),
-                "fix": node._guard("fix", node._on_fix)}
+    handlers = {"traffic": node.guard("traffic", node._on_traffic), "odom": node.guard("odom", node._on_odom),
+                "fix": node.guard("fix", node._on_fix)}
     for kind, msg in msgs:
         if kind == "adsb":
             dt, m = msg

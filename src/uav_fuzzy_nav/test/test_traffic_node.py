@@ -5,10 +5,7 @@ carries both where they are, in the odometry's frame and stamp, and drops each w
 says it is stale; nothing is published before the origin is known, and bad input is counted."""
 import math
 import os
-import signal
 import socket
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -23,6 +20,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import NavSatFix, NavSatStatus, PointCloud2, PointField
 
 from uav_fuzzy_nav.ros import convert
+from uav_fuzzy_nav.testing import node_process
 
 ORIGIN = (47.0, 8.0, 448.0)  # the fix (ellipsoid height; geoid separation 0 here)
 ALL_VALID = (mavlink2.ADSB_FLAGS_VALID_COORDS | mavlink2.ADSB_FLAGS_VALID_ALTITUDE | mavlink2.ADSB_FLAGS_VALID_HEADING
@@ -52,14 +50,9 @@ def geodetic_cloud(rows) -> PointCloud2:
 def traffic_node():
     port = free_udp_port()
     ns = f"/traffic_{os.getpid()}"
-    proc = subprocess.Popen([sys.executable, "-m", "uav_fuzzy_nav.traffic_node", "--ros-args", "-r", f"__ns:={ns}",
-                             "-p", f"mavlink_url:=udpin:127.0.0.1:{port}", "-p", "stale_after_s:=1.5"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    yield ns, port, proc
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=20)
-    assert proc.returncode == 0, out[-3000:]
+    with node_process("uav_fuzzy_nav.traffic_node", "-r", f"__ns:={ns}", "-p", f"mavlink_url:=udpin:127.0.0.1:{port}",
+                      "-p", "stale_after_s:=1.5") as proc:
+        yield ns, port, proc
 
 
 def test_adsb_over_mavlink_and_a_geodetic_topic_become_intruders_in_the_local_frame(traffic_node):

@@ -30,7 +30,6 @@ from .ros import convert, qos
 from .ros.ardupilot_params import PARAMS, make_config
 from .ros.diagnostics import Diagnostics
 from .ros.managed import ManagedNode
-from .ros.params import ParameterError, declare, on_set
 from .ros.spin import run
 
 #: ArduPilot's QoS on every topic the bridge uses (AP_DDS_Topic_Table.h): best effort, keep last 5
@@ -42,17 +41,12 @@ class ArduPilotBridge(ManagedNode):
         super().__init__("ardupilot_bridge", **kwargs)
 
     def configure(self) -> None:
-        self._values = declare(self, PARAMS)
-        try:
-            self.config = make_config(self._values)
-        except ValueError as exc:
-            raise ParameterError(f"parameter {exc}") from exc
-        self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
+        self.declare_config(PARAMS, make_config)
         self.twist: tuple[int, TwistStamped] | None = None
         self.pose: tuple[int, PoseStamped] | None = None
         self.origin = None
-        self.counts = {"odometry": 0, "commands": 0, "unpaired_poses": 0, "origins": 0,
-                       "rejected_pose": 0, "rejected_twist": 0, "rejected_navsat": 0, "rejected_cmd": 0}
+        self.counts = {"odometry": 0, "commands": 0, "unpaired_poses": 0, "origins": 0}
+        self.rejected_by_input = {}
         self.pub_odom = self.create_publisher(Odometry, "odom", qos.STREAM)
         self.pub_origin = self.create_publisher(NavSatFix, "origin", qos.LATCHED)
         self.pub_cmd = self.create_publisher(TwistStamped, self.config.ap("cmd_vel"), AP_QOS)
@@ -60,27 +54,13 @@ class ArduPilotBridge(ManagedNode):
 
     def activate(self) -> None:
         cfg = self.config
-        self.create_subscription(PoseStamped, cfg.ap("pose/filtered"), self._guard("pose", self._on_pose), AP_QOS)
-        self.create_subscription(TwistStamped, cfg.ap("twist/filtered"), self._guard("twist", self._on_twist), AP_QOS)
-        self.create_subscription(NavSatFix, cfg.ap("navsat"), self._guard("navsat", self._on_navsat), AP_QOS)
-        self.create_subscription(Twist, "cmd_vel", self._guard("cmd", self._on_cmd), qos.SENSOR_IN)
+        self.create_subscription(PoseStamped, cfg.ap("pose/filtered"), self.guard("pose", self._on_pose), AP_QOS)
+        self.create_subscription(TwistStamped, cfg.ap("twist/filtered"), self.guard("twist", self._on_twist), AP_QOS)
+        self.create_subscription(NavSatFix, cfg.ap("navsat"), self.guard("navsat", self._on_navsat), AP_QOS)
+        self.create_subscription(Twist, "cmd_vel", self.guard("cmd", self._on_cmd), qos.SENSOR_IN)
         self.create_timer(1.0, self._on_timer)
         if self.origin is not None:  # the latched origin again after a deactivate
             self.pub_origin.publish(self._origin_msg())
-
-    def _update(self, updates: dict) -> None:
-        values = {**self._values, **updates}
-        self.config = make_config(values)
-        self._values = values
-
-    def _guard(self, name: str, handler):
-        def guarded(msg) -> None:
-            try:
-                handler(msg)
-            except (convert.MessageError, ValueError, TypeError, OverflowError) as exc:
-                self.counts[f"rejected_{name}"] += 1
-                self.get_logger().warn(f"{name} message rejected: {exc}", throttle_duration_sec=2.0)
-        return guarded
 
     # --- ArduPilot -> our graph -----------------------------------------------------------
     def _on_twist(self, msg: TwistStamped) -> None:
@@ -150,7 +130,8 @@ class ArduPilotBridge(ManagedNode):
 
     def _on_timer(self) -> None:
         level, text = ("OK", "bridging") if self.counts["odometry"] else ("WARN", "no odometry yet from ArduPilot")
-        self.diagnostics.update(level, text, lambda: dict(self.counts))
+        self.diagnostics.update(level, text, lambda: {**self.counts,
+                                                      **{f"rejected_{k}": v for k, v in self.rejected_by_input.items()}})
 
 
 def main(args: list[str] | None = None) -> int:

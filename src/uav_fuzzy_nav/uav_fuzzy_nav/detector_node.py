@@ -38,7 +38,7 @@ from .bands_rows import bands_table
 from .detection_rows import F, conflict_table, top_alert, with_alerts
 from .ros.diagnostics import Diagnostics, Readiness
 from .ros.managed import ManagedNode
-from .ros.params import ParameterError, declare, frames_of, on_set
+from .ros.params import frames_of
 from .ros.spin import run
 from .tracks import TrackTable
 from .wire import BANDS_BOUNDS, CONFLICT_BOUNDS, valid_rows
@@ -51,12 +51,7 @@ class ConflictDetector(ManagedNode):
 
     def configure(self) -> None:
         """Parameters, core state, publishers (lifecycle configure)."""
-        self._values = declare(self, PARAMS)
-        try:
-            self.config = make_config(self._values)
-        except ValueError as exc:
-            raise ParameterError(f"parameter {exc}") from exc
-        self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
+        self.declare_config(PARAMS, make_config)
         cfg = self.config
         self.angles = scan_angles(cfg.profile.sensing)
         self.frames = frames_of(self._values)
@@ -101,12 +96,9 @@ class ConflictDetector(ManagedNode):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(cfg.period_s / 5 if not cfg.lockstep else 0.1, self._on_timer, clock=steady)
 
-    def _update(self, updates: dict) -> None:
-        values = {**self._values, **updates}
-        self.config = make_config(values)
+    def config_changed(self) -> None:
         self.alert_volumes = alerting.AlertVolumes.of_profile(self.config.profile)  # d_m_m, lookahead_s
         self.tracks.timeout_ns = int(self.config.intruder_timeout_s * 1e9)
-        self._values = values
 
     @property
     def rejected(self) -> int:

@@ -10,13 +10,18 @@ A test that needs more domains at once asks ``lease_domain``; a test that change
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+import subprocess
+import sys
 
 import pytest
 
 from .ros import domain
 
-__all__ = ["pytest_configure", "pytest_report_header", "lease_domain", "domain_id_is_the_leased_one"]
+__all__ = ["pytest_configure", "pytest_report_header", "lease_domain", "domain_id_is_the_leased_one",
+           "node_process"]
 
 _session: domain.Lease | None = None
 _inherited: str | None = None
@@ -58,3 +63,24 @@ def domain_id_is_the_leased_one():
     assert os.environ.get("ROS_DOMAIN_ID") == expected, "ROS_DOMAIN_ID changed outside the allocator"
     yield
     assert os.environ.get("ROS_DOMAIN_ID") == expected, "a test changed ROS_DOMAIN_ID outside the allocator"
+
+
+@contextlib.contextmanager
+def node_process(module: str, *ros_args: str, stop_timeout_s: float = 20.0):
+    """One of our nodes (``python -m module --ros-args ...``) as a separate process for the
+    block; on leaving it is stopped with SIGINT and must exit 0 (its output is in the failure),
+    and a process that does not stop in time is killed, so none is left behind."""
+    proc = subprocess.Popen([sys.executable, "-m", module, "--ros-args", *ros_args],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+        try:
+            out, _ = proc.communicate(timeout=stop_timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+            raise AssertionError(f"{module} did not stop within {stop_timeout_s} s of SIGINT:\n{out[-3000:]}")
+    assert proc.returncode == 0, f"{module} exited {proc.returncode}:\n{out[-3000:]}"

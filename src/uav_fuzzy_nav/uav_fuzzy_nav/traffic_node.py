@@ -24,13 +24,12 @@ from sensor_msgs.msg import NavSatFix, NavSatStatus, PointCloud2
 from .ros import convert, qos
 from .ros.diagnostics import Diagnostics
 from .ros.managed import ManagedNode
-from .ros.params import ParameterError, declare, on_set
 from .ros.spin import run
 from .ros.traffic_params import PARAMS, make_config
 from .traffic import LocalOrigin, TrafficTracker
 from .traffic.adsb_vehicle import adsb_vehicle_reports
 from .traffic.reports import reports_from_rows
-from .wire import INTRUDER_BOUNDS, TRAFFIC_FIELDS, valid_rows
+from .wire import INTRUDER_BOUNDS, valid_rows
 
 SOURCE_MAVLINK, SOURCE_TOPIC = 0, 1
 
@@ -42,15 +41,10 @@ class TrafficNode(ManagedNode):
 
     def configure(self) -> None:
         """Parameters, the tracker, the publisher (lifecycle configure)."""
-        self._values = declare(self, PARAMS)
-        try:
-            self.config = make_config(self._values)
-        except ValueError as exc:
-            raise ParameterError(f"parameter {exc}") from exc
-        self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
+        self.declare_config(PARAMS, make_config)
         self.tracker = TrafficTracker(self.config.tracker)
         self.origin: LocalOrigin | None = self.config.origin
-        self.rejected = {"odom": 0, "fix": 0, "traffic": 0}
+        self.rejected_by_input = {}
         self.beyond_wire = 0  # track rows outside the intruders cloud's bounds (id range, positions)
         self.published = 0
         self.pub = self.create_publisher(PointCloud2, "traffic/intruders", qos.STREAM)
@@ -58,10 +52,10 @@ class TrafficNode(ManagedNode):
 
     def activate(self) -> None:
         """Subscriptions, the MAVLink link, the diagnostics timer (lifecycle activate)."""
-        self.create_subscription(Odometry, "odom", self._guard("odom", self._on_odom), qos.SENSOR_IN)
+        self.create_subscription(Odometry, "odom", self.guard("odom", self._on_odom), qos.SENSOR_IN)
         fix_qos = qos.VIEW_LATCHED_IN if self.config.origin_source == "topic" else qos.SENSOR_IN  # a latched origin
-        self.create_subscription(NavSatFix, "fix", self._guard("fix", self._on_fix), fix_qos)
-        self.create_subscription(PointCloud2, "traffic", self._guard("traffic", self._on_traffic), qos.SENSOR_IN)
+        self.create_subscription(NavSatFix, "fix", self.guard("fix", self._on_fix), fix_qos)
+        self.create_subscription(PointCloud2, "traffic", self.guard("traffic", self._on_traffic), qos.SENSOR_IN)
         if self.config.mavlink_url:
             from .traffic.link import AdsbLink
             self.link = AdsbLink(self.config.mavlink_url, self._now_s)
@@ -80,24 +74,11 @@ class TrafficNode(ManagedNode):
         self._close_link()
         return super().on_shutdown(state)
 
-    def _update(self, updates: dict) -> None:
-        values = {**self._values, **updates}
-        self.config = make_config(values)
+    def config_changed(self) -> None:
         self.tracker.config = self.config.tracker
-        self._values = values
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
-
-    def _guard(self, name: str, handler):
-        """A message that cannot be used is counted and said, never raised (the node stays up)."""
-        def guarded(msg) -> None:
-            try:
-                handler(msg)
-            except (convert.MessageError, ValueError, TypeError, OverflowError) as exc:
-                self.rejected[name] += 1
-                self.get_logger().warn(f"{name} message rejected: {exc}", throttle_duration_sec=2.0)
-        return guarded
 
     # --- inputs ---------------------------------------------------------------------------
     def _on_fix(self, msg: NavSatFix) -> None:
@@ -117,8 +98,8 @@ class TrafficNode(ManagedNode):
                                f"{origin.alt_m:.1f} m above mean sea level")
 
     def _on_traffic(self, msg: PointCloud2) -> None:
-        rows = convert._uncloud(msg, TRAFFIC_FIELDS)
-        self.tracker.update(reports_from_rows(rows, self._now_s(), SOURCE_TOPIC), self._now_s())
+        now_s = self._now_s()
+        self.tracker.update(reports_from_rows(convert.traffic_from_cloud(msg), now_s, SOURCE_TOPIC), now_s)
 
     def _drain_link(self) -> None:
         if self.link is None:
@@ -163,7 +144,7 @@ class TrafficNode(ManagedNode):
         values: dict[str, object] = {"tracks": len(self.tracker), "published": self.published,
                                      "rows_beyond_wire_bounds": self.beyond_wire}
         values.update({f"reports_{k}": v for k, v in self.tracker.counts.items()})
-        values.update({f"rejected_{k}": v for k, v in self.rejected.items()})
+        values.update({f"rejected_{k}": v for k, v in self.rejected_by_input.items()})
         if self.origin is not None:
             values.update(origin_lat_deg=self.origin.lat_deg, origin_lon_deg=self.origin.lon_deg,
                           origin_alt_m=self.origin.alt_m)

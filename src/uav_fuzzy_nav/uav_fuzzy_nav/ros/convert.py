@@ -17,7 +17,7 @@ from sensor_msgs.msg import LaserScan, PointCloud2, PointField
 
 from ..wire import (BANDS_BOUNDS, BANDS_FIELDS, CONFLICT_BOUNDS, CONFLICT_FIELDS, INTRUDER_BOUNDS,  # noqa: F401
                     INTRUDER_FIELDS, MAX_POSITION_M, MAX_SPEED_M_S, MAX_TURN_RATE_RAD_S, Layout, WireError, decode,
-                    encode, valid_rows)
+                    TRAFFIC_FIELDS, encode, valid_rows)
 
 
 class MessageError(ValueError):
@@ -188,6 +188,12 @@ def intruders_from_cloud(msg: PointCloud2, frames: Frames = FRAMES, world: str |
     odometry's frame, which the cloud must share."""
     frames.world("intruders", msg.header.frame_id, world)
     return valid_rows(_uncloud(msg, INTRUDER_FIELDS), INTRUDER_BOUNDS)
+
+
+def traffic_from_cloud(msg: PointCloud2) -> np.ndarray:
+    """(N, 8) rows of a geodetic ``traffic`` cloud (``wire.TRAFFIC_FIELDS``; NaN = unknown),
+    checked by the traffic core rather than by bounds here."""
+    return _uncloud(msg, TRAFFIC_FIELDS)
 
 
 def conflict_cloud(stamp: Time, rows: np.ndarray, frame: str = "map") -> PointCloud2:

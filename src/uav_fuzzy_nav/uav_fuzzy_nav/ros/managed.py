@@ -28,10 +28,13 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rcl_interfaces.msg import ParameterDescriptor
 
 from ..configio import ConfigError
-from .params import ParameterError
+from .convert import MessageError
+from .params import ParameterError, declare, on_set
 
 #: errors of configuration that fail ``configure`` (anything else is a bug: rclpy's on_error)
 CONFIG_ERRORS = (ParameterError, ConfigError, ValueError)
+#: what a message that cannot be used raises in a handler wrapped by ``guard``
+MESSAGE_ERRORS = (MessageError, ValueError, TypeError, OverflowError)
 
 
 class ManagedNode(LifecycleNode):
@@ -48,6 +51,7 @@ class ManagedNode(LifecycleNode):
                 read_only=True)).value)
         self.config_error: Exception | None = None
         self.finalized = False
+        self.rejected_by_input: dict[str, int] = {}  # messages rejected per input (``guard``)
 
     # --- what a node provides ---------------------------------------------------------------
     def configure(self) -> None:  # pragma: no cover - every node overrides it
@@ -55,6 +59,42 @@ class ManagedNode(LifecycleNode):
 
     def activate(self) -> None:  # pragma: no cover - every node overrides it
         raise NotImplementedError
+
+    # --- what a node may use --------------------------------------------------------------------
+    def declare_config(self, specs, make_config) -> None:
+        """In ``configure``: declare ``specs``, gather their values into ``self.config`` with
+        ``make_config`` (a value it refuses fails the transition, naming it), and take updates at
+        run time the same way (refused with the reason, else applied and ``config_changed``)."""
+        self._values = declare(self, specs)
+        try:
+            self.config = make_config(self._values)
+        except ValueError as exc:
+            raise ParameterError(f"parameter {exc}") from exc
+        self._make_config = make_config
+        self.add_on_set_parameters_callback(on_set(specs, self._apply_updates))
+
+    def _apply_updates(self, updates: dict) -> None:
+        values = {**self._values, **updates}
+        self.config = self._make_config(values)  # a ValueError refuses the update (on_set)
+        self._values = values
+        self.config_changed()
+
+    def config_changed(self) -> None:
+        """Called after a parameter update gave a new ``self.config``; a node whose core holds
+        parts of it passes them on here."""
+
+    def guard(self, name: str, handler):
+        """``handler`` for input ``name`` as a subscription callback: a message it cannot use
+        (``MESSAGE_ERRORS``) is counted in ``rejected_by_input[name]`` and said, never raised."""
+        self.rejected_by_input.setdefault(name, 0)
+
+        def guarded(msg) -> None:
+            try:
+                handler(msg)
+            except MESSAGE_ERRORS as exc:
+                self.rejected_by_input[name] += 1
+                self.get_logger().warn(f"{name} message rejected: {exc}", throttle_duration_sec=2.0)
+        return guarded
 
     # --- entity ownership -------------------------------------------------------------------
     def create_publisher(self, *args, **kwargs):
