@@ -204,19 +204,21 @@ def test_the_detectors_overrides_of_d_m_and_t_move_the_levels_or_are_refused():
 
 
 # --- the wire -----------------------------------------------------------------------------------
-def test_the_alert_field_is_last_and_optional_on_input():
-    assert wire.CONFLICT_FIELDS[-1] == "alert" and wire.CONFLICT_BOUNDS["alert"] == wire.Bound(0, 3, integer=True)
+def test_the_alert_and_vertical_fields_are_last_and_optional_on_input():
+    assert wire.CONFLICT_FIELDS[-3:] == ("alert", "dz", "dvz")
+    assert wire.CONFLICT_BOUNDS["alert"] == wire.Bound(0, 3, integer=True)
     rows = np.zeros((2, len(wire.CONFLICT_FIELDS)))
-    rows[:, F["kind"]], rows[:, F["alert"]] = 1, [2, 3]
+    rows[:, F["kind"]], rows[:, F["alert"]], rows[:, F["dz"]], rows[:, F["dvz"]] = 1, [2, 3], [5.0, -7.5], [0.5, 0.0]
     fields, step, data = wire.encode(rows, wire.CONFLICT_FIELDS)
     layout = wire.Layout(fields, step, step * 2, 2, 1, False, len(data))
-    assert wire.decode(layout, data, wire.CONFLICT_FIELDS)[:, F["alert"]].tolist() == [2, 3]
-    # a producer of the contract before the field (or a foreign one): read as 0, the other fields unchanged
-    old = wire.CONFLICT_FIELDS[:-1]
-    fields, step, data = wire.encode(rows[:, :-1], old)
-    layout = wire.Layout(fields, step, step * 2, 2, 1, False, len(data))
-    got = wire.decode(layout, data, wire.CONFLICT_FIELDS)
-    assert got[:, F["alert"]].tolist() == [0, 0] and np.array_equal(got[:, :-1], rows[:, :-1])
+    assert np.array_equal(wire.decode(layout, data, wire.CONFLICT_FIELDS), rows)
+    # a producer of a contract before the fields (or a foreign one): read as 0, the other fields unchanged
+    for cut in (2, 3):  # before the vertical geometry; before the alert too
+        old = wire.CONFLICT_FIELDS[:-cut]
+        fields, step, data = wire.encode(rows[:, :-cut], old)
+        layout = wire.Layout(fields, step, step * 2, 2, 1, False, len(data))
+        got = wire.decode(layout, data, wire.CONFLICT_FIELDS)
+        assert (got[:, -cut:] == 0).all() and np.array_equal(got[:, :-cut], rows[:, :-cut])
     with pytest.raises(wire.WireError, match="field 'kind' is missing"):  # required fields stay required
         wire.decode(wire.Layout(fields[4:], step, step * 2, 2, 1, False, len(data)), data, wire.CONFLICT_FIELDS)
     rows[0, F["alert"]], rows[1, F["alert"]] = 4, 1.5  # out of bounds: the row is dropped, not the message
@@ -231,7 +233,7 @@ def test_with_alerts_fills_intruder_rows_and_leaves_static_rows_at_zero():
     meta = np.array([[42.0, 0.0, 11.0], [43.0, 0.0, 12.0]])
     _, table = conflict_table(np.zeros(2), np.array([2.0, 0.0]), 0.0, ranges, angles, meta, intr, AGILE)
     assert (table[:, F["alert"]] == 0).all()
-    out, state = with_alerts(table, al.AlertState(), 1.0, VOL)
+    out, state = with_alerts(table, al.AlertState(), 1.0, VOL, np.array([2.0, 0.0]))
     static, it = out[out[:, F["kind"]] == 0], out[out[:, F["kind"]] == 1]
     assert len(static) and (static[:, F["alert"]] == 0).all() and (static[:, F["conflict"]] == 1).any()
     assert it[:, F["track"]].tolist() == [11.0, 12.0] and it[:, F["alert"]].tolist() == [W, N]
@@ -295,7 +297,7 @@ def test_the_controller_reports_the_alert_and_takes_conflicts_without_the_field(
     from uav_fuzzy_nav.ros import convert
     det, ctl = ConflictDetector().started(), FuzzyController().started()
     status = []
-    ctl._publish_cmd = lambda stamp, v, w: None
+    ctl._publish_cmd = lambda stamp, v, w, vz=0.0: None
     ctl.pub_status.publish = lambda m: status.append({kv.key: kv.value for kv in m.values})
     det.pub.publish = lambda m: ctl._on_conflicts(m)
     angles = scan_angles(ctl.core.profile.sensing)

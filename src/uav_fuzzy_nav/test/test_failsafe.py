@@ -35,7 +35,7 @@ def pair(ros):
     from uav_fuzzy_nav.detector_node import ConflictDetector
     det, ctl = ConflictDetector().started(), FuzzyController().started()
     cmds = []
-    ctl._publish_cmd = lambda st, v, w: (cmds.append((convert.stamp_to_ns(st), v, w)),
+    ctl._publish_cmd = lambda st, v, w, vz=0.0: (cmds.append((convert.stamp_to_ns(st), v, w)),
                                          setattr(ctl, "_last_cmd_wall", time.monotonic()))
     det.pub.publish = lambda m: ctl._on_conflicts(m)
     ctl._on_mission(convert.path(stamp(0), np.array([[40.0, 0.0]])))

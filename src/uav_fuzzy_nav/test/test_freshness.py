@@ -130,6 +130,7 @@ def test_motion_gate_rejects_a_second_source_and_reacquires_after_a_real_jump():
 def test_wire_layout_mismatch_rejects_the_cloud_and_bad_rows_are_dropped():
     rows = np.array([[1.0, 2.0, 0.5, 0.0, 0.5, 7.0], [math.nan, 0.0, 0.0, 0.0, 0.5, 8.0],
                      [0.0, 0.0, 0.0, 0.0, 0.5, 1e8], [0.0, 0.0, 0.0, 0.0, 0.5, 2.5]])
+    rows = wire.pad_intruder_rows(rows)  # z unknown (NaN: allowed), vz 0
     fields, step, data = wire.encode(rows, wire.INTRUDER_FIELDS)
     layout = wire.Layout(fields, step, step * 4, 4, 1, False, len(data))
     good, bad = wire.valid_rows(wire.decode(layout, data, wire.INTRUDER_FIELDS), wire.INTRUDER_BOUNDS)
@@ -159,7 +160,8 @@ def test_wire_layout_mismatch_rejects_the_cloud_and_bad_rows_are_dropped():
             (wire.Layout(fields, step, step * 4, 4, 1, False, len(data) - 1), "bytes"),
             (wire.Layout(fields, step - 8, (step - 8) * 4, 4, 1, False, (step - 8) * 4), "outside point_step"),
             (wire.Layout(fields, step, step * 3, 4, 1, False, len(data)), "row_step"),
-            (wire.Layout(fields[:-1], step, step * 4, 4, 1, False, len(data)), "'id' is missing"),
+            (wire.Layout(tuple(f for f in fields if f[0] != "id"), step, step * 4, 4, 1, False, len(data)),
+             "'id' is missing"),
             (wire.Layout(fields + (("w", 4, 8, 1),), step, step * 4, 4, 1, False, len(data)), "overlap"),
             (wire.Layout(fields, step, step * 4, 4, 1, True, len(data)), "big-endian")):
         with pytest.raises(wire.WireError, match=what):
@@ -178,7 +180,9 @@ def test_every_row_the_detector_can_send_is_within_the_controllers_bounds():
     for _ in range(200):
         n = 3
         intr = np.column_stack([rng.uniform(-12, 12, (n, 2)), rng.uniform(-5, 5, (n, 2)), np.full(n, 0.5),
-                                rng.choice([0.0, 1e8, wire.MAX_ID], n)])
+                                rng.choice([0.0, 1e8, wire.MAX_ID], n), rng.uniform(-30, 30, n),
+                                rng.uniform(-5, 5, n)])
+        intr[0, 6] = np.nan  # an unknown altitude among them
         assert wire.row_ok(intr, wire.INTRUDER_BOUNDS).all()
         meta = np.column_stack([intr[:, 5], np.zeros(n), np.arange(n)])
         ranges = np.where(rng.random(len(angles)) < 0.1, rng.uniform(0.3, 9.9, len(angles)), np.inf)
@@ -221,4 +225,4 @@ def test_the_vectorized_track_update_equals_the_row_by_row_rule():
     fm, fr = fast.current()
     sm, sr = slow.current()
     assert fast.id_conflicts == slow.id_conflicts > 0
-    assert np.array_equal(fm[:, [0, 1]], sm[:, [0, 1]]) and np.array_equal(fr, sr)
+    assert np.array_equal(fm[:, [0, 1]], sm[:, [0, 1]]) and np.array_equal(fr, sr, equal_nan=True)

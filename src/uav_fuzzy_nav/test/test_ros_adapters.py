@@ -61,7 +61,7 @@ def test_point_clouds_carry_float32_xyz_for_viewers_and_named_float64_fields():
     v = np.array([[0.5, 0.0], [0.0, -1.0]])
     msg = convert.intruder_cloud(STAMP, p, v, np.array([0.5, 0.7]), np.array([7.0, 9.0]))
     names = [f.name for f in msg.fields]
-    assert names == ["x", "y", "z", "x_f64", "y_f64"] + list(convert.INTRUDER_FIELDS[2:])
+    assert names == ["x", "y", "z", "x_f64", "y_f64"] + list(convert.INTRUDER_FIELDS[2:6]) + ["z_f64", "vz"]
     # what RViz2's PointCloud2 display and Foxglove need: float32 x, y, z at offsets 0, 4, 8
     assert [(f.offset, f.datatype) for f in msg.fields[:3]] == [(0, PointField.FLOAT32), (4, PointField.FLOAT32),
                                                                 (8, PointField.FLOAT32)]
@@ -69,9 +69,14 @@ def test_point_clouds_carry_float32_xyz_for_viewers_and_named_float64_fields():
     xyz = np.frombuffer(bytes(msg.data), dtype=np.float32).reshape(2, -1)[:, :3]
     assert xyz.tolist() == [[1.0, 2.0, 0.0], [3.0, 4.0, 0.0]]
     rows, dropped = convert.intruders_from_cloud(msg)
-    assert rows.tolist() == [[1.0, 2.0, 0.5, 0.0, 0.5, 7.0], [3.0, 4.0, 0.0, -1.0, 0.7, 9.0]] and dropped == 0
+    assert rows.tolist() == [[1.0, 2.0, 0.5, 0.0, 0.5, 7.0, 0.0, 0.0], [3.0, 4.0, 0.0, -1.0, 0.7, 9.0, 0.0, 0.0]]
+    assert dropped == 0  # two-column positions are level at z = 0 (the planar world)
+    up = convert.intruder_cloud(STAMP, np.column_stack([p, [100.0, -2.5]]), np.column_stack([v, [1.5, 0.0]]),
+                                np.array([0.5, 0.7]), np.array([7.0, 9.0]))
+    assert np.frombuffer(bytes(up.data), dtype=np.float32).reshape(2, -1)[:, 2].tolist() == [100.0, -2.5]
+    assert convert.intruders_from_cloud(up)[0][:, 6:].tolist() == [[100.0, 1.5], [-2.5, 0.0]]
     assert convert.intruders_from_cloud(convert.intruder_cloud(STAMP, np.zeros((0, 2)), np.zeros((0, 2)),
-                                                               np.zeros(0), np.zeros(0)))[0].shape == (0, 6)
+                                                               np.zeros(0), np.zeros(0)))[0].shape == (0, 8)
     msg.data = msg.data[:10]
     with pytest.raises(convert.MessageError, match="data has 10 bytes"):
         convert.intruders_from_cloud(msg)
@@ -79,9 +84,9 @@ def test_point_clouds_carry_float32_xyz_for_viewers_and_named_float64_fields():
     bad.header.frame_id = "uav1/map"
     with pytest.raises(convert.MessageError, match="frame 'map' or 'odom'"):
         convert.intruders_from_cloud(bad)
-    assert convert.intruders_from_cloud(bad, convert.Frames(map="uav1/map"))[0].shape == (2, 6)  # namespaced
+    assert convert.intruders_from_cloud(bad, convert.Frames(map="uav1/map"))[0].shape == (2, 8)  # namespaced
     bad.header.frame_id = "odom"
-    assert convert.intruders_from_cloud(bad)[0].shape == (2, 6)  # REP 105 odom ...
+    assert convert.intruders_from_cloud(bad)[0].shape == (2, 8)  # REP 105 odom ...
     with pytest.raises(convert.MessageError, match="but the odometry in 'map'"):
         convert.intruders_from_cloud(bad, world="map")  # ... but only with the odometry in odom too
     bad.header.frame_id = "map"
@@ -139,7 +144,7 @@ def test_controller_node_commands_within_limits_from_crafted_inputs(ros):
     from uav_fuzzy_nav.detector_node import ConflictDetector
     det, ctl = ConflictDetector().started(), FuzzyController().started()
     cmds = []
-    ctl._publish_cmd = lambda stamp, v, w: cmds.append((v, w))
+    ctl._publish_cmd = lambda stamp, v, w, vz=0.0: cmds.append((v, w))
     det.pub.publish = lambda m: ctl._on_conflicts(m)
     try:
         ctl._on_mission(convert.path(STAMP, np.array([[30.0, 0.0]])))

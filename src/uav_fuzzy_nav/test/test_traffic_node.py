@@ -119,6 +119,7 @@ def test_adsb_over_mavlink_and_a_geodetic_topic_become_intruders_in_the_local_fr
         assert abs(mav_row[1] - 100.0) < 1.0 and abs(mav_row[0] - 10.0 * elapsed) < 3.0, (mav_row, elapsed)
         np.testing.assert_allclose(mav_row[2:4], [10.0, 0.0], atol=0.05)
         np.testing.assert_allclose(top_row[:4], [200.0, 0.0, 0.0, 0.0], atol=0.5)  # no velocity: stationary
+        assert abs(top_row[6] - 110.0) < 0.5 and top_row[7] == 0.0, top_row  # its height above the origin, z
         # the reports stop: each track goes once its own age passes stale_after_s (1.5 s)
         n = len(clouds)
         spin_for(2.5, fix=True, mavlink=False, topic=False)

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .conflict import in_conflict
+from .conflict import in_conflict, vertical_conflict
 from .profile import AlertConfig, Profile
 
 NONE, PREVENTIVE, CORRECTIVE, WARNING = 0, 1, 2, 3
@@ -42,26 +42,39 @@ class AlertVolumes:
     release_margin_m: float
     release_margin_s: float
     hold_s: float
+    h_m_m: float = np.inf  # the vertical threshold of every level (the guidance's, conflict.vertical_conflict)
 
     @classmethod
-    def of(cls, config: AlertConfig, d_m_m: float, lookahead_s: float) -> "AlertVolumes":
+    def of(cls, config: AlertConfig, d_m_m: float, lookahead_s: float, h_m_m: float = np.inf) -> "AlertVolumes":
         """From the ``alerts`` settings and eq. 10's d_m and T (what a 0 threshold stands for)."""
         d_c, tau, rng = (np.array(col, dtype=float) for col in zip(*config.resolve(d_m_m, lookahead_s)))
-        return cls(d_c, tau, rng, config.release_margin_m, config.release_margin_s, config.hold_s)
+        return cls(d_c, tau, rng, config.release_margin_m, config.release_margin_s, config.hold_s, float(h_m_m))
 
     @classmethod
     def of_profile(cls, profile: Profile) -> "AlertVolumes":
-        return cls.of(profile.alerts, profile.guidance.d_m_m, profile.guidance.lookahead_s)
+        g = profile.guidance
+        return cls.of(profile.alerts, g.d_m_m, g.lookahead_s, g.h_m_m)
+
+
+Vertical = tuple  #: (v_r_m_s, dz_m, dvz_m_s) arrays like d_c: |v_r| (eq. 3) and the vertical geometry
 
 
 def satisfied(d_c_m: np.ndarray, tau_s: np.ndarray, range_m: np.ndarray, volumes: AlertVolumes,
-              widened: bool = False) -> np.ndarray:
+              widened: bool = False, vertical: Vertical | None = None) -> np.ndarray:
     """(..., 3) bool: inside each level's volume (``widened``: grown by the release margins).
-    NaN metrics satisfy nothing; tau = inf (no relative motion) only a near range."""
+    NaN metrics satisfy nothing; tau = inf (no relative motion) only a near range. With
+    ``vertical``, the same cylinder rule as the conflict (``conflict.vertical_conflict`` with each
+    level's d_c and tau thresholds and ``volumes.h_m_m``; a near range needs |dz| < h_m now)."""
     d_c, tau, rng = (np.asarray(a, dtype=float)[..., None] for a in (d_c_m, tau_s, range_m))
     dm, ds = (volumes.release_margin_m, volumes.release_margin_s) if widened else (0.0, 0.0)
     near = np.where(volumes.range_m > 0.0, volumes.range_m + dm, 0.0)  # 0: no near-range test
-    return in_conflict(d_c, tau, volumes.d_c_m + dm, volumes.tau_s + ds) | (rng < near)
+    cpa = in_conflict(d_c, tau, volumes.d_c_m + dm, volumes.tau_s + ds)
+    close = rng < near
+    if vertical is not None:
+        v_r, dz, dvz = (np.asarray(a, dtype=float)[..., None] for a in vertical)
+        cpa &= vertical_conflict(d_c, tau, v_r, dz, dvz, volumes.d_c_m + dm, volumes.h_m_m, volumes.tau_s + ds)
+        close &= np.abs(dz) < volumes.h_m_m
+    return cpa | close
 
 
 def highest(inside: np.ndarray) -> np.ndarray:
@@ -69,22 +82,24 @@ def highest(inside: np.ndarray) -> np.ndarray:
     return np.max(np.where(inside, _LEVELS, NONE), axis=-1).astype(np.int8)
 
 
-def raw_levels(d_c_m: np.ndarray, tau_s: np.ndarray, range_m: np.ndarray, volumes: AlertVolumes) -> np.ndarray:
+def raw_levels(d_c_m: np.ndarray, tau_s: np.ndarray, range_m: np.ndarray, volumes: AlertVolumes,
+               vertical: Vertical | None = None) -> np.ndarray:
     """(...,) int8: the highest level satisfied, without hysteresis."""
-    return highest(satisfied(d_c_m, tau_s, range_m, volumes))
+    return highest(satisfied(d_c_m, tau_s, range_m, volumes, vertical=vertical))
 
 
 def step_levels(level: np.ndarray, held_s: np.ndarray, d_c_m: np.ndarray, tau_s: np.ndarray,
-                range_m: np.ndarray, t_s: float, volumes: AlertVolumes) -> tuple[np.ndarray, np.ndarray]:
+                range_m: np.ndarray, t_s: float, volumes: AlertVolumes,
+                vertical: Vertical | None = None) -> tuple[np.ndarray, np.ndarray]:
     """One hysteresis step over fixed slots: (levels (...,) int8, held_s (..., 3)).
 
     ``level`` is each slot's shown level before the step (NONE for a new one) and ``held_s`` the
     last time each level was raised or kept (-inf: never). A level is kept while the metrics
     are inside its widened volume and it was shown; it stays shown ``hold_s`` after that."""
     shown_before = np.asarray(level)[..., None] >= _LEVELS
-    active = satisfied(d_c_m, tau_s, range_m, volumes)
+    active = satisfied(d_c_m, tau_s, range_m, volumes, vertical=vertical)
     if shown_before.any():  # (the widened test only matters for a level already shown)
-        active |= shown_before & satisfied(d_c_m, tau_s, range_m, volumes, widened=True)
+        active |= shown_before & satisfied(d_c_m, tau_s, range_m, volumes, widened=True, vertical=vertical)
     held = np.where(active, t_s, held_s)
     return highest(active | (t_s - held < volumes.hold_s)), held
 
@@ -108,7 +123,7 @@ class AlertState:
 
 
 def update(state: AlertState, track_ids: np.ndarray, d_c_m: np.ndarray, tau_s: np.ndarray, range_m: np.ndarray,
-           t_s: float, volumes: AlertVolumes) -> tuple[np.ndarray, AlertState]:
+           t_s: float, volumes: AlertVolumes, vertical: Vertical | None = None) -> tuple[np.ndarray, AlertState]:
     """The shown level of each intruder (N,) and the new state, keyed by ``track_ids`` (N,) (unique;
     a repeated id takes its first row's state). Tracks not in ``track_ids`` are dropped; a ``t_s``
     older than the last update's clears the state first (time went backwards). ``t_s`` must be finite."""
@@ -123,7 +138,7 @@ def update(state: AlertState, track_ids: np.ndarray, d_c_m: np.ndarray, tau_s: n
     level = np.zeros(len(track_ids), dtype=np.int8)
     held = np.full((len(track_ids), 3), -np.inf)
     level[known], held[known] = state.level[pos[known]], state.held_s[pos[known]]
-    levels, held = step_levels(level, held, d_c_m, tau_s, range_m, t_s, volumes)
+    levels, held = step_levels(level, held, d_c_m, tau_s, range_m, t_s, volumes, vertical)
     raised = state.raised
     if (levels > level).any():
         rose = (levels[:, None] >= _LEVELS) & (level[:, None] < _LEVELS)

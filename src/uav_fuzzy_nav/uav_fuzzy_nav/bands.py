@@ -35,7 +35,11 @@ between samples is found). ``time_to_los_s`` is the first such t (inf if none),
 ``min_separation_m`` the least distance over [0, T] (inf with nothing in view). The end point
 (where the manoeuvre puts the UAV after ceil(T / h) steps) is returned for display (the fan).
 An intruder out of view (``valid`` False: outside the 270 deg field of regard or the sensing
-range, ``perception.Detection.intruder_valid``) is not considered.
+range, ``perception.Detection.intruder_valid``) is not considered. With altitude, a loss needs the
+vertical half of the conflict rule too (``conflict.vertical_conflict``): the own-ship holds its
+altitude through every candidate, so each intruder has one vertical window
+(``conflict.vertical_window``, ``vertical_windows`` here) and only a horizontal loss inside it
+counts, as does only the separation inside it (co-altitude: the window is all of time).
 
 ``compute_bands`` runs the compiled kernel ``compiled.bands``; ``compute_bands_reference`` is
 the readable numpy original (the same result; tested).
@@ -154,15 +158,28 @@ def _unknown(position, psi, v, omega, intruder_p, intruder_v, valid) -> np.ndarr
     return ~own | (valid & ~intr).any(axis=1)
 
 
+def vertical_windows(dz_m: np.ndarray, dvz_m_s: np.ndarray, profile: Profile) -> tuple[np.ndarray, np.ndarray]:
+    """(t_in, t_out) of each intruder (dz, dvz: ``perception.relative_altitude``), the guidance's h_m."""
+    return cf.vertical_window(dz_m, dvz_m_s, profile.guidance.h_m_m)
+
+
+def _all_time(valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    shape = np.shape(valid)
+    return np.full(shape, -np.inf), np.full(shape, np.inf)
+
+
 def compute_bands(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.ndarray,
-                  intruder_p: np.ndarray, intruder_v: np.ndarray, valid: np.ndarray, profile: Profile) -> Bands:
+                  intruder_p: np.ndarray, intruder_v: np.ndarray, valid: np.ndarray, profile: Profile,
+                  vertical: tuple[np.ndarray, np.ndarray] | None = None) -> Bands:
     """Heading and speed bands of B vehicles (module docstring), by the compiled kernel.
 
     position (B, 2) m; psi (B,) rad (world frame); v (B,) m/s; omega (B,) rad/s; intruder_p,
-    intruder_v (B, N, 2) m, m/s; valid (B, N) intruders in view. A row with a non-finite input
-    has every candidate in conflict at t = 0."""
+    intruder_v (B, N, 2) m, m/s; valid (B, N) intruders in view; ``vertical`` (t_in, t_out) (B, N)
+    each intruder's vertical window (``vertical_windows``; None: all co-altitude). A row with a
+    non-finite input has every candidate in conflict at t = 0."""
     if not compiled.AVAILABLE:  # pragma: no cover
-        return compute_bands_reference(position, psi, v, omega, intruder_p, intruder_v, valid, profile)
+        return compute_bands_reference(position, psi, v, omega, intruder_p, intruder_v, valid, profile, vertical)
+    v_in, v_out = _all_time(valid) if vertical is None else vertical
     from .compiled.bands import bands_batch
     m = Manoeuvre.of(profile)
     headings, speeds = candidate_headings(profile), candidate_speeds(profile)
@@ -172,7 +189,8 @@ def compute_bands(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: n
     B, C = target.shape
     t_los, d_min, end = np.empty((B, C)), np.empty((B, C)), np.empty((B, C, 2))
     bands_batch(f64(position), psi, v, omega, f64(target), f64(v_cmd), f64(intruder_p), f64(intruder_v),
-                np.ascontiguousarray(valid, dtype=bool), m.steps, m.vector(), t_los, d_min, end)
+                np.ascontiguousarray(valid, dtype=bool), f64(np.broadcast_to(v_in, np.shape(valid))),
+                f64(np.broadcast_to(v_out, np.shape(valid))), m.steps, m.vector(), t_los, d_min, end)
     return _split(headings, speeds, t_los, d_min, end,
                   _unknown(position, psi, v, omega, intruder_p, intruder_v, valid))
 
@@ -206,12 +224,16 @@ def propagate(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.nd
 
 
 def first_loss(path: np.ndarray, intruder_p: np.ndarray, intruder_v: np.ndarray, valid: np.ndarray,
-               m: Manoeuvre) -> tuple[np.ndarray, np.ndarray]:
-    """(B, C) first time the distance to an intruder in view falls below d_m within [0, T] along
-    the chords of ``path`` (B, C, K + 1, 2), inf if never; and (B, C) the least distance within
-    [0, T], inf with nothing in view (numpy)."""
+               m: Manoeuvre, vertical: tuple[np.ndarray, np.ndarray] | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(B, C) first time the distance to an intruder in view falls below d_m within [0, T] (and
+    its vertical window) along the chords of ``path`` (B, C, K + 1, 2), inf if never; and (B, C)
+    the least distance within [0, T] and the window, inf with nothing in view (numpy)."""
     K = path.shape[2] - 1
     t = m.step_s * np.arange(K)                                                   # segment starts (K,)
+    v_in, v_out = _all_time(valid) if vertical is None else (np.broadcast_to(a, np.shape(valid)) for a in vertical)
+    v_in, v_out = np.asarray(v_in, float)[:, None, :, None], np.asarray(v_out, float)[:, None, :, None]
+    windowed = np.isfinite(v_in) | np.isfinite(v_out)                              # (B, 1, N, 1)
     q = intruder_p[:, None, :, None, :] + intruder_v[:, None, :, None, :] * t[:, None]  # (B, 1, N, K, 2)
     r = path[:, :, None, :-1, :] - q                                              # (B, C, N, K, 2)
     w = (path[:, :, None, 1:, :] - path[:, :, None, :-1, :]) / m.step_s - intruder_v[:, None, :, None, :]
@@ -222,12 +244,18 @@ def first_loss(path: np.ndarray, intruder_p: np.ndarray, intruder_v: np.ndarray,
         disc = b * b - a * c
         s = c / (-b + np.sqrt(np.maximum(disc, 0.0)))  # the entry root, cancellation-free
         s_end = np.minimum(m.step_s, m.lookahead_s - t)
-        s_cpa = np.where(a > 0.0, np.clip(-b / a, 0.0, s_end), 0.0)  # closest approach on the chord
+        lo_v, hi_v = np.maximum(v_in - t, 0.0), np.minimum(v_out - t, s_end)  # the chord's share of the window
+        seen = valid[:, None, :, None] & (lo_v <= hi_v)
+        s_cpa = np.where(a > 0.0, np.minimum(np.maximum(-b / a, lo_v), hi_v), lo_v)  # closest approach on the chord
         cpa = r + w * s_cpa[..., None]
-        d2 = np.where(valid[:, None, :, None], np.sum(cpa * cpa, -1), np.inf)
-    entry = np.where(c < 0.0, 0.0, np.where((b < 0.0) & (disc > 0.0) & (s <= m.step_s), s, np.inf))
+        d2 = np.where(seen, np.sum(cpa * cpa, -1), np.inf)
+        entry = np.where(c < 0.0, 0.0, np.where((b < 0.0) & (disc > 0.0) & (s <= m.step_s), s, np.inf))
+        s_out = np.where(a > 0.0, (-b + np.sqrt(np.maximum(disc, 0.0))) / np.where(a > 0.0, a, 1.0), np.inf)
+        e = np.maximum(entry, v_in - t)
+        entry = np.where(windowed & (entry < np.inf),
+                         np.where((e <= np.minimum(s_out, v_out - t)) & (e <= m.step_s), e, np.inf), entry)
     t_los = t + entry
-    t_los = np.where(valid[:, None, :, None] & (t_los <= m.lookahead_s), t_los, np.inf)
+    t_los = np.where(seen & (t_los <= m.lookahead_s), t_los, np.inf)
     if not t_los.shape[2]:
         return np.full(path.shape[:2], np.inf), np.full(path.shape[:2], np.inf)
     return t_los.min(axis=(2, 3)), np.sqrt(d2.min(axis=(2, 3)))
@@ -235,7 +263,7 @@ def first_loss(path: np.ndarray, intruder_p: np.ndarray, intruder_v: np.ndarray,
 
 def compute_bands_reference(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.ndarray,
                             intruder_p: np.ndarray, intruder_v: np.ndarray, valid: np.ndarray,
-                            profile: Profile) -> Bands:
+                            profile: Profile, vertical: tuple[np.ndarray, np.ndarray] | None = None) -> Bands:
     """``compute_bands`` in numpy: propagate every candidate, then the chord-by-chord loss test."""
     m = Manoeuvre.of(profile)
     headings, speeds = candidate_headings(profile), candidate_speeds(profile)
@@ -243,7 +271,7 @@ def compute_bands_reference(position: np.ndarray, psi: np.ndarray, v: np.ndarray
     target, v_cmd = _targets(psi, v, headings, speeds, m)
     path = propagate(position, psi, v, omega, target, v_cmd, m)
     t_los, d_min = first_loss(path, np.asarray(intruder_p, float), np.asarray(intruder_v, float),
-                              np.asarray(valid, bool), m)
+                              np.asarray(valid, bool), m, vertical)
     return _split(headings, speeds, t_los, d_min, path[:, :, -1, :].copy(),
                   _unknown(position, psi, v, omega, intruder_p, intruder_v, np.asarray(valid, bool)))
 

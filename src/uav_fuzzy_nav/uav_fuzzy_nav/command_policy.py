@@ -64,6 +64,23 @@ def safe_command(v_m_s: float, omega_rad_s: float, limits: VehicleLimits) -> tup
             float(np.clip(omega_rad_s, -limits.omega_max_rad_s, limits.omega_max_rad_s)))
 
 
+def altitude_hold(z_m: float, z_ref_m: float | None, limits: VehicleLimits, gain_1_s: float) -> float:
+    """The climb-rate command (``linear.z``, m/s) of the altitude hold: proportional to the error
+    to ``z_ref_m`` (the altitude the mission started at), within the climb-rate limit; 0 with
+    no reference or a non-finite altitude. The resolution itself stays horizontal (the paper's;
+    ACAS sXu's horizontal advisories likewise)."""
+    if z_ref_m is None or not (np.isfinite(z_m) and np.isfinite(z_ref_m)):
+        return 0.0
+    return safe_climb(gain_1_s * (z_ref_m - z_m), limits)
+
+
+def safe_climb(vz_m_s: float, limits: VehicleLimits) -> float:
+    """The climb-rate command as published: finite (else 0, level) and within +-vz_max."""
+    if not np.isfinite(vz_m_s):
+        return 0.0
+    return float(np.clip(vz_m_s, -limits.vz_max_m_s, limits.vz_max_m_s))
+
+
 def timer_outcome(*, stepped: bool, has_mission: bool, odom_stale: bool, odom_age_s: float, odom_rejected: int,
                   since_command_s: float, period_s: float, last: Outcome, has_last_command: bool) -> Outcome | None:
     """The command a control period with no step command gets, or None (a command left less

@@ -163,6 +163,65 @@ def in_conflict(d_c: np.ndarray, tau: np.ndarray, d_m: float, lookahead_s: float
     return (d_c < d_m) & (tau >= 0.0) & (tau < lookahead_s)
 
 
+# --- the vertical half of the conflict test (our addition: the paper is planar) ------------------
+#
+# eq. 10 is a horizontal test. With altitude, a conflict needs both dimensions at once, as in
+# DAIDALUS's conflict-detection cylinder (Munoz et al., "DAIDALUS: Detect and Avoid Alerting
+# Logic for Unmanned Systems", DASC 2015; CD3D in its sources): the intruder is predicted inside
+# the horizontal disc of radius D *and* within H vertically at some common time t in [0, T].
+# Both motions are straight lines (the CPA model of eq. 1-9), so each dimension gives one time
+# interval and the test is that the two intervals overlap inside [0, T]. With every altitude
+# equal (dz = dvz = 0) the vertical interval is all of time and the test is eq. 10 exactly.
+
+
+def horizontal_window(d_c: np.ndarray, tau: np.ndarray, v_r_norm: np.ndarray, d_m: np.ndarray | float
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """[t_in, t_out]: the times the horizontal range is below ``d_m`` on the straight-line CPA
+    model, tau -/+ sqrt(d_m^2 - d_c^2) / |v_r| (eq. 7-9). Empty (t_in = +inf > t_out = -inf)
+    where d_c >= d_m; all of time where there is no relative motion and the range is below d_m."""
+    d_c, tau, v = (np.asarray(a, dtype=float) for a in (d_c, tau, v_r_norm))
+    d_m = np.asarray(d_m, dtype=float)
+    inside = d_c < d_m
+    moving = v > _EPS
+    with np.errstate(invalid="ignore", divide="ignore"):
+        half = np.sqrt(np.maximum(d_m * d_m - d_c * d_c, 0.0)) / np.where(moving, v, 1.0)
+        t_in = np.where(inside, np.where(moving, tau - half, -np.inf), np.inf)
+        t_out = np.where(inside, np.where(moving, tau + half, np.inf), -np.inf)
+    return t_in, t_out
+
+
+def vertical_window(dz_m: np.ndarray, dvz_m_s: np.ndarray, h_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """[t_in, t_out]: the times |dz + dvz t| < ``h_m`` (dz = intruder minus own altitude, dvz its
+    rate). All of time for level flight within h_m; empty (+inf, -inf) for level flight beyond it."""
+    dz, dvz = np.asarray(dz_m, dtype=float), np.asarray(dvz_m_s, dtype=float)
+    level = np.abs(dvz) <= _EPS
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rate = np.where(level, 1.0, dvz)
+        a, b = (-h_m - dz) / rate, (h_m - dz) / rate
+        within = np.abs(dz) < h_m
+        t_in = np.where(level, np.where(within, -np.inf, np.inf), np.minimum(a, b))
+        t_out = np.where(level, np.where(within, np.inf, -np.inf), np.maximum(a, b))
+    return t_in, t_out
+
+
+def windows_overlap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray],
+                    lookahead_s: np.ndarray | float) -> np.ndarray:
+    """True where the intervals ``a`` and ``b`` share a time in [0, T] (NaN: never)."""
+    lo = np.maximum(np.maximum(a[0], b[0]), 0.0)
+    hi = np.minimum(np.minimum(a[1], b[1]), lookahead_s)
+    return lo <= hi
+
+
+def vertical_conflict(d_c: np.ndarray, tau: np.ndarray, v_r_norm: np.ndarray, dz_m: np.ndarray,
+                      dvz_m_s: np.ndarray, d_m: np.ndarray | float, h_m: float,
+                      lookahead_s: np.ndarray | float) -> np.ndarray:
+    """The vertical half of the 3-D conflict: within eq. 10's horizontal conflict interval, cut to
+    [0, T], the vertical separation is below ``h_m`` (the cylinder rule above). True wherever
+    dz = dvz = 0 and eq. 10 holds, so a planar encounter is decided by eq. 10 alone."""
+    return windows_overlap(horizontal_window(d_c, tau, v_r_norm, d_m), vertical_window(dz_m, dvz_m_s, h_m),
+                           lookahead_s)
+
+
 def conflict_metrics(p_u: np.ndarray, v_u: np.ndarray, p_a: np.ndarray, v_a: np.ndarray,
                      d_m: float, lookahead_s: float) -> ConflictMetrics:
     """Eq. 1-10 for every obstacle at once.

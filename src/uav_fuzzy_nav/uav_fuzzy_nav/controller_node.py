@@ -46,7 +46,7 @@ from .alerting import LEVEL_NAMES
 from . import stamps
 from .freshness import InputSpec, StepSync
 from .guidance import INTRUDER, MODE_NAMES, STATIC, CascadeController, GuidanceState
-from .perception import detect, scan_angles, scan_points
+from .perception import detect, relative_altitude, scan_angles, scan_points, with_vertical
 from .ros import convert, qos
 from .detection_rows import detection_from_rows, top_alert
 from .ros.diagnostics import LEVELS, STAMP_KEY, Diagnostics, Readiness
@@ -93,7 +93,8 @@ class FuzzyController(ManagedNode):
         self.mode = "WAITING"
         self.stepped = False                # a step has been computed (WAITING until then)
         self.counts = {k: 0 for k in policy.KINDS}
-        self._last_cmd: tuple[int, float, float] | None = None  # (stamp, v, omega) of the last step command
+        self._last_cmd: tuple[int, float, float, float] | None = None  # (stamp, v, omega, vz) of the last step
+        self.z_ref_m: float | None = None  # the altitude held: the own-ship's at the mission's first step
         self._last_cmd_wall = -float("inf")
         self._outcome = Outcome("waiting", "WAITING", "OK", "no mission yet")
         stamped = cfg.cmd_vel_stamped
@@ -153,12 +154,14 @@ class FuzzyController(ManagedNode):
             return  # the same mission again (re-activated: the latched Path is delivered anew): progress kept
         self.mission_frame = frame
         self.mission = ms.MissionState.start(wps, 1)
+        self.z_ref_m = None  # a new mission holds the altitude it starts at
         self.get_logger().info(f"mission of {len(wps)} waypoints")
         self._try()
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
             state = convert.odometry_state(msg, self.frames)
+            vertical = convert.odometry_vertical(msg)
             if self.mission_frame is not None:
                 self.frames.world("odometry", msg.header.frame_id, self.mission_frame)
         except convert.MessageError as exc:
@@ -172,7 +175,7 @@ class FuzzyController(ManagedNode):
             # lockstep: a re-sent step is answered again; in real time a repeated stamp is no new
             # state (a frozen odometry must go stale, not keep the last command alive)
             if self.config.lockstep and self._last_cmd is not None and self._last_cmd[0] == ns:
-                self._publish_cmd(msg.header.stamp, self._last_cmd[1], self._last_cmd[2])
+                self._publish_cmd(msg.header.stamp, *self._last_cmd[1:])
             return
         if verdict == stamps.JUMP:
             self.sync.reject("trigger")
@@ -189,7 +192,8 @@ class FuzzyController(ManagedNode):
             self.latched.clear()
             self.tracks.clear()
             self.latched_own.clear()
-        self.sync.accept_trigger(ns, time.monotonic(), (msg, state))
+            self.z_ref_m = None
+        self.sync.accept_trigger(ns, time.monotonic(), (msg, state, vertical))
         self._try()
 
     def _on_scan(self, msg: LaserScan) -> None:
@@ -257,8 +261,8 @@ class FuzzyController(ManagedNode):
                                    has_last_command=self._last_cmd is not None)
         if out is not None:
             self.counts[out.kind] += 1
-            v_c, w_c = (self._last_cmd[1:] if out.kind == "hold"
-                        else policy.loiter_command(self.lim, cfg.failsafe_turn_fraction))
+            v_c, w_c = (self._last_cmd[1:3] if out.kind == "hold"
+                        else policy.loiter_command(self.lim, cfg.failsafe_turn_fraction))  # level: vz 0
             self._publish(self.get_clock().now().to_msg(), v_c, w_c, out)
         self.diagnostics.update(self._outcome.level, self._outcome.reason, lambda: self._values_for(self._outcome))
 
@@ -271,25 +275,31 @@ class FuzzyController(ManagedNode):
             return
         while (d := self.sync.next_step(now)) is not None:
             self.sync.mark_done(d.stamp_ns)
+            vz_c = 0.0
             try:
-                msg, state = self.sync.trigger.messages[d.stamp_ns]
-                v_c, w_c, out = self._step(d, state)
+                msg, state, (z, vz) = self.sync.trigger.messages[d.stamp_ns]
+                v_c, w_c, out = self._step(d, state, z, vz)
+                if out.kind == "step" and out.mode != "DONE":  # holding the mission's altitude
+                    if self.z_ref_m is None:
+                        self.z_ref_m = z
+                    vz_c = policy.altitude_hold(z, self.z_ref_m, self.lim, self.core.profile.guidance.altitude_gain_1_s)
             except Exception as exc:  # noqa: BLE001 - a bug must not take the node down: hold safely
                 self.get_logger().error(f"control step failed: {exc!r}; holding v_min, straight",
                                         throttle_duration_sec=2.0)
                 msg = self.sync.trigger.messages.get(d.stamp_ns)
                 if msg is None:
                     continue
-                msg = msg[0]
+                msg, vz_c = msg[0], 0.0
                 v_c, w_c, out = self.lim.v_min_m_s, 0.0, Outcome("degraded", "FAILSAFE", "ERROR",
                                                                  f"internal error: {exc!r}")
             v_c, w_c = policy.safe_command(v_c, w_c, self.lim)  # never non-finite, never out of limits
+            vz_c = policy.safe_climb(vz_c, self.lim)
             self.stepped = True
             self.counts[out.kind] += 1
-            self._last_cmd = (d.stamp_ns, v_c, w_c)
-            self._publish(msg.header.stamp, v_c, w_c, out)
+            self._last_cmd = (d.stamp_ns, v_c, w_c, vz_c)
+            self._publish(msg.header.stamp, v_c, w_c, out, vz_c)
 
-    def _step(self, d, state) -> tuple[float, float, Outcome]:
+    def _step(self, d, state, z: float = 0.0, vz: float = 0.0) -> tuple[float, float, Outcome]:
         x, y, psi, v, omega = state
         rows, ranges = d.value(self.sync, "conflicts"), d.value(self.sync, "scan")
         stale = self.sync.stale_inputs(d.stamp_ns)
@@ -307,7 +317,7 @@ class FuzzyController(ManagedNode):
         if self.mission.done[0]:
             return self.lim.v_min_m_s, 0.0, Outcome("step", "DONE", "OK", "last waypoint handled", stale)
         if rows is None:
-            return self._degraded(d, pos, psi, v, omega, ranges, stale)
+            return self._degraded(d, pos, psi, v, omega, ranges, stale, z, vz)
         det, ids, tracks = detection_from_rows(rows, psi, v)
         state0 = dataclasses.replace(self.gstate, direction=self.latched.directions(tracks))
         cmd, self.gstate = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
@@ -328,14 +338,18 @@ class FuzzyController(ManagedNode):
                                     track=int(tracks[crit]) if kind == INTRUDER else -1, direction=direction,
                                     point=point, alert=top_alert(rows)))
 
-    def _degraded(self, d, pos, psi, v, omega, ranges, stale) -> tuple[float, float, Outcome]:
-        """No usable conflicts: the detection core on the own scan and the own intruder tracks;
-        v_min unless an intruder is being resolved (its resolution heading assumes the speed)."""
+    def _degraded(self, d, pos, psi, v, omega, ranges, stale, z: float = 0.0, vz: float = 0.0
+                  ) -> tuple[float, float, Outcome]:
+        """No usable conflicts: the detection core on the own scan and the own intruder tracks
+        (with the vertical test, as the detector's); v_min unless an intruder is being resolved
+        (its resolution heading assumes the speed)."""
         prof = self.core.profile
         self.tracks.expire(self.get_clock().now().nanoseconds)
         meta, tr = self.tracks.current()
         det = detect(pos, np.array([[v * np.cos(psi), v * np.sin(psi)]]), np.array([psi]), ranges[None],
                      self.angles, tr[None, :, 0:2], tr[None, :, 2:4], prof.sensing, prof.guidance)
+        dz, dvz, _ = relative_altitude(tr, z, vz)
+        det = with_vertical(det, dz[None], dvz[None], prof.guidance)
         tracks = meta[:, 2].astype(np.int64)
         state = dataclasses.replace(self.gstate, direction=self.latched_own.directions(tracks))
         cmd, self.gstate = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
@@ -365,23 +379,24 @@ class FuzzyController(ManagedNode):
         return "no obstacle inside the safety boundary and no conflict"
 
     # --- output ---------------------------------------------------------------------------------
-    def _publish(self, stamp, v_c: float, w_c: float, out: Outcome) -> None:
+    def _publish(self, stamp, v_c: float, w_c: float, out: Outcome, vz_c: float = 0.0) -> None:
         """Command first (the critical path), then mode, status and diagnostics."""
-        self._publish_cmd(stamp, v_c, w_c)
+        self._publish_cmd(stamp, v_c, w_c, vz_c)
         self._outcome = out
         self._set_mode(out.mode, out.reason)
         self._publish_status(stamp, v_c, w_c, out)
         self.diagnostics.update(out.level, out.reason, lambda: self._values_for(out))
 
-    def _publish_cmd(self, stamp, v_c: float, w_c: float) -> None:
+    def _publish_cmd(self, stamp, v_c: float, w_c: float, vz_c: float = 0.0) -> None:
+        """linear.x the speed, angular.z the turn rate, linear.z the climb rate (altitude hold)."""
         self._last_cmd_wall = time.monotonic()
         if self.config.cmd_vel_stamped:
             msg = TwistStamped()
             msg.header.stamp, msg.header.frame_id = stamp, self.frames.base
-            msg.twist.linear.x, msg.twist.angular.z = v_c, w_c
+            msg.twist.linear.x, msg.twist.linear.z, msg.twist.angular.z = v_c, vz_c, w_c
         else:
             msg = Twist()
-            msg.linear.x, msg.angular.z = v_c, w_c
+            msg.linear.x, msg.linear.z, msg.angular.z = v_c, vz_c, w_c
         self.pub_cmd.publish(msg)
 
     def _values_for(self, out: Outcome) -> dict[str, str]:

@@ -12,7 +12,8 @@ import numpy as np
 
 from . import alerting
 from . import conflict as cf
-from .perception import Detection, StaticView, describe_static, detect, static_objects, take_rows
+from .perception import (Detection, StaticView, describe_static, detect, relative_altitude, static_objects, take_rows,
+                         with_vertical)
 from .profile import Profile
 from .wire import CONFLICT_FIELDS
 
@@ -44,9 +45,10 @@ def static_rows(view: StaticView, critical_index: int | None, side: int) -> np.n
     return rows
 
 
-def intruder_rows(det: Detection, meta: np.ndarray, positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+def intruder_rows(det: Detection, meta: np.ndarray, positions: np.ndarray, velocities: np.ndarray,
+                  dz: np.ndarray | None = None, dvz: np.ndarray | None = None) -> np.ndarray:
     """Rows for the intruders of vehicle 0 that are inside the field of regard and range;
-    ``meta`` (N, 3): id, source, track of each intruder."""
+    ``meta`` (N, 3): id, source, track of each intruder; dz, dvz (N,) their vertical geometry."""
     keep = np.flatnonzero(det.intruder_valid[0])
     rows = _rows(len(keep))
     m, res = det.intruder_metrics, det.intruder_resolution
@@ -63,6 +65,8 @@ def intruder_rows(det: Detection, meta: np.ndarray, positions: np.ndarray, veloc
     rows[:, F["heading"]] = res.heading_rad[0, keep]
     rows[:, F["intercept_bearing"]] = det.intercept_rel_bearing_rad[0, keep]
     rows[:, F["intercept_distance"]] = det.intercept_distance_m[0, keep]
+    if dz is not None:
+        rows[:, F["dz"]], rows[:, F["dvz"]] = np.asarray(dz)[keep], np.asarray(dvz)[keep]
     return rows
 
 
@@ -94,18 +98,24 @@ def detection_from_rows(rows: np.ndarray, psi: float, v: float) -> tuple[Detecti
 
 
 def conflict_table(position: np.ndarray, velocity: np.ndarray, psi: float, ranges: np.ndarray, angles: np.ndarray,
-                   intruder_meta: np.ndarray, intruders: np.ndarray, profile: Profile) -> tuple[Detection, np.ndarray]:
-    """One detector cycle for one vehicle: ``detect`` and the rows of the conflicts stream.
+                   intruder_meta: np.ndarray, intruders: np.ndarray, profile: Profile, own_z_m: float = 0.0,
+                   own_vz_m_s: float = 0.0) -> tuple[Detection, np.ndarray]:
+    """One detector cycle for one vehicle: ``detect``, the vertical test (``with_vertical``) and
+    the rows of the conflicts stream.
 
     Parameters
     ----------
     position, velocity : ndarray (2,), map frame (m, m/s)
     psi : heading (rad, ENU)
     ranges : ndarray (K,) scan ranges on ``angles`` (inf = no return)
-    intruder_meta : ndarray (N, 3) id, source, track; intruders : ndarray (N, >= 4) rows x, y, vx, vy, ...
+    intruder_meta : ndarray (N, 3) id, source, track; intruders : ndarray (N, >= 4) rows x, y, vx, vy, radius,
+        id, z, vz (``wire.INTRUDER_FIELDS``; without z, or z NaN, an intruder is co-altitude)
+    own_z_m, own_vz_m_s : the own-ship's altitude and climb rate (odometry's frame)
     """
     det = detect(position[None], velocity[None], np.array([psi]), ranges[None], angles,
                  intruders[None, :, 0:2], intruders[None, :, 2:4], profile.sensing, profile.guidance)
+    dz, dvz, _ = relative_altitude(intruders, own_z_m, own_vz_m_s)
+    det = with_vertical(det, dz[None], dvz[None], profile.guidance)
     # static rows: the critical point first, then the nearest point of every obstacle
     beams = static_objects(ranges[None], angles)[0]
     rows = []
@@ -117,20 +127,23 @@ def conflict_table(position: np.ndarray, velocity: np.ndarray, psi: float, range
             rows.append(static_rows(take_rows(view, slice(0, 1)), 0, int(det.static_side[0])))
         if len(beams):
             rows.append(static_rows(take_rows(view, slice(1 if critical else 0, None)), None, 0))
-    rows.append(intruder_rows(det, intruder_meta, intruders[:, 0:2], intruders[:, 2:4]))
+    rows.append(intruder_rows(det, intruder_meta, intruders[:, 0:2], intruders[:, 2:4], dz, dvz))
     return det, np.concatenate(rows)
 
 
 
-def with_alerts(table: np.ndarray, state: alerting.AlertState, t_s: float, volumes: alerting.AlertVolumes
-                ) -> tuple[np.ndarray, alerting.AlertState]:
+def with_alerts(table: np.ndarray, state: alerting.AlertState, t_s: float, volumes: alerting.AlertVolumes,
+                own_velocity: np.ndarray) -> tuple[np.ndarray, alerting.AlertState]:
     """The table with every intruder row's ``alert`` (``alerting.update``, keyed by its track, at
-    time ``t_s``) and the new state; static rows keep 0."""
+    time ``t_s``, with the rows' vertical geometry dz, dvz and the horizontal relative speed of
+    ``own_velocity`` (2,) against each row's) and the new state; static rows keep 0."""
     table = np.array(table, dtype=float)
     it = table[:, F["kind"]] == INTRUDER
     rows = table[it]
+    v_r = np.hypot(own_velocity[0] - rows[:, F["vx"]], own_velocity[1] - rows[:, F["vy"]])
     levels, state = alerting.update(state, rows[:, F["track"]].astype(np.int64), rows[:, F["d_c"]],
-                                    rows[:, F["tau"]], rows[:, F["range"]], t_s, volumes)
+                                    rows[:, F["tau"]], rows[:, F["range"]], t_s, volumes,
+                                    vertical=(v_r, rows[:, F["dz"]], rows[:, F["dvz"]]))
     table[it, F["alert"]] = levels
     return table, state
 

@@ -29,9 +29,9 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from . import alerting, stamps
-from .bands import compute_bands
+from .bands import compute_bands, vertical_windows
 from .freshness import READY, InputSpec, StepSync
-from .perception import scan_angles
+from .perception import relative_altitude, scan_angles
 from .ros import convert, qos
 from .bands_rows import F as BF
 from .bands_rows import bands_table
@@ -116,6 +116,7 @@ class ConflictDetector(ManagedNode):
     def _on_odom(self, msg: Odometry) -> None:
         try:
             state = convert.odometry_state(msg, self.frames)
+            vertical = convert.odometry_vertical(msg)
         except convert.MessageError as exc:
             self.sync.reject("trigger")
             return self._warn(f"rejected odom: {exc} ({self.sync.trigger.rejected} so far)")
@@ -134,7 +135,7 @@ class ConflictDetector(ManagedNode):
             self.get_logger().warn(f"time went backward ({last} -> {ns} ns): tracks and steps reset")
             self.sync.reset()
             self.tracks.clear()
-        self.sync.accept_trigger(ns, time.monotonic(), (msg, state))
+        self.sync.accept_trigger(ns, time.monotonic(), (msg, state, vertical))
         self._try()
 
     def _on_scan(self, msg: LaserScan) -> None:
@@ -223,7 +224,7 @@ class ConflictDetector(ManagedNode):
                 self.get_logger().error(self._state[1], throttle_duration_sec=2.0)
 
     def _cycle(self, d) -> None:
-        msg, (x, y, psi, v, omega) = self.sync.trigger.messages[d.stamp_ns]
+        msg, (x, y, psi, v, omega), (z, vz) = self.sync.trigger.messages[d.stamp_ns]
         cfg = self.config
         if d.verdict != READY:
             self.withheld += 1
@@ -240,8 +241,8 @@ class ConflictDetector(ManagedNode):
             ranges = np.full(len(self.angles), np.inf)
         self.tracks.expire(self._clock_ns())
         meta, rows = self.tracks.current()
-        det, table = conflict_table(pos, vel, psi, ranges, self.angles, meta, rows, cfg.profile)
-        table = self._alerts(table, d.stamp_ns)
+        det, table = conflict_table(pos, vel, psi, ranges, self.angles, meta, rows, cfg.profile, z, vz)
+        table = self._alerts(table, d.stamp_ns, vel)
         table, bad = valid_rows(table, CONFLICT_BOUNDS)  # the controller's own bounds: it refuses nothing we send
         if bad:
             self.rows_dropped["conflicts_out"] += bad
@@ -252,7 +253,9 @@ class ConflictDetector(ManagedNode):
         self.published += 1
         self._last_msg = (d.stamp_ns, out)
         if cfg.publish_bands:
-            self._publish_bands(msg.header.stamp, world, (x, y, psi, v, omega), rows, det.intruder_valid[0])
+            dz, dvz, _ = relative_altitude(rows, z, vz)
+            self._publish_bands(msg.header.stamp, world, (x, y, psi, v, omega), rows, det.intruder_valid[0],
+                                vertical_windows(dz, dvz, cfg.profile))
         late = [n for n in d.late if n in cfg.sync_inputs]
         self._state = ("WARN", f"late input: {', '.join(late)}", tuple(late)) if late else ("OK", "detecting", ())
         self.alert_top = top_alert(table)
@@ -262,9 +265,9 @@ class ConflictDetector(ManagedNode):
             self._markers_at = wall
             self.pub_markers.publish(self._markers(msg.header.stamp, pos, vel, psi, table, world))
 
-    def _alerts(self, table: np.ndarray, stamp_ns: int) -> np.ndarray:
+    def _alerts(self, table: np.ndarray, stamp_ns: int, velocity: np.ndarray) -> np.ndarray:
         """The intruder rows' alert levels (hysteresis by track, on the step's stamp)."""
-        table, self.alert_state = with_alerts(table, self.alert_state, stamp_ns / 1e9, self.alert_volumes)
+        table, self.alert_state = with_alerts(table, self.alert_state, stamp_ns / 1e9, self.alert_volumes, velocity)
         return table
 
     def _markers(self, stamp, pos, vel, psi, table, frame: str = "map") -> MarkerArray:
@@ -294,22 +297,24 @@ class ConflictDetector(ManagedNode):
         self.pub_bands = self.create_publisher(PointCloud2, "bands", qos.stream_out(self.config.lockstep))
         self.pub_bands_markers = self.create_publisher(MarkerArray, "bands_markers", qos.DISPLAY)
 
-    def _bands(self, state, intruders: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    def _bands(self, state, intruders: np.ndarray, valid: np.ndarray, vertical=None) -> np.ndarray:
         """The bands table (rows of wire.BANDS_FIELDS) of own state (x, y, psi, v, omega) against
-        the intruder rows (x, y, vx, vy, ...) in view (``valid``)."""
+        the intruder rows (x, y, vx, vy, ...) in view (``valid``), each with its vertical window."""
         x, y, psi, v, omega = state
         prof = self.config.profile
         n = len(intruders)
         b = compute_bands(np.array([[x, y]]), np.array([psi]), np.array([v]), np.array([omega]),
                           intruders[None, :, 0:2].reshape(1, n, 2), intruders[None, :, 2:4].reshape(1, n, 2),
-                          valid.reshape(1, n), prof)
+                          valid.reshape(1, n), prof,
+                          None if vertical is None else tuple(np.reshape(a, (1, n)) for a in vertical))
         return bands_table(b, 0, psi, float(np.clip(v, prof.vehicle.v_min_m_s, prof.vehicle.v_max_m_s)))
 
-    def _publish_bands(self, stamp, world: str, state, intruders: np.ndarray, valid: np.ndarray) -> None:
+    def _publish_bands(self, stamp, world: str, state, intruders: np.ndarray, valid: np.ndarray,
+                       vertical=None) -> None:
         """Publish ``bands`` (and, throttled, ``bands_markers``); a failure is logged, never raised
         (the conflicts message of the step is already out)."""
         try:
-            table, bad = valid_rows(self._bands(state, intruders, valid), BANDS_BOUNDS)
+            table, bad = valid_rows(self._bands(state, intruders, valid, vertical), BANDS_BOUNDS)
         except Exception as exc:  # noqa: BLE001 - the bands are an extra: they must not stop detection
             self.get_logger().error(f"bands failed: {exc!r}", throttle_duration_sec=2.0)
             return

@@ -7,7 +7,7 @@ ranges are metres with ``inf`` for no return within range.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, is_dataclass
+from dataclasses import dataclass, fields, is_dataclass, replace
 
 import numpy as np
 
@@ -175,6 +175,30 @@ def detect_reference(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray
     psi_i, s_u, _ = cf.collision_heading(intruder_p - position[:, None, :], intruder_v, speed[:, None])
     return Detection(s_range, s_bearing, side, valid, metrics, res, rel, cf.wrap_angle(psi_i - psi[:, None]), s_u,
                      k_crit)
+
+
+def relative_altitude(intruders: np.ndarray, own_z_m: float, own_vz_m_s: float
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(dz, dvz, unknown) of intruder rows (N, 8: ``wire.INTRUDER_FIELDS``; planar rows of 6
+    columns have no altitude): intruder minus own altitude (m) and its rate (m/s). An unknown
+    altitude (NaN, or no column) is read as co-altitude, dz = dvz = 0: the conservative reading."""
+    intruders = np.asarray(intruders, dtype=float)
+    n = len(intruders)
+    z = intruders[:, 6] if intruders.ndim == 2 and intruders.shape[1] > 6 else np.full(n, np.nan)
+    vz = intruders[:, 7] if intruders.ndim == 2 and intruders.shape[1] > 7 else np.zeros(n)
+    unknown = ~np.isfinite(z)
+    dz = np.where(unknown, 0.0, z - own_z_m)
+    dvz = np.where(unknown | ~np.isfinite(vz), 0.0, vz - own_vz_m_s)
+    return dz, dvz, unknown
+
+
+def with_vertical(det: Detection, dz_m: np.ndarray, dvz_m_s: np.ndarray, guidance: GuidanceConfig) -> Detection:
+    """``det`` with each intruder's eq. 10 conflict kept only where the vertical test holds too
+    (``conflict.vertical_conflict`` with the guidance's h_m: the cylinder rule). dz, dvz (B, N)."""
+    m = det.intruder_metrics
+    vertical = cf.vertical_conflict(m.d_c_m, m.tau_s, np.linalg.norm(m.v_r, axis=-1), dz_m, dvz_m_s,
+                                    guidance.d_m_m, guidance.h_m_m, guidance.lookahead_s)
+    return replace(det, intruder_metrics=replace(m, conflict=m.conflict & vertical))
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,10 @@ class VehicleLimits:
     tau_v_s: float = field(default=3.0, metadata=bounded(0.0, lo_open=True, doc="speed lag"))
     tau_theta_s: float = field(default=0.3, metadata=bounded(0.0, lo_open=True, doc="turn-rate lag"))
     dt_s: float = field(default=0.05, metadata=bounded(0.0, 1.0, lo_open=True, doc="Table 3 sampling"))
+    #: the vertical channel (our addition; Table 3 is planar): the own-ship holds its altitude
+    #: through a climb-rate command with this limit and first-order lag
+    vz_max_m_s: float = field(default=1.0, metadata=bounded(0.0, 50.0, lo_open=True, doc="climb-rate limit"))
+    tau_z_s: float = field(default=1.0, metadata=bounded(0.0, 60.0, lo_open=True, doc="climb-rate lag"))
 
     def __post_init__(self) -> None:
         if self.v_min_m_s > self.v_max_m_s:
@@ -64,6 +68,10 @@ class GuidanceConfig:
     eta_band_m: float = field(default=1.0, metadata=bounded(0.0, doc="eta ramps 0 -> 1 over this band outside the boundary"))
     d_m_m: float = field(default=3.0, metadata=bounded(0.0, lo_open=True, doc="eq. 10 minimum separation for intruders"))
     lookahead_s: float = field(default=10.0, metadata=bounded(0.0, lo_open=True, doc="eq. 10 look-ahead T"))
+    #: the vertical half of the conflict test (conflict.vertical_conflict, DAIDALUS's cylinder H):
+    #: 10 m covers the altitude error of two small aircraft's GNSS / barometric sources
+    h_m_m: float = field(default=10.0, metadata=bounded(0.0, 1.0e4, lo_open=True, doc=(
+        "vertical separation of the conflict test: a conflict needs eq. 10 and |dz| < this at a common time")))
     intruder_radius_m: float = field(default=0.0, metadata=bounded(0.0, doc="subtracted from intruder range for d_o"))
     tie_break_angle_deg: float = field(default=15.0, metadata=bounded(0.0, 90.0, doc="|theta_o1| floor once a side is chosen (core of NS/PS)"))
     side_hold_deg: float = field(default=45.0, metadata=bounded(0.0, 180.0, doc="latched side held while the obstacle is within this angle of the nose"))
@@ -71,6 +79,8 @@ class GuidanceConfig:
     track_hysteresis_deg: float = field(default=10.0, metadata=bounded(0.0, 45.0, doc="TRACK -> AVOID only below track_angle - this"))
     waypoint_radius_m: float = field(default=1.0, metadata=bounded(0.0, lo_open=True, doc="waypoint reached within"))
     abort_radius_m: float = field(default=2.5, metadata=bounded(0.0, doc="waypoint aborted if an obstacle point is this close to it"))
+    altitude_gain_1_s: float = field(default=0.5, metadata=bounded(0.0, 10.0, lo_open=True, doc=(
+        "altitude hold: climb-rate command per metre of altitude error (1/s)")))
     heading_gain_1_s: float = field(default=1.5, metadata=bounded(0.0, lo_open=True, doc="U_I heading-error gain"))
     speed_gain_1_s: float = field(default=1.0, metadata=bounded(0.0, lo_open=True, doc="U_I speed-error gain"))
     cruise_speed_m_s: float = field(default=2.0, metadata=bounded(0.0, lo_open=True))

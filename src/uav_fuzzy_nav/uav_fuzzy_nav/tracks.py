@@ -19,6 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .wire import INTRUDER_FIELDS, pad_intruder_rows
+
+_W = len(INTRUDER_FIELDS)  # x y vx vy radius id z vz
+
 
 class TrackTable:
     def __init__(self, timeout_s: float, gate_m: float = 2.0, max_per_id: int = 4):
@@ -27,7 +31,7 @@ class TrackTable:
         self.max_per_id = max_per_id
         self.track = np.zeros(0, dtype=np.int64)
         self.source = np.zeros(0, dtype=np.int64)
-        self.rows = np.zeros((0, 6))            # x y vx vy radius id
+        self.rows = np.zeros((0, _W))           # x y vx vy radius id z vz (wire.INTRUDER_FIELDS)
         self.stamp_ns = np.zeros(0, dtype=np.int64)
         self.heard_ns = np.zeros(0, dtype=np.int64)
         self._next = 0
@@ -59,7 +63,7 @@ class TrackTable:
         Rows whose id is unique in the message and has at most one track of this source are
         handled vectorized; the others (a repeated id, an id with several tracks) one by one,
         after them. New tracks are numbered in that order (deterministic for a given input)."""
-        rows = np.asarray(rows, dtype=float).reshape(-1, 6)
+        rows = pad_intruder_rows(rows)
         if not len(rows):
             return 0
         ids = rows[:, 5]
@@ -93,7 +97,7 @@ class TrackTable:
     def _update_one(self, source: int, stamp_ns: int, heard_ns: int, row: np.ndarray) -> int:
         hyps = np.flatnonzero((self.source == source) & (self.rows[:, 5] == row[5]))
         if len(hyps):
-            err = self._errors(hyps, np.broadcast_to(row, (len(hyps), 6)), stamp_ns)
+            err = self._errors(hyps, np.broadcast_to(row, (len(hyps), _W)), stamp_ns)
             best = int(np.argmin(err))
             if err[best] <= self.gate_m:
                 i = hyps[best]
@@ -113,7 +117,7 @@ class TrackTable:
         self._keep(now_ns - self.heard_ns <= self.timeout_ns)
 
     def current(self) -> tuple[np.ndarray, np.ndarray]:
-        """Every live track in order of creation: (meta (M, 3) id, source, track; rows (M, 6))."""
+        """Every live track in order of creation: (meta (M, 3) id, source, track; rows (M, 8), wire.INTRUDER_FIELDS)."""
         order = np.argsort(self.track, kind="stable")
         meta = np.column_stack([self.rows[order, 5], self.source[order], self.track[order]]).astype(float)
         return meta.reshape(-1, 3), self.rows[order]

@@ -119,12 +119,13 @@ class TrafficNode(ManagedNode):
             return
         tracks = self.tracker.tracks(stamp_ns * 1e-9, self.origin, z)
         rows = np.column_stack([tracks.p_enu_m[:, :2], tracks.v_enu_m_s[:, :2],
-                                np.full(len(tracks), self.config.intruder_radius_m), tracks.address.astype(float)])
+                                np.full(len(tracks), self.config.intruder_radius_m), tracks.address.astype(float),
+                                tracks.p_enu_m[:, 2], tracks.v_enu_m_s[:, 2]])
         # what the intruders cloud can carry (an address beyond its id range, an aircraft on the far
         # side of the earth): the rest is counted, as the detector would drop it
         rows, dropped = valid_rows(rows, INTRUDER_BOUNDS)
         self.beyond_wire += dropped
-        out = convert.intruder_cloud(msg.header.stamp, rows[:, 0:2], rows[:, 2:4], rows[:, 4], rows[:, 5],
+        out = convert.intruder_cloud(msg.header.stamp, rows[:, [0, 1, 6]], rows[:, [2, 3, 7]], rows[:, 4], rows[:, 5],
                                      frame=msg.header.frame_id)
         self.pub.publish(out)
         self.published += 1

@@ -18,17 +18,22 @@ import numpy as np
 
 FLOAT32 = 7  #: sensor_msgs/PointField.FLOAT32
 FLOAT64 = 8  #: sensor_msgs/PointField.FLOAT64
-#: what a viewer draws (RViz2, Foxglove): float32 x, y, z first; z is 0 (planar navigation)
+#: what a viewer draws (RViz2, Foxglove): float32 x, y, z first (z: the altitude where a stream
+#: has one, else 0)
 VIEW_FIELDS = ("x", "y", "z")
 #: the full-precision twin of a viewer coordinate (what our nodes read when it is there)
-PRECISE = {"x": "x_f64", "y": "y_f64"}
+PRECISE = {"x": "x_f64", "y": "y_f64", "z": "z_f64"}
 _VIEW_STEP = 16  # x, y, z float32 and 4 bytes of padding: the float64 fields stay 8-byte aligned
 _SIZES = {1: 1, 2: 1, 3: 2, 4: 2, 5: 4, 6: 4, 7: 4, 8: 8}  # PointField datatype -> bytes
 _DTYPES = {1: "i1", 2: "u1", 3: "<i2", 4: "<u2", 5: "<i4", 6: "<u4", 7: "<f4", 8: "<f8"}
 #: float32 holds every integer up to 2^24 exactly; an integer field beyond it was rounded
 _F32_EXACT = 2.0 ** 24
 
-INTRUDER_FIELDS = ("x", "y", "vx", "vy", "radius", "id")
+#: x, y, z (m, the odometry's frame; z up, the same datum as the odometry's z), vx, vy, vz (m/s),
+#: radius (m), id. z NaN (or no z field at all) says the altitude is unknown: the detector then
+#: treats the intruder as co-altitude (the conservative reading) and says so; vz missing is 0.
+#: z and vz come last, so that the offsets of the earlier fields are those of the planar contract.
+INTRUDER_FIELDS = ("x", "y", "vx", "vy", "radius", "id", "z", "vz")
 #: kind: 0 static obstacle (nearest point of a scan run), 1 intruder. id: the intruder's id as
 #: its source reported it (static: beam index). source: index of the intruder topic in the
 #: detector's ``intruder_topics``. track: the detector's own track number, unique per track
@@ -38,13 +43,15 @@ INTRUDER_FIELDS = ("x", "y", "vx", "vy", "radius", "id")
 #: heading (rad, map; eq. 11-13). intercept_*: eq. 4-6 (bearing relative to the heading,
 #: distance s_u in m, inf if none). alert: the intruder's alert level with hysteresis (0 none,
 #: 1 preventive, 2 corrective, 3 warning; alerting.py), 0 on static rows; last, so that the
-#: offsets of the earlier fields are those of the contract before it.
+#: offsets of the earlier fields are those of the contract before it. dz, dvz: the intruder's
+#: altitude minus the own-ship's (m) and its rate (m/s), 0 for an unknown altitude (co-altitude)
+#: and on static rows; the vertical half of ``conflict`` (``conflict.vertical_conflict``).
 CONFLICT_FIELDS = ("kind", "id", "source", "track", "critical", "x", "y", "vx", "vy", "range", "bearing", "d_c",
                    "d_p", "tau", "conflict", "direction", "heading", "intercept_bearing", "intercept_distance",
-                   "alert")
+                   "alert", "dz", "dvz")
 #: fields a decoder accepts missing (a producer of the contract before them, or a foreign one),
 #: read as this value: every encoder of ours writes them
-OPTIONAL_FIELDS = {"alert": 0.0}
+OPTIONAL_FIELDS = {"alert": 0.0, "dz": 0.0, "dvz": 0.0, "z": float("nan"), "vz": 0.0}
 
 #: sanity bounds: a value beyond them is a corrupted message, not a state to fly on
 MAX_POSITION_M = 1.0e7
@@ -61,12 +68,14 @@ class Bound:
     hi: float
     integer: bool = False
     may_be_inf: bool = False  # +inf allowed (no closest approach ahead, no intercept point)
+    may_be_nan: bool = False  # NaN allowed: "unknown" (an intruder's altitude)
 
 
 INTRUDER_BOUNDS = {
     "x": Bound(-MAX_POSITION_M, MAX_POSITION_M), "y": Bound(-MAX_POSITION_M, MAX_POSITION_M),
     "vx": Bound(-MAX_SPEED_M_S, MAX_SPEED_M_S), "vy": Bound(-MAX_SPEED_M_S, MAX_SPEED_M_S),
     "radius": Bound(0.0, MAX_RADIUS_M), "id": Bound(0, MAX_ID, integer=True),
+    "z": Bound(-MAX_POSITION_M, MAX_POSITION_M, may_be_nan=True), "vz": Bound(-MAX_SPEED_M_S, MAX_SPEED_M_S),
 }
 CONFLICT_BOUNDS = {
     "kind": Bound(0, 1, integer=True), "id": Bound(0, MAX_ID, integer=True),
@@ -81,6 +90,7 @@ CONFLICT_BOUNDS = {
     "intercept_bearing": Bound(-_ANGLE, _ANGLE),
     "intercept_distance": Bound(0.0, 4 * MAX_POSITION_M, may_be_inf=True),
     "alert": Bound(0, 3, integer=True),
+    "dz": Bound(-4 * MAX_POSITION_M, 4 * MAX_POSITION_M), "dvz": Bound(-2 * MAX_SPEED_M_S, 2 * MAX_SPEED_M_S),
 }
 assert tuple(INTRUDER_BOUNDS) == INTRUDER_FIELDS and tuple(CONFLICT_BOUNDS) == CONFLICT_FIELDS
 
@@ -144,6 +154,8 @@ def encode(rows: np.ndarray, names: tuple[str, ...]) -> tuple[tuple[tuple[str, i
         out[PRECISE.get(m, m)] = rows[:, i]
     with np.errstate(over="ignore", invalid="ignore"):  # the view may round; the float64 twins do not
         out["x"], out["y"] = rows[:, names.index("x")], rows[:, names.index("y")]
+        if "z" in names:
+            out["z"] = rows[:, names.index("z")]
     fields = tuple((f, o, FLOAT32, 1) for f, o in zip(VIEW_FIELDS, (0, 4, 8))) + tuple(
         (PRECISE.get(m, m), _VIEW_STEP + 8 * i, FLOAT64, 1) for i, m in enumerate(names))
     return fields, dtype.itemsize, out.tobytes()
@@ -223,17 +235,19 @@ def _bound_arrays(bounds: dict[str, Bound]) -> tuple[np.ndarray, ...]:
     if key not in _BOUND_ARRAYS:
         b = list(bounds.values())
         _BOUND_ARRAYS[key] = (np.array([x.lo for x in b], dtype=float), np.array([x.hi for x in b], dtype=float),
-                              np.array([x.may_be_inf for x in b]), np.array([x.integer for x in b]))
+                              np.array([x.may_be_inf for x in b]), np.array([x.integer for x in b]),
+                              np.array([x.may_be_nan for x in b]))
     return _BOUND_ARRAYS[key]
 
 
 def row_ok(rows: np.ndarray, bounds: dict[str, Bound]) -> np.ndarray:
     """(N,) bool: the rows that satisfy every bound (NaN never does)."""
     rows = np.asarray(rows, dtype=float).reshape(-1, len(bounds))
-    lo, hi, may_be_inf, integer = _bound_arrays(bounds)
+    lo, hi, may_be_inf, integer, may_be_nan = _bound_arrays(bounds)
     with np.errstate(invalid="ignore"):
         inside = (rows >= lo) & (rows <= hi)
         inside |= may_be_inf & (rows == np.inf)
+        inside |= may_be_nan & np.isnan(rows)
         inside &= ~integer | (np.floor(rows) == rows)
     ok = inside.all(axis=1)
     if bounds is INTRUDER_BOUNDS and len(rows):
@@ -246,3 +260,16 @@ def valid_rows(rows: np.ndarray, bounds: dict[str, Bound]) -> tuple[np.ndarray, 
     rows = np.asarray(rows, dtype=float).reshape(-1, len(bounds))
     ok = row_ok(rows, bounds)
     return rows[ok], int((~ok).sum())
+
+
+def pad_intruder_rows(rows: np.ndarray) -> np.ndarray:
+    """(N, 8) intruder rows from rows of the planar layout (N, 6: x y vx vy radius id; z unknown,
+    NaN, and vz 0, as a decoder reads a cloud without them) or of the full one."""
+    rows = np.asarray(rows, dtype=float)
+    rows = rows.reshape(-1, rows.shape[-1] if rows.ndim > 1 else (len(rows) or len(INTRUDER_FIELDS)))
+    if rows.shape[1] == len(INTRUDER_FIELDS):
+        return rows
+    if rows.shape[1] != 6:
+        raise ValueError(f"intruder rows have {rows.shape[1]} columns, expected 6 or {len(INTRUDER_FIELDS)}")
+    pad = np.column_stack([np.full(len(rows), np.nan), np.zeros(len(rows))])
+    return np.concatenate([rows, pad], axis=1)

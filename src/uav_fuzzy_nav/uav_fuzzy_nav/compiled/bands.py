@@ -18,10 +18,22 @@ def _clip(a, lo, hi):
     return min(max(a, lo), hi)
 
 
+#: no vertical windows: every intruder co-altitude (``fly_row``)
+_CO_ALTITUDE = np.zeros(0)
+
+
 @kernel
 def fly_row(x, y, phi, v, w, target, v_cmd, ip, iv, valid, steps, prm):
+    """``fly_row_windowed`` with every intruder co-altitude (the planar world)."""
+    return fly_row_windowed(x, y, phi, v, w, target, v_cmd, ip, iv, valid, _CO_ALTITUDE, _CO_ALTITUDE, steps, prm)
+
+
+@kernel
+def fly_row_windowed(x, y, phi, v, w, target, v_cmd, ip, iv, valid, v_in, v_out, steps, prm):
     """One manoeuvre of one vehicle: (first loss time or inf, minimum separation (m, inf with
-    nothing in view), end x, end y)."""
+    nothing in view), end x, end y). ``v_in``, ``v_out`` (N,): each intruder's vertical window
+    (``conflict.vertical_window``), the only times a horizontal loss counts; empty: all co-altitude."""
+    windowed = v_in.shape[0] > 0
     h, lookahead, d2 = prm[P_H], prm[P_T], prm[P_DM] * prm[P_DM]
     tau, w_max, v_min, v_max = prm[P_TAU_TH], prm[P_W_MAX], prm[P_V_MIN], prm[P_V_MAX]
     v_c = _clip(v_cmd, v_min, v_max)
@@ -40,15 +52,21 @@ def fly_row(x, y, phi, v, w, target, v_cmd, ip, iv, valid, steps, prm):
         for n in range(ip.shape[0]):
             if not valid[n]:
                 continue
+            # this chord's share of the vertical window (all of it when co-altitude: +-inf)
+            s_end = min(h, lookahead - t0)
+            lo_v, hi_v = 0.0, s_end
+            if windowed:
+                lo_v, hi_v = max(v_in[n] - t0, 0.0), min(v_out[n] - t0, s_end)
+                if lo_v > hi_v:
+                    continue
             rx, ry = x - (ip[n, 0] + iv[n, 0] * t0), y - (ip[n, 1] + iv[n, 1] * t0)
             wx, wy = (x_new - x) / h - iv[n, 0], (y_new - y) / h - iv[n, 1]
             r2 = rx * rx + ry * ry
             c = r2 - d2
             a = wx * wx + wy * wy
             b = rx * wx + ry * wy
-            # closest approach on this chord, within the look-ahead
-            s_end = min(h, lookahead - t0)
-            s = min(max(-b / a, 0.0), s_end) if a > 0.0 else 0.0
+            # closest approach on this chord, within the look-ahead (and the vertical window)
+            s = min(max(-b / a, lo_v), hi_v) if a > 0.0 else lo_v
             cx, cy = rx + wx * s, ry + wy * s
             if cx * cx + cy * cy < d2_min:
                 d2_min = cx * cx + cy * cy
@@ -62,6 +80,10 @@ def fly_row(x, y, phi, v, w, target, v_cmd, ip, iv, valid, steps, prm):
                         entry = np.inf
                 else:
                     entry = np.inf
+                if windowed and entry < np.inf and (v_in[n] > -np.inf or v_out[n] < np.inf):  # disc and window
+                    s_out = (-b + math.sqrt(max(disc, 0.0))) / a if a > 0.0 else np.inf
+                    e = max(entry, v_in[n] - t0)
+                    entry = e if e <= min(s_out, v_out[n] - t0) and e <= h else np.inf
                 t = t0 + entry
                 if t <= lookahead and t < t_los:
                     t_los = t
@@ -70,11 +92,11 @@ def fly_row(x, y, phi, v, w, target, v_cmd, ip, iv, valid, steps, prm):
 
 
 @kernel
-def bands_batch(position, psi, v, omega, target, v_cmd, ip, iv, valid, steps, prm, t_los, d_min, end):
+def bands_batch(position, psi, v, omega, target, v_cmd, ip, iv, valid, v_in, v_out, steps, prm, t_los, d_min, end):
     """fly_row for every vehicle b and candidate c (``target``, ``v_cmd``: (B, C)) into
     ``t_los``, ``d_min`` (B, C) and ``end`` (B, C, 2)."""
     for b in range(target.shape[0]):
         for c in range(target.shape[1]):
-            t_los[b, c], d_min[b, c], end[b, c, 0], end[b, c, 1] = fly_row(
+            t_los[b, c], d_min[b, c], end[b, c, 0], end[b, c, 1] = fly_row_windowed(
                 position[b, 0], position[b, 1], psi[b], v[b], omega[b], target[b, c], v_cmd[b, c], ip[b], iv[b],
-                valid[b], steps, prm)
+                valid[b], v_in[b], v_out[b], steps, prm)

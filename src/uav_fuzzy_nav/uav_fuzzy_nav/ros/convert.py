@@ -113,6 +113,24 @@ def odometry_state(msg: Odometry, frames: Frames = FRAMES) -> tuple[float, float
     return p.x, p.y, psi, math.hypot(t.linear.x, t.linear.y), t.angular.z
 
 
+def odometry_vertical(msg: Odometry) -> tuple[float, float]:
+    """(z, vz): the own-ship's altitude (m, the pose's frame, z up) and climb rate (m/s): the
+    twist's linear velocity (in the child frame, REP 105) rotated into the pose's frame by the
+    orientation, its z. For the vehicles that do not say (a planar stack: z 0, linear.z 0) both 0."""
+    p, q, t = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
+    if not all(math.isfinite(v) for v in (p.z, t.x, t.y, t.z, q.x, q.y, q.z, q.w)):
+        raise MessageError("odometry has a non-finite z or twist")
+    if abs(p.z) > MAX_POSITION_M or abs(t.z) > MAX_SPEED_M_S:
+        raise MessageError("odometry is implausible (altitude or climb rate beyond the sanity bounds)")
+    n2 = q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w
+    if not 0.25 < n2 < 2.25:
+        raise MessageError("odometry orientation is not a unit quaternion")
+    x, y, z, w = q.x, q.y, q.z, q.w
+    # the third row of the rotation matrix of q (normalised by n2)
+    vz = (2.0 * (x * z - w * y) * t.x + 2.0 * (y * z + w * x) * t.y + (w * w - x * x - y * y + z * z) * t.z) / n2
+    return float(p.z), float(vz)
+
+
 def laser_scan(stamp: Time, angles: np.ndarray, ranges: np.ndarray, range_max: float,
                frame: str = "base_link") -> LaserScan:
     msg = LaserScan()
@@ -178,14 +196,23 @@ def _uncloud(msg: PointCloud2, names: tuple[str, ...]) -> np.ndarray:
 
 def intruder_cloud(stamp: Time, positions: np.ndarray, velocities: np.ndarray, radii: np.ndarray,
                    ids: np.ndarray, frame: str = "map") -> PointCloud2:
-    rows = np.column_stack([positions, velocities, radii, ids]) if len(ids) else np.zeros((0, 6))
+    """The ``intruders`` cloud. positions (N, 2 or 3) m and velocities (N, 2 or 3) m/s in
+    ``frame``; with two columns the intruder is level at z = 0 (the planar world); z NaN: unknown."""
+    n = len(ids)
+    if not n:
+        return _cloud(stamp, frame, INTRUDER_FIELDS, np.zeros((0, len(INTRUDER_FIELDS))))
+    p = np.asarray(positions, dtype=float).reshape(n, -1)
+    v = np.asarray(velocities, dtype=float).reshape(n, -1)
+    z = p[:, 2] if p.shape[1] > 2 else np.zeros(n)
+    vz = v[:, 2] if v.shape[1] > 2 else np.zeros(n)
+    rows = np.column_stack([p[:, :2], v[:, :2], radii, ids, z, vz])
     return _cloud(stamp, frame, INTRUDER_FIELDS, rows)
 
 
 def intruders_from_cloud(msg: PointCloud2, frames: Frames = FRAMES, world: str | None = None
                          ) -> tuple[np.ndarray, int]:
-    """(rows (N, 6) x y vx vy radius id within the wire bounds, rows dropped); ``world``: the
-    odometry's frame, which the cloud must share."""
+    """(rows (N, 8) x y vx vy radius id z vz within the wire bounds, rows dropped); ``world``: the
+    odometry's frame, which the cloud must share. A cloud without z reads z NaN (unknown)."""
     frames.world("intruders", msg.header.frame_id, world)
     return valid_rows(_uncloud(msg, INTRUDER_FIELDS), INTRUDER_BOUNDS)
 

@@ -14,6 +14,8 @@ PARAMS = [
     ParamSpec("d_m_m", 0.0, "minimum separation of the conflict test, eq. 10 (m; 0 = the profile's, its one "
               "home: the controller's degraded mode uses the profile's too)", 0.0, 50.0),
     ParamSpec("lookahead_s", 0.0, "look-ahead time T of eq. 10 (s; 0 = the profile's)", 0.0, 120.0),
+    ParamSpec("h_m_m", 0.0, "vertical separation of the conflict test: a conflict needs eq. 10 and |dz| below this "
+              "at a common time (m; 0 = the profile's, 10 m)", 0.0, 1.0e4),
     ParamSpec("sync_inputs", ["scan", "intruders"], "inputs a conflicts message needs, fresh ([none]: odometry "
               "alone, e.g. a foreign vehicle without scan or traffic)", choices=("scan", "intruders", "none"),
               read_only=True),
@@ -52,7 +54,8 @@ class DetectorConfig:
 def make_config(values: dict) -> DetectorConfig:
     prof = load_profile(values["profile"])
     g = dataclasses.replace(prof.guidance, d_m_m=values["d_m_m"] or prof.guidance.d_m_m,
-                            lookahead_s=values["lookahead_s"] or prof.guidance.lookahead_s)
+                            lookahead_s=values["lookahead_s"] or prof.guidance.lookahead_s,
+                            h_m_m=values["h_m_m"] or prof.guidance.h_m_m)
     topics = check_topics("intruder_topics", values["intruder_topics"])
     return DetectorConfig(dataclasses.replace(prof, guidance=g), tuple(values["sync_inputs"]), values["rate_hz"],
                           values["sync_wait_periods"], values["input_deadline_periods"], values["lockstep"],

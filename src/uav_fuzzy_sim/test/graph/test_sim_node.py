@@ -35,7 +35,7 @@ def test_state_is_published_as_standard_messages(sim):
     assert scan.header.frame_id == "base_link" and len(scan.ranges) == 271 and scan.range_max == 10.0
     assert convert.scan_ranges(scan, scan_angles(node.profile.sensing)).shape == (271,)
     rows, _ = convert.intruders_from_cloud(sent["pub_intruders"][-1])
-    assert rows.tolist() == [[-10.5, 14.0, 1.5, 0.0, 0.5, 0.0]]
+    assert rows.tolist() == [[-10.5, 14.0, 1.5, 0.0, 0.5, 0.0, 0.0, 0.0]]  # x y vx vy radius id z vz: the plane
     assert convert.stamp_to_ns(sent["pub_clock"][-1].clock) == 0
 
 
@@ -109,6 +109,55 @@ def test_truth_tail_follows_the_file_and_starts_over_when_it_is_written_anew(tmp
     assert [r.k for r in tail.poll()] == [0] and len(tail.rows) == 1
     assert len(read_truth(path)) == 1
     with open(path, "a") as f:
-        f.write("5,0.25,0,0,0,0,0,0,0,0,controller,1,0,1.0\n")  # a gap: step 1 missing
+        f.write("5,0.25,0,0,0,0,0,0,0,0,controller,1,0,0,0,0,1.0\n")  # a gap: step 1 missing
     with pytest.raises(ValueError, match="step 1 is missing"):
         read_truth(path)
+
+
+def test_the_vertical_channel_flies_the_climb_command_and_the_truth_is_3d(tmp_path):
+    """An intruder declared at altitude is published at it; linear.z climbs the own-ship through
+    its lag and limit; the truth's separation to the intruder is the 3-D centre distance."""
+    import yaml
+    from uav_fuzzy_sim.graph.truth import read_truth
+    from uav_fuzzy_nav.configio import resolve
+    from uav_fuzzy_nav.profile import load_profile
+    from uav_fuzzy_sim.sim.scenario import load_scenario
+    sc = load_scenario("s6_fast_uav_intruder")
+    spec = yaml.safe_load(open(resolve("scenarios", "s6_fast_uav_intruder")))
+    spec["start"]["z_m"] = 20.0
+    spec["intruders"][0].update(altitude_m=50.0, climb_m_s=-1.0)
+    path = tmp_path / "up.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    truth = tmp_path / "truth.csv"
+    rclpy.init()
+    try:
+        node = UavSim(parameter_overrides=[Parameter("scenario", value=str(path)),
+                                           Parameter("truth_file", value=str(truth))]).started()
+        sent = {}
+        for name in ("pub_odom", "pub_intruders"):
+            getattr(node, name).publish = lambda m, name=name: sent.setdefault(name, []).append(m)
+        node._publish_state()
+        rows, _ = convert.intruders_from_cloud(sent["pub_intruders"][-1])
+        assert rows[0, 6:].tolist() == [50.0, -1.0]
+        assert convert.odometry_vertical(sent["pub_odom"][-1]) == (20.0, 0.0)
+        lim = load_profile(sc.profile.name).vehicle
+        cmd = Twist()
+        cmd.linear.x, cmd.linear.z = 1.5, 10.0  # beyond the climb-rate limit: clipped
+        steps = 60
+        for _ in range(steps):
+            node._on_cmd(cmd)
+            if not node.lockstep:  # (in lockstep the answer itself advances the step)
+                node._advance()
+        assert node.k == steps
+        node._close_truth()
+        z, vz = convert.odometry_vertical(sent["pub_odom"][-1])
+        assert 0.0 < vz <= lim.vz_max_m_s and vz > 0.9 * lim.vz_max_m_s * (1 - np.exp(-steps * lim.dt_s / lim.tau_z_s))
+        assert 20.0 < z < 20.0 + steps * lim.dt_s * lim.vz_max_m_s
+        last = read_truth(truth)[-1]
+        assert last.cmd_vz_m_s == lim.vz_max_m_s and last.z_m > 20.0
+        p = sc.world.intruders[0].position(last.t_s)
+        want = np.hypot(np.hypot(*(p - [last.x_m, last.y_m])), 50.0 - last.t_s - last.z_m)
+        assert last.separation_m[sc.world.intruders[0].name] == pytest.approx(want, rel=1e-12)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

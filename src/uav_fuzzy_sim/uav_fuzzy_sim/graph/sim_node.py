@@ -39,7 +39,7 @@ from uav_fuzzy_nav.ros.managed import ManagedNode
 from uav_fuzzy_nav.ros.params import declare, frames_of, on_set
 from uav_fuzzy_nav.ros.spin import run
 
-from ..sim.dynamics import UAVState, clamp_command, step
+from ..sim.dynamics import UAVState, clamp_command, step, vertical_step
 from ..sim.faults import FaultInjector
 from ..sim.loop import sense
 from ..sim.scenario import VehicleSpec
@@ -71,6 +71,9 @@ class SimVehicle:
     cmd_wall: float | None = None   # wall time of the newest command
     answered: bool = False          # lockstep: the command for the current state has come
     failsafe_steps: int = 0
+    z_m: float = 0.0                # the vertical channel (dynamics.vertical_step): altitude,
+    vz_m_s: float = 0.0             # climb rate,
+    cmd_vz_m_s: float = 0.0         # and the climb-rate command (linear.z; 0 on failsafe: level)
 
     @property
     def profile(self) -> Profile:
@@ -124,7 +127,7 @@ class UavSim(ManagedNode):
             others = tuple(n for j, n in enumerate(names) if j != i)
             c = SimVehicle(v, prefix, UAVState.make(v.start.x_m, v.start.y_m, np.radians(v.start.psi_deg), v.start.v_m_s),
                       (float(v.start.v_m_s), 0.0), FaultInjector(cfg.faults, cfg.fault_seed + 7919 * i,
-                                                                  v.profile.sensing.range_m))
+                                                                  v.profile.sensing.range_m), z_m=float(v.start.z_m))
             c.truth = TruthLog(truth_path_of(cfg.truth_file, v.name), sc, others) if cfg.truth_file else None
             c.pub_odom = self.create_publisher(Odometry, f"{prefix}odom", qos.STREAM_OUT)
             c.pub_scan = self.create_publisher(LaserScan, f"{prefix}scan", stream)
@@ -190,8 +193,8 @@ class UavSim(ManagedNode):
     def _on_cmd(self, msg, i: int = 0) -> None:
         c = self.crafts[i]
         t = msg.twist if isinstance(msg, TwistStamped) else msg
-        v, w = t.linear.x, t.angular.z
-        if not (np.isfinite(v) and np.isfinite(w)):
+        v, w, vz = t.linear.x, t.angular.z, t.linear.z
+        if not (np.isfinite(v) and np.isfinite(w) and np.isfinite(vz)):
             self.rejected += 1
             self.get_logger().warn(f"rejected non-finite {c.prefix}cmd_vel ({self.rejected} so far)",
                                    throttle_duration_sec=2.0)
@@ -204,6 +207,7 @@ class UavSim(ManagedNode):
                 self.stale_cmds += 1  # the answer to another state
                 return
         c.cmd, c.cmd_source, c.cmd_k, c.cmd_wall = (float(v), float(w)), "controller", self.k, time.monotonic()
+        c.cmd_vz_m_s = float(vz)
         if self.lockstep:
             c.answered = True
             if all(x.answered for x in self.crafts):  # every vehicle has answered this state
@@ -297,24 +301,30 @@ class UavSim(ManagedNode):
                     self.get_logger().warn(f"no {c.prefix}cmd_vel for {self.config.cmd_timeout_s} s: vehicle "
                                            f"failsafe (loiter)")
                 c.cmd, c.cmd_source = loiter_command(c.profile.vehicle), "vehicle_failsafe"  # the controller's loiter
+                c.cmd_vz_m_s = 0.0  # level
                 c.failsafe_steps += 1
         self._advance()
 
     def _advance(self) -> None:
         self.waiting_since = None
         xy = np.array([[float(c.uav.x_m[0]), float(c.uav.y_m[0])] for c in self.crafts])
+        zs = np.array([c.z_m for c in self.crafts])
         radius = np.array([c.vehicle.radius_m for c in self.crafts])
         collided = False
         for i, c in enumerate(self.crafts):
             v_c, w_c = clamp_command(np.array([c.cmd[0]]), np.array([c.cmd[1]]), c.profile.vehicle)
+            vz_c = float(np.clip(c.cmd_vz_m_s, -c.profile.vehicle.vz_max_m_s, c.profile.vehicle.vz_max_m_s))
             u = c.uav
             if c.truth is not None:
                 state = (float(u.x_m[0]), float(u.y_m[0]), float(u.psi_rad[0]), float(u.v_m_s[0]),
                          float(u.omega_rad_s[0]))
                 others = np.arange(len(self.crafts)) != i
                 collided |= c.truth.write(self.k, self.k * self.dt, state, (float(v_c[0]), float(w_c[0])),
-                                          self.k - c.cmd_k, c.cmd_source, xy[others], radius[others])
+                                          self.k - c.cmd_k, c.cmd_source, xy[others], radius[others],
+                                          (c.z_m, c.vz_m_s, vz_c), zs[others])
             c.uav = step(c.uav, v_c, w_c, c.profile.vehicle)
+            z, vz = vertical_step(np.array([c.z_m]), np.array([c.vz_m_s]), np.array([vz_c]), c.profile.vehicle)
+            c.z_m, c.vz_m_s = float(z[0]), float(vz[0])
             c.answered = False
         self.k += 1
         if collided and self.config.stop_on_collision:
@@ -334,12 +344,16 @@ class UavSim(ManagedNode):
         vehicles, then the world's intruders (``fleet.traffic``'s order, each row's id its index
         there: the track numbers of this vehicle's own traffic source); its detector applies its
         own field of regard and range (``perception.detect``), the one home of the sensing model.
-        Returns (p, v, radius, id)."""
-        p, v = self.scenario.world.intruder_states(t_s)
+        Returns (p (N, 3), v (N, 3), radius, id): positions and velocities with their altitude and
+        climb rate."""
+        w = self.scenario.world
+        p, v = w.intruder_states(t_s)
+        z, vz = w.intruder_altitudes(t_s) if w.intruders else (np.zeros(0), np.zeros(0))
+        p, v = np.column_stack([p, z]), np.column_stack([v, vz])
         others = [c for j, c in enumerate(self.crafts) if j != i]
         if others:
-            p = np.concatenate([np.stack([c.uav.position[0] for c in others]), p])
-            v = np.concatenate([np.stack([c.uav.velocity[0] for c in others]), v])
+            p = np.concatenate([np.stack([np.r_[c.uav.position[0], c.z_m] for c in others]), p])
+            v = np.concatenate([np.stack([np.r_[c.uav.velocity[0], c.vz_m_s] for c in others]), v])
         radii = np.concatenate([[c.vehicle.radius_m for c in others], self.radii])
         return p, v, radii, np.arange(len(p), dtype=float)
 
@@ -354,16 +368,19 @@ class UavSim(ManagedNode):
         for i, c in enumerate(self.crafts):
             p, v, radii, ids = self._traffic(i, t)
             ranges, rel = sense(self.scenario.world, c.uav, c.profile)
-            ranges, p, v = c.inject(ranges, p[None], v[None])  # identity unless faults are configured
+            # faults (identity unless configured) act on the horizontal state, as before the altitude
+            ranges, p_h, v_h = c.inject(ranges, p[None, :, :2].copy(), v[None, :, :2].copy())
+            p, v = np.column_stack([p_h[0], p[:, 2]]), np.column_stack([v_h[0], v[:, 2]])
             u = c.uav
             if not drop:
-                sent += [(c.pub_intruders, convert.intruder_cloud(stamp, p[0], v[0], radii, ids, self.frames.map)),
+                sent += [(c.pub_intruders, convert.intruder_cloud(stamp, p, v, radii, ids, self.frames.map)),
                          (c.pub_scan, convert.laser_scan(stamp, rel, ranges[0], c.profile.sensing.range_m,
                                                          self._frame(c, self.frames.base)))]
             if self.lockstep or self.k % self.config.fault_odom_every_steps == 0:
-                sent.append((c.pub_odom, convert.odometry(stamp, u.x_m[0], u.y_m[0], u.psi_rad[0], u.v_m_s[0],
-                                                          u.omega_rad_s[0], self.frames.map,
-                                                          self._frame(c, self.frames.base))))
+                odom = convert.odometry(stamp, u.x_m[0], u.y_m[0], u.psi_rad[0], u.v_m_s[0], u.omega_rad_s[0],
+                                        self.frames.map, self._frame(c, self.frames.base))
+                odom.pose.pose.position.z, odom.twist.twist.linear.z = c.z_m, c.vz_m_s  # level: body z is up
+                sent.append((c.pub_odom, odom))
         for pub, m in sent:
             pub.publish(m)
         self._sent = sent

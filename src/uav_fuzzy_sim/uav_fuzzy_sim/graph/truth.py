@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from ..sim.scenario import Scenario
-from ..sim.separation import centre_separation, collided
+from ..sim.separation import centre_separation, centre_separation_3d, collided
 
 BASE = ("k", "t_s", "x_m", "y_m", "psi_rad", "v_m_s", "omega_rad_s", "cmd_v_m_s", "cmd_omega_rad_s",
-        "cmd_age_steps", "cmd_source", "min_separation_m", "collided")
+        "cmd_age_steps", "cmd_source", "min_separation_m", "collided", "z_m", "vz_m_s", "cmd_vz_m_s")
 
 
 @dataclass(frozen=True)
@@ -37,6 +37,9 @@ class TruthRow:
     min_separation_m: float
     collided: bool
     separation_m: dict[str, float]
+    z_m: float = 0.0         # altitude (the vertical channel; 0 in a file without it)
+    vz_m_s: float = 0.0
+    cmd_vz_m_s: float = 0.0
 
 
 def object_names(scenario: Scenario, others: tuple[str, ...] = ()) -> list[str]:
@@ -46,19 +49,26 @@ def object_names(scenario: Scenario, others: tuple[str, ...] = ()) -> list[str]:
 
 
 def true_separation(scenario: Scenario, t_s: float, x: float, y: float, others_xy: np.ndarray | None = None,
-                    others_radius: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
+                    others_radius: np.ndarray | None = None, z: float = 0.0,
+                    others_z: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
     """Separation to every object (``object_names`` order) and whether the UAV collided:
-    inside an obstacle, or closer to an intruder's (another vehicle's) centre than its radius."""
+    inside an obstacle, or closer to an intruder's (another vehicle's) centre than its radius.
+    Centre distances are 3-D (``separation.centre_separation_3d``): the obstacles are prisms of
+    every height, the intruders and other vehicles at their altitudes (the UAV at ``z``)."""
     w = scenario.world
     xy = np.array([[x, y]])
     static = w.static_separation(xy)[0] if (w.polygons or w.circles) else np.zeros(0)
     if w.intruders:
         d_i = np.array([float(np.hypot(*(i.position(t_s) - xy[0]))) for i in w.intruders])
+        d_i = centre_separation_3d(d_i, w.intruder_altitudes(t_s)[0] - z)
         radius = np.array([i.radius_m for i in w.intruders])
     else:
         d_i, radius = np.zeros(0), np.zeros(0)
     if others_xy is not None and len(others_xy):
-        d_i = np.concatenate([d_i, centre_separation(xy[0], np.asarray(others_xy))])
+        d_o = centre_separation(xy[0], np.asarray(others_xy))
+        if others_z is not None:
+            d_o = centre_separation_3d(d_o, np.asarray(others_z, dtype=float) - z)
+        d_i = np.concatenate([d_i, d_o])
         radius = np.concatenate([radius, np.asarray(others_radius, dtype=float)])
     return np.concatenate([static, d_i]), bool(collided(static, d_i, radius))
 
@@ -77,13 +87,17 @@ class TruthLog:
 
     def write(self, k: int, t_s: float, state: tuple[float, float, float, float, float], cmd: tuple[float, float],
               cmd_age_steps: int, cmd_source: str, others_xy: np.ndarray | None = None,
-              others_radius: np.ndarray | None = None) -> bool:
-        """Log step ``k``; returns whether the UAV has collided at it."""
+              others_radius: np.ndarray | None = None, vertical: tuple[float, float, float] = (0.0, 0.0, 0.0),
+              others_z: np.ndarray | None = None) -> bool:
+        """Log step ``k``; returns whether the UAV has collided at it. ``vertical``: (z, vz, the
+        climb-rate command applied)."""
         x, y, psi, v, omega = state
-        sep, collided = true_separation(self.scenario, t_s, x, y, others_xy, others_radius)
+        z, vz, cmd_vz = vertical
+        sep, collided = true_separation(self.scenario, t_s, x, y, others_xy, others_radius, z, others_z)
         min_sep = float(sep.min()) if len(sep) else float("inf")
         self._w.writerow([k, repr(t_s), repr(x), repr(y), repr(psi), repr(v), repr(omega), repr(cmd[0]), repr(cmd[1]),
-                          cmd_age_steps, cmd_source, repr(min_sep), int(collided)] + [repr(float(s)) for s in sep])
+                          cmd_age_steps, cmd_source, repr(min_sep), int(collided), repr(float(z)), repr(float(vz)),
+                          repr(float(cmd_vz))] + [repr(float(s)) for s in sep])
         self._f.flush()
         return collided
 
@@ -96,7 +110,8 @@ def parse_row(rec: dict[str, str]) -> TruthRow:
                     float(rec["v_m_s"]), float(rec["omega_rad_s"]), float(rec["cmd_v_m_s"]),
                     float(rec["cmd_omega_rad_s"]), int(rec["cmd_age_steps"]), rec["cmd_source"],
                     float(rec["min_separation_m"]), rec["collided"] == "1",
-                    {k[4:]: float(v) for k, v in rec.items() if k.startswith("sep:")})
+                    {k[4:]: float(v) for k, v in rec.items() if k.startswith("sep:")},
+                    *(float(rec.get(k) or 0.0) for k in ("z_m", "vz_m_s", "cmd_vz_m_s")))
 
 
 def truth_path_of(path: str | Path, vehicle: str) -> Path:

@@ -92,3 +92,16 @@ def step(state: UAVState, v_c: np.ndarray, omega_c: np.ndarray, limits: VehicleL
         y_m=state.y_m + dt * v_mid * np.sin(psi_mid),
         psi_rad=psi_new, v_m_s=v_new, omega_rad_s=w_new,
     )
+
+
+def vertical_step(z_m: np.ndarray, vz_m_s: np.ndarray, vz_c: np.ndarray, limits: VehicleLimits,
+                  dt_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The vertical channel (our addition; the paper's model is planar), decoupled from the
+    horizontal one: the climb rate follows the command (``linear.z``, clipped to +-vz_max; a
+    non-finite one is 0, level) through the first-order lag tau_z, discretized exactly over dt;
+    the altitude integrates the mean climb rate of the step. Returns (z, vz)."""
+    dt = limits.dt_s if dt_s is None else dt_s
+    vz_c = np.asarray(vz_c, dtype=float)
+    vz_c = np.clip(np.where(np.isfinite(vz_c), vz_c, 0.0), -limits.vz_max_m_s, limits.vz_max_m_s)
+    vz_new = vz_m_s + (vz_c - vz_m_s) * (1.0 - np.exp(-dt / limits.tau_z_s))
+    return z_m + 0.5 * dt * (vz_m_s + vz_new), vz_new

@@ -33,6 +33,7 @@ class Start:
     y_m: float = 0.0
     psi_deg: float = 0.0
     v_m_s: float = 1.0
+    z_m: float = 0.0  # altitude (the paper's plane: 0)
 
 
 @dataclass(frozen=True)
@@ -229,11 +230,12 @@ def _world(data: Mapping[str, Any], source: str) -> World:
         w = f"{source}: intruders[{i}]"
         if not isinstance(d, Mapping):
             raise ConfigError(f"{w}: must be a mapping")
-        unknown = sorted(set(d) - {"name", "position", "velocity", "radius_m"})
+        unknown = sorted(set(d) - {"name", "position", "velocity", "radius_m", "altitude_m", "climb_m_s"})
         if unknown:
             raise ConfigError(f"{w}: unknown key {unknown[0]!r}")
         intruders.append(Intruder(str(d.get("name", f"intruder_{i}")), _vec2(d.get("position"), f"{w}.position"),
-                                  _vec2(d.get("velocity"), f"{w}.velocity"), _number(d, "radius_m", w, True, 0.5)))
+                                  _vec2(d.get("velocity"), f"{w}.velocity"), _number(d, "radius_m", w, True, 0.5),
+                                  _number(d, "altitude_m", w, default=0.0), _number(d, "climb_m_s", w, default=0.0)))
     names = [o.name for o in obstacles] + [i.name for i in intruders]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

@@ -1,7 +1,8 @@
 """Separation and collision: the one rule every evaluation applies to the simulator's truth.
 
-Separation to a static obstacle is the signed distance to its boundary (negative inside); to an
-intruder or another vehicle, the distance between centres. A loss of separation is a separation
+Separation to a static obstacle is the signed distance to its boundary (negative inside; an
+obstacle is a prism of every height); to an intruder or another vehicle, the distance between
+centres, in 3-D where altitudes are known (equal altitudes: the horizontal distance, bit for bit). A loss of separation is a separation
 below r_a; a **collision** is a static separation <= 0, or a centre distance below the other
 object's collision radius (docs/architecture.md "Conventions"). The metrics of both runners, the
 sim's truth file and the multi-UAV metrics call these; the Monte Carlo kernel mirrors them.
@@ -35,3 +36,9 @@ def collided(static_m: np.ndarray, centre_m: np.ndarray, radius_m: np.ndarray) -
 def centre_separation(own_xy: np.ndarray, others_xy: np.ndarray) -> np.ndarray:
     """Centre distances from ``own_xy`` (..., 2) to ``others_xy`` (..., N, 2): (..., N)."""
     return np.linalg.norm(others_xy - own_xy[..., None, :], axis=-1)
+
+
+def centre_separation_3d(horizontal_m: np.ndarray, dz_m: np.ndarray) -> np.ndarray:
+    """The centre distance from the horizontal one and the altitude difference: hypot, so that
+    dz = 0 returns the horizontal distance exactly."""
+    return np.hypot(horizontal_m, dz_m)

@@ -38,15 +38,21 @@ class Circle:
 
 @dataclass(frozen=True)
 class Intruder:
-    """A non-cooperative aircraft flying straight at constant speed (section 2.2)."""
+    """A non-cooperative aircraft flying straight at constant speed (section 2.2), at an altitude
+    that changes at a constant climb rate (our addition; 0 and 0: the paper's plane)."""
 
     name: str
     p0: np.ndarray  # (2,) position at t = 0, m
     velocity: np.ndarray  # (2,) m/s
     radius_m: float = 0.5  # collision radius (a collision is separation below it)
+    z0_m: float = 0.0      # altitude at t = 0, m
+    vz_m_s: float = 0.0    # climb rate, m/s
 
     def position(self, t_s: float | np.ndarray) -> np.ndarray:
         return self.p0 + np.multiply.outer(np.asarray(t_s, dtype=float), self.velocity)
+
+    def altitude(self, t_s: float | np.ndarray) -> np.ndarray:
+        return self.z0_m + np.asarray(t_s, dtype=float) * self.vz_m_s
 
 
 @dataclass(frozen=True)
@@ -90,6 +96,11 @@ class World:
         pos = np.stack([i.position(t_s) for i in self.intruders])
         vel = np.stack([i.velocity for i in self.intruders])
         return pos, vel
+
+    def intruder_altitudes(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Altitudes and climb rates of all intruders at time t: (K,), (K,)."""
+        return (np.array([float(i.altitude(t_s)) for i in self.intruders]),
+                np.array([i.vz_m_s for i in self.intruders], dtype=float))
 
     def cast(self, origin: np.ndarray, angles_rad: np.ndarray, range_max_m: float,
              quantize: bool = False) -> np.ndarray:
