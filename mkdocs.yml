@@ -34,6 +34,7 @@ nav:
   - Several UAVs: multi-uav.md
   - Traffic from a receiver: traffic.md
   - ArduPilot (ROS 2 / DDS): ardupilot.md
+  - MAVLink (PX4 / ArduPilot): mavlink.md
   - Safety evaluation: evaluation.md
   - Fault campaign: fault-campaign.md
   - Performance: performance.md

@@ -94,7 +94,7 @@ def quoted_make_targets() -> list[str]:
 
 #: modules that run without argparse: the nodes take --ros-args, the warm-up no flags
 NO_HELP = ("uav_fuzzy_nav.detector_node", "uav_fuzzy_nav.controller_node", "uav_fuzzy_nav.traffic_node",
-           "uav_fuzzy_nav.ardupilot_node",
+           "uav_fuzzy_nav.ardupilot_node", "uav_fuzzy_nav.mavlink_node",
            "uav_fuzzy_sim.sim_node",
            "uav_fuzzy_sim.warmup", "uav_fuzzy_sim.compiled")
 

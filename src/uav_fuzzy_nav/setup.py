@@ -36,5 +36,6 @@ setup(
         "fuzzy_controller = uav_fuzzy_nav.controller_node:main",
         "traffic = uav_fuzzy_nav.traffic_node:main",
         "ardupilot_bridge = uav_fuzzy_nav.ardupilot_node:main",
+        "mavlink_bridge = uav_fuzzy_nav.mavlink_node:main",
     ]},
 )

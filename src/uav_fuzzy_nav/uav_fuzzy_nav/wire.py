@@ -142,22 +142,27 @@ class Layout:
 
 def encode(rows: np.ndarray, names: tuple[str, ...]) -> tuple[tuple[tuple[str, int, int, int], ...], int, bytes]:
     """(fields, point_step, data) of the contract layout: ``x, y, z`` float32 for viewers, then
-    every named field as float64 in ``names`` order (``x``/``y`` as ``x_f64``/``y_f64``)."""
+    every named field as float64 in ``names`` order (``x``/``y``/``z`` as ``x_f64``/...). A stream
+    with no position (``TRAFFIC_FIELDS``: geodetic rows) is float64 fields alone."""
     rows = np.asarray(rows, dtype="<f8").reshape(-1, len(names))
     n = len(rows)
-    dtype = np.dtype({"names": [*VIEW_FIELDS, *(PRECISE.get(m, m) for m in names)],
-                      "formats": ["<f4"] * 3 + ["<f8"] * len(names),
-                      "offsets": [0, 4, 8] + [_VIEW_STEP + 8 * i for i in range(len(names))],
-                      "itemsize": _VIEW_STEP + 8 * len(names)})
+    view = "x" in names and "y" in names
+    head = list(VIEW_FIELDS) if view else []
+    start = _VIEW_STEP if view else 0
+    dtype = np.dtype({"names": [*head, *(PRECISE.get(m, m) for m in names)],
+                      "formats": ["<f4"] * len(head) + ["<f8"] * len(names),
+                      "offsets": [0, 4, 8][:len(head)] + [start + 8 * i for i in range(len(names))],
+                      "itemsize": start + 8 * len(names)})
     out = np.zeros(n, dtype=dtype)
     for i, m in enumerate(names):
         out[PRECISE.get(m, m)] = rows[:, i]
-    with np.errstate(over="ignore", invalid="ignore"):  # the view may round; the float64 twins do not
-        out["x"], out["y"] = rows[:, names.index("x")], rows[:, names.index("y")]
-        if "z" in names:
-            out["z"] = rows[:, names.index("z")]
-    fields = tuple((f, o, FLOAT32, 1) for f, o in zip(VIEW_FIELDS, (0, 4, 8))) + tuple(
-        (PRECISE.get(m, m), _VIEW_STEP + 8 * i, FLOAT64, 1) for i, m in enumerate(names))
+    if view:
+        with np.errstate(over="ignore", invalid="ignore"):  # the view may round; the float64 twins do not
+            out["x"], out["y"] = rows[:, names.index("x")], rows[:, names.index("y")]
+            if "z" in names:
+                out["z"] = rows[:, names.index("z")]
+    fields = tuple((f, o, FLOAT32, 1) for f, o in zip(head, (0, 4, 8))) + tuple(
+        (PRECISE.get(m, m), start + 8 * i, FLOAT64, 1) for i, m in enumerate(names))
     return fields, dtype.itemsize, out.tobytes()
 
 

@@ -217,6 +217,11 @@ def intruders_from_cloud(msg: PointCloud2, frames: Frames = FRAMES, world: str |
     return valid_rows(_uncloud(msg, INTRUDER_FIELDS), INTRUDER_BOUNDS)
 
 
+def traffic_cloud(stamp: Time, rows: np.ndarray, frame: str = "") -> PointCloud2:
+    """A geodetic ``traffic`` cloud of (N, 8) rows (``wire.TRAFFIC_FIELDS``; NaN = unknown)."""
+    return _cloud(stamp, frame, TRAFFIC_FIELDS, np.asarray(rows, dtype=float).reshape(-1, len(TRAFFIC_FIELDS)))
+
+
 def traffic_from_cloud(msg: PointCloud2) -> np.ndarray:
     """(N, 8) rows of a geodetic ``traffic`` cloud (``wire.TRAFFIC_FIELDS``; NaN = unknown),
     checked by the traffic core rather than by bounds here."""

@@ -50,6 +50,14 @@ class LocalOrigin:
         e, n, _ = pymap3d.geodetic2enu(lat, lon, alt, self.lat_deg, self.lon_deg, self.alt_m)
         return np.stack([np.atleast_1d(e), np.atleast_1d(n), alt - self.alt_m], axis=1)
 
+    def geodetic_of(self, east_m, north_m, z_m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The inverse of ``enu_position`` (what a simulated transponder reports): latitude and
+        longitude of the tangent-plane point (east, north), altitude the origin's plus z. Read back
+        by ``enu_position`` to within east x z / R (under a millimetre for 100 m at 100 m)."""
+        e, n, z = (np.atleast_1d(np.asarray(a, float)) for a in (east_m, north_m, z_m))
+        lat, lon, _ = pymap3d.enu2geodetic(e, n, np.zeros_like(e), self.lat_deg, self.lon_deg, self.alt_m)
+        return np.atleast_1d(lat), np.atleast_1d(lon), self.alt_m + z
+
     def enu_velocity(self, lat_deg, lon_deg, course_rad, ground_speed_m_s, vertical_rate_m_s) -> np.ndarray:
         """(n, 3) velocity: east and north in the origin's axes, from each aircraft's course over
         ground (clockwise from its north) and ground speed; z's rate, the vertical rate (up)."""

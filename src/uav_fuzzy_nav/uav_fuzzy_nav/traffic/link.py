@@ -5,6 +5,7 @@ touched from two threads. Every message is timed on arrival with the caller's cl
 """
 from __future__ import annotations
 
+import os
 import queue
 import threading
 from typing import Callable
@@ -14,6 +15,7 @@ class AdsbLink:
     """Receives ADSB_VEHICLE messages from ``url`` until :meth:`close`."""
 
     def __init__(self, url: str, clock_s: Callable[[], float], source_system: int = 255, max_queue: int = 10_000):
+        os.environ.setdefault("MAVLINK20", "1")  # MAVLink 2 from the first byte (signing needs it)
         from pymavlink import mavutil  # only a node that speaks MAVLink needs pymavlink
 
         self.url = url

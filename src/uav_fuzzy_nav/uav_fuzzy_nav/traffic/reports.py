@@ -84,3 +84,11 @@ def reports_from_rows(rows: np.ndarray, received_s: float, source: int = 0) -> T
         course_rad=np.where(horizontal, np.radians(np.mod(np.where(horizontal, course_deg, 0.0), 360.0)), np.nan),
         ground_speed_m_s=np.where(horizontal, gs, np.nan), vertical_rate_m_s=vz, tslc_s=tslc,
         received_s=np.full(len(rows), float(received_s)), source=np.full(len(rows), int(source)))
+
+
+def rows_from_reports(reports: TrafficReports) -> np.ndarray:
+    """(n, 8) ``traffic`` rows of ``reports`` (``wire.TRAFFIC_FIELDS`` order; NaN = unknown): what
+    a bridge that decodes reports publishes for the traffic node (``reports_from_rows`` reads them)."""
+    return np.column_stack([reports.address.astype(float), reports.lat_deg, reports.lon_deg, reports.alt_m,
+                            np.degrees(reports.course_rad), reports.ground_speed_m_s, reports.vertical_rate_m_s,
+                            reports.tslc_s]).reshape(-1, 8)
