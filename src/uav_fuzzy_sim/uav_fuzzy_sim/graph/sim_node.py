@@ -24,11 +24,11 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Point, Twist, TwistStamped
+from geometry_msgs.msg import Point, PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import LaserScan, PointCloud2
+from sensor_msgs.msg import LaserScan, NavSatFix, PointCloud2
 from visualization_msgs.msg import Marker, MarkerArray
 
 from uav_fuzzy_nav.command_policy import loiter_command
@@ -38,11 +38,13 @@ from uav_fuzzy_nav.ros.diagnostics import Diagnostics
 from uav_fuzzy_nav.ros.managed import ManagedNode
 from uav_fuzzy_nav.ros.params import declare, frames_of, on_set
 from uav_fuzzy_nav.ros.spin import run
+from uav_fuzzy_nav.traffic.geodetic import LocalOrigin
 
 from ..sim.dynamics import UAVState, clamp_command, step, vertical_step
 from ..sim.faults import FaultInjector
 from ..sim.loop import sense
 from ..sim.scenario import VehicleSpec
+from . import ardupilot_vehicle as apv
 from .truth import TruthLog, truth_path_of
 
 _HANDSHAKE_S = 0.25  # lockstep: the first state is sent again this often until the first command arrives
@@ -64,6 +66,8 @@ class SimVehicle:
     pub_scan: object = None
     pub_intruders: object = None
     pub_mission: object = None
+    pub_ap_twist: object = None     # vehicle_interface ardupilot: pub_odom is then ArduPilot's pose/filtered
+    pub_ap_navsat: object = None
     sub_cmd: object = None
     truth: TruthLog | None = None
     cmd_source: str = "initial"
@@ -120,6 +124,7 @@ class UavSim(ManagedNode):
         self.drop_rng = np.random.default_rng(cfg.fault_seed + 1)
         names = [v.name for v in sc.vehicles]
         self.radii = np.array([i.radius_m for i in w.intruders])
+        self.home = LocalOrigin(*cfg.home)
         stream = qos.SENSOR_IN if cfg.fault_scan_best_effort else qos.STREAM_OUT
         self.crafts = []
         for i, v in enumerate(sc.vehicles):
@@ -129,7 +134,13 @@ class UavSim(ManagedNode):
                       (float(v.start.v_m_s), 0.0), FaultInjector(cfg.faults, cfg.fault_seed + 7919 * i,
                                                                   v.profile.sensing.range_m), z_m=float(v.start.z_m))
             c.truth = TruthLog(truth_path_of(cfg.truth_file, v.name), sc, others) if cfg.truth_file else None
-            c.pub_odom = self.create_publisher(Odometry, f"{prefix}odom", qos.STREAM_OUT)
+            if cfg.vehicle_interface == "ardupilot":  # the state as ArduPilot's DDS topics (ardupilot_vehicle)
+                ap_topic = f"{cfg.ap_prefix.rstrip('/')}/"
+                c.pub_odom = self.create_publisher(PoseStamped, f"{ap_topic}pose/filtered", apv.AP_QOS)  # the state
+                c.pub_ap_twist = self.create_publisher(TwistStamped, f"{ap_topic}twist/filtered", apv.AP_QOS)
+                c.pub_ap_navsat = self.create_publisher(NavSatFix, f"{ap_topic}navsat", apv.AP_QOS)
+            else:
+                c.pub_odom = self.create_publisher(Odometry, f"{prefix}odom", qos.STREAM_OUT)
             c.pub_scan = self.create_publisher(LaserScan, f"{prefix}scan", stream)
             c.pub_intruders = self.create_publisher(PointCloud2, f"{prefix}intruders", qos.STREAM_OUT)
             c.pub_mission = self.create_publisher(Path, f"{prefix}mission", qos.LATCHED)
@@ -147,8 +158,12 @@ class UavSim(ManagedNode):
                                                   qos.DIAGNOSTICS)
         stamped = cfg.cmd_vel_stamped
         for i, c in enumerate(self.crafts):
-            c.sub_cmd = self.create_subscription(TwistStamped if stamped else Twist, f"{c.prefix}cmd_vel",
-                                                 lambda m, i=i: self._on_cmd(m, i), qos.STREAM)
+            if cfg.vehicle_interface == "ardupilot":
+                c.sub_cmd = self.create_subscription(TwistStamped, f"{cfg.ap_prefix.rstrip('/')}/cmd_vel",
+                                                     lambda m, i=i: self._on_ap_cmd(m, i), apv.AP_QOS)
+            else:
+                c.sub_cmd = self.create_subscription(TwistStamped if stamped else Twist, f"{c.prefix}cmd_vel",
+                                                     lambda m, i=i: self._on_cmd(m, i), qos.STREAM)
             c.pub_mission.publish(convert.path(convert.ns_to_stamp(0), c.vehicle.waypoints, self.frames.map))
         self.pub_world.publish(self._world_markers())
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
@@ -212,6 +227,16 @@ class UavSim(ManagedNode):
             c.answered = True
             if all(x.answered for x in self.crafts):  # every vehicle has answered this state
                 self._advance()
+
+    def _on_ap_cmd(self, msg: TwistStamped, i: int = 0) -> None:
+        """ArduPilot's ``cmd_vel`` (base_link): flown as our command (linear.x, angular.z, linear.z)."""
+        try:
+            apv.command_of(msg)
+        except ValueError as exc:
+            self.rejected += 1
+            self.get_logger().warn(f"rejected ap cmd_vel: {exc} ({self.rejected} so far)", throttle_duration_sec=2.0)
+            return
+        self._on_cmd(msg, i)
 
     def _on_diagnostics(self, msg) -> None:
         if self.started:
@@ -376,7 +401,12 @@ class UavSim(ManagedNode):
                 sent += [(c.pub_intruders, convert.intruder_cloud(stamp, p, v, radii, ids, self.frames.map)),
                          (c.pub_scan, convert.laser_scan(stamp, rel, ranges[0], c.profile.sensing.range_m,
                                                          self._frame(c, self.frames.base)))]
-            if self.lockstep or self.k % self.config.fault_odom_every_steps == 0:
+            if self.config.vehicle_interface == "ardupilot":
+                x, y, psi = float(u.x_m[0]), float(u.y_m[0]), float(u.psi_rad[0])
+                sent += [(c.pub_odom, apv.pose(stamp, x, y, c.z_m, psi)),
+                         (c.pub_ap_twist, apv.twist(stamp, float(u.v_m_s[0]), psi, c.vz_m_s, float(u.omega_rad_s[0]))),
+                         (c.pub_ap_navsat, apv.navsat(stamp, self.home, x, y, c.z_m))]
+            elif self.lockstep or self.k % self.config.fault_odom_every_steps == 0:
                 odom = convert.odometry(stamp, u.x_m[0], u.y_m[0], u.psi_rad[0], u.v_m_s[0], u.omega_rad_s[0],
                                         self.frames.map, self._frame(c, self.frames.base))
                 odom.pose.pose.position.z, odom.twist.twist.linear.z = c.z_m, c.vz_m_s  # level: body z is up

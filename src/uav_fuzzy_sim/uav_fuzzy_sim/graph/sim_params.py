@@ -40,6 +40,16 @@ PARAMS = [
     ParamSpec("fault_odom_every_steps", 1, "realtime: publish odometry only every n-th step (a slow odometry)", 1, 100,
               read_only=True),
     ParamSpec("fault_scan_best_effort", False, "publish the scan best-effort (sensor-data QoS)", read_only=True),
+    ParamSpec("vehicle_interface", "ros", "how the own-ship talks: ros (odom, cmd_vel) or ardupilot (ArduPilot's DDS "
+              "topics under ap_prefix: pose/filtered, twist/filtered, navsat in; cmd_vel out; real time, one vehicle)",
+              read_only=True, choices=("ros", "ardupilot")),
+    ParamSpec("ap_prefix", "/ap", "vehicle_interface ardupilot: where the topics are (AP_DDS: /ap)", read_only=True),
+    ParamSpec("home_lat_deg", -35.363261, "vehicle_interface ardupilot: home latitude (ArduPilot SITL's default)",
+              -90.0, 90.0, read_only=True),
+    ParamSpec("home_lon_deg", 149.16523, "vehicle_interface ardupilot: home longitude", -180.0, 180.0,
+              read_only=True),
+    ParamSpec("home_alt_m", 584.0, "vehicle_interface ardupilot: home altitude above mean sea level (m)", -500.0,
+              1.0e4, read_only=True),
 ]
 
 
@@ -61,6 +71,9 @@ class SimConfig:
     fault_seed: int
     fault_odom_every_steps: int
     fault_scan_best_effort: bool
+    vehicle_interface: str = "ros"
+    ap_prefix: str = "/ap"
+    home: tuple[float, float, float] = (-35.363261, 149.16523, 584.0)
 
 
 def make_config(values: dict) -> SimConfig:
@@ -74,8 +87,13 @@ def make_config(values: dict) -> SimConfig:
                           values["fault_range_sigma_m"], values["fault_drop_rate"] if lockstep else 0.0,
                           values["fault_delay_steps"])
     nodes = tuple(n for n in values["wait_for_nodes"] if n and n != "none")
-    return SimConfig(load_scenario(values["scenario"], values["profile"] or None), values["clock_mode"],
+    scenario = load_scenario(values["scenario"], values["profile"] or None)
+    if values["vehicle_interface"] == "ardupilot" and (lockstep or scenario.multi):
+        raise ParameterError("parameter vehicle_interface: ardupilot needs clock_mode realtime and one vehicle "
+                             "(ArduPilot's topics carry no step stamp and name no vehicle)")
+    return SimConfig(scenario, values["clock_mode"],
                      values["lockstep_resend_s"], nodes, values["start_delay_s"], values["cmd_vel_stamped"],
                      values["cmd_timeout_s"], values["truth_file"], values["stop_on_collision"], faults,
                      values["fault_drop_rate"], values["fault_seed"], values["fault_odom_every_steps"],
-                     values["fault_scan_best_effort"])
+                     values["fault_scan_best_effort"], values["vehicle_interface"], values["ap_prefix"],
+                     (values["home_lat_deg"], values["home_lon_deg"], values["home_alt_m"]))
