@@ -18,6 +18,7 @@
   <!-- pip-only: pyrvo (RVO2's ORCA, the Monte Carlo peer baseline; imported only when used) -->
   <!-- pip-only: scikit-fuzzy (fuzzy/reference.py, the independent reference engine), with networkx -->
   <!-- pip-only: pymap3d (traffic/geodetic.py: geodetic traffic reports to the local frame) -->
+  <!-- pip-only: pymavlink (the traffic node's ADS-B link and the mavlink_bridge; imported only when used) -->
   <exec_depend>python3-networkx</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>

@@ -20,6 +20,7 @@
   <!-- pip-only: pyrvo (the ORCA baseline of montecarlo) -->
   <!-- pip-only: rosbags (bringup record, replay), mcap and mcap-ros2-support (the bags read back) -->
   <!-- pip-only: foxglove-sdk (bringup live view) -->
+  <!-- pip-only: pymavlink (graph/mavlink_vehicle.py: the sim as a MAVLink vehicle) -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
@@ -36,7 +37,8 @@
   <test_depend>python3-websockets</test_depend>
   <test_depend>python3-catkin-pkg</test_depend>
   <test_depend>ament_index_python</test_depend>
-  <!-- pip-only (test): scikit-fuzzy (the reference engine some tests compare against) -->
+  <!-- pip-only (test): scikit-fuzzy (the reference engine some tests compare against); mavsdk (an
+       independent MAVLink peer that must read the sim's MAVLink vehicle) -->
 
   <export>
     <build_type>ament_python</build_type>

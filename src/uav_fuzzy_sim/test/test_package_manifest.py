@@ -15,7 +15,7 @@ KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "numba": "python3-numb
         "catkin_pkg": "python3-catkin-pkg"}
 PIP_ONLY = {"pyrvo": "pyrvo", "skfuzzy": "scikit-fuzzy", "rosbags": "rosbags", "mcap": "mcap",
             "mcap_ros2": "mcap-ros2-support", "foxglove": "foxglove-sdk", "fuzzylite": "pyfuzzylite",
-            "pymap3d": "pymap3d", "pymavlink": "pymavlink"}
+            "pymap3d": "pymap3d", "pymavlink": "pymavlink", "mavsdk": "mavsdk"}
 OURS = {"uav_fuzzy_nav", "uav_fuzzy_sim"}
 
 
