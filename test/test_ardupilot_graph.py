@@ -76,7 +76,7 @@ def test_a_paper_scenario_through_the_ardupilot_bridge(tmp_path, name):
     exp = sc.expected
     assert not any(t.collided for t in truth)
     sep = min(t.min_separation_m for t in truth)
-    assert sep > exp["min_separation_gt_m"], sep
+    assert sep > exp.get("min_separation_gt_m", -np.inf), sep  # (scenario 4 asserts no collision only)
     assert sum(t.cmd_source == "controller" for t in truth) > 0.95 * len(truth)  # the bridge's commands flew it
     if "resolution_direction" in exp:
         engaged = {s["direction"] for s in status if s["critical"].startswith("intruder")}
