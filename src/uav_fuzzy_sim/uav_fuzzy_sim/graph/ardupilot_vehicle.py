@@ -25,7 +25,27 @@ from uav_fuzzy_nav.bridges.ardupilot import BASE_LINK
 from uav_fuzzy_nav.ros import convert
 from uav_fuzzy_nav.traffic.geodetic import LocalOrigin
 
-__all__ = ["AP_QOS", "command_of", "navsat", "pose", "twist"]
+__all__ = ["AP_QOS", "ApTopics", "command_of", "navsat", "pose", "twist"]
+
+
+class ApTopics:
+    """One vehicle's ArduPilot topics under ``prefix`` on ``node``: the state publishers and the
+    messages of one step."""
+
+    def __init__(self, node, prefix: str, home: LocalOrigin):
+        base = f"{prefix.rstrip('/')}/"
+        self.home = home
+        self.pose = node.create_publisher(PoseStamped, f"{base}pose/filtered", AP_QOS)
+        self.twist = node.create_publisher(TwistStamped, f"{base}twist/filtered", AP_QOS)
+        self.navsat = node.create_publisher(NavSatFix, f"{base}navsat", AP_QOS)
+        self.cmd_topic = f"{base}cmd_vel"
+
+    def messages(self, stamp, x_m: float, y_m: float, z_m: float, psi_rad: float, v_m_s: float, vz_m_s: float,
+                 omega_rad_s: float) -> list:
+        """(publisher, message) of pose, twist and navsat for one state."""
+        return [(self.pose, pose(stamp, x_m, y_m, z_m, psi_rad)),
+                (self.twist, twist(stamp, v_m_s, psi_rad, vz_m_s, omega_rad_s)),
+                (self.navsat, navsat(stamp, self.home, x_m, y_m, z_m))]
 
 
 def pose(stamp, x_m: float, y_m: float, z_m: float, psi_rad: float) -> PoseStamped:

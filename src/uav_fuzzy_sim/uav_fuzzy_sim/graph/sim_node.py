@@ -24,11 +24,11 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Point, PoseStamped, Twist, TwistStamped
+from geometry_msgs.msg import Point, Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import LaserScan, NavSatFix, PointCloud2
+from sensor_msgs.msg import LaserScan, PointCloud2
 from visualization_msgs.msg import Marker, MarkerArray
 
 from uav_fuzzy_nav.command_policy import loiter_command
@@ -66,8 +66,7 @@ class SimVehicle:
     pub_scan: object = None
     pub_intruders: object = None
     pub_mission: object = None
-    pub_ap_twist: object = None     # vehicle_interface ardupilot: pub_odom is then ArduPilot's pose/filtered
-    pub_ap_navsat: object = None
+    ap: "apv.ApTopics | None" = None  # vehicle_interface ardupilot (pub_odom is then ArduPilot's pose)
     sub_cmd: object = None
     truth: TruthLog | None = None
     cmd_source: str = "initial"
@@ -124,7 +123,6 @@ class UavSim(ManagedNode):
         self.drop_rng = np.random.default_rng(cfg.fault_seed + 1)
         names = [v.name for v in sc.vehicles]
         self.radii = np.array([i.radius_m for i in w.intruders])
-        self.home = LocalOrigin(*cfg.home)
         stream = qos.SENSOR_IN if cfg.fault_scan_best_effort else qos.STREAM_OUT
         self.crafts = []
         for i, v in enumerate(sc.vehicles):
@@ -135,10 +133,8 @@ class UavSim(ManagedNode):
                                                                   v.profile.sensing.range_m), z_m=float(v.start.z_m))
             c.truth = TruthLog(truth_path_of(cfg.truth_file, v.name), sc, others) if cfg.truth_file else None
             if cfg.vehicle_interface == "ardupilot":  # the state as ArduPilot's DDS topics (ardupilot_vehicle)
-                ap_topic = f"{cfg.ap_prefix.rstrip('/')}/"
-                c.pub_odom = self.create_publisher(PoseStamped, f"{ap_topic}pose/filtered", apv.AP_QOS)  # the state
-                c.pub_ap_twist = self.create_publisher(TwistStamped, f"{ap_topic}twist/filtered", apv.AP_QOS)
-                c.pub_ap_navsat = self.create_publisher(NavSatFix, f"{ap_topic}navsat", apv.AP_QOS)
+                c.ap = apv.ApTopics(self, cfg.ap_prefix, LocalOrigin(*cfg.home))
+                c.pub_odom = c.ap.pose  # the state's publisher, whose subscribers the start waits for
             else:
                 c.pub_odom = self.create_publisher(Odometry, f"{prefix}odom", qos.STREAM_OUT)
             c.pub_scan = self.create_publisher(LaserScan, f"{prefix}scan", stream)
@@ -158,9 +154,9 @@ class UavSim(ManagedNode):
                                                   qos.DIAGNOSTICS)
         stamped = cfg.cmd_vel_stamped
         for i, c in enumerate(self.crafts):
-            if cfg.vehicle_interface == "ardupilot":
-                c.sub_cmd = self.create_subscription(TwistStamped, f"{cfg.ap_prefix.rstrip('/')}/cmd_vel",
-                                                     lambda m, i=i: self._on_ap_cmd(m, i), apv.AP_QOS)
+            if c.ap is not None:
+                c.sub_cmd = self.create_subscription(TwistStamped, c.ap.cmd_topic, lambda m, i=i: self._on_ap_cmd(m, i),
+                                                     apv.AP_QOS)
             else:
                 c.sub_cmd = self.create_subscription(TwistStamped if stamped else Twist, f"{c.prefix}cmd_vel",
                                                      lambda m, i=i: self._on_cmd(m, i), qos.STREAM)
@@ -401,11 +397,9 @@ class UavSim(ManagedNode):
                 sent += [(c.pub_intruders, convert.intruder_cloud(stamp, p, v, radii, ids, self.frames.map)),
                          (c.pub_scan, convert.laser_scan(stamp, rel, ranges[0], c.profile.sensing.range_m,
                                                          self._frame(c, self.frames.base)))]
-            if self.config.vehicle_interface == "ardupilot":
-                x, y, psi = float(u.x_m[0]), float(u.y_m[0]), float(u.psi_rad[0])
-                sent += [(c.pub_odom, apv.pose(stamp, x, y, c.z_m, psi)),
-                         (c.pub_ap_twist, apv.twist(stamp, float(u.v_m_s[0]), psi, c.vz_m_s, float(u.omega_rad_s[0]))),
-                         (c.pub_ap_navsat, apv.navsat(stamp, self.home, x, y, c.z_m))]
+            if c.ap is not None:
+                sent += c.ap.messages(stamp, float(u.x_m[0]), float(u.y_m[0]), c.z_m, float(u.psi_rad[0]),
+                                      float(u.v_m_s[0]), c.vz_m_s, float(u.omega_rad_s[0]))
             elif self.lockstep or self.k % self.config.fault_odom_every_steps == 0:
                 odom = convert.odometry(stamp, u.x_m[0], u.y_m[0], u.psi_rad[0], u.v_m_s[0], u.omega_rad_s[0],
                                         self.frames.map, self._frame(c, self.frames.base))
