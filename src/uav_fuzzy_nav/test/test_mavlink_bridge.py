@@ -234,6 +234,31 @@ def test_the_bridge_flies_setpoints_only_in_offboard_and_fails_safe_on_link_loss
         assert proc.poll() is None
 
 
+def test_px4_prestream_streams_outside_offboard_so_that_the_pilot_can_switch(ros_client):
+    """PX4 enters OFFBOARD only while setpoints already arrive: with px4_prestream they go out in
+    POSCTL too (the stand-in, like PX4, does not fly them there), and WARN says so."""
+    node = ros_client
+    port = free_udp_port()
+    ns = f"/mavpre_{os.getpid()}"
+    odom, diags = [], []
+    node.create_subscription(Odometry, f"{ns}/odom", odom.append, QoSProfile(depth=10,
+                                                                             reliability=ReliabilityPolicy.BEST_EFFORT))
+    node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diags.extend(
+        s for s in m.status if s.name.endswith(f"{ns[1:]}/mavlink_bridge")), 50)
+    pub = node.create_publisher(Twist, f"{ns}/cmd_vel", 10)
+    cmd = Twist()
+    cmd.linear.x = 2.0
+    vehicle = Autopilot(port)
+    with node_process("uav_fuzzy_nav.mavlink_node", "-r", f"__ns:={ns}", "-p", f"url:=udpin:127.0.0.1:{port}",
+                      "-p", "px4_prestream:=true"):
+        assert _spin(node, vehicle, 30.0, lambda: len(odom) > 10), "no odometry"
+        t0 = time.monotonic()
+        _spin(node, vehicle, 3.0, cmd=cmd, pub=pub)
+        assert len(vehicle.setpoints(t0)) >= 20  # 10 Hz, in POSCTL
+        assert abs(vehicle.vn) < 1e-9  # not flown outside OFFBOARD
+        assert diags[-1].level == DiagnosticStatus.WARN and "px4_prestream" in diags[-1].message
+
+
 def test_signing_rejects_unsigned_and_wrongly_signed_messages_and_counts_them(ros_client, tmp_path):
     node = ros_client
     key = bytes(range(32))

@@ -14,7 +14,8 @@ and the autopilots' sources; the connection in ``bridges/mavlink_link.py``):
 * ``cmd_vel`` -> ``SET_POSITION_TARGET_LOCAL_NED`` (velocity along the heading and yaw rate,
   ``type_mask`` 1479) at ``setpoint_rate_hz``, only while the autopilot is in the mode that flies
   them (PX4 OFFBOARD, ArduPilot GUIDED), the link is up and the command is fresher than
-  ``cmd_timeout_s``; otherwise nothing is sent and the autopilot's own failsafe decides.
+  ``cmd_timeout_s``; otherwise nothing is sent and the autopilot's own failsafe decides. With
+  ``px4_prestream`` a PX4 gets them in any mode (it enters OFFBOARD only while they arrive).
   Link loss (no HEARTBEAT for ``link_timeout_s``): no odometry, so our controller goes FAILSAFE
   (its loiter is not sent), and ERROR on ``/diagnostics``.
 * MAVLink 2 signing with ``signing_key_file``: outgoing messages signed, unsigned or wrongly
@@ -64,7 +65,8 @@ class MavlinkBridge(ManagedNode):
         self.cmd: tuple[float, float, float, float] | None = None  # (received_s, v, omega, climb)
         self.t0 = time.monotonic()
         self.counts = {"odometry": 0, "setpoints_sent": 0, "withheld_mode": 0, "withheld_stale_cmd": 0,
-                       "withheld_link": 0, "traffic_reports": 0, "unpaired_positions": 0}
+                       "withheld_link": 0, "prestreamed": 0, "traffic_reports": 0,
+                       "unpaired_positions": 0}
         self.pub_odom = self.create_publisher(Odometry, "odom", qos.STREAM)
         self.pub_origin = self.create_publisher(NavSatFix, "origin", qos.LATCHED)
         self.pub_traffic = self.create_publisher(PointCloud2, "traffic", qos.STREAM)
@@ -231,8 +233,10 @@ class MavlinkBridge(ManagedNode):
             self.counts["withheld_stale_cmd"] += self.cmd is not None
             return
         if not self.mode.accepts_setpoints:
-            self.counts["withheld_mode"] += 1
-            return
+            if not (self.config.px4_prestream and self.mode.autopilot == "px4"):
+                self.counts["withheld_mode"] += 1
+                return
+            self.counts["prestreamed"] += 1  # PX4 ignores it outside OFFBOARD; it lets the pilot switch
         sp = mv.setpoint(self.cmd[1], self.cmd[2], self.cmd[3], self.state.yaw_rad)
         boot_ms = int((now - self.t0) * 1000) & 0xFFFFFFFF
         self.link.send(self.link.mav.set_position_target_local_ned_encode(
@@ -251,7 +255,9 @@ class MavlinkBridge(ManagedNode):
             level, text = "ERROR", (f"link lost: no HEARTBEAT for {time.monotonic() - self.heartbeat_s:.1f} s; "
                                     "no odometry, no setpoints (the autopilot's failsafe decides)")
         elif not self.mode.accepts_setpoints:
-            level, text = "WARN", f"autopilot in {self.mode.name}: setpoints withheld until OFFBOARD / GUIDED"
+            what = ("streamed for the switch to OFFBOARD (px4_prestream), not flown"
+                    if self.config.px4_prestream and self.mode.autopilot == "px4" else "withheld until OFFBOARD / GUIDED")
+            level, text = "WARN", f"autopilot in {self.mode.name}: setpoints {what}"
         else:
             level, text = "OK", f"bridging ({self.mode.autopilot} in {self.mode.name})"
         self.diagnostics.update(level, text, self._diagnostic_values)

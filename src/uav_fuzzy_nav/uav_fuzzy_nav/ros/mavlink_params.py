@@ -31,6 +31,9 @@ PARAMS = [
               read_only=True),
     ParamSpec("allow_unsigned", False, "with a signing key: accept unsigned messages too (counted); off = reject "
               "them", read_only=True),
+    ParamSpec("px4_prestream", False, "PX4 only: stream setpoints outside OFFBOARD too (PX4 ignores them there, but "
+              "enters OFFBOARD only while they already arrive); off: no setpoint outside OFFBOARD / GUIDED",
+              read_only=True),
     ParamSpec("map_frame", "map", "frame_id of the odometry (ENU about the autopilot's EKF origin)", read_only=True),
     ParamSpec("base_frame", "base_link", "child_frame_id of the odometry (FLU)", read_only=True),
 ]
@@ -48,6 +51,7 @@ class MavlinkBridgeConfig:
     max_pair_dt_s: float
     signing_key: bytes | None
     allow_unsigned: bool
+    px4_prestream: bool
     map_frame: str
     base_frame: str
 
@@ -72,4 +76,5 @@ def make_config(values: dict) -> MavlinkBridgeConfig:
     return MavlinkBridgeConfig(values["url"], values["source_system"], values["source_component"],
                                values["target_system"], values["setpoint_rate_hz"], values["cmd_timeout_s"],
                                values["link_timeout_s"], values["max_pair_dt_s"], signing_key(values["signing_key_file"]),
-                               values["allow_unsigned"], values["map_frame"], values["base_frame"])
+                               values["allow_unsigned"], values["px4_prestream"], values["map_frame"],
+                               values["base_frame"])

@@ -13,7 +13,7 @@ import numpy as np
 from uav_fuzzy_nav import mission as ms
 from uav_fuzzy_nav.conflict import sense_code
 from uav_fuzzy_nav.guidance import CascadeController, Command, GuidanceState
-from uav_fuzzy_nav.perception import Detection, scan_angles
+from uav_fuzzy_nav.perception import Detection, scan_angles, with_vertical
 from uav_fuzzy_nav.profile import Profile
 from uav_fuzzy_nav.resolution.stage import ResolutionStage
 
@@ -55,11 +55,14 @@ def sense(world: World, uav: UAVState, profile: Profile, engine: LoopEngine = CO
 def closed_loop_step(state: LoopState, world: World, controller: ResolutionStage,
                      intruder_p: np.ndarray | None = None,
                      intruder_v: np.ndarray | None = None,
-                     perceive: Callable | None = None, engine: LoopEngine = COMPILED) -> tuple[LoopState, StepRecord]:
+                     perceive: Callable | None = None, engine: LoopEngine = COMPILED,
+                     vertical: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[LoopState, StepRecord]:
     """Advance every vehicle one step. Intruder states default to the world's at ``state.t_s``
     (shared by the batch); pass (B, N, 2) arrays for per-encounter intruders. ``perceive``
     (e.g. a ``faults.FaultInjector``) maps the true (ranges, intruder_p, intruder_v) to what the
-    avoidance stack sees. ``engine``: which implementation of every stage (``engines``)."""
+    avoidance stack sees. ``engine``: which implementation of every stage (``engines``).
+    ``vertical``: (dz, dvz) (B, N), each intruder's altitude relative to the own-ship and its rate:
+    the conflicts then need the vertical test too (``perception.with_vertical``); None: planar."""
     profile = controller.profile
     uav = state.uav
     batch = len(uav.x_m)
@@ -77,6 +80,8 @@ def closed_loop_step(state: LoopState, world: World, controller: ResolutionStage
     controller.observe_scan(ranges)  # for the stages that use every return
     det = engine.detect(position, velocity, uav.psi_rad, ranges, rel, intruder_p, intruder_v, profile.sensing,
                         profile.guidance)
+    if vertical is not None:  # (dz, dvz) (B, N) of every intruder: the detector's vertical test
+        det = with_vertical(det, vertical[0], vertical[1], profile.guidance)
     cmd, gstate = engine.resolve(controller)(det, position, uav.psi_rad, uav.v_m_s, uav.omega_rad_s,
                                              mission.active_waypoint(), mission.is_final(), state.guidance)
     done = mission.done
