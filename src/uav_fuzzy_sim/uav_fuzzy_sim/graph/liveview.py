@@ -46,6 +46,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from .supervisor import die_with_parent
 from .messages import GRAPH_TOPICS, TF_TOPIC, TF_TYPE, GraphTopic, full_name, msg_class, tf_from_odometry_cdr, typestore  # noqa: F401
 
 DEFAULT_PORT = 8765
@@ -267,7 +268,7 @@ def spawn(port: int, namespace: str, log_path: Path) -> subprocess.Popen:
     try:
         return subprocess.Popen([sys.executable, "-m", "uav_fuzzy_sim.liveview", "--port", str(port),
                                  "--namespace", namespace], stdout=log, stderr=subprocess.STDOUT,
-                                start_new_session=True)
+                                start_new_session=True, preexec_fn=die_with_parent)
     finally:
         log.close()
 

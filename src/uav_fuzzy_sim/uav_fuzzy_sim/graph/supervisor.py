@@ -21,6 +21,17 @@ NODES = (("uav_sim", "uav_fuzzy_sim.sim_node"),
          ("fuzzy_controller", "uav_fuzzy_nav.controller_node"))
 
 
+def die_with_parent() -> None:
+    """``preexec_fn`` of a child in its own session: Linux sends it SIGTERM when the process that
+    started it dies (PR_SET_PDEATHSIG), so that a supervisor killed outright (SIGKILL, a test's
+    timeout) leaves no node or view behind. Elsewhere a no-op."""
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+
+
 class NodeDied(RuntimeError):
     def __init__(self, name: str, code: int):
         super().__init__(f"node {name} exited with code {code}")
@@ -86,7 +97,7 @@ class Graph:
         log = open(self.log_dir / f"{name.replace('/', '.')}.log", mode)  # noqa: SIM115 - closed in stop()
         self.logs.append(log)
         self.procs[name] = subprocess.Popen(self.cmds[name], stdout=log, stderr=subprocess.STDOUT,
-                                            start_new_session=True)
+                                            start_new_session=True, preexec_fn=die_with_parent)
 
     def respawn(self, name: str) -> None:
         """Start ``name`` again (same command line; its log is appended to)."""
