@@ -46,6 +46,6 @@ def test_a_fault_before_the_resolution_keeps_commands_flowing_and_the_truth_comp
     else:  # a foreign publisher reusing the intruder's id, a ghost odometry, a best-effort scan,
         # odometry at half the control rate (the last command held between): resolved as usual
         if fault != "odom_10hz":  # 2 periods between odometries, 2.5 of deadline: load may cross it
-            assert r.failsafe_entry_s is None, r
+            assert r.failsafe_entry_s is None, (r.failsafe_reason, r)  # the reason first: the repr is cut
             assert r.diagnostics_errors.get("fuzzy_controller", 0) == 0
         assert r.min_separation_m > R_A and not r.collided, r

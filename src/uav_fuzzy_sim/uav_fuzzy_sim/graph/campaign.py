@@ -80,6 +80,8 @@ class FaultResult:
     diagnostics_errors: dict[str, int] = field(default_factory=dict)  # node -> ERROR on /diagnostics after the fault
     rejected: dict[str, str] = field(default_factory=dict)
     note: str = ""
+    #: the controller's reason and stale inputs at the first FAILSAFE after the injection (why it fell back)
+    failsafe_reason: str = ""
 
 
 def _scenario_path() -> Path:
@@ -299,7 +301,9 @@ def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, 
         float(times[-1]) if len(times) else 0.0)
     bad = int((~np.isfinite(cmd[:, 1:]).all(axis=1) | (cmd[:, 1] < lim.v_min_m_s - 1e-9) | (cmd[:, 1] > lim.v_max_m_s + 1e-9)
                | (np.abs(cmd[:, 2]) > lim.omega_max_rad_s + 1e-9)).sum()) if len(cmd) else 0
-    fs = [t for t, s in probe.status if s.get("mode") == "FAILSAFE" and injected_at is not None and t >= injected_at]
+    fs_status = [(t, s) for t, s in probe.status if s.get("mode") == "FAILSAFE" and injected_at is not None
+                 and t >= injected_at]
+    fs = [t for t, _ in fs_status]
     last = probe.status[-1][1] if probe.status else {}
     sep = [r.min_separation_m for r in truth]
     res = FaultResult(
@@ -320,7 +324,9 @@ def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, 
                                    if name == n and lv == 2 and injected_at is not None and t >= injected_at)
                             for n in {name for _, name, _, _ in probe.diagnostics}},
         rejected={k: v for k, v in last.items() if k.startswith(("rejected_", "rows_dropped", "odom_", "commands_",
-                                                                  "skipped"))}, note=note)
+                                                                  "skipped"))}, note=note,
+        failsafe_reason=(f"{fs_status[0][1].get('reason', '')} (stale: {fs_status[0][1].get('stale', '')})"
+                         if fs_status else ""))
     res.rejected["missing_status_steps"] = ",".join(str(r.k) for r in asked if int(round(r.k * dt_ns)) not in answered)
     (d / "result.json").write_text(json.dumps(asdict(res), indent=2) + "\n")
     return res
