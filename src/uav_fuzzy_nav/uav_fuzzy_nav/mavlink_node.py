@@ -1,7 +1,7 @@
 """``mavlink_bridge``: our graph on a MAVLink autopilot (PX4 or ArduPilot), through pymavlink.
 
 Adapter only (frames, masks and modes live in ``bridges/mavlink.py``, from MAVLink's common.xml
-and the autopilots' sources; the connection in ``bridges/mavlink_link.py``):
+and the autopilots' sources; the connection in ``mavlink_link.py``):
 
 * ``HEARTBEAT`` both ways: ours at 1 Hz as an onboard controller; the autopilot's gives its
   mode (``/diagnostics``: ``mode``, ``accepts_setpoints``, ``armed``) and the link's liveness.
@@ -32,7 +32,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import NavSatFix, NavSatStatus, PointCloud2
 
 from .bridges import mavlink as mv
-from .bridges.mavlink_link import MavlinkLink
+from .mavlink_link import MavlinkLink
 from .ros import convert, qos
 from .ros.diagnostics import Diagnostics
 from .ros.managed import ManagedNode

@@ -14,8 +14,11 @@ from typing import Callable
 class MavlinkLink:
     """Talks MAVLink on ``url`` (a pymavlink connection string) until :meth:`close`."""
 
-    def __init__(self, url: str, clock_s: Callable[[], float], source_system: int, source_component: int,
-                 signing_key: bytes | None = None, allow_unsigned: bool = False, max_queue: int = 10_000):
+    def __init__(self, url: str, clock_s: Callable[[], float], source_system: int, source_component: int = 0,
+                 signing_key: bytes | None = None, allow_unsigned: bool = False, max_queue: int = 10_000,
+                 types: tuple[str, ...] | None = None, poll_s: float = 0.005):
+        """``types``: the message types kept (None: all); ``poll_s``: how long a receive waits,
+        which bounds how late a queued message goes out (a link that sends nothing can wait long)."""
         os.environ.setdefault("MAVLINK20", "1")  # MAVLink 2 from the first byte (signing needs it)
         from pymavlink import mavutil  # only a node that speaks MAVLink needs pymavlink
 
@@ -27,6 +30,8 @@ class MavlinkLink:
             self.conn.setup_signing(signing_key, sign_outgoing=True,
                                     allow_unsigned_callback=lambda mav, msg_id: allow_unsigned)
         self.clock_s = clock_s
+        self.types = list(types) if types else None
+        self.poll_s = poll_s
         self.received = 0
         self.bad_data = 0
         self.overflowed = 0
@@ -62,7 +67,7 @@ class MavlinkLink:
                         self.conn.mav.send(self._out.get_nowait())
                     except queue.Empty:
                         break
-                msg = self.conn.recv_match(blocking=True, timeout=0.005)
+                msg = self.conn.recv_match(type=self.types, blocking=True, timeout=self.poll_s)
             except Exception as exc:  # noqa: BLE001 - a broken link is reported, the thread lives on
                 self.errors.append(f"{type(exc).__name__}: {exc}")
                 del self.errors[:-10]
