@@ -35,3 +35,16 @@ def bringup(*args, **kw) -> subprocess.Popen:
 def read_csv(path) -> list[dict]:
     with open(path) as f:
         return list(csv.DictReader(f))
+
+
+def stop_graph(graph) -> tuple[dict[str, int], list[int]]:
+    """Stop every process of a ``supervisor.Graph``: (exit codes, pids). For a ``finally`` block:
+    check them with ``check_stopped`` after it, so that a failure of the test itself comes first."""
+    pids = [p.pid for p in graph.procs.values()]
+    return graph.stop(), pids
+
+
+def check_stopped(codes: dict[str, int], pids: list[int]) -> None:
+    """Every process exited 0 and none is left."""
+    assert all(code == 0 for code in codes.values()), codes
+    assert not any(alive(pid) for pid in pids)

@@ -29,7 +29,7 @@ from uav_fuzzy_nav.ros import convert, qos  # noqa: E402
 from uav_fuzzy_sim.graph.supervisor import Graph  # noqa: E402
 from uav_fuzzy_sim.sim.dynamics import UAVState, step, vertical_step  # noqa: E402
 
-from procs import alive  # noqa: E402
+from procs import check_stopped, stop_graph  # noqa: E402
 
 AGILE = load_profile("agile")
 R_A = AGILE.guidance.r_a_m
@@ -101,12 +101,10 @@ def test_an_intruder_100_m_above_is_ignored_and_one_at_our_level_is_resolved(tmp
             rclpy.spin_once(node, timeout_sec=0.005)
             assert graph.dead() is None, graph.dead()
     finally:
-        pids = [p.pid for p in graph.procs.values()]
-        codes = graph.stop()
+        codes, pids = stop_graph(graph)
         node.destroy_node()
         rclpy.try_shutdown()
-    assert all(code == 0 for code in codes.values()), codes
-    assert not any(alive(pid) for pid in pids)
+    check_stopped(codes, pids)
 
     rows = np.concatenate([c for c in conflicts if len(c)])
     above, level = rows[rows[:, F["id"]] == ABOVE], rows[rows[:, F["id"]] == LEVEL]

@@ -30,7 +30,7 @@ from uav_fuzzy_sim.graph.supervisor import Graph  # noqa: E402
 from uav_fuzzy_sim.graph.truth import read_truth  # noqa: E402
 from uav_fuzzy_sim.sim.scenario import load_scenario  # noqa: E402
 
-from procs import alive  # noqa: E402
+from procs import check_stopped, stop_graph  # noqa: E402
 
 pytestmark = pytest.mark.realtime
 #: the real-time path against the in-process one, at the same time step (m); measured 0.04 m (s5) and
@@ -65,12 +65,10 @@ def test_a_paper_scenario_through_the_ardupilot_bridge(tmp_path, name):
                 rclpy.spin_once(node, timeout_sec=0.02)
     finally:
         if graph is not None:
-            pids = [p.pid for p in graph.procs.values()]
-            codes = graph.stop()
+            codes, pids = stop_graph(graph)
         node.destroy_node()
         rclpy.try_shutdown()
-    assert all(code == 0 for code in codes.values()), codes
-    assert not any(alive(pid) for pid in pids)
+    check_stopped(codes, pids)
 
     truth = read_truth(truth_file)
     exp = sc.expected

@@ -32,7 +32,7 @@ from uav_fuzzy_sim.graph.supervisor import Graph  # noqa: E402
 from uav_fuzzy_sim.sim.scenario import load_scenario  # noqa: E402
 from uav_fuzzy_sim.graph.truth import read_truth  # noqa: E402
 
-from procs import alive, bringup, children  # noqa: E402
+from procs import alive, bringup, check_stopped, children, stop_graph  # noqa: E402
 
 R_A = 1.7
 AGILE = load_profile("agile").vehicle
@@ -100,10 +100,7 @@ def start_graph(tmp: Path, scenario_ref: str, probe: "Probe | None" = None, cloc
 
 
 def stop_and_check(graph: Graph) -> None:
-    pids = [p.pid for p in graph.procs.values()]
-    codes = graph.stop()
-    assert all(code == 0 for code in codes.values()), codes
-    assert not any(alive(pid) for pid in pids)
+    check_stopped(*stop_graph(graph))
 
 
 @pytest.fixture(scope="module")

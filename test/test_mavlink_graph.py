@@ -33,7 +33,7 @@ from uav_fuzzy_sim.graph.supervisor import Graph  # noqa: E402
 from uav_fuzzy_sim.graph.truth import read_truth  # noqa: E402
 from uav_fuzzy_sim.sim.scenario import load_scenario  # noqa: E402
 
-from procs import alive  # noqa: E402
+from procs import check_stopped, stop_graph  # noqa: E402
 
 pytestmark = pytest.mark.realtime
 ADDRESS_ABOVE = 0x100001  # the vehicle's ADS-B address of its second intruder (0x100000 + index)
@@ -95,12 +95,10 @@ def test_scenario_5_and_an_aircraft_100_m_above_through_mavlink_and_ads_b(tmp_pa
         if vehicle is not None and vehicle.poll() is None:
             vehicle.kill()
             vehicle.communicate()
-        pids = [p.pid for p in graph.procs.values()]
-        codes = graph.stop()
+        codes, pids = stop_graph(graph)
         node.destroy_node()
         rclpy.try_shutdown()
-    assert all(code == 0 for code in codes.values()), codes
-    assert not any(alive(pid) for pid in pids)
+    check_stopped(codes, pids)
 
     truth = read_truth(truth_file)
     assert len(truth) >= 470, len(truth)  # 24 s at 20 Hz
