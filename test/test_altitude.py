@@ -165,3 +165,42 @@ def test_everything_at_100_m_flies_exactly_the_planar_scenario(tmp_path):
     assert dev <= 1e-6, dev
     truth = read_truth(tmp_path / "graph" / name / "truth.csv")
     assert all(t.z_m == 100.0 and t.vz_m_s == 0.0 and t.cmd_vz_m_s == 0.0 for t in truth)
+
+
+def test_the_vertical_scenarios_through_the_lockstep_graph_equal_the_in_process_runner(tmp_path):
+    """``config/vertical`` (an overflight 100 m up; an intruder climbing into the CPA and one
+    descending through our altitude far from it) through the three node processes in lockstep:
+    each meets its expectations (only the intruder that is a conflict in both dimensions is
+    resolved) and flies the in-process runner's path, which applies the same vertical test, within
+    the parity test's 1e-6 m; the own-ship holds its altitude."""
+    import json
+    import subprocess
+    import sys
+
+    from uav_fuzzy_sim.evaluation.metrics import check_expected
+    from uav_fuzzy_sim.graph.truth import read_truth
+    from uav_fuzzy_sim.sim.scenario import load_scenario, vertical_names
+
+    from procs import bringup, read_csv
+
+    assert vertical_names() == ["v1_overflight", "v2_climbing_intruder"]
+    proc = bringup("--scenario", "vertical", "--out", str(tmp_path / "graph"))
+    _, err = proc.communicate(timeout=400)
+    assert proc.returncode == 0, err[-2000:]
+    inproc = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.run", "--scenario", "vertical", "--out",
+                             str(tmp_path / "inproc"), "--no-plot"], capture_output=True, text=True)
+    assert inproc.returncode == 0, inproc.stderr
+    for name, resolved in (("v1_overflight", "intruder_1"), ("v2_climbing_intruder", "climbing")):
+        m = json.loads((tmp_path / "graph" / name / "metrics.json").read_text())
+        assert check_expected(m) == [], (name, check_expected(m))
+        assert {r["obstacle"] for r in m["resolutions"]} == {resolved}
+        g = read_csv(tmp_path / "graph" / name / "trajectory.csv")
+        i = read_csv(tmp_path / "inproc" / name / "trajectory.csv")
+        assert len(g) == len(i) > 400
+        dev = max(np.hypot(float(a["x_m"]) - float(b["x_m"]), float(a["y_m"]) - float(b["y_m"]))
+                  for a, b in zip(g, i))
+        assert dev <= 1e-6, (name, dev)
+        z0 = load_scenario(name).start.z_m
+        truth = read_truth(tmp_path / "graph" / name / "truth.csv")
+        assert all(t.z_m == z0 and t.cmd_vz_m_s == 0.0 for t in truth), name
+

@@ -143,3 +143,34 @@ def test_a_graph_command_given_an_unmappable_domain_id_exits_2_naming_it(tmp_pat
                           env={**os.environ, "ROS_DOMAIN_ID": "235"})
     assert proc.returncode == 2, (proc.returncode, proc.stderr[-1000:])
     assert "ROS_DOMAIN_ID=235 is outside 0-232" in proc.stderr, proc.stderr[-1000:]
+
+
+def test_fast_time_sees_altitude_an_aircraft_100_m_above_changes_nothing_one_at_our_level_does():
+    """The in-process runner applies the detector's vertical test when an intruder is off the
+    own-ship's altitude (which it holds): scenario 5 with an aircraft crossing over the UAV 100 m
+    up flies exactly as scenario 5, and its separation is the 3-D one; the same aircraft at our
+    altitude is a second encounter, and the path changes."""
+    from uav_fuzzy_sim.evaluation.metrics import level_with_own_ship, relative_altitudes
+    from uav_fuzzy_sim.evaluation.run import run_scenario
+
+    base = load_yaml(resolve("scenarios", "s5_slow_uav_intruder"))
+    plain = scenario_from_mapping(base, "s5")
+    assert level_with_own_ship(plain) and relative_altitudes(plain, 3.0) is None
+
+    def with_aircraft(altitude_m: float):
+        d = copy.deepcopy(base)
+        d["intruders"].append({"name": "other", "position": [10.0, 7.0], "velocity": [-1.5, 0.0], "radius_m": 0.5,
+                               "altitude_m": altitude_m})
+        return scenario_from_mapping(d, "s5_other")
+
+    m0, t0 = run_scenario(plain)
+    above = with_aircraft(100.0)
+    dz, dvz = relative_altitudes(above, 2.0)
+    assert dz.tolist() == [[0.0, 100.0]] and dvz.tolist() == [[0.0, 0.0]]
+    m1, t1 = run_scenario(above)
+    assert np.array_equal(t0.xy, t1.xy)
+    assert [r["obstacle"] for r in m1["resolutions"]] == [r["obstacle"] for r in m0["resolutions"]]
+    assert m1["min_separation_m"] == m0["min_separation_m"]  # the one 100 m up is never the nearest
+    m2, t2 = run_scenario(with_aircraft(0.0))
+    n = min(len(t0.xy), len(t2.xy))
+    assert np.abs(t2.xy[:n] - t0.xy[:n]).max() > 0.1  # at our level it is a second encounter

@@ -16,7 +16,7 @@ from uav_fuzzy_nav.conflict import direction_name
 from uav_fuzzy_nav.guidance import INTRUDER, MODE_NAMES, STATIC
 
 from ..sim.scenario import Scenario
-from ..sim.separation import centre_separation, inside_static, min_separation, within_radius
+from ..sim.separation import centre_separation, centre_separation_3d, inside_static, min_separation, within_radius
 
 
 @dataclass
@@ -54,16 +54,36 @@ class Trace:
 
 def separation(scenario: Scenario, t: np.ndarray,
                xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Per step: min separation, static-collision mask, intruder-collision mask, intruder positions (T, N, 2)."""
+    """Per step: min separation, static-collision mask, intruder-collision mask, intruder positions (T, N, 2).
+    An intruder off the own-ship's altitude counts its 3-D centre distance, as the sim's truth
+    does; in fast time the own-ship holds its start altitude (``relative_altitudes``)."""
     w = scenario.world
     static = w.static_separation(xy) if (w.polygons or w.circles) else np.full((len(xy), 0), np.inf)
     if w.intruders:
         ip = np.stack([i.position(t) for i in w.intruders], axis=1)  # (T, N, 2)
         d_i = centre_separation(xy, ip)
+        if not level_with_own_ship(scenario):
+            d_i = centre_separation_3d(d_i, np.stack([i.altitude(t) for i in w.intruders], axis=1) - scenario.start.z_m)
         radius = np.array([i.radius_m for i in w.intruders])
     else:
         ip, d_i, radius = np.zeros((len(xy), 0, 2)), np.full((len(xy), 0), np.inf), np.zeros(0)
     return min_separation(static, d_i), inside_static(static), within_radius(d_i, radius), ip
+
+
+def level_with_own_ship(scenario: Scenario) -> bool:
+    """Every intruder flies level at the own-ship's start altitude: the planar case, every figure
+    as before altitude, bit for bit."""
+    return all(i.z0_m == scenario.start.z_m and i.vz_m_s == 0.0 for i in scenario.world.intruders)
+
+
+def relative_altitudes(scenario: Scenario, t_s: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """(dz, dvz) (1, N): the intruders' altitude and climb rate about the own-ship, which holds its
+    start altitude in fast time (the controller's altitude hold, with nothing to disturb it);
+    None when they are all level with it (``closed_loop_step`` is then planar)."""
+    if level_with_own_ship(scenario):
+        return None
+    z, vz = scenario.world.intruder_altitudes(t_s)
+    return (z - scenario.start.z_m)[None, :], vz[None, :]
 
 
 def collided_at(scenario: Scenario, t_s: float, x: float, y: float) -> bool:
@@ -74,13 +94,16 @@ def collided_at(scenario: Scenario, t_s: float, x: float, y: float) -> bool:
 
 def build_metrics(scenario: Scenario, rows: list[StepRow], runner: str, wall_time_s: float,
                   seed: int = 0, truth: tuple[np.ndarray, np.ndarray] | None = None,
-                  intruder_names: list[str] | None = None) -> tuple[dict[str, Any], Trace]:
+                  intruder_names: list[str] | None = None,
+                  intruder_ids: list[int] | None = None) -> tuple[dict[str, Any], Trace]:
     """metrics.json content and the plotting trace from the step rows of one run.
 
     ``truth``: the simulator's own per-step (min separation, collided) for these rows (the ROS
     graph's sim logs them); without it they are computed here from the rows' positions.
     ``intruder_names``: what the rows' ``intruder:<k>`` refer to (default: the world's intruders;
-    a multi-UAV vehicle also senses the other vehicles, ``fleet.traffic_names``).
+    a multi-UAV vehicle also senses the other vehicles, ``fleet.traffic_names``); ``intruder_ids``:
+    the track id each of them has on the wire (default its index; through a bridge, its ADS-B
+    address).
     """
     prof = scenario.profile
     t = np.array([r.t for r in rows])
@@ -93,8 +116,8 @@ def build_metrics(scenario: Scenario, rows: list[StepRow], runner: str, wall_tim
     below = sep < prof.guidance.r_a_m
     violations = int(np.sum(below[1:] & ~below[:-1]) + (below[0] if len(below) else 0))
     names = scenario.world.obstacle_names
-    int_names = {str(i): n for i, n in enumerate(intruder_names if intruder_names is not None
-                                                 else [it.name for it in scenario.world.intruders])}
+    listed = intruder_names if intruder_names is not None else [it.name for it in scenario.world.intruders]
+    int_names = {str(k): n for k, n in zip(intruder_ids if intruder_ids is not None else range(len(listed)), listed)}
     resolutions, switches, events = [], [], []
     prev_mode, prev_key = "CRUISE", ("none", "none")
     prev_reached, prev_aborted = set(), set()
@@ -192,6 +215,10 @@ def check_expected(metrics: dict[str, Any]) -> list[str]:
         misses.append(f"min_separation_m = {metrics['min_separation_m']}, expected > {exp['min_separation_gt_m']}")
     if "aborted_waypoints" in exp and metrics["aborted_waypoints"] != exp["aborted_waypoints"]:
         misses.append(f"aborted_waypoints = {metrics['aborted_waypoints']}, expected {exp['aborted_waypoints']}")
+    if "intruder_resolutions" in exp:  # which intruders were resolved, each once, in order
+        names = list(dict.fromkeys(r["obstacle"] for r in metrics["resolutions"] if r.get("kind") == "intruder"))
+        if names != list(exp["intruder_resolutions"]):
+            misses.append(f"intruders resolved {names}, expected {list(exp['intruder_resolutions'])}")
     if "resolution_direction" in exp:
         dirs = [r["direction"] for r in metrics["resolutions"] if r.get("kind") == "intruder"]
         if not dirs or dirs[0] != exp["resolution_direction"]:

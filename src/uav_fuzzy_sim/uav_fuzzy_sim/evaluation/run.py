@@ -20,7 +20,7 @@ from uav_fuzzy_nav.guidance import CascadeController
 
 from ..sim.dynamics import UAVState
 from ..sim.loop import closed_loop_step, start_state
-from .metrics import StepRow, Trace, build_metrics, collided_at, write_trajectory_csv
+from .metrics import StepRow, Trace, build_metrics, collided_at, relative_altitudes, write_trajectory_csv
 from .metrics import check_expected, step_row  # noqa: F401  (their home is metrics; kept importable here)
 from ..sim.scenario import Scenario, expand, load_scenario
 
@@ -39,7 +39,7 @@ def run_scenario(scenario: Scenario, controller: CascadeController | None = None
     for n in range(int(round(scenario.duration_s / prof.vehicle.dt_s))):
         t = n * prof.vehicle.dt_s
         collided = collided_at(scenario, t, float(state.uav.x_m[0]), float(state.uav.y_m[0]))
-        state_new, rec = closed_loop_step(state, world, controller)
+        state_new, rec = closed_loop_step(state, world, controller, vertical=relative_altitudes(scenario, t))
         rows.append(step_row(t, state, rec, state_new.mission))
         state = state_new
         if collided or state.mission.done[0]:
@@ -93,7 +93,8 @@ def write_outputs(scenario: Scenario, metrics: dict[str, Any], trace, d: Path, p
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m uav_fuzzy_sim.run", description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", required=True, help="scenario name in config/scenarios or config/multi, a YAML "
-                        "path, 'all' (the single-UAV scenarios) or 'multi' (the multi-UAV ones)")
+                        "path, 'all' (the six paper scenarios), 'multi' (the multi-UAV ones) or 'vertical' (config/vertical: "
+                        "with altitude)")
     parser.add_argument("--out", default="results", help="output directory (default: results)")
     parser.add_argument("--profile", default=None, help="override the scenario's profile (e.g. paper, agile)")
     parser.add_argument("--seed", type=int, default=0, help="recorded in metrics.json; the models are deterministic")

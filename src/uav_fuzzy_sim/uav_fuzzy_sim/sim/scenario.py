@@ -245,13 +245,15 @@ def _world(data: Mapping[str, Any], source: str) -> World:
 
 
 def load_scenario(name_or_path: str, profile: str | None = None) -> Scenario:
-    """Load ``config/scenarios/<name>.yaml``, ``config/multi/<name>.yaml`` (multi-UAV) or a path."""
+    """Load ``config/scenarios/<name>.yaml``, ``config/multi/<name>.yaml`` (multi-UAV),
+    ``config/vertical/<name>.yaml`` (with a vertical geometry) or a path."""
     try:
         path = resolve("scenarios", name_or_path)
     except ConfigError:
-        if not (kind_dir("multi") / f"{name_or_path}.yaml").is_file():
+        kind = next((k for k in ("multi", "vertical") if (kind_dir(k) / f"{name_or_path}.yaml").is_file()), None)
+        if kind is None:
             raise
-        path = resolve("multi", name_or_path)
+        path = resolve(kind, name_or_path)
     return scenario_from_mapping(load_yaml(path), Path(path).name, profile)
 
 
@@ -265,6 +267,12 @@ def multi_names() -> list[str]:
     return sorted(p.stem for p in kind_dir("multi").glob("*.yaml"))
 
 
+def vertical_names() -> list[str]:
+    """The scenarios with a vertical geometry in config/vertical (``vertical``), sorted."""
+    return sorted(p.stem for p in kind_dir("vertical").glob("*.yaml"))
+
+
 def expand(ref: str) -> list[str]:
-    """A ``--scenario`` argument as scenario references: ``all``, ``multi``, or itself."""
-    return scenario_names() if ref == "all" else multi_names() if ref == "multi" else [ref]
+    """A ``--scenario`` argument as scenario references: ``all``, ``multi``, ``vertical``, or itself."""
+    groups = {"all": scenario_names, "multi": multi_names, "vertical": vertical_names}
+    return groups[ref]() if ref in groups else [ref]
