@@ -13,7 +13,7 @@ BUILD_INPUTS := $(wildcard src/*/package.xml src/*/setup.py src/*/setup.cfg) col
                 $(shell find src/*/config -name '*.yaml' 2>/dev/null)
 ENV := source $(VENV)/bin/activate && source install/setup.bash &&
 
-.PHONY: all venv build demo test docs bench montecarlo study faults clean distclean
+.PHONY: all venv build demo test docs bench montecarlo study faults bridges clean distclean
 all: build
 
 venv: $(VENV_STAMP)
@@ -51,6 +51,16 @@ demo: build
 	    --out $(OUT)/multi
 	$(ENV) python -m uav_fuzzy_sim.run --scenario all --profile paper --out $(OUT)/paper_profile --no-plot
 	@echo; cat $(OUT)/summary.md; echo; cat $(OUT)/multi/summary.md; echo; cat $(OUT)/paper_profile/summary.md
+
+# The six paper scenarios through each autopilot bridge, in real time (docs/ardupilot.md,
+# docs/mavlink.md): the sim is the autopilot (ArduPilot's ROS 2 topics, or MAVLink), the bridge and
+# the traffic node run beside the stack, the intruders come as ADS-B. Exits 1 on a missed
+# expectation or a path further than the stated tolerance from the in-process run. About 16 min.
+bridges: build
+	for b in ardupilot mavlink; do \
+	    $(ENV) ROS_DOMAIN_ID=$(DEMO_DOMAIN) python -m uav_fuzzy_sim.bringup --scenario all --clock realtime \
+	        --bridge $$b --check --out $(OUT)/bridges/$$b || exit 1; done
+	@echo; cat $(OUT)/bridges/ardupilot/summary.md; echo; cat $(OUT)/bridges/mavlink/summary.md
 
 # The import contracts (.importlinter), then two streams at once (docs/testing.md): the real-time
 # tests one at a time at normal priority, and beside them at nice 10 (the background load those

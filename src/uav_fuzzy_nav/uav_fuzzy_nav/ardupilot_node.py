@@ -22,13 +22,14 @@ import math
 
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import NavSatFix, NavSatStatus
 
 from .bridges import ardupilot as ap
 from .ros import convert, qos
 from .ros.ardupilot_params import PARAMS, make_config
-from .ros.diagnostics import Diagnostics
+from .ros.diagnostics import Diagnostics, Readiness
 from .ros.managed import ManagedNode
 from .ros.spin import run
 
@@ -58,7 +59,8 @@ class ArduPilotBridge(ManagedNode):
         self.create_subscription(TwistStamped, cfg.ap("twist/filtered"), self.guard("twist", self._on_twist), AP_QOS)
         self.create_subscription(NavSatFix, cfg.ap("navsat"), self.guard("navsat", self._on_navsat), AP_QOS)
         self.create_subscription(Twist, "cmd_vel", self.guard("cmd", self._on_cmd), qos.SENSOR_IN)
-        self.create_timer(1.0, self._on_timer)
+        self.readiness = Readiness(self, (cfg.ap("pose/filtered"), cfg.ap("twist/filtered")))
+        self.create_timer(1.0, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))  # also before /clock
         if self.origin is not None:  # the latched origin again after a deactivate
             self.pub_origin.publish(self._origin_msg())
 
@@ -130,7 +132,8 @@ class ArduPilotBridge(ManagedNode):
 
     def _on_timer(self) -> None:
         level, text = ("OK", "bridging") if self.counts["odometry"] else ("WARN", "no odometry yet from ArduPilot")
-        self.diagnostics.update(level, text, lambda: {**self.counts,
+        ready = self.readiness.check()  # ArduPilot's pose and twist matched (the sim waits for it)
+        self.diagnostics.update(level, text, lambda: {"ready": int(ready), **self.counts,
                                                       **{f"rejected_{k}": v for k, v in self.rejected_by_input.items()}})
 
 

@@ -29,6 +29,7 @@ import time
 import numpy as np
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import NavSatFix, NavSatStatus, PointCloud2
 
 from .bridges import mavlink as mv
@@ -78,9 +79,12 @@ class MavlinkBridge(ManagedNode):
         self.link = MavlinkLink(cfg.url, time.monotonic, cfg.source_system, cfg.source_component, cfg.signing_key,
                                 cfg.allow_unsigned)
         self.create_subscription(Twist, "cmd_vel", self.guard("cmd", self._on_cmd), qos.SENSOR_IN)
-        self.create_timer(0.005, self._drain)
-        self.create_timer(1.0 / cfg.setpoint_rate_hz, self._send_setpoint)
-        self.create_timer(1.0, self._on_second)
+        # the link lives in wall time (heartbeats, PX4's 2 Hz setpoint floor), also under use_sim_time,
+        # whose clock may not move before the vehicle does
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.005, self._drain, clock=steady)
+        self.create_timer(1.0 / cfg.setpoint_rate_hz, self._send_setpoint, clock=steady)
+        self.create_timer(1.0, self._on_second, clock=steady)
         if self.origin is not None:
             self.pub_origin.publish(self._origin_msg())
 
@@ -178,8 +182,11 @@ class MavlinkBridge(ManagedNode):
             return
         s = self.state = mv.vehicle_state(local, self.attitude[1])
         out = Odometry()
-        out.header.stamp, out.header.frame_id = self.get_clock().now().to_msg(), self.config.map_frame
-        out.child_frame_id = self.config.base_frame
+        if self.config.stamp_source == "time_boot_ms":  # a simulator's boot clock is the sim time
+            out.header.stamp = convert.ns_to_stamp(int(msg.time_boot_ms) * 1_000_000)
+        else:
+            out.header.stamp = self.get_clock().now().to_msg()
+        out.header.frame_id, out.child_frame_id = self.config.map_frame, self.config.base_frame
         p = out.pose.pose.position
         p.x, p.y, p.z = s.x_m, s.y_m, s.z_m
         q = out.pose.pose.orientation

@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import NavSatFix, NavSatStatus, PointCloud2
 
 from .ros import convert, qos
@@ -59,7 +60,7 @@ class TrafficNode(ManagedNode):
         if self.config.mavlink_url:
             from .traffic.link import AdsbLink
             self.link = AdsbLink(self.config.mavlink_url, self._now_s)
-        self.create_timer(0.5, self._on_timer)
+        self.create_timer(0.5, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))  # also before /clock
 
     def _close_link(self) -> None:
         if self.link is not None:

@@ -34,6 +34,10 @@ PARAMS = [
     ParamSpec("px4_prestream", False, "PX4 only: stream setpoints outside OFFBOARD too (PX4 ignores them there, but "
               "enters OFFBOARD only while they already arrive); off: no setpoint outside OFFBOARD / GUIDED",
               read_only=True),
+    ParamSpec("stamp_source", "arrival", "the odometry's stamp: arrival (the node's clock when LOCAL_POSITION_NED "
+              "arrives) or time_boot_ms (the autopilot's boot time: for a simulator whose boot clock is the ROS sim "
+              "time, where arrival stamps of 50 ms sim time would collide)", read_only=True,
+              choices=("arrival", "time_boot_ms")),
     ParamSpec("map_frame", "map", "frame_id of the odometry (ENU about the autopilot's EKF origin)", read_only=True),
     ParamSpec("base_frame", "base_link", "child_frame_id of the odometry (FLU)", read_only=True),
 ]
@@ -54,6 +58,7 @@ class MavlinkBridgeConfig:
     px4_prestream: bool
     map_frame: str
     base_frame: str
+    stamp_source: str = "arrival"
 
 
 def signing_key(path: str) -> bytes | None:
@@ -77,4 +82,4 @@ def make_config(values: dict) -> MavlinkBridgeConfig:
                                values["target_system"], values["setpoint_rate_hz"], values["cmd_timeout_s"],
                                values["link_timeout_s"], values["max_pair_dt_s"], signing_key(values["signing_key_file"]),
                                values["allow_unsigned"], values["px4_prestream"], values["map_frame"],
-                               values["base_frame"])
+                               values["base_frame"], values["stamp_source"])

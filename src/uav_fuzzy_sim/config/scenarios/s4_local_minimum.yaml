@@ -14,4 +14,6 @@ obstacles:
 expected:
   goal_reached: true
   collided: false
+  # start, waypoint and cluster are symmetric about y = 0: either way round is the same flight
+  mirror_symmetric_about_x_axis: true
   notes: The paper reports that the minimum separation is violated here; we report what happens and assert only no collision.

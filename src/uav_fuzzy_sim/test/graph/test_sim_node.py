@@ -161,3 +161,34 @@ def test_the_vertical_channel_flies_the_climb_command_and_the_truth_is_3d(tmp_pa
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def _sim_values(**changes) -> dict:
+    from uav_fuzzy_sim.graph.sim_params import PARAMS
+    values = {p.name: p.default for p in PARAMS}
+    values.update(changes)
+    return values
+
+
+@pytest.mark.parametrize("changes,message", [
+    ({"vehicle_interface": "mavlink"}, "parameter vehicle_interface: mavlink needs clock_mode realtime"),
+    ({"vehicle_interface": "ardupilot", "clock_mode": "realtime", "scenario": "m1_head_on"},
+     "parameter vehicle_interface: ardupilot needs clock_mode realtime and one vehicle"),
+    ({"adsb_url": "udpout:127.0.0.1:14550"}, "parameter adsb_url: needs clock_mode realtime"),
+])
+def test_an_autopilot_interface_or_a_receiver_needs_real_time_and_one_vehicle(changes, message):
+    from uav_fuzzy_nav.ros.params import ParameterError
+    from uav_fuzzy_sim.graph.sim_params import make_config
+    with pytest.raises(ParameterError, match=message):
+        make_config(_sim_values(**changes))
+    cfg = make_config(_sim_values(vehicle_interface="mavlink", clock_mode="realtime", adsb_url="udpout:127.0.0.1:9"))
+    assert (cfg.vehicle_interface, cfg.mavlink_url, cfg.mavlink_mode) == ("mavlink", "udpout:127.0.0.1:14540",
+                                                                          "offboard")
+
+
+def test_bringup_refuses_a_bridge_in_lockstep_naming_the_flag(tmp_path):
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.bringup", "--scenario", "s5_slow_uav_intruder",
+                        "--bridge", "mavlink", "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--bridge mavlink: needs --clock realtime" in r.stderr

@@ -9,6 +9,12 @@ node dies the run stops and the exit code is 1 with the node named (``--respawn`
 started again and the run carries on). Ctrl-C / SIGTERM stop
 every child; no process is left behind. Discovery is limited to this host
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless ``--network`` is given.
+
+``--bridge ardupilot|mavlink`` (real time, one vehicle) flies the scenario as on an autopilot:
+the sim speaks ArduPilot's DDS topics or MAVLink, the bridge and the traffic node run beside the
+stack (``supervisor.bridge_arguments``), the intruders arrive as ADS-B, and ``metrics.json``
+adds the flown path against the in-process run (``path_vs_in_process_m``). ``--check`` exits 1
+when a scenario misses its expectations (or, bridged, strays more than ``PATH_TOLERANCE_M``).
 """
 from __future__ import annotations
 
@@ -28,12 +34,19 @@ from uav_fuzzy_nav.profile import profile_to_mapping
 from uav_fuzzy_nav.ros import domain
 
 from .bagread import BagError
+from .mavlink_vehicle import ADSB_ADDRESS_BASE
 from ..evaluation.metrics import StepRow, build_metrics
 from ..evaluation.run import summary_table, write_outputs
 from ..sim.scenario import Scenario, expand, load_scenario
 from .supervisor import (ConfigureFailed, Graph, NodeDied, bring_down, bring_up,  # noqa: F401 (re-exported)
                          check_shared_parameters)
 from .truth import TruthRow, TruthTail, read_truth, truth_path_of
+
+
+#: bridged: the real-time path against the in-process one, step by step (m). The real-time graph
+#: steers on whichever step's inputs arrive, so it differs from the lockstep path by centimetres to
+#: decimetres, never by a different manoeuvre (measured at most 0.68 m, docs/ardupilot.md)
+PATH_TOLERANCE_M = 2.0
 
 
 class Stalled(RuntimeError):
@@ -67,10 +80,11 @@ def rows_from_truth(truth: list[TruthRow], status: dict[int, dict[str, str]], dt
 
 def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, namespace: str,
               timeout_s: float, rclpy_mod, respawn: bool = False, stall_s: float = 30.0,
-              record: Path | None = None) -> dict:
+              record: Path | None = None, bridge: str | None = None) -> dict:
     """One scenario through the graph; returns its metrics (and writes its files); ``record``:
     also a bag of every topic (``bag.BagRecorder``), checked against the truth afterwards. A
-    multi-UAV scenario runs one sim and a detector and a controller per equipped vehicle."""
+    multi-UAV scenario runs one sim and a detector and a controller per equipped vehicle;
+    ``bridge``: the sim is that autopilot (``Graph(bridge=...)``)."""
     from rclpy.executors import SingleThreadedExecutor
 
     from .recorder import StatusRecorder
@@ -90,8 +104,10 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
         from .bag import BagRecorder, expected_types  # and the sim cannot start before they are matched
         bag = BagRecorder(recorder, record, on_message=recorder.heard, expect=expected_types(clock == "lockstep"))
         recorder.gate = bag.ready
+    radii = [i.radius_m for i in scenario.world.intruders]
     graph = Graph(scenario_ref, profile_path.resolve(), clock, namespace, d / "logs", truth=truth_path,
-                  wait_for=("bringup_recorder",), managed=True, vehicles=vehicles)
+                  wait_for=("bringup_recorder",), managed=True, vehicles=vehicles, bridge=bridge,
+                  intruder_radius_m=max(radii, default=5.0))
     if bag is not None:
         bag.set_run_info(run_info(scenario, scenario_ref, clock, namespace, profile_path, graph))
     dt = scenario.profile.vehicle.dt_s
@@ -116,14 +132,48 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     k_done = recorder.done_step(dt)
     cut = min(len(t) for t in truths.values())
     cut = cut if k_done is None else min(cut, k_done + 1)
-    metrics, trace = _graph_metrics(scenario, truths, recorder, cut, time.perf_counter() - wall0)
+    ids = None if bridge is None else [ADSB_ADDRESS_BASE + i for i in range(len(scenario.world.intruders))]
+    metrics, trace = _graph_metrics(scenario, truths, recorder, cut, time.perf_counter() - wall0, ids)
     metrics["clock"] = clock
     metrics["node_exit_codes"] = codes
     metrics["respawns"] = graph.respawns
+    if bridge is not None:
+        metrics["bridge"] = bridge
+        metrics["path_vs_in_process_m"] = path_against_in_process(scenario, trace)
     write_outputs(scenario, metrics, trace, d, plot=True)
     if bag is not None:
         _check_bag(scenario, bag, truth_path, dt, cut, metrics, d)
     return metrics
+
+
+def path_against_in_process(scenario: Scenario, trace) -> dict:
+    """The flown path beside the in-process run of the same scenario, step by step (m). A
+    scenario that says it is mirror symmetric about the x axis (``expected:
+    mirror_symmetric_about_x_axis``, scenario 4: the UAV flies at a symmetric cluster) has two
+    equal ways out, and which one a run takes is a tie that a microsecond decides: it is compared
+    with the nearer of the in-process path and its mirror image (``mirrored`` says which)."""
+    from ..evaluation.run import run_scenario
+    _, ref = run_scenario(scenario)
+    n = min(len(ref.xy), len(trace.xy))
+    flown, ref_xy = np.asarray(trace.xy[:n]), np.asarray(ref.xy[:n])
+    dev = np.hypot(*(flown - ref_xy).T)
+    mirrored = False
+    if scenario.expected.get("mirror_symmetric_about_x_axis"):
+        dev_m = np.hypot(*(flown - ref_xy * [1.0, -1.0]).T)
+        if dev_m.max() < dev.max():
+            dev, mirrored = dev_m, True
+    return {"median": float(np.median(dev)), "max": float(dev.max()), "steps": int(n), "mirrored": mirrored}
+
+
+def misses(metrics: dict) -> list[str]:
+    """What ``--check`` fails on: the scenario's expectations; bridged, the path tolerance."""
+    from ..evaluation.fleet import check_expected_multi
+    from ..evaluation.metrics import check_expected
+    out = check_expected_multi(metrics) if metrics.get("multi") else check_expected(metrics)
+    path = metrics.get("path_vs_in_process_m")
+    if path and path["max"] > PATH_TOLERANCE_M:
+        out.append(f"path {path['max']:.2f} m from the in-process run, tolerance {PATH_TOLERANCE_M} m")
+    return out
 
 
 def _write_profiles(scenario: Scenario, d: Path) -> tuple[Path, dict[str, Path] | None]:
@@ -200,8 +250,9 @@ def _drain_until_quiet(recorder, executor, quiet_s: float) -> None:
 
 
 def _graph_metrics(scenario: Scenario, truths: dict[str, list[TruthRow]], recorder, cut: int,
-                   wall_s: float) -> tuple[dict, object]:
-    """metrics.json from the sim's truth of the first ``cut`` steps; modes from nav_status."""
+                   wall_s: float, intruder_ids: list[int] | None = None) -> tuple[dict, object]:
+    """metrics.json from the sim's truth of the first ``cut`` steps; modes from nav_status;
+    ``intruder_ids``: the intruders' track ids on the wire (bridged: their ADS-B addresses)."""
     dt = scenario.profile.vehicle.dt_s
     if scenario.multi:
         from ..evaluation.fleet import fleet_metrics
@@ -216,7 +267,7 @@ def _graph_metrics(scenario: Scenario, truths: dict[str, list[TruthRow]], record
     rows = rows_from_truth(truth, recorder.status, dt)
     metrics, trace = build_metrics(scenario, rows, "ros_graph", wall_s,
                                    truth=(np.array([r.min_separation_m for r in truth]),
-                                          np.array([r.collided for r in truth])))
+                                          np.array([r.collided for r in truth])), intruder_ids=intruder_ids)
     metrics["steps_without_status"] = sum(r.mode == "NO_STATUS" for r in rows)
     metrics["steps_without_fresh_command"] = sum(r.cmd_age_steps > 0 or r.cmd_source != "controller" for r in truth)
     return metrics, trace
@@ -260,7 +311,8 @@ def record_paths(record: str | None, names: list[str]) -> dict[str, Path | None]
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m uav_fuzzy_sim.bringup", description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", required=True, help="scenario name (config/scenarios or config/multi), a YAML "
-                        "path, 'all' (the single-UAV scenarios) or 'multi' (the multi-UAV ones)")
+                        "path, 'all' (the six paper scenarios), 'multi' (the multi-UAV ones) or 'vertical' (config/vertical: "
+                        "with altitude)")
     parser.add_argument("--clock", choices=["lockstep", "realtime"], default="lockstep")
     parser.add_argument("--out", default="results")
     parser.add_argument("--namespace", default="", help="ROS namespace of the graph (default: none)")
@@ -276,6 +328,13 @@ def build_parser() -> argparse.ArgumentParser:
                              "scenarios: one bag per scenario, BAG/<scenario>, or BAG as a template with "
                              "{scenario}. An earlier bag there is replaced. The run fails (exit 1) if the bag "
                              "lacks the odometry of a step the sim took")
+    parser.add_argument("--bridge", choices=["ardupilot", "mavlink"],
+                        help="fly through an autopilot bridge (real time, single-UAV scenarios): the sim speaks "
+                             "ArduPilot's ROS 2 topics or MAVLink, the bridge and the traffic node run beside the "
+                             "stack, the intruders come as ADS-B (docs/ardupilot.md, docs/mavlink.md)")
+    parser.add_argument("--check", action="store_true",
+                        help="exit 1 when a scenario misses its expectations (bridged: or strays more than "
+                             f"{PATH_TOLERANCE_M} m from the in-process path)")
     parser.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
                         help="serve a live Foxglove view on ws://127.0.0.1:PORT (default 8765) during the run "
                              "(uav_fuzzy_sim.liveview, its own process; log in OUT/liveview.log)")
@@ -291,6 +350,9 @@ def main(argv: list[str] | None = None) -> int:
         if multi and (args.record or args.foxglove is not None):
             raise ConfigError(f"{', '.join(multi)}: --record and --foxglove are for single-UAV scenarios (not yet "
                               f"for multi-UAV ones)")
+        if args.bridge and (args.clock != "realtime" or multi or args.record):
+            raise ConfigError(f"--bridge {args.bridge}: needs --clock realtime and single-UAV scenarios, without "
+                              "--record (an autopilot's interface carries no step stamp)")
         check_shared_parameters({n: params_file(n) for n in ("conflict_detector", "fuzzy_controller")})
         domain_warning = domain.warning(domain.check_environment())
     except (ConfigError, domain.DomainIdError) as exc:
@@ -322,10 +384,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for sc, ref in scenarios:
             m = run_graph(sc, ref, args.clock, out, args.namespace, args.timeout_s, rclpy, args.respawn,
-                          record=bags[sc.name])
+                          record=bags[sc.name], bridge=args.bridge)
             all_metrics.append(m)
+            path = m.get("path_vs_in_process_m")
             print(f"{sc.name}: goal={m['goal_reached']} min_sep={m['min_separation_m']:.2f} m "
-                  f"collided={m['collided']} steps={m['steps']} wall={m['wall_time_s']:.1f} s -> {out / sc.name}")
+                  f"collided={m['collided']} steps={m['steps']} wall={m['wall_time_s']:.1f} s"
+                  + (f" path vs in-process: median {path['median']:.3f} m, max {path['max']:.3f} m" if path else "")
+                  + f" -> {out / sc.name}")
     except (NodeDied, ConfigureFailed, TimeoutError, Stalled, RecordingIncomplete) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
@@ -337,8 +402,18 @@ def main(argv: list[str] | None = None) -> int:
             liveview.stop(view)
         rclpy.try_shutdown()
     out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.md").write_text(f"# Scenario summary (ROS graph, {args.clock})\n\n" + summary_table(all_metrics))
-    return 0
+    how = f"{args.clock}, through the {args.bridge} bridge" if args.bridge else args.clock
+    table = summary_table(all_metrics)
+    if args.bridge:
+        table += "\n| scenario | path vs in-process: median m | max m |\n|---|---|---|\n" + "".join(
+            f"| {m['scenario']}{' (against its mirror image)' if p['mirrored'] else ''} | {p['median']:.3f} "
+            f"| {p['max']:.3f} |\n" for m in all_metrics for p in [m["path_vs_in_process_m"]])
+    (out / "summary.md").write_text(f"# Scenario summary (ROS graph, {how})\n\n" + table)
+    failed = {m["scenario"]: misses(m) for m in all_metrics} if args.check else {}
+    failed = {k: v for k, v in failed.items() if v}
+    for name, why in failed.items():
+        print(f"error: {name}: {'; '.join(why)}", file=sys.stderr)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -15,7 +15,10 @@ set. Clock modes:
   when its offboard setpoints stop.
 
 The first step waits until every node named in ``wait_for_nodes`` subscribes to odom (and a
-cmd_vel publisher exists), then ``start_delay_s``.
+cmd_vel publisher exists), then ``start_delay_s``. With ``vehicle_interface`` ardupilot the state
+is ArduPilot's DDS topics (``ardupilot_vehicle``: the awaited node subscribes to the pose), with
+mavlink a PX4-like MAVLink vehicle (``mavlink_vehicle``: the awaited node subscribes to the scan,
+and the bridge's heartbeat must have come); ``adsb_url`` also sends the intruders as ADS-B.
 """
 from __future__ import annotations
 
@@ -31,6 +34,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan, PointCloud2
 from visualization_msgs.msg import Marker, MarkerArray
 
+from uav_fuzzy_nav.bridges import mavlink as mv
 from uav_fuzzy_nav.command_policy import loiter_command
 from uav_fuzzy_nav.profile import Profile
 from uav_fuzzy_nav.ros import convert, qos
@@ -45,6 +49,7 @@ from ..sim.faults import FaultInjector
 from ..sim.loop import sense
 from ..sim.scenario import VehicleSpec
 from . import ardupilot_vehicle as apv
+from . import mavlink_vehicle as mlv
 from .truth import TruthLog, truth_path_of
 
 _HANDSHAKE_S = 0.25  # lockstep: the first state is sent again this often until the first command arrives
@@ -67,6 +72,7 @@ class SimVehicle:
     pub_intruders: object = None
     pub_mission: object = None
     ap: "apv.ApTopics | None" = None  # vehicle_interface ardupilot (pub_odom is then ArduPilot's pose)
+    mav: "mlv.MavlinkEndpoint | None" = None  # vehicle_interface mavlink (pub_odom is then the scan)
     sub_cmd: object = None
     truth: TruthLog | None = None
     cmd_source: str = "initial"
@@ -132,15 +138,19 @@ class UavSim(ManagedNode):
                       (float(v.start.v_m_s), 0.0), FaultInjector(cfg.faults, cfg.fault_seed + 7919 * i,
                                                                   v.profile.sensing.range_m), z_m=float(v.start.z_m))
             c.truth = TruthLog(truth_path_of(cfg.truth_file, v.name), sc, others) if cfg.truth_file else None
+            c.pub_scan = self.create_publisher(LaserScan, f"{prefix}scan", stream)
             if cfg.vehicle_interface == "ardupilot":  # the state as ArduPilot's DDS topics (ardupilot_vehicle)
                 c.ap = apv.ApTopics(self, cfg.ap_prefix, LocalOrigin(*cfg.home))
                 c.pub_odom = c.ap.pose  # the state's publisher, whose subscribers the start waits for
+            elif cfg.vehicle_interface == "mavlink":  # the state over MAVLink (mavlink_vehicle)
+                c.mav = mlv.MavlinkEndpoint(cfg.mavlink_url, LocalOrigin(*cfg.home), cfg.mavlink_mode)
+                c.pub_odom = c.pub_scan  # the one ROS stream the awaited nodes read from the sim itself
             else:
                 c.pub_odom = self.create_publisher(Odometry, f"{prefix}odom", qos.STREAM_OUT)
-            c.pub_scan = self.create_publisher(LaserScan, f"{prefix}scan", stream)
             c.pub_intruders = self.create_publisher(PointCloud2, f"{prefix}intruders", qos.STREAM_OUT)
             c.pub_mission = self.create_publisher(Path, f"{prefix}mission", qos.LATCHED)
             self.crafts.append(c)
+        self.adsb = mlv.AdsbReceiver(cfg.adsb_url, LocalOrigin(*cfg.home)) if cfg.adsb_url else None
         self.pub_clock = self.create_publisher(Clock, "/clock", qos.CLOCK_OUT)
         self.pub_world = self.create_publisher(MarkerArray, "world_markers", qos.LATCHED)
         self.diagnostics = Diagnostics(self)
@@ -157,6 +167,8 @@ class UavSim(ManagedNode):
             if c.ap is not None:
                 c.sub_cmd = self.create_subscription(TwistStamped, c.ap.cmd_topic, lambda m, i=i: self._on_ap_cmd(m, i),
                                                      apv.AP_QOS)
+            elif c.mav is not None:
+                c.sub_cmd = None  # setpoints come over MAVLink (_poll_mavlink)
             else:
                 c.sub_cmd = self.create_subscription(TwistStamped if stamped else Twist, f"{c.prefix}cmd_vel",
                                                      lambda m, i=i: self._on_cmd(m, i), qos.STREAM)
@@ -188,14 +200,25 @@ class UavSim(ManagedNode):
         return super().on_shutdown(state)
 
     def _close_truth(self) -> None:
+        """The truth files and the MAVLink links (cleanup, shutdown, destroy)."""
         for c in self.crafts:
             if c.truth is not None:
                 c.truth.close()
                 c.truth = None
+            if c.mav is not None:
+                c.mav.close()
+                c.mav = None
+        if getattr(self, "adsb", None) is not None:
+            self.adsb.close()
+            self.adsb = None
 
     def destroy_node(self):
         self._close_truth()
         return super().destroy_node()
+
+    @property
+    def _bridged(self) -> bool:
+        return any(c.ap is not None or c.mav is not None for c in self.crafts)
 
     def _stamp_ns(self, k: int) -> int:
         return int(round(k * self.dt * 1e9))
@@ -223,6 +246,20 @@ class UavSim(ManagedNode):
             c.answered = True
             if all(x.answered for x in self.crafts):  # every vehicle has answered this state
                 self._advance()
+
+    def _poll_mavlink(self) -> None:
+        """vehicle_interface mavlink: the setpoints received (the newest flown, as ``_on_cmd``
+        flies a cmd_vel) and, until the start, the heartbeat that lets the bridge connect."""
+        now = time.monotonic()
+        for c in self.crafts:
+            if c.mav is None:
+                continue
+            sp = c.mav.poll()
+            if sp is not None:
+                v, w, vz = mv.command_of(sp, float(c.uav.psi_rad[0]))
+                c.cmd, c.cmd_vz_m_s, c.cmd_source, c.cmd_k, c.cmd_wall = (v, w), vz, "controller", self.k, now
+            if not self.started:
+                c.mav.heartbeat(now)
 
     def _on_ap_cmd(self, msg: TwistStamped, i: int = 0) -> None:
         """ArduPilot's ``cmd_vel`` (base_link): flown as our command (linear.x, angular.z, linear.z)."""
@@ -269,8 +306,10 @@ class UavSim(ManagedNode):
         reporting = {(i.node_name, i.node_namespace) for i in self.get_publishers_info_by_topic("/diagnostics")}
         said_ready = all(self._node_ready.get(f"{ns.strip('/')}/{n}".lstrip("/")) in ("1", "True")
                          for n, ns, _ in awaited if (n, ns) in reporting)
+        commanded = all(c.mav.peer_heard if c.mav is not None else c.sub_cmd.get_publisher_count() >= 1
+                        for c in self.crafts)  # a cmd_vel publisher, or the MAVLink peer's heartbeat
         connected = (all(crafts and all((n, ns) in subs[id(c)] for c in crafts) for n, ns, crafts in awaited)
-                     and matched and (not awaited or all(c.sub_cmd.get_publisher_count() >= 1 for c in self.crafts)))
+                     and matched and (not awaited or commanded))
         now = time.monotonic()
         if not connected:
             self._connected_at = self._ready_at = None
@@ -286,6 +325,11 @@ class UavSim(ManagedNode):
                                        f"({self._node_ready}); starting anyway")
         if self._ready_at is None:
             self._ready_at = now
+        if now - self._ready_at < self.config.start_delay_s and not self.lockstep and self._bridged:
+            # behind an autopilot's interface: stream the start state (stamp 0) while settling, as an
+            # autopilot streams before a flight, so that the bridge's origin, the traffic tracks and
+            # our nodes are running when the first step comes (a re-sent stamp, as lockstep re-sends)
+            self._publish_state()
         if now - self._ready_at >= self.config.start_delay_s:
             self.started = True
             names = self.config.wait_for_nodes
@@ -314,6 +358,7 @@ class UavSim(ManagedNode):
             self.waiting_since = time.monotonic()
 
     def _realtime_timer(self) -> None:
+        self._poll_mavlink()
         if not self._ready() or self.finished:
             return
         for c in self.crafts:
@@ -397,9 +442,17 @@ class UavSim(ManagedNode):
                 sent += [(c.pub_intruders, convert.intruder_cloud(stamp, p, v, radii, ids, self.frames.map)),
                          (c.pub_scan, convert.laser_scan(stamp, rel, ranges[0], c.profile.sensing.range_m,
                                                          self._frame(c, self.frames.base)))]
+            now = time.monotonic()
+            if self.adsb is not None and not drop:
+                self.adsb.update(now, p, v)
             if c.ap is not None:
                 sent += c.ap.messages(stamp, float(u.x_m[0]), float(u.y_m[0]), c.z_m, float(u.psi_rad[0]),
                                       float(u.v_m_s[0]), c.vz_m_s, float(u.omega_rad_s[0]))
+            elif c.mav is not None:  # the autopilot's stream: every step, whatever the faults do to the sensors
+                c.mav.send_state(now, int(round(t * 1000)), float(u.x_m[0]), float(u.y_m[0]), c.z_m,
+                                 float(u.psi_rad[0]), float(u.v_m_s[0]), c.vz_m_s, float(u.omega_rad_s[0]))
+                if c.mav.traffic_due(now) and not drop:
+                    c.mav.send_traffic(p, v)
             elif self.lockstep or self.k % self.config.fault_odom_every_steps == 0:
                 odom = convert.odometry(stamp, u.x_m[0], u.y_m[0], u.psi_rad[0], u.v_m_s[0], u.omega_rad_s[0],
                                         self.frames.map, self._frame(c, self.frames.base))

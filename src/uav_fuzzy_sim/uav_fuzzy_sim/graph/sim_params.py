@@ -40,16 +40,21 @@ PARAMS = [
     ParamSpec("fault_odom_every_steps", 1, "realtime: publish odometry only every n-th step (a slow odometry)", 1, 100,
               read_only=True),
     ParamSpec("fault_scan_best_effort", False, "publish the scan best-effort (sensor-data QoS)", read_only=True),
-    ParamSpec("vehicle_interface", "ros", "how the own-ship talks: ros (odom, cmd_vel) or ardupilot (ArduPilot's DDS "
-              "topics under ap_prefix: pose/filtered, twist/filtered, navsat in; cmd_vel out; real time, one vehicle)",
-              read_only=True, choices=("ros", "ardupilot")),
+    ParamSpec("vehicle_interface", "ros", "how the own-ship talks: ros (odom, cmd_vel), ardupilot (ArduPilot's DDS "
+              "topics under ap_prefix: pose/filtered, twist/filtered, navsat out; cmd_vel in) or mavlink (a PX4-like "
+              "MAVLink vehicle on mavlink_url, its intruders as ADSB_VEHICLE); both real time, one vehicle; the scan "
+              "stays a ROS topic (a lidar beside the autopilot)", read_only=True, choices=("ros", "ardupilot", "mavlink")),
     ParamSpec("ap_prefix", "/ap", "vehicle_interface ardupilot: where the topics are (AP_DDS: /ap)", read_only=True),
-    ParamSpec("home_lat_deg", -35.363261, "vehicle_interface ardupilot: home latitude (ArduPilot SITL's default)",
-              -90.0, 90.0, read_only=True),
-    ParamSpec("home_lon_deg", 149.16523, "vehicle_interface ardupilot: home longitude", -180.0, 180.0,
-              read_only=True),
-    ParamSpec("home_alt_m", 584.0, "vehicle_interface ardupilot: home altitude above mean sea level (m)", -500.0,
-              1.0e4, read_only=True),
+    ParamSpec("mavlink_url", "udpout:127.0.0.1:14540", "vehicle_interface mavlink: the vehicle's pymavlink connection "
+              "(udpout to the bridge's udpin, as PX4 SITL sends to 14540)", read_only=True),
+    ParamSpec("mavlink_mode", "offboard", "vehicle_interface mavlink: the PX4 mode the vehicle reports (offboard "
+              "flies setpoints; posctl refuses them)", read_only=True, choices=("offboard", "posctl")),
+    ParamSpec("adsb_url", "", "also send the intruders as ADSB_VEHICLE at 5 Hz from a stand-alone receiver on this "
+              "pymavlink connection (e.g. udpout:127.0.0.1:14550 to the traffic node; '' = none)", read_only=True),
+    ParamSpec("home_lat_deg", -35.363261, "vehicle_interface ardupilot / mavlink, adsb_url: home (the local frame's "
+              "origin) latitude (ArduPilot SITL's default)", -90.0, 90.0, read_only=True),
+    ParamSpec("home_lon_deg", 149.16523, "home longitude (deg)", -180.0, 180.0, read_only=True),
+    ParamSpec("home_alt_m", 584.0, "home altitude above mean sea level (m)", -500.0, 1.0e4, read_only=True),
 ]
 
 
@@ -74,6 +79,9 @@ class SimConfig:
     vehicle_interface: str = "ros"
     ap_prefix: str = "/ap"
     home: tuple[float, float, float] = (-35.363261, 149.16523, 584.0)
+    mavlink_url: str = "udpout:127.0.0.1:14540"
+    mavlink_mode: str = "offboard"
+    adsb_url: str = ""
 
 
 def make_config(values: dict) -> SimConfig:
@@ -88,12 +96,16 @@ def make_config(values: dict) -> SimConfig:
                           values["fault_delay_steps"])
     nodes = tuple(n for n in values["wait_for_nodes"] if n and n != "none")
     scenario = load_scenario(values["scenario"], values["profile"] or None)
-    if values["vehicle_interface"] == "ardupilot" and (lockstep or scenario.multi):
-        raise ParameterError("parameter vehicle_interface: ardupilot needs clock_mode realtime and one vehicle "
-                             "(ArduPilot's topics carry no step stamp and name no vehicle)")
+    if values["vehicle_interface"] != "ros" and (lockstep or scenario.multi):
+        raise ParameterError(f"parameter vehicle_interface: {values['vehicle_interface']} needs clock_mode realtime "
+                             "and one vehicle (an autopilot's interface carries no step stamp and names no vehicle)")
+    if values["adsb_url"] and (lockstep or scenario.multi):
+        raise ParameterError("parameter adsb_url: needs clock_mode realtime and one vehicle (a receiver's reports "
+                             "carry no step stamp; its addresses are one vehicle's traffic)")
     return SimConfig(scenario, values["clock_mode"],
                      values["lockstep_resend_s"], nodes, values["start_delay_s"], values["cmd_vel_stamped"],
                      values["cmd_timeout_s"], values["truth_file"], values["stop_on_collision"], faults,
                      values["fault_drop_rate"], values["fault_seed"], values["fault_odom_every_steps"],
                      values["fault_scan_best_effort"], values["vehicle_interface"], values["ap_prefix"],
-                     (values["home_lat_deg"], values["home_lon_deg"], values["home_alt_m"]))
+                     (values["home_lat_deg"], values["home_lon_deg"], values["home_alt_m"]), values["mavlink_url"],
+                     values["mavlink_mode"], values["adsb_url"])

@@ -19,6 +19,52 @@ from uav_fuzzy_nav.configio import ConfigError, load_yaml, params_file
 NODES = (("uav_sim", "uav_fuzzy_sim.sim_node"),
          ("conflict_detector", "uav_fuzzy_nav.detector_node"),
          ("fuzzy_controller", "uav_fuzzy_nav.controller_node"))
+#: ``Graph(bridge=...)``: the autopilot bridge and the traffic node beside the stack, the sim as that autopilot
+BRIDGES = {"ardupilot": ("ardupilot_bridge", "uav_fuzzy_nav.ardupilot_node"),
+           "mavlink": ("mavlink_bridge", "uav_fuzzy_nav.mavlink_node")}
+TRAFFIC_NODE = ("traffic", "uav_fuzzy_nav.traffic_node")
+#: wall time between "the bridge is connected" and the first step: the detector and the controller
+#: read the bridge's odometry, which the sim cannot see them subscribe to
+BRIDGE_START_DELAY_S = 2.0
+
+
+def free_udp_port() -> int:
+    """A UDP port on 127.0.0.1 that nothing holds now."""
+    import socket
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def bridge_arguments(bridge: str, intruder_radius_m: float) -> dict[str, list[str]]:
+    """The extra arguments of each process when the sim is the autopilot behind ``bridge``, as on
+    a real vehicle: the sim speaks ArduPilot's DDS topics (and a stand-alone ADS-B receiver over
+    MAVLink) or a PX4-like MAVLink vehicle (ADS-B on the same link); the bridge turns that into
+    odometry and takes our commands; the traffic node turns the ADS-B reports, about the bridge's
+    ``origin``, into ``traffic/intruders``, which the detector and the controller read instead of
+    the sim's own cloud. The scan stays the sim's ROS topic (a lidar beside the autopilot). ADS-B
+    carries no size: every traffic intruder gets ``intruder_radius_m``."""
+    sim_time = ["-p", "use_sim_time:=true"]  # the sim publishes /clock in real time too: one time base
+    traffic_in = ["-p", "intruder_topics:=[traffic/intruders]"]
+    traffic = sim_time + ["-p", "origin_source:=topic", "-r", "fix:=origin", "-p",
+                          f"intruder_radius_m:={float(intruder_radius_m)}"]
+    sim = ["-p", f"vehicle_interface:={bridge}", "-p", f"start_delay_s:={BRIDGE_START_DELAY_S}"]
+    port = free_udp_port()
+    if bridge == "ardupilot":
+        sim += ["-p", "wait_for_nodes:=[ardupilot_bridge]", "-p", f"adsb_url:=udpout:127.0.0.1:{port}"]
+        traffic += ["-p", f"mavlink_url:=udpin:127.0.0.1:{port}"]
+        node = sim_time
+    elif bridge == "mavlink":
+        sim += ["-p", "wait_for_nodes:=[conflict_detector]", "-p", f"mavlink_url:=udpout:127.0.0.1:{port}"]
+        # a setpoint per control period (20 Hz; the bridge's default 10 Hz would fly every other step on the
+        # previous step's command), stamped with the vehicle's boot time, the sim's step time (arrival
+        # stamps in 50 ms sim time would give two steps one stamp)
+        node = sim_time + ["-p", f"url:=udpin:127.0.0.1:{port}", "-p", "setpoint_rate_hz:=20.0",
+                           "-p", "stamp_source:=time_boot_ms"]
+    else:
+        raise ValueError(f"bridge {bridge!r}: one of {', '.join(BRIDGES)}")
+    return {"uav_sim": sim, "conflict_detector": traffic_in, "fuzzy_controller": traffic_in,
+            BRIDGES[bridge][0]: node, TRAFFIC_NODE[0]: traffic}
 
 
 def die_with_parent() -> None:
@@ -44,12 +90,14 @@ class Graph:
     def __init__(self, scenario: str, profile_path: Path, clock: str, namespace: str, log_dir: Path,
                  extra: dict[str, list[str]] | None = None, only: tuple[str, ...] | None = None,
                  truth: Path | None = None, wait_for: tuple[str, ...] = (), managed: bool = False,
-                 vehicles: dict[str, Path] | None = None):
+                 vehicles: dict[str, Path] | None = None, bridge: str | None = None, intruder_radius_m: float = 5.0):
         """``managed``: start the nodes unconfigured (``autostart:=false``) for a lifecycle
         supervisor (:func:`bring_up`) to configure and activate; else they autostart.
         ``vehicles`` (a multi-UAV scenario): vehicle name -> its profile file; each gets its own
         detector and controller in namespace ``<namespace>/<vehicle>`` (process names
-        ``<vehicle>/conflict_detector``, ...), the sim one process for all."""
+        ``<vehicle>/conflict_detector``, ...), the sim one process for all. ``bridge`` (ardupilot
+        or mavlink, one vehicle, real time): the sim is that autopilot, and the bridge and the
+        traffic node run beside the stack (:func:`bridge_arguments`)."""
         self.procs: dict[str, subprocess.Popen] = {}
         self.cmds: dict[str, list[str]] = {}
         self.respawns: dict[str, int] = {}
@@ -59,12 +107,19 @@ class Graph:
         stacks = [("", profile_path)] if vehicles is None else list(vehicles.items())
         plan = [("uav_sim", NODES[0][1], "", profile_path)] + [
             (f"{v}/{name}" if v else name, module, v, prof) for v, prof in stacks for name, module in NODES[1:]]
+        bridged = {}
+        if bridge is not None:
+            if vehicles is not None or clock != "realtime":
+                raise ValueError("a bridge flies one vehicle in real time")
+            bridged = bridge_arguments(bridge, intruder_radius_m)
+            plan += [(name, module, "", None) for name, module in (BRIDGES[bridge], TRAFFIC_NODE)]
         for proc_name, module, vehicle, prof in plan:
             name = proc_name.rpartition("/")[2]
             if only is not None and name not in only:
                 continue
-            cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file(name)),
-                   "-p", f"profile:={prof}"]
+            cmd = [sys.executable, "-m", module, "--ros-args"]
+            if prof is not None:  # one of our three (the bridges and the traffic node have no file: their defaults)
+                cmd += ["--params-file", str(params_file(name)), "-p", f"profile:={prof}"]
             node_ns = "/".join(x for x in (ns, vehicle) if x)
             if node_ns:
                 cmd += ["-r", f"__ns:=/{node_ns}"]
@@ -78,7 +133,9 @@ class Graph:
                 own = ("conflict_detector", "fuzzy_controller")
                 stack_nodes = own if vehicles is None else tuple(f"{v}/{n}" for v, _ in stacks for n in own)
                 waits = ",".join(stack_nodes + tuple(wait_for))
-                cmd += ["-p", f"scenario:={scenario}", "-p", f"clock_mode:={clock}", "-p", f"wait_for_nodes:=[{waits}]"]
+                cmd += ["-p", f"scenario:={scenario}", "-p", f"clock_mode:={clock}"]
+                if bridge is None:  # else the bridge's (bridge_arguments)
+                    cmd += ["-p", f"wait_for_nodes:=[{waits}]"]
                 if truth is not None:
                     cmd += ["-p", f"truth_file:={truth}"]
             if clock == "lockstep":
@@ -89,7 +146,7 @@ class Graph:
                 if name != "conflict_detector":
                     cmd += ["-p", "cmd_vel_stamped:=true"]
             cmd += ["-p", f"autostart:={'false' if managed else 'true'}"]
-            cmd += (extra or {}).get(name, [])
+            cmd += bridged.get(name, []) + (extra or {}).get(name, [])
             self.cmds[proc_name] = cmd
             self._start(proc_name, "w")
 
