@@ -163,6 +163,12 @@ class ManagedNode(LifecycleNode):
         result = self._run("activate", self.activate)
         if result != TransitionCallbackReturn.SUCCESS:
             super().on_deactivate(state)
+        else:
+            # Also pays, now, for the first log call of the process: rclpy finds each call's caller
+            # through inspect, whose first use maps every loaded module to its file (20-55 ms of CPU
+            # with numpy, scipy and numba loaded). Paid in a callback instead, a fault's first
+            # warning held the detector's conflicts past the controller's deadline under load.
+            self.get_logger().info("active")
         return result
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:

@@ -155,6 +155,17 @@ class UavSim(ManagedNode):
         self.pub_world = self.create_publisher(MarkerArray, "world_markers", qos.LATCHED)
         self.diagnostics = Diagnostics(self)
         self._node_ready: dict[str, str] = {}  # node full name -> its 'ready' on /diagnostics
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """The sensing kernels and the message builders once, unpublished: loading the compiled
+        code in the first step took 0.3 s, a stall at the start of a real-time run."""
+        stamp = convert.ns_to_stamp(0)
+        for i, c in enumerate(self.crafts):
+            ranges, rel = sense(self.scenario.world, c.uav, c.profile)
+            convert.laser_scan(stamp, rel, ranges[0], c.profile.sensing.range_m, self._frame(c, self.frames.base))
+            p, v, radii, ids = self._traffic(i, 0.0)
+            convert.intruder_cloud(stamp, p, v, radii, ids, self.frames.map)
 
     def activate(self) -> None:
         """Command and diagnostics subscriptions, the latched missions and world, the step timers
