@@ -5,8 +5,9 @@ controller meet it only through the bridge (odometry, origin; commands back) and
 node (ADS-B reports to intruders about the bridge's origin). The scan stays a ROS topic. Both
 cores are kept busy (``background_load``).
 
-* Scenario 3 (static obstacles: the scan beside the autopilot) meets its expectations, and its
-  path stays within ``bringup.PATH_TOLERANCE_M`` of the in-process run (``--check``).
+* Scenario 3 (static obstacles: the scan beside the autopilot) through the MAVLink bridge meets
+  its expectations, and its path stays within ``bringup.PATH_TOLERANCE_M`` of the in-process run
+  (``--check``); the ArduPilot bridge flies it in ``make bridges``.
 * Two ADS-B encounters at once (``config/vertical/v1_overflight``): scenario 5's intruder at our
   altitude, resolved anticlockwise with the truth's separation at or above r_a, and an aircraft
   crossing right over the UAV 100 m above, which must raise no conflict and no alert.
@@ -81,7 +82,7 @@ def fly(bridge: str, scenario: str, out, timeout_s: float = 400.0):
 
 
 @pytest.mark.timeout(600)
-@pytest.mark.parametrize("bridge", BRIDGES)
+@pytest.mark.parametrize("bridge", ["mavlink"])  # the ArduPilot six: make bridges (a minute each here)
 def test_scenario_3_static_obstacles_through_the_bridge(tmp_path, background_load, bridge):
     m, truth, _, _, modes = fly(bridge, "s3_aligned_hazard", tmp_path)
     # --check passed: the expectations and the path tolerance; said again here with the figures
