@@ -4,7 +4,6 @@ as an autopilot and reads its position and velocity. With no one commanding it, 
 flies its start state straight on: what MAVSDK reads must be on that line, at the start
 altitude, with the start velocity, placed about the home the sim was given."""
 import math
-import socket
 import time
 
 import numpy as np
@@ -17,6 +16,7 @@ from uav_fuzzy_nav.configio import resolve  # noqa: E402
 from uav_fuzzy_nav.testing import node_process  # noqa: E402
 from uav_fuzzy_nav.traffic.geodetic import LocalOrigin  # noqa: E402
 from uav_fuzzy_sim.graph.mavlink_vehicle import PX4_SITL_HOME  # noqa: E402
+from uav_fuzzy_sim.graph.supervisor import free_udp_port  # noqa: E402
 
 X0, Y0, Z0, PSI0_DEG, V0 = 30.0, -20.0, 15.0, 30.0, 2.0
 
@@ -29,9 +29,7 @@ def test_mavsdk_connects_to_the_sims_mavlink_vehicle_and_reads_its_position_and_
     spec["start"].update(x_m=X0, y_m=Y0, z_m=Z0, psi_deg=PSI0_DEG, v_m_s=V0)
     path = tmp_path / "offset.yaml"
     path.write_text(yaml.safe_dump(spec))
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_udp_port()
     lat0, lon0, alt0 = PX4_SITL_HOME
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     try:

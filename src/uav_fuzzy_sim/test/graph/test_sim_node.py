@@ -149,7 +149,7 @@ def test_the_vertical_channel_flies_the_climb_command_and_the_truth_is_3d(tmp_pa
             if not node.lockstep:  # (in lockstep the answer itself advances the step)
                 node._advance()
         assert node.k == steps
-        node._close_truth()
+        node._close_outputs()
         z, vz = convert.odometry_vertical(sent["pub_odom"][-1])
         assert 0.0 < vz <= lim.vz_max_m_s and vz > 0.9 * lim.vz_max_m_s * (1 - np.exp(-steps * lim.dt_s / lim.tau_z_s))
         assert 20.0 < z < 20.0 + steps * lim.dt_s * lim.vz_max_m_s

@@ -36,6 +36,20 @@ ADSB_VALID = 1 | 2 | 4 | 8 | 128
 TRAFFIC_PERIOD_S = 0.2
 
 
+class Every:
+    """A fixed-rate duty (a 1 Hz heartbeat, 5 Hz reports): ``due(now)`` is true once per period,
+    the first time at once; a late call is not followed by a burst."""
+
+    def __init__(self, period_s: float):
+        self.period_s, self.next_s = period_s, -math.inf
+
+    def due(self, now_s: float) -> bool:
+        if now_s < self.next_s:
+            return False
+        self.next_s = max(self.next_s + self.period_s, now_s)
+        return True
+
+
 def _connect(url: str, component: int):
     os.environ.setdefault("MAVLINK20", "1")
     from pymavlink import mavutil
@@ -67,7 +81,7 @@ class MavlinkEndpoint:
         self.origin = origin
         self.custom_mode = MODES[mode]
         self.peer_heard = False  #: a HEARTBEAT came from the other end (the bridge is connected)
-        self.next_beat = self.next_traffic = -math.inf
+        self.beat, self.traffic = Every(1.0), Every(TRAFFIC_PERIOD_S)
         self.counts = {"setpoints": 0, "setpoints_refused": 0, "commands": 0}
 
     def poll(self) -> mv.Setpoint | None:
@@ -103,8 +117,7 @@ class MavlinkEndpoint:
 
     def heartbeat(self, now_s: float) -> None:
         """The 1 Hz heartbeat and origin, due or not (call as often as you like)."""
-        if now_s >= self.next_beat:
-            self.next_beat = max(self.next_beat + 1.0, now_s)
+        if self.beat.due(now_s):
             self.mav.heartbeat_send(MAV_TYPE_QUADROTOR, mv.MAV_AUTOPILOT_PX4, 1 | mv.MAV_MODE_FLAG_SAFETY_ARMED,
                                     self.custom_mode, 4)
             self._send_origin()
@@ -125,10 +138,7 @@ class MavlinkEndpoint:
         self.heartbeat(now_s)
 
     def traffic_due(self, now_s: float) -> bool:
-        if now_s < self.next_traffic:
-            return False
-        self.next_traffic = max(self.next_traffic + TRAFFIC_PERIOD_S, now_s)
-        return True
+        return self.traffic.due(now_s)
 
     def send_traffic(self, p_m: np.ndarray, v_m_s: np.ndarray) -> None:
         send_traffic(self.mav, self.origin, p_m, v_m_s)
@@ -150,15 +160,13 @@ class AdsbReceiver:
     def __init__(self, url: str, origin: LocalOrigin):
         self.conn = _connect(url, MAV_COMP_ID_ADSB)
         self.origin = origin
-        self.next_beat = self.next_traffic = -math.inf
+        self.beat, self.traffic = Every(1.0), Every(TRAFFIC_PERIOD_S)
 
     def update(self, now_s: float, p_m: np.ndarray, v_m_s: np.ndarray) -> None:
         """Send what is due: the 1 Hz heartbeat, the 5 Hz reports."""
-        if now_s >= self.next_beat:
-            self.next_beat = max(self.next_beat + 1.0, now_s)
+        if self.beat.due(now_s):
             self.conn.mav.heartbeat_send(MAV_TYPE_ADSB, 8, 0, 0, 4)  # MAV_AUTOPILOT_INVALID, MAV_STATE_ACTIVE
-        if now_s >= self.next_traffic:
-            self.next_traffic = max(self.next_traffic + TRAFFIC_PERIOD_S, now_s)
+        if self.traffic.due(now_s):
             send_traffic(self.conn.mav, self.origin, p_m, v_m_s)
 
     def close(self) -> None:

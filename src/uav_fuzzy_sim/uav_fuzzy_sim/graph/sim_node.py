@@ -84,6 +84,11 @@ class SimVehicle:
     vz_m_s: float = 0.0             # climb rate,
     cmd_vz_m_s: float = 0.0         # and the climb-rate command (linear.z; 0 on failsafe: level)
 
+    def take(self, v_m_s: float, omega_rad_s: float, vz_m_s: float, k: int, wall_s: float) -> None:
+        """Fly the controller's command from step ``k`` on (a cmd_vel, or a MAVLink setpoint)."""
+        self.cmd, self.cmd_vz_m_s = (float(v_m_s), float(omega_rad_s)), float(vz_m_s)
+        self.cmd_source, self.cmd_k, self.cmd_wall = "controller", k, wall_s
+
     @property
     def profile(self) -> Profile:
         return self.vehicle.profile
@@ -203,14 +208,14 @@ class UavSim(ManagedNode):
         self.config = dataclasses.replace(self.config, **{k: v for k, v in updates.items() if k in keep})
 
     def on_cleanup(self, state):
-        self._close_truth()
+        self._close_outputs()
         return super().on_cleanup(state)
 
     def on_shutdown(self, state):
-        self._close_truth()
+        self._close_outputs()
         return super().on_shutdown(state)
 
-    def _close_truth(self) -> None:
+    def _close_outputs(self) -> None:
         """The truth files and the MAVLink links (cleanup, shutdown, destroy)."""
         for c in self.crafts:
             if c.truth is not None:
@@ -224,7 +229,7 @@ class UavSim(ManagedNode):
             self.adsb = None
 
     def destroy_node(self):
-        self._close_truth()
+        self._close_outputs()
         return super().destroy_node()
 
     @property
@@ -251,8 +256,7 @@ class UavSim(ManagedNode):
             if isinstance(msg, TwistStamped) and convert.stamp_to_ns(msg.header.stamp) != self._stamp_ns(self.k):
                 self.stale_cmds += 1  # the answer to another state
                 return
-        c.cmd, c.cmd_source, c.cmd_k, c.cmd_wall = (float(v), float(w)), "controller", self.k, time.monotonic()
-        c.cmd_vz_m_s = float(vz)
+        c.take(v, w, vz, self.k, time.monotonic())
         if self.lockstep:
             c.answered = True
             if all(x.answered for x in self.crafts):  # every vehicle has answered this state
@@ -267,8 +271,7 @@ class UavSim(ManagedNode):
                 continue
             sp = c.mav.poll()
             if sp is not None:
-                v, w, vz = mv.command_of(sp, float(c.uav.psi_rad[0]))
-                c.cmd, c.cmd_vz_m_s, c.cmd_source, c.cmd_k, c.cmd_wall = (v, w), vz, "controller", self.k, now
+                c.take(*mv.command_of(sp, float(c.uav.psi_rad[0])), self.k, now)
             if not self.started:
                 c.mav.heartbeat(now)
 
