@@ -115,10 +115,35 @@ def step_outcome(mode: str, reason: str, late: tuple[str, ...], scan_missing: bo
     return Outcome("step", mode, "WARN" if late or scan_missing else "OK", reason, stale, **facts)
 
 
+def step_reason(critical: str, direction: str, *, static_range_m: float = 0.0, static_bearing_deg: float = 0.0,
+                track: int = -1, d_c_m: float = 0.0, tau_s: float = 0.0) -> str:
+    """Why a normal step commands what it does, by its critical object (``static``,
+    ``intruder`` or ``none``): the words of ``nav_status``'s reason and the mode log."""
+    if critical == "static":
+        return (f"static obstacle at {static_range_m:.2f} m, bearing {static_bearing_deg:.0f} deg, "
+                f"passing {direction}")
+    if critical == "intruder":
+        return f"intruder {track} in conflict (d_c {d_c_m:.2f} m, tau {tau_s:.1f} s), resolving {direction}"
+    return "no obstacle inside the safety boundary and no conflict"
+
+
 def degraded_command(v_m_s: float, omega_rad_s: float, resolving_intruder: bool,
                      limits: VehicleLimits) -> tuple[float, float]:
     """The degraded mode's command: the cascade's, at v_min unless an intruder is being resolved."""
     return (v_m_s if resolving_intruder else limits.v_min_m_s), omega_rad_s
+
+
+def degraded_outcome(rejected_in_a_row: int, stale: tuple[str, ...], *, intruder: int | None = None,
+                     direction: int = 0, direction_name: str = "", n_tracks: int = 0,
+                     static: bool = False) -> Outcome:
+    """The degraded mode's outcome (FAILSAFE): why the conflicts are not used, and what the own
+    detection resolves (``intruder``: its track id) or that it flies at v_min."""
+    why = f"the last {rejected_in_a_row} rejected" if rejected_in_a_row else "none within the deadline"
+    if intruder is not None:
+        return Outcome("degraded", "FAILSAFE", "ERROR", f"conflicts stale ({why}): own detection, resolving "
+                       f"intruder {intruder} {direction_name}", stale, 0.0, f"intruder:{intruder}", -1, direction)
+    return Outcome("degraded", "FAILSAFE", "ERROR", f"conflicts stale ({why}): own detection (scan and {n_tracks} "
+                   f"intruder tracks) at v_min", stale, 0.0, "static" if static else "none")
 
 
 class DirectionLatch:

@@ -355,28 +355,21 @@ class FuzzyController(ManagedNode):
         cmd, self.gstate = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
                                           self.mission.active_waypoint(), self.mission.is_final(), state)
         self.latched_own.update(tracks, self.gstate.direction[0])
-        kind, crit = int(cmd.critical_kind[0]), int(cmd.critical_index[0])
-        n = self.sync.sources["conflicts"].rejected_in_a_row
-        why = f"the last {n} rejected" if n else "none within the deadline"
+        kind, crit, direction = int(cmd.critical_kind[0]), int(cmd.critical_index[0]), int(cmd.direction[0])
         v_c, w_c = policy.degraded_command(float(cmd.v_m_s[0]), float(cmd.omega_rad_s[0]), kind == INTRUDER,
                                            prof.vehicle)
-        if kind == INTRUDER:
-            return v_c, w_c, Outcome("degraded", "FAILSAFE", "ERROR", f"conflicts stale ({why}): own detection, "
-                                     f"resolving intruder {int(meta[crit, 0])} "
-                                     f"{cf.direction_name(int(cmd.direction[0]))}", stale, 0.0,
-                                     f"intruder:{int(meta[crit, 0])}", -1, int(cmd.direction[0]))
-        return v_c, w_c, Outcome("degraded", "FAILSAFE", "ERROR", f"conflicts stale ({why}): own detection (scan "
-                                 f"and {len(tracks)} intruder tracks) at v_min", stale, 0.0,
-                                 "static" if kind == STATIC else "none")
+        return v_c, w_c, policy.degraded_outcome(
+            self.sync.sources["conflicts"].rejected_in_a_row, stale,
+            intruder=int(meta[crit, 0]) if kind == INTRUDER else None, direction=direction,
+            direction_name=cf.direction_name(direction), n_tracks=len(tracks), static=kind == STATIC)
 
     def _reason(self, kind, crit, det, ids, direction) -> str:
-        if kind == STATIC:
-            return (f"static obstacle at {det.static_range_m[0]:.2f} m, bearing "
-                    f"{np.degrees(det.static_bearing_rad[0]):.0f} deg, passing {cf.direction_name(direction)}")
-        if kind == INTRUDER:
-            return (f"intruder {int(ids[crit])} in conflict (d_c {det.intruder_metrics.d_c_m[0, crit]:.2f} m, "
-                    f"tau {det.intruder_metrics.tau_s[0, crit]:.1f} s), resolving {cf.direction_name(direction)}")
-        return "no obstacle inside the safety boundary and no conflict"
+        m = det.intruder_metrics
+        return policy.step_reason(
+            "static" if kind == STATIC else "intruder" if kind == INTRUDER else "none", cf.direction_name(direction),
+            static_range_m=float(det.static_range_m[0]), static_bearing_deg=float(np.degrees(det.static_bearing_rad[0])),
+            **({"track": int(ids[crit]), "d_c_m": float(m.d_c_m[0, crit]), "tau_s": float(m.tau_s[0, crit])}
+               if kind == INTRUDER else {}))
 
     # --- output ---------------------------------------------------------------------------------
     def _publish(self, stamp, v_c: float, w_c: float, out: Outcome, vz_c: float = 0.0) -> None:

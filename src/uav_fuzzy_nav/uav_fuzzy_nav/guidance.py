@@ -267,12 +267,73 @@ class CascadeController:
         """
         g, lim = self.profile.guidance, self.profile.vehicle
         B = len(psi)
+        m = det.intruder_metrics
+        eng = self._engage_intruders(det, position, psi, v, omega, waypoint, state)
+        k, d_int, direction = eng.k, eng.d_int, eng.direction
+        has_int = np.isfinite(d_int)
+        # --- static obstacle
+        d_s, th_s = det.static_range_m, det.static_bearing_rad
+        has_static = d_s <= g.safety_boundary_m + g.eta_band_m
+        use_int = has_int & (~has_static | (d_int <= d_s))
+        use_static = has_static & ~use_int
+        # --- fuzzy inputs for every row (rows not using a stage get harmless in-universe values)
+        if direction.shape[1]:
+            rows = np.arange(B)
+            dir_k = direction[rows, k]
+            d_virtual, th_virtual = intercept_obstacle(det.intercept_rel_bearing_rad[rows, k],
+                                                       det.intercept_distance_m[rows, k], m.range_m[rows, k],
+                                                       dir_k, g.tie_break_angle_deg)
+        else:
+            dir_k, d_virtual, th_virtual = np.zeros(B, dtype=int), np.full(B, np.inf), np.full(B, 90.0)
+        th_s_deg = np.degrees(th_s)
+        wp_delta = waypoint - position
+        th_w = np.degrees(cf.wrap_angle(np.arctan2(wp_delta[..., 1], wp_delta[..., 0]) - psi))
+        s_dir, th_static = self._static_side(det, th_s_deg, th_w, use_static, state)
+        d_o = np.where(use_int, np.minimum(d_virtual, self.profile.sensing.range_m),
+                       np.where(use_static, d_s, self.profile.sensing.range_m))
+        th_o1 = np.where(use_int, th_virtual, np.where(use_static, th_static, 90.0))
+        v_oa, w_oa = self._fuzzy("oaflc", self.oaflc(d_o=np.maximum(d_o, 0.0), theta_o1=th_o1))
+        v_pt, w_pt = self._fuzzy("ptflc", self.ptflc(theta_w=th_w, theta_o2=np.abs(th_s_deg)))
+        # Hand-over OAFLC -> PTFLC once the obstacle passes the beam (section 3.2); back to the
+        # OAFLC only when it comes track_hysteresis_deg ahead of the beam again (no chatter).
+        threshold = np.where(state.mode == TRACK, g.track_angle_deg - g.track_hysteresis_deg, g.track_angle_deg)
+        behind = np.abs(th_s_deg) > threshold
+        track = use_static & behind
+        # The resolution geometry (eq. 12-13) holds the UAV speed fixed (gamma = v_u / v_a):
+        # while resolving an intruder the speed is held and only the OAFLC turn is used.
+        v_f = np.where(track, v_pt, np.where(use_int, v, v_oa))
+        w_f = np.where(track, w_pt, w_oa)
+        side_k = dir_k
+        if g.intruder_resolution in ("heading", "manoeuvre") and direction.shape[1]:
+            v_res, w_res, side_k = self._intruder_turn(det, position, psi, v, omega, waypoint, eng, dir_k, use_int)
+            v_f, w_f = np.where(use_int, v_res, v_f), np.where(use_int, w_res, w_f)
+        # --- eq. 14
+        eta = np.where(use_int, 0.0, np.where(use_static, switching_eta(d_s, g.safety_boundary_m, g.eta_band_m), 1.0))
+        v_i, w_i = inverse_dynamics_cruise(position, psi, v, omega, waypoint, final, self.profile)
+        v_c = np.clip(blend(eta, v_i, v_f), lim.v_min_m_s, lim.v_max_m_s)
+        w_c = np.clip(blend(eta, w_i, w_f), -lim.omega_max_rad_s, lim.omega_max_rad_s)
+        mode = np.where(eta >= 1.0, CRUISE, np.where(track, TRACK, AVOID))
+        kind = np.where(use_int, INTRUDER, np.where(use_static & (eta < 1.0), STATIC, NONE))
+        cmd = Command(
+            v_m_s=v_c, omega_rad_s=w_c, mode=mode, eta=eta, critical_kind=kind,
+            critical_index=np.where(use_int, k, -1),
+            direction=np.where(use_int, side_k, np.where(kind == STATIC, s_dir, 0)),
+        )
+        keep = np.where(mode == CRUISE, 0, np.where(use_static, s_dir, state.static_direction))
+        return cmd, GuidanceState(mode=mode, direction=direction, static_direction=keep)
+
+    def _engage_intruders(self, det: Detection, position, psi, v, omega, waypoint,
+                          state: GuidanceState) -> "_Engagement":
+        """Intruders: engage on conflict (eq. 10), latch the resolution direction until released
+        (``release_factor`` of d_m, or with ``clear_path`` until the way back to the waypoint is
+        free); the nearest engaged intruder, its distance less ``intruder_radius_m``."""
+        g = self.profile.guidance
+        B = len(psi)
         m, res = det.intruder_metrics, det.intruder_resolution
-        # --- intruders: engage on conflict, latch the resolution direction until released
         latched = state.direction != 0
         holding = latched & (m.d_c_m < g.release_factor * g.d_m_m) & (m.tau_s >= 0) & (m.tau_s < g.lookahead_s)
-        planning = g.intruder_resolution == "manoeuvre" or g.release_rule == "clear_path"
-        if planning:
+        ip = iv = None
+        if g.intruder_resolution == "manoeuvre" or g.release_rule == "clear_path":
             if not np.isfinite(m.v_r[det.intruder_valid]).all():
                 raise ValueError("intruder relative velocity v_r is not finite: the manoeuvre resolution cannot "
                                  "predict that intruder")
@@ -297,85 +358,64 @@ class CascadeController:
             d_int = d_i[np.arange(B), k]
         else:
             k, d_int = np.zeros(B, dtype=int), np.full(B, np.inf)
-        has_int = np.isfinite(d_int)
-        # --- static obstacle
-        d_s, th_s = det.static_range_m, det.static_bearing_rad
-        has_static = d_s <= g.safety_boundary_m + g.eta_band_m
-        use_int = has_int & (~has_static | (d_int <= d_s))
-        use_static = has_static & ~use_int
-        # --- fuzzy inputs for every row (rows not using a stage get harmless in-universe values)
-        if d_i.shape[1]:
-            rows = np.arange(B)
-            dir_k = direction[rows, k]
-            d_virtual, th_virtual = intercept_obstacle(det.intercept_rel_bearing_rad[rows, k],
-                                                       det.intercept_distance_m[rows, k], m.range_m[rows, k],
-                                                       dir_k, g.tie_break_angle_deg)
-        else:
-            dir_k, d_virtual, th_virtual = np.zeros(B, dtype=int), np.full(B, np.inf), np.full(B, 90.0)
-        th_s_deg = np.degrees(th_s)
-        # Static side. Table 1 has no zero column: an obstacle within +-tie of dead ahead has no
-        # dominant side (the paper's left-right confusion). There the side is the one latched
-        # for this engagement, first chosen as the shorter way around (perception.free_side),
-        # and the obstacle is presented at |theta_o1| = tie on the side opposite to it. Outside
-        # the tie zone the measured side is used and becomes the latched one.
+        return _Engagement(direction=direction, k=k, d_int=d_int, ip=ip, iv=iv)
+
+    def _static_side(self, det: Detection, th_s_deg, th_w, use_static, state: GuidanceState):
+        """The side a static obstacle is passed on, and the bearing presented to the OAFLC.
+
+        Table 1 has no zero column: an obstacle within +-tie of dead ahead has no dominant side
+        (the paper's left-right confusion). There the side is the one latched for this
+        engagement, first chosen as the shorter way around (perception.free_side), and the
+        obstacle is presented at |theta_o1| = tie on the side opposite to it. Outside the tie
+        zone the measured side is used and becomes the latched one."""
+        g = self.profile.guidance
         decisive = np.abs(th_s_deg) >= max(g.tie_break_angle_deg, g.side_hold_deg)
         measured = np.where(th_s_deg > 0, cf.CW, cf.ACW)  # obstacle on the left -> pass it turning right
-        wp_delta = waypoint - position
-        th_w = np.degrees(cf.wrap_angle(np.arctan2(wp_delta[..., 1], wp_delta[..., 0]) - psi))
         side = np.where(det.static_side != 0, det.static_side, np.where(th_w >= 0, cf.ACW, cf.CW))  # tie: waypoint side
         s_dir = np.where(state.static_direction != 0, state.static_direction, side)
         s_dir = np.where(use_static, np.where(decisive, measured, s_dir), 0)
         th_static = np.where(decisive, th_s_deg, -s_dir * np.maximum(np.abs(th_s_deg), g.tie_break_angle_deg))
-        d_o = np.where(use_int, np.minimum(d_virtual, self.profile.sensing.range_m),
-                       np.where(use_static, d_s, self.profile.sensing.range_m))
-        th_o1 = np.where(use_int, th_virtual, np.where(use_static, th_static, 90.0))
-        v_oa, w_oa = self._fuzzy("oaflc", self.oaflc(d_o=np.maximum(d_o, 0.0), theta_o1=th_o1))
-        v_pt, w_pt = self._fuzzy("ptflc", self.ptflc(theta_w=th_w, theta_o2=np.abs(th_s_deg)))
-        # Hand-over OAFLC -> PTFLC once the obstacle passes the beam (section 3.2); back to the
-        # OAFLC only when it comes track_hysteresis_deg ahead of the beam again (no chatter).
-        threshold = np.where(state.mode == TRACK, g.track_angle_deg - g.track_hysteresis_deg, g.track_angle_deg)
-        behind = np.abs(th_s_deg) > threshold
-        track = use_static & behind
-        # The resolution geometry (eq. 12-13) holds the UAV speed fixed (gamma = v_u / v_a):
-        # while resolving an intruder the speed is held and only the OAFLC turn is used.
-        v_f = np.where(track, v_pt, np.where(use_int, v, v_oa))
-        w_f = np.where(track, w_pt, w_oa)
-        side_k = dir_k
-        if g.intruder_resolution in ("heading", "manoeuvre") and d_i.shape[1]:
-            if g.intruder_resolution == "manoeuvre":
-                # the candidate manoeuvre taken (manoeuvre.py): its heading, and its speed
-                off, v_plan = np.zeros(B), v.astype(float).copy()
-                r = np.flatnonzero(use_int)  # planned only where an intruder is served
-                if r.size:
-                    off[r], v_plan[r], _ = mv.plan_reference(position[r], psi[r], v[r], omega[r], waypoint[r],
-                                                             det.intruder_valid[r], ip[r], iv[r], dir_k[r],
-                                                             self.profile)
-                psi_res = psi + off
-                v_f = np.where(use_int, v_plan, v_f)
-                side_k = np.where(off > 0, cf.ACW, np.where(off < 0, cf.CW, dir_k))
-            else:
-                # Tuned variant: the PTFLC (obstacle far behind: its strongest turning row) steers onto
-                # the eq. 11-13 heading of the chosen direction; when that solution is infeasible it
-                # steers 90 deg off the current heading to that side (a turn at the limit).
-                psi_res = resolution_or_turn_away(res.heading_cw_rad[rows, k], res.heading_acw_rad[rows, k],
-                                                  res.feasible_cw[rows, k], res.feasible_acw[rows, k], dir_k, psi)
-            th_res = np.clip(g.intruder_heading_gain * np.degrees(cf.wrap_angle(psi_res - psi)), -180.0, 180.0)
-            _, w_res = self._fuzzy("ptflc", self.ptflc(theta_w=th_res, theta_o2=np.full(B, 180.0)))
-            w_f = np.where(use_int, w_res, w_f)
-        # --- eq. 14
-        eta = np.where(use_int, 0.0, np.where(use_static, switching_eta(d_s, g.safety_boundary_m, g.eta_band_m), 1.0))
-        v_i, w_i = inverse_dynamics_cruise(position, psi, v, omega, waypoint, final, self.profile)
-        v_c = np.clip(blend(eta, v_i, v_f), lim.v_min_m_s, lim.v_max_m_s)
-        w_c = np.clip(blend(eta, w_i, w_f), -lim.omega_max_rad_s, lim.omega_max_rad_s)
-        mode = np.where(eta >= 1.0, CRUISE, np.where(track, TRACK, AVOID))
-        kind = np.where(use_int, INTRUDER, np.where(use_static & (eta < 1.0), STATIC, NONE))
-        cmd = Command(
-            v_m_s=v_c, omega_rad_s=w_c, mode=mode, eta=eta, critical_kind=kind,
-            critical_index=np.where(use_int, k, -1),
-            direction=np.where(use_int, side_k, np.where(kind == STATIC, s_dir, 0)),
-        )
-        keep = np.where(mode == CRUISE, 0, np.where(use_static, s_dir, state.static_direction))
-        return cmd, GuidanceState(mode=mode, direction=direction, static_direction=keep)
+        return s_dir, th_static
+
+    def _intruder_turn(self, det: Detection, position, psi, v, omega, waypoint, eng: "_Engagement", dir_k,
+                       use_int):
+        """The tuned resolutions (``intruder_resolution`` heading or manoeuvre): the speed, turn
+        and side to fly for the served intruder, the turn by the PTFLC onto the resolution heading."""
+        g = self.profile.guidance
+        B = len(psi)
+        v_res = v
+        if g.intruder_resolution == "manoeuvre":
+            # the candidate manoeuvre taken (manoeuvre.py): its heading, and its speed
+            off, v_res = np.zeros(B), v.astype(float).copy()
+            r = np.flatnonzero(use_int)  # planned only where an intruder is served
+            if r.size:
+                off[r], v_res[r], _ = mv.plan_reference(position[r], psi[r], v[r], omega[r], waypoint[r],
+                                                        det.intruder_valid[r], eng.ip[r], eng.iv[r], dir_k[r],
+                                                        self.profile)
+            psi_res = psi + off
+            side_k = np.where(off > 0, cf.ACW, np.where(off < 0, cf.CW, dir_k))
+        else:
+            # Tuned variant: the PTFLC (obstacle far behind: its strongest turning row) steers onto
+            # the eq. 11-13 heading of the chosen direction; when that solution is infeasible it
+            # steers 90 deg off the current heading to that side (a turn at the limit).
+            res, rows, k = det.intruder_resolution, np.arange(B), eng.k
+            psi_res = resolution_or_turn_away(res.heading_cw_rad[rows, k], res.heading_acw_rad[rows, k],
+                                              res.feasible_cw[rows, k], res.feasible_acw[rows, k], dir_k, psi)
+            side_k = dir_k
+        th_res = np.clip(g.intruder_heading_gain * np.degrees(cf.wrap_angle(psi_res - psi)), -180.0, 180.0)
+        _, w_res = self._fuzzy("ptflc", self.ptflc(theta_w=th_res, theta_o2=np.full(B, 180.0)))
+        return v_res, w_res, side_k
+
+
+@dataclass(frozen=True)
+class _Engagement:
+    """The intruders engaged this step (``_engage_intruders``): the latched directions (B, N), the
+    nearest engaged one and its distance (B,), and, for the planning rules, the intruders' states."""
+    direction: np.ndarray
+    k: np.ndarray
+    d_int: np.ndarray
+    ip: np.ndarray | None
+    iv: np.ndarray | None
 
 
 def _extreme_centroids(fis: FuzzySystem, output: str) -> tuple[float, float]:

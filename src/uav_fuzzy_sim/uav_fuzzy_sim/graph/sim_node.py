@@ -27,16 +27,15 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Point, Twist, TwistStamped
+from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock as RclClock, ClockType
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan, PointCloud2
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
 from uav_fuzzy_nav.bridges import mavlink as mv
 from uav_fuzzy_nav.command_policy import loiter_command
-from uav_fuzzy_nav.profile import Profile
 from uav_fuzzy_nav.ros import convert, qos
 from uav_fuzzy_nav.ros.diagnostics import Diagnostics
 from uav_fuzzy_nav.ros.managed import ManagedNode
@@ -47,51 +46,14 @@ from uav_fuzzy_nav.traffic.geodetic import LocalOrigin
 from ..sim.dynamics import UAVState, clamp_command, step, vertical_step
 from ..sim.faults import FaultInjector
 from ..sim.loop import sense
-from ..sim.scenario import VehicleSpec
 from . import ardupilot_vehicle as apv
 from . import mavlink_vehicle as mlv
+from .sim_params import PARAMS, make_config  # the node's parameters
+from .sim_vehicle import SimVehicle, traffic_for, world_markers
+from .start_gate import READY_WAIT_S, Gate, StartGate
 from .truth import TruthLog, truth_path_of
 
 _HANDSHAKE_S = 0.25  # lockstep: the first state is sent again this often until the first command arrives
-_READY_WAIT_S = 10.0  # longest wait for the awaited nodes to report their inputs matched
-
-from .sim_params import PARAMS, make_config  # the node's parameters (sim_params.py)
-
-@dataclasses.dataclass
-class SimVehicle:
-    """One simulated own-ship: its state, its topics (under ``prefix``: '' for the single UAV of a
-    paper scenario, '<name>/' for each vehicle of a multi-UAV one) and its command bookkeeping."""
-
-    vehicle: VehicleSpec
-    prefix: str
-    uav: UAVState
-    cmd: tuple[float, float]
-    inject: FaultInjector
-    pub_odom: object = None
-    pub_scan: object = None
-    pub_intruders: object = None
-    pub_mission: object = None
-    ap: "apv.ApTopics | None" = None  # vehicle_interface ardupilot (pub_odom is then ArduPilot's pose)
-    mav: "mlv.MavlinkEndpoint | None" = None  # vehicle_interface mavlink (pub_odom is then the scan)
-    sub_cmd: object = None
-    truth: TruthLog | None = None
-    cmd_source: str = "initial"
-    cmd_k: int = 0                  # step at which the applied command arrived
-    cmd_wall: float | None = None   # wall time of the newest command
-    answered: bool = False          # lockstep: the command for the current state has come
-    failsafe_steps: int = 0
-    z_m: float = 0.0                # the vertical channel (dynamics.vertical_step): altitude,
-    vz_m_s: float = 0.0             # climb rate,
-    cmd_vz_m_s: float = 0.0         # and the climb-rate command (linear.z; 0 on failsafe: level)
-
-    def take(self, v_m_s: float, omega_rad_s: float, vz_m_s: float, k: int, wall_s: float) -> None:
-        """Fly the controller's command from step ``k`` on (a cmd_vel, or a MAVLink setpoint)."""
-        self.cmd, self.cmd_vz_m_s = (float(v_m_s), float(omega_rad_s)), float(vz_m_s)
-        self.cmd_source, self.cmd_k, self.cmd_wall = "controller", k, wall_s
-
-    @property
-    def profile(self) -> Profile:
-        return self.vehicle.profile
 
 
 class UavSim(ManagedNode):
@@ -127,13 +89,9 @@ class UavSim(ManagedNode):
         self.stale_cmds = 0
         self.dropped = 0
         self._sent: list = []
-        self._connected_at: float | None = None
-        self._ready_warned = False
-        self._ready_at: float | None = None
-        w = sc.world
+        self.gate = StartGate(cfg.wait_for_nodes)
         self.drop_rng = np.random.default_rng(cfg.fault_seed + 1)
         names = [v.name for v in sc.vehicles]
-        self.radii = np.array([i.radius_m for i in w.intruders])
         stream = qos.SENSOR_IN if cfg.fault_scan_best_effort else qos.STREAM_OUT
         self.crafts = []
         for i, v in enumerate(sc.vehicles):
@@ -159,7 +117,6 @@ class UavSim(ManagedNode):
         self.pub_clock = self.create_publisher(Clock, "/clock", qos.CLOCK_OUT)
         self.pub_world = self.create_publisher(MarkerArray, "world_markers", qos.LATCHED)
         self.diagnostics = Diagnostics(self)
-        self._node_ready: dict[str, str] = {}  # node full name -> its 'ready' on /diagnostics
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -168,8 +125,8 @@ class UavSim(ManagedNode):
         stamp = convert.ns_to_stamp(0)
         for i, c in enumerate(self.crafts):
             ranges, rel = sense(self.scenario.world, c.uav, c.profile)
-            convert.laser_scan(stamp, rel, ranges[0], c.profile.sensing.range_m, self._frame(c, self.frames.base))
-            p, v, radii, ids = self._traffic(i, 0.0)
+            convert.laser_scan(stamp, rel, ranges[0], c.profile.sensing.range_m, c.frame(self.frames.base))
+            p, v, radii, ids = traffic_for(self.scenario.world, self.crafts, i, 0.0)
             convert.intruder_cloud(stamp, p, v, radii, ids, self.frames.map)
 
     def activate(self) -> None:
@@ -189,7 +146,7 @@ class UavSim(ManagedNode):
                 c.sub_cmd = self.create_subscription(TwistStamped if stamped else Twist, f"{c.prefix}cmd_vel",
                                                      lambda m, i=i: self._on_cmd(m, i), qos.STREAM)
             c.pub_mission.publish(convert.path(convert.ns_to_stamp(0), c.vehicle.waypoints, self.frames.map))
-        self.pub_world.publish(self._world_markers())
+        self.pub_world.publish(world_markers(self.scenario.world, self.frames.map))
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep:
             self.create_timer(0.01, self._lockstep_timer, clock=steady)
@@ -286,65 +243,26 @@ class UavSim(ManagedNode):
         self._on_cmd(msg, i)
 
     def _on_diagnostics(self, msg) -> None:
-        if self.started:
-            return
-        for st in msg.status:
-            for kv in st.values:
-                if kv.key == "ready":
-                    self._node_ready[st.name] = kv.value
+        if not self.started:
+            self.gate.on_diagnostics(msg)
 
     # --- clocking ------------------------------------------------------------------------------
-    def _awaited(self) -> list[tuple[str, str, list[SimVehicle]]]:
-        """(node, namespace, the crafts whose odom it must subscribe to) of every awaited node: a
-        plain name is a node of this namespace that reads every vehicle's odom (a recorder); in a
-        multi-UAV scenario ``<vehicle>/<node>`` is that vehicle's node, in namespace ns/<vehicle>."""
-        ns = self.get_namespace().rstrip("/")
-        out = []
-        for name in self.config.wait_for_nodes:
-            sub, _, node = name.rpartition("/")
-            crafts = [c for c in self.crafts if c.vehicle.name == sub] if sub else self.crafts
-            out.append((node, f"{ns}/{sub}" if sub else (ns or "/"), crafts))
-        return out
-
     def _ready(self) -> bool:
+        """Whether the run has started (``start_gate``); starts it when the gate opens."""
         if self.started:
             return True
-        awaited = self._awaited()
-        subs = {id(c): {(i.node_name, i.node_namespace) for i in self.get_subscriptions_info_by_topic(
-            c.pub_odom.topic_name)} for c in self.crafts}
-        # every subscription the graph knows of on our streams is matched (none would miss step 0)
-        pubs = [self.pub_clock] + [p for c in self.crafts for p in (c.pub_odom, c.pub_scan, c.pub_intruders)]
-        matched = all(pub.get_subscription_count() >= len(self.get_subscriptions_info_by_topic(pub.topic_name))
-                      for pub in pubs)
-        # an awaited node that reports on /diagnostics must say its own inputs are matched
-        reporting = {(i.node_name, i.node_namespace) for i in self.get_publishers_info_by_topic("/diagnostics")}
-        said_ready = all(self._node_ready.get(f"{ns.strip('/')}/{n}".lstrip("/")) in ("1", "True")
-                         for n, ns, _ in awaited if (n, ns) in reporting)
-        commanded = all(c.mav.peer_heard if c.mav is not None else c.sub_cmd.get_publisher_count() >= 1
-                        for c in self.crafts)  # a cmd_vel publisher, or the MAVLink peer's heartbeat
-        connected = (all(crafts and all((n, ns) in subs[id(c)] for c in crafts) for n, ns, crafts in awaited)
-                     and matched and (not awaited or commanded))
-        now = time.monotonic()
-        if not connected:
-            self._connected_at = self._ready_at = None
-            return False
-        if self._connected_at is None:
-            self._connected_at = now
-        if not said_ready:
-            if now - self._connected_at < _READY_WAIT_S:
-                return False
-            if not self._ready_warned:  # e.g. a QoS-incompatible publisher that can never match
-                self._ready_warned = True
-                self.get_logger().warn(f"awaited nodes did not report their inputs matched within {_READY_WAIT_S} s "
-                                       f"({self._node_ready}); starting anyway")
-        if self._ready_at is None:
-            self._ready_at = now
-        if now - self._ready_at < self.config.start_delay_s and not self.lockstep and self._bridged:
+        streams = [self.pub_clock] + [p for c in self.crafts for p in (c.pub_odom, c.pub_scan, c.pub_intruders)]
+        gate, gave_up = self.gate.check(*self.gate.connected(self, self.crafts, streams), time.monotonic(),
+                                        self.config.start_delay_s)
+        if gave_up:
+            self.get_logger().warn(f"awaited nodes did not report their inputs matched within {READY_WAIT_S} s "
+                                   f"({self.gate.node_ready}); starting anyway")
+        if gate is Gate.SETTLE and not self.lockstep and self._bridged:
             # behind an autopilot's interface: stream the start state (stamp 0) while settling, as an
             # autopilot streams before a flight, so that the bridge's origin, the traffic tracks and
             # our nodes are running when the first step comes (a re-sent stamp, as lockstep re-sends)
             self._publish_state()
-        if now - self._ready_at >= self.config.start_delay_s:
+        if gate is Gate.START:
             self.started = True
             names = self.config.wait_for_nodes
             self.get_logger().info(f"graph connected ({', '.join(names) or 'no nodes awaited'}): starting")
@@ -419,24 +337,6 @@ class UavSim(ManagedNode):
         self.get_logger().info(reason)
         self._diagnose()
 
-    def _traffic(self, i: int, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """What vehicle ``i`` is told of the traffic (as ADS-B or Remote ID would): the other
-        vehicles, then the world's intruders (``fleet.traffic``'s order, each row's id its index
-        there: the track numbers of this vehicle's own traffic source); its detector applies its
-        own field of regard and range (``perception.detect``), the one home of the sensing model.
-        Returns (p (N, 3), v (N, 3), radius, id): positions and velocities with their altitude and
-        climb rate."""
-        w = self.scenario.world
-        p, v = w.intruder_states(t_s)
-        z, vz = w.intruder_altitudes(t_s) if w.intruders else (np.zeros(0), np.zeros(0))
-        p, v = np.column_stack([p, z]), np.column_stack([v, vz])
-        others = [c for j, c in enumerate(self.crafts) if j != i]
-        if others:
-            p = np.concatenate([np.stack([np.r_[c.uav.position[0], c.z_m] for c in others]), p])
-            v = np.concatenate([np.stack([np.r_[c.uav.velocity[0], c.vz_m_s] for c in others]), v])
-        radii = np.concatenate([[c.vehicle.radius_m for c in others], self.radii])
-        return p, v, radii, np.arange(len(p), dtype=float)
-
     def _publish_state(self) -> None:
         stamp = convert.ns_to_stamp(self._stamp_ns(self.k))
         t = self.k * self.dt
@@ -446,7 +346,7 @@ class UavSim(ManagedNode):
         if drop:
             self.dropped += 1
         for i, c in enumerate(self.crafts):
-            p, v, radii, ids = self._traffic(i, t)
+            p, v, radii, ids = traffic_for(self.scenario.world, self.crafts, i, t)
             ranges, rel = sense(self.scenario.world, c.uav, c.profile)
             # faults (identity unless configured) act on the horizontal state, as before the altitude
             ranges, p_h, v_h = c.inject(ranges, p[None, :, :2].copy(), v[None, :, :2].copy())
@@ -455,7 +355,7 @@ class UavSim(ManagedNode):
             if not drop:
                 sent += [(c.pub_intruders, convert.intruder_cloud(stamp, p, v, radii, ids, self.frames.map)),
                          (c.pub_scan, convert.laser_scan(stamp, rel, ranges[0], c.profile.sensing.range_m,
-                                                         self._frame(c, self.frames.base)))]
+                                                         c.frame(self.frames.base)))]
             now = time.monotonic()
             if self.adsb is not None and not drop:
                 self.adsb.update(now, p, v)
@@ -469,7 +369,7 @@ class UavSim(ManagedNode):
                     c.mav.send_traffic(p, v)
             elif self.lockstep or self.k % self.config.fault_odom_every_steps == 0:
                 odom = convert.odometry(stamp, u.x_m[0], u.y_m[0], u.psi_rad[0], u.v_m_s[0], u.omega_rad_s[0],
-                                        self.frames.map, self._frame(c, self.frames.base))
+                                        self.frames.map, c.frame(self.frames.base))
                 odom.pose.pose.position.z, odom.twist.twist.linear.z = c.z_m, c.vz_m_s  # level: body z is up
                 sent.append((c.pub_odom, odom))
         for pub, m in sent:
@@ -477,11 +377,6 @@ class UavSim(ManagedNode):
         self._sent = sent
         if self.lockstep:
             self.waiting_since = time.monotonic()
-
-    def _frame(self, c: SimVehicle, frame: str) -> str:
-        """A vehicle's own body frame: ``<vehicle>/base_link`` in a multi-UAV scenario (REP 105
-        with one tf prefix per robot), the frame as set for the single UAV."""
-        return f"{c.prefix}{frame}" if c.prefix and not frame.startswith(c.prefix) else frame
 
     def _diagnose(self) -> None:
         if self.finished:
@@ -498,25 +393,6 @@ class UavSim(ManagedNode):
             "rejected_cmd_vel": self.rejected, "stale_cmd_vel": self.stale_cmds, "dropped_updates": self.dropped,
             "vehicle_failsafe_steps": sum(c.failsafe_steps for c in self.crafts), "finished": int(self.finished),
             **({"vehicles": len(self.crafts)} if len(self.crafts) > 1 else {})})
-
-    def _world_markers(self) -> MarkerArray:
-        arr = MarkerArray()
-        w = self.scenario.world
-        for i, poly in enumerate(w.polygons):
-            m = Marker(ns="obstacles", id=i, type=Marker.LINE_STRIP, action=Marker.ADD)
-            m.header.frame_id = self.frames.map
-            m.pose.orientation.w, m.scale.x, m.color.a = 1.0, 0.1, 1.0
-            m.points = [Point(x=float(x), y=float(y)) for x, y in np.vstack([poly.vertices, poly.vertices[:1]])]
-            arr.markers.append(m)
-        for j, c in enumerate(w.circles):
-            m = Marker(ns="obstacles", id=len(w.polygons) + j, type=Marker.CYLINDER, action=Marker.ADD)
-            m.header.frame_id = self.frames.map
-            m.pose.position.x, m.pose.position.y = float(c.center[0]), float(c.center[1])
-            m.pose.orientation.w = 1.0
-            m.scale.x = m.scale.y = 2 * c.radius_m
-            m.scale.z, m.color.a = 0.5, 1.0
-            arr.markers.append(m)
-        return arr
 
 
 def main(args: list[str] | None = None) -> int:
