@@ -261,7 +261,8 @@ class ConflictDetector(ManagedNode):
         self.alert_top = top_alert(table)
         self._diagnose()  # an alert that changes goes out at once
         wall = time.monotonic()
-        if cfg.publish_markers and wall - self._markers_at >= cfg.markers_period_s:
+        if cfg.publish_markers and wall - self._markers_at >= cfg.markers_period_s and \
+                self.pub_markers.get_subscription_count():  # built only for a reader (about 10 ms each)
             self._markers_at = wall
             self.pub_markers.publish(self._markers(msg.header.stamp, pos, vel, psi, table, world))
 
@@ -323,7 +324,8 @@ class ConflictDetector(ManagedNode):
             self._warn(f"{bad} bands rows outside the wire bounds not sent")
         self.pub_bands.publish(convert.bands_cloud(stamp, table, world))
         wall = time.monotonic()
-        if self.config.publish_markers and wall - self._bands_markers_at >= self.config.markers_period_s:
+        if self.config.publish_markers and wall - self._bands_markers_at >= self.config.markers_period_s and \
+                self.pub_bands_markers.get_subscription_count():
             self._bands_markers_at = wall
             self.pub_bands_markers.publish(self._bands_markers(stamp, world, state[0], state[1], table))
 
