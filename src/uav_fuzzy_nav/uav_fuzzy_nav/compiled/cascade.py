@@ -50,24 +50,14 @@ def _fuzzy_map(out, v_lo, v_hi, w_scale, prm):
     return v, out[1] * w_scale
 
 
-@kernel
-def cascade_row(px, py, psi, v, omega, wx, wy, final,
-                s_range, s_bearing, s_side, valid, rng, d_c, tau, conflict, res_dir,
-                h_cw, h_acw, f_cw, f_acw, rel_bearing, i_rel, s_u, v_r,
-                mode_in, dir_in, sdir_in, prm, oa, oa_work, pt, pt_work, fis_out, dir_out):
-    """One control step of one vehicle. Writes the new latched directions into ``dir_out`` (N,)
-    and returns (v_c, omega_c, mode, eta, kind, index, direction, static_direction)."""
-    n_int = rng.shape[0]
-    q = prm[P_PLAN0:]
-    res_mode = int(prm[P_HEADING_MODE])
-    clear_rule = prm[P_RELEASE_CLEAR] > 0
-    ip, iv = np.empty((n_int, 2)), np.empty((n_int, 2))
-    if n_int > 0 and (res_mode == MANOEUVRE or clear_rule):
-        intruder_states(px, py, psi, v, valid, rng, rel_bearing, v_r, ip, iv)
+@kernel(inline=True)
+def _engage(px, py, psi, v, omega, wx, wy, valid, rng, d_c, tau, conflict, res_dir, rel_bearing, dir_in, prm,
+            clear_rule, ip, iv, q, dir_out):
+    """CascadeController._engage_intruders for one vehicle: engage on conflict, latch the
+    resolution direction until released (into ``dir_out``); (k, d_int) of the nearest engaged."""
     clear = -1  # the clear_path release test, computed once when first needed
-    # --- intruders: engage on conflict, latch the resolution direction until released
     k, d_int = 0, np.inf
-    for n in range(n_int):
+    for n in range(rng.shape[0]):
         latched = dir_in[n] != 0
         holding = latched and (d_c[n] < prm[P_RELEASE_DM]) and (tau[n] >= 0) and (tau[n] < prm[P_LOOKAHEAD])
         if latched and not holding and clear_rule and valid[n]:
@@ -85,6 +75,40 @@ def cascade_row(px, py, psi, v, omega, wx, wy, final,
             d_i = np.inf
         if d_i < d_int:
             k, d_int = n, d_i
+    return k, d_int
+
+
+@kernel(inline=True)
+def _static_side(th_s_deg, th_w, s_side, sdir_in, use_static, tie, prm):
+    """CascadeController._static_side for one vehicle: (side passed, bearing shown to the OAFLC)."""
+    decisive = abs(th_s_deg) >= max(tie, prm[P_SIDE_HOLD])
+    measured = CW if th_s_deg > 0 else ACW
+    side = s_side if s_side != 0 else (ACW if th_w >= 0 else CW)
+    s_dir = sdir_in if sdir_in != 0 else side
+    if use_static:
+        s_dir = measured if decisive else s_dir
+    else:
+        s_dir = 0
+    th_static = th_s_deg if decisive else -s_dir * max(abs(th_s_deg), tie)
+    return s_dir, th_static
+
+
+@kernel
+def cascade_row(px, py, psi, v, omega, wx, wy, final,
+                s_range, s_bearing, s_side, valid, rng, d_c, tau, conflict, res_dir,
+                h_cw, h_acw, f_cw, f_acw, rel_bearing, i_rel, s_u, v_r,
+                mode_in, dir_in, sdir_in, prm, oa, oa_work, pt, pt_work, fis_out, dir_out):
+    """One control step of one vehicle. Writes the new latched directions into ``dir_out`` (N,)
+    and returns (v_c, omega_c, mode, eta, kind, index, direction, static_direction)."""
+    n_int = rng.shape[0]
+    q = prm[P_PLAN0:]
+    res_mode = int(prm[P_HEADING_MODE])
+    clear_rule = prm[P_RELEASE_CLEAR] > 0
+    ip, iv = np.empty((n_int, 2)), np.empty((n_int, 2))
+    if n_int > 0 and (res_mode == MANOEUVRE or clear_rule):
+        intruder_states(px, py, psi, v, valid, rng, rel_bearing, v_r, ip, iv)
+    k, d_int = _engage(px, py, psi, v, omega, wx, wy, valid, rng, d_c, tau, conflict, res_dir, rel_bearing,
+                       dir_in, prm, clear_rule, ip, iv, q, dir_out)
     has_int = math.isfinite(d_int)
     # --- static obstacle
     d_s, th_s = s_range, s_bearing
@@ -99,16 +123,8 @@ def cascade_row(px, py, psi, v, omega, wx, wy, final,
     else:
         dir_k, d_virtual, th_virtual = 0, np.inf, 90.0
     th_s_deg = th_s * RAD2DEG
-    decisive = abs(th_s_deg) >= max(tie, prm[P_SIDE_HOLD])
-    measured = CW if th_s_deg > 0 else ACW
     th_w = wrap(math.atan2(wy - py, wx - px) - psi) * RAD2DEG
-    side = s_side if s_side != 0 else (ACW if th_w >= 0 else CW)
-    s_dir = sdir_in if sdir_in != 0 else side
-    if use_static:
-        s_dir = measured if decisive else s_dir
-    else:
-        s_dir = 0
-    th_static = th_s_deg if decisive else -s_dir * max(abs(th_s_deg), tie)
+    s_dir, th_static = _static_side(th_s_deg, th_w, s_side, sdir_in, use_static, tie, prm)
     if use_int:
         d_o, th_o1 = min(d_virtual, prm[P_RANGE]), th_virtual
     elif use_static:
