@@ -137,6 +137,7 @@ def pair():
     det.pub.publish = lambda m: (ctl._on_conflicts(m), real(m))
     det.bands_sent = []
     det.pub_bands.publish = det.bands_sent.append
+    det.pub_bands.get_subscription_count = lambda: 1  # the stand-in reader: bands are computed for readers only
     yield det, ctl, sent
     det.destroy_node()
     ctl.destroy_node()

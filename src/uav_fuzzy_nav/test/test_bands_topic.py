@@ -109,6 +109,7 @@ def test_bands_rows_out_of_the_wire_bounds_are_not_sent(graph):
     det, _, _ = graph
     sent = []
     det.pub_bands.publish = sent.append
+    det.pub_bands.get_subscription_count = lambda: 1  # a stand-in reader (bands are computed for readers only)
     stamp = convert.ns_to_stamp(5_000_000_000)
     det._on_intruders(convert.intruder_cloud(stamp, np.array([[5.0, 0.0]]), np.array([[-1.0, 0.0]]), np.array([0.5]),
                                              np.array([1.0])))
@@ -123,9 +124,31 @@ def test_a_failure_in_the_bands_never_withholds_the_conflicts(graph):
     det, _, _ = graph
     conflicts, bands = [], []
     det.pub.publish, det.pub_bands.publish = conflicts.append, bands.append
+    det.pub_bands.get_subscription_count = lambda: 1
 
     def broken(*_):
         raise RuntimeError("boom")
     det._bands = broken
     _step(det, 5_000_000_000, 10.0)
     assert len(conflicts) == 1 and not bands and det.withheld == 0
+
+
+def test_the_bands_are_computed_only_while_a_reader_subscribes(graph):
+    """No reader of ``bands`` or ``bands_markers``: no bands computed (the conflicts still go out);
+    a reader of either: computed and sent."""
+    det, _, _ = graph
+    conflicts, bands, calls = [], [], []
+    det.pub.publish, det.pub_bands.publish = conflicts.append, bands.append
+    real = det._bands
+    det._bands = lambda *a, **k: (calls.append(1), real(*a, **k))[1]
+    readers = {"bands": 0, "markers": 0}
+    det.pub_bands.get_subscription_count = lambda: readers["bands"]
+    det.pub_bands_markers.get_subscription_count = lambda: readers["markers"]
+    _step(det, 5_000_000_000, 10.0)
+    assert len(conflicts) == 1 and not calls and not bands
+    readers["markers"] = 1
+    _step(det, 5_050_000_000, 10.0)
+    assert len(conflicts) == 2 and len(calls) == 1 and len(bands) == 1
+    readers["markers"], readers["bands"] = 0, 1
+    _step(det, 5_100_000_000, 10.0)
+    assert len(conflicts) == 3 and len(calls) == 2 and len(bands) == 2

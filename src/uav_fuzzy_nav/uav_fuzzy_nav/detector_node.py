@@ -252,7 +252,7 @@ class ConflictDetector(ManagedNode):
         self.pub.publish(out)
         self.published += 1
         self._last_msg = (d.stamp_ns, out)
-        if cfg.publish_bands:
+        if cfg.publish_bands and self._bands_read():
             dz, dvz, _ = relative_altitude(rows, z, vz)
             self._publish_bands(msg.header.stamp, world, (x, y, psi, v, omega), rows, det.intruder_valid[0],
                                 vertical_windows(dz, dvz, cfg.profile))
@@ -297,6 +297,12 @@ class ConflictDetector(ManagedNode):
         self._bands((0.0, 0.0, 0.0, 1.0, 0.0), np.array([[5.0, 0.0, -1.0, 0.0]]), np.ones(1, bool))
         self.pub_bands = self.create_publisher(PointCloud2, "bands", qos.stream_out(self.config.lockstep))
         self.pub_bands_markers = self.create_publisher(MarkerArray, "bands_markers", qos.DISPLAY)
+
+    def _bands_read(self) -> bool:
+        """Whether a reader subscribes to ``bands`` or ``bands_markers``: the bands (a third of a
+        detection cycle) are computed only for one, as an image pipeline renders only for a viewer."""
+        return bool(self.pub_bands.get_subscription_count()
+                    or (self.config.publish_markers and self.pub_bands_markers.get_subscription_count()))
 
     def _bands(self, state, intruders: np.ndarray, valid: np.ndarray, vertical=None) -> np.ndarray:
         """The bands table (rows of wire.BANDS_FIELDS) of own state (x, y, psi, v, omega) against
