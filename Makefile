@@ -62,17 +62,19 @@ bridges: build
 	        --bridge $$b --check --out $(OUT)/bridges/$$b || exit 1; done
 	@echo; cat $(OUT)/bridges/ardupilot/summary.md; echo; cat $(OUT)/bridges/mavlink/summary.md
 
-# The import contracts (.importlinter), then three streams at once (docs/testing.md): the real-time
+# The import contracts (.importlinter), then two streams at once (docs/testing.md): the real-time
 # tests one at a time at normal priority, and beside them at nice 10 (the background load those
-# tests are specified against) colcon test over both packages, and the rest of test/, each on
+# tests are specified against) colcon test over both packages, then the rest of test/ on
 # pytest-xdist workers. Each pytest process leases its own ROS domain (uav_fuzzy_nav.testing).
 PYTEST_WORKERS ?= 2
 test: build
 	$(ENV) lint-imports
-	$(MAKE) --no-print-directory -j3 --output-sync=target test-packages test-workspace test-realtime
+	$(MAKE) --no-print-directory -j2 --output-sync=target test-batch test-realtime
 
 .PHONY: test-batch test-packages test-workspace test-realtime
-test-batch: test-packages test-workspace
+test-batch: build
+	$(MAKE) --no-print-directory test-packages
+	$(MAKE) --no-print-directory test-workspace
 
 test-packages: build
 	$(ENV) nice -n 10 colcon test --event-handlers console_direct+ --return-code-on-test-failure \
