@@ -103,6 +103,35 @@ def test_a_plain_client_drives_every_transition(client):
     assert "Traceback" not in out, out
 
 
+def test_a_transition_the_state_does_not_have_is_refused_and_the_node_lives_on(client):
+    """A supervisor's mistake is an answer, not a crash: ``activate`` while unconfigured,
+    ``configure`` twice and an id no state has are each refused (success false, the state kept),
+    as rclcpp's lifecycle nodes answer. (rclpy 7.1.6 raises out of the service callback there,
+    which ends the process with exit code 1.)"""
+    ns = f"/lc_wrong_{os.getpid()}"
+    proc = _start(ns)
+    try:
+        assert _state(client, ns) == State.PRIMARY_STATE_UNCONFIGURED
+        assert not _change(client, ns, Transition.TRANSITION_ACTIVATE)
+        assert _state(client, ns) == State.PRIMARY_STATE_UNCONFIGURED
+        assert _change(client, ns, Transition.TRANSITION_CONFIGURE)
+        assert not _change(client, ns, Transition.TRANSITION_CONFIGURE)
+        assert not _change(client, ns, 250)
+        assert _state(client, ns) == State.PRIMARY_STATE_INACTIVE
+        assert proc.poll() is None
+        assert _change(client, ns, Transition.TRANSITION_ACTIVATE)  # and it still works
+        assert _state(client, ns) == State.PRIMARY_STATE_ACTIVE
+        assert _change(client, ns, Transition.TRANSITION_DEACTIVATE)
+        assert _change(client, ns, Transition.TRANSITION_INACTIVE_SHUTDOWN)
+        assert proc.wait(timeout=10) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        out = proc.communicate(timeout=10)[0]
+    assert "Traceback" not in out, out
+    assert out.count("refused") == 3, out
+
+
 def test_a_bad_parameter_fails_configure_and_the_node_stays_unconfigured(client):
     ns = f"/lc_bad_{os.getpid()}"
     proc = _start(ns, "profile:=no_such_profile")

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import traceback
 
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rcl_interfaces.msg import ParameterDescriptor
 
@@ -45,6 +46,7 @@ class ManagedNode(LifecycleNode):
         self._owned: dict[str, list] = {"configure": [], "activate": []}
         self._param_callback = None
         super().__init__(node_name, **kwargs)
+        self._guard_change_state()
         self.autostart = bool(self.declare_parameter(
             "autostart", True, ParameterDescriptor(
                 description="configure and activate at start (false: wait for a lifecycle supervisor)",
@@ -52,6 +54,27 @@ class ManagedNode(LifecycleNode):
         self.config_error: Exception | None = None
         self.finalized = False
         self.rejected_by_input: dict[str, int] = {}  # messages rejected per input (``guard``)
+
+    def _guard_change_state(self) -> None:
+        """A ``change_state`` request for a transition the current state does not have (activate
+        while unconfigured, configure twice, an unknown id) is refused with ``success: false`` and
+        a warning, as rclcpp answers it. rclpy 7.1.6 raises RCLError out of the service callback
+        there instead, which the executor re-raises: any supervisor's mistake would end the node."""
+        service = getattr(self, "_service_change_state", None)
+        if service is None:  # no communication interface: nothing to guard
+            return
+        serve = service.callback
+
+        def guarded(request, response):
+            try:
+                return serve(request, response)
+            except _rclpy.RCLError as exc:
+                label = self._state_machine.current_state[1]
+                self.get_logger().warn(f"lifecycle transition {request.transition.id} "
+                                       f"{request.transition.label!r} refused in state {label}: {exc}")
+                response.success = False
+                return response
+        service.callback = guarded
 
     # --- what a node provides ---------------------------------------------------------------
     def configure(self) -> None:  # pragma: no cover - every node overrides it
