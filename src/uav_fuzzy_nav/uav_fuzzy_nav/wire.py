@@ -12,6 +12,7 @@ classes are wrapped in ``ros/convert.py``).
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -140,12 +141,10 @@ class Layout:
     data_len: int
 
 
-def encode(rows: np.ndarray, names: tuple[str, ...]) -> tuple[tuple[tuple[str, int, int, int], ...], int, bytes]:
-    """(fields, point_step, data) of the contract layout: ``x, y, z`` float32 for viewers, then
-    every named field as float64 in ``names`` order (``x``/``y``/``z`` as ``x_f64``/...). A stream
-    with no position (``TRAFFIC_FIELDS``: geodetic rows) is float64 fields alone."""
-    rows = np.asarray(rows, dtype="<f8").reshape(-1, len(names))
-    n = len(rows)
+@functools.lru_cache(maxsize=None)  # one entry per contract (the names are module constants)
+def _plan(names: tuple[str, ...]) -> tuple[np.dtype, tuple[tuple[str, int, int, int], ...], tuple[int, ...]]:
+    """The record dtype and the fields of the contract layout of ``names``, and the columns of
+    the float32 view (x, y, z, those present), computed once per contract."""
     view = "x" in names and "y" in names
     head = list(VIEW_FIELDS) if view else []
     start = _VIEW_STEP if view else 0
@@ -153,17 +152,26 @@ def encode(rows: np.ndarray, names: tuple[str, ...]) -> tuple[tuple[tuple[str, i
                       "formats": ["<f4"] * len(head) + ["<f8"] * len(names),
                       "offsets": [0, 4, 8][:len(head)] + [start + 8 * i for i in range(len(names))],
                       "itemsize": start + 8 * len(names)})
-    out = np.zeros(n, dtype=dtype)
-    for i, m in enumerate(names):
-        out[PRECISE.get(m, m)] = rows[:, i]
-    if view:
-        with np.errstate(over="ignore", invalid="ignore"):  # the view may round; the float64 twins do not
-            out["x"], out["y"] = rows[:, names.index("x")], rows[:, names.index("y")]
-            if "z" in names:
-                out["z"] = rows[:, names.index("z")]
     fields = tuple((f, o, FLOAT32, 1) for f, o in zip(head, (0, 4, 8))) + tuple(
         (PRECISE.get(m, m), start + 8 * i, FLOAT64, 1) for i, m in enumerate(names))
-    return fields, dtype.itemsize, out.tobytes()
+    view_cols = tuple(names.index(c) for c in VIEW_FIELDS if c in names) if view else ()
+    return dtype, fields, view_cols
+
+
+def encode(rows: np.ndarray, names: tuple[str, ...]) -> tuple[tuple[tuple[str, int, int, int], ...], int, bytes]:
+    """(fields, point_step, data) of the contract layout: ``x, y, z`` float32 for viewers, then
+    every named field as float64 in ``names`` order (``x``/``y``/``z`` as ``x_f64``/...). A stream
+    with no position (``TRAFFIC_FIELDS``: geodetic rows) is float64 fields alone."""
+    dtype, fields, view_cols = _plan(names)
+    rows = np.ascontiguousarray(rows, dtype="<f8").reshape(-1, len(names))
+    step = dtype.itemsize
+    out = np.zeros((len(rows), step), dtype=np.uint8)
+    start = step - 8 * len(names)
+    out[:, start:] = rows.view(np.uint8).reshape(len(rows), 8 * len(names))  # the float64 fields, in order
+    if view_cols:
+        with np.errstate(over="ignore", invalid="ignore"):  # the view may round; the float64 twins do not
+            out[:, :4 * len(view_cols)] = np.ascontiguousarray(rows[:, view_cols], dtype="<f4").view(np.uint8)
+    return fields, step, out.tobytes()
 
 
 def check_layout(layout: Layout, names: tuple[str, ...]) -> dict[str, tuple[int, str]]:
@@ -181,16 +189,23 @@ def check_layout(layout: Layout, names: tuple[str, ...]) -> dict[str, tuple[int,
     if layout.data_len != layout.row_step * layout.height:
         raise WireError(f"data has {layout.data_len} bytes, expected height x row_step = "
                         f"{layout.row_step * layout.height}")
+    return _field_offsets(layout.fields, layout.point_step, names)
+
+
+@functools.lru_cache(maxsize=64)  # a stream keeps its layout: checked once, not per message (bounded:
+def _field_offsets(fields: tuple[tuple[str, int, int, int], ...], point_step: int,  # a foreign one may vary)
+                   names: tuple[str, ...]) -> dict[str, tuple[int, str]]:
+    """The fields part of ``check_layout`` (WireError naming what does not match)."""
     by_name: dict[str, tuple[int, int, int]] = {}
     extents = []
-    for name, offset, datatype, count in layout.fields:
+    for name, offset, datatype, count in fields:
         if name in by_name:
             raise WireError(f"field {name!r} appears twice")
         size = _SIZES.get(datatype)
         if size is None or count < 1:
             raise WireError(f"field {name!r} has datatype {datatype} and count {count}")
-        if offset < 0 or offset + size * count > layout.point_step:
-            raise WireError(f"field {name!r} lies outside point_step {layout.point_step}")
+        if offset < 0 or offset + size * count > point_step:
+            raise WireError(f"field {name!r} lies outside point_step {point_step}")
         by_name[name] = (offset, datatype, count)
         extents.append((offset, offset + size * count, name))
     extents.sort()
@@ -217,15 +232,16 @@ def decode(layout: Layout, data: bytes, names: tuple[str, ...]) -> np.ndarray:
     """(N, len(names)) float64 rows of a cloud whose layout matches (else WireError)."""
     offsets = check_layout(layout, names)
     n = layout.width * layout.height
-    raw = np.frombuffer(data, dtype=np.uint8, count=n * layout.point_step).reshape(n, layout.point_step)
     out = np.empty((n, len(names)))
+    if not n:
+        return out
     for j, name in enumerate(names):
         if name not in offsets:  # an optional field the cloud does not carry
             out[:, j] = OPTIONAL_FIELDS[name]
             continue
         o, dtype = offsets[name]
-        size = np.dtype(dtype).itemsize
-        out[:, j] = np.ascontiguousarray(raw[:, o:o + size]).view(dtype).reshape(n)
+        # the column in place: a strided view of the buffer (no copy), then converted to float64
+        out[:, j] = np.ndarray((n,), dtype=dtype, buffer=data, offset=o, strides=(layout.point_step,))
         if dtype == "<f4" and name in INTEGER_FIELDS:  # beyond 2^24 the integer was rounded: drop the row
             out[np.abs(out[:, j]) > _F32_EXACT, j] = np.nan
     return out

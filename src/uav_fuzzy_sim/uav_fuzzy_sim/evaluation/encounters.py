@@ -32,7 +32,7 @@ import numpy as np
 import yaml
 
 from uav_fuzzy_nav.resolution import CONTROLLERS
-from uav_fuzzy_nav.configio import ConfigError
+from uav_fuzzy_nav.configio import SAFE_LOADER, ConfigError
 from uav_fuzzy_nav.perception import in_field_of_regard
 from uav_fuzzy_nav.profile import Profile, VehicleLimits, with_cruise_speed
 
@@ -207,7 +207,7 @@ def load(path: str | Path) -> EncounterSet:
     """Read a set written by ``save``; ConfigError naming the file and key on a bad one."""
     path = Path(path)
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = yaml.load(path.read_text(), Loader=SAFE_LOADER)
     except (OSError, yaml.YAMLError) as exc:
         raise ConfigError(f"{path}: cannot read encounter set: {exc}") from exc
     where = str(path)

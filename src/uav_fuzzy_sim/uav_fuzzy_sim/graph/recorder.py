@@ -55,7 +55,8 @@ class StatusRecorder(Node):
         nav_status is matched to its controller, so that no step's status can be missed."""
         if self.odom_subs is None and all(s.get_publisher_count() >= 1 for s in self.status_subs) and \
                 (self.gate is None or self.gate(time.monotonic())):
-            self.odom_subs = [self.create_subscription(Odometry, self._topic(v, "odom"), self._on_odom, qos.RECORD)
+            self.odom_subs = [self.create_subscription(Odometry, self._topic(v, "odom"), self._on_odom, qos.RECORD,
+                                                       raw=True)  # only counted: never deserialized
                               for v in self.vehicles + self.others]
         return self.odom_subs is not None
 
