@@ -1,4 +1,4 @@
-"""Rows 6, 7 and 9 of ``make bench``: the ROS graph as processes, against a trivial chain.
+"""Rows 6, 7 and 9 of ``make bench``: the ROS graph as processes (and composed into one), against a trivial chain.
 
 Row 6: steps per second of our three-node graph in lockstep, and of the trivial three-process
 chain (bench/trivial_chain.py) measured in the same run. Row 7: the same two graphs in real
@@ -139,6 +139,7 @@ class TrivialChain:
             self.procs[f"trivial_{role}"] = subprocess.Popen(
                 [sys.executable, str(BENCH / "trivial_chain.py"), role, "--clock", clock], stdout=log,
                 stderr=subprocess.STDOUT, start_new_session=True)
+        self.nodes = {name: name for name in self.procs}  # one node per process
 
     def dead(self):
         from uav_fuzzy_sim.graph.supervisor import NodeDied
@@ -162,7 +163,7 @@ def run_case(kind: str, clock: str, seconds: float, workdir: Path, rclpy) -> dic
     log_dir = workdir / f"{kind}_{clock}"
     log_dir.mkdir(parents=True, exist_ok=True)
     probe = Probe(rclpy, depth=5 if clock == "lockstep" else 10000)  # before the graph: it hears the first step
-    if kind == "graph":
+    if kind in ("graph", "composed"):
         # long enough for the run: lockstep is at most a few hundred times real time
         sc_path = circuit_scenario(max(120.0, seconds * 400 if clock == "lockstep" else seconds + 60), log_dir / "s.yaml")
         sc = load_scenario(str(sc_path))
@@ -170,7 +171,8 @@ def run_case(kind: str, clock: str, seconds: float, workdir: Path, rclpy) -> dic
         prof.write_text(yaml.safe_dump(profile_to_mapping(sc.profile), sort_keys=False))
         stamped = ["-p", "cmd_vel_stamped:=true"]
         graph = Graph(str(sc_path), prof.resolve(), clock, "", log_dir,
-                      extra={"uav_sim": stamped, "fuzzy_controller": stamped})
+                      extra={"uav_sim": stamped, "fuzzy_controller": stamped},
+                      layout="single" if kind == "composed" else "process")
     else:
         graph = TrivialChain(clock, log_dir)
     early, late = {}, {}
@@ -274,21 +276,25 @@ def graph_rows(s: dict) -> list[dict]:
     try:
         with tempfile.TemporaryDirectory(prefix="uav_bench_") as tmp:
             work = Path(tmp)
-            lock = {k: run_case(k, "lockstep", s["lockstep_s"], work, rclpy) for k in ("graph", "trivial")}
-            real = {k: run_case(k, "realtime", s["realtime_s"], work, rclpy) for k in ("graph", "trivial")}
+            kinds = ("graph", "composed", "trivial")  # composed: the same graph in one process (--layout single)
+            lock = {k: run_case(k, "lockstep", s["lockstep_s"], work, rclpy) for k in kinds}
+            real = {k: run_case(k, "realtime", s["realtime_s"], work, rclpy) for k in kinds}
     finally:
         rclpy.try_shutdown()
     rate = {k: lockstep_rate(v, dt) for k, v in lock.items()}
     row6 = {"row": 6, "what": "ROS graph in lockstep (three processes), steps/s", "ours": rate["graph"],
             "reference": rate["trivial"], "ratio_to_reference": rate["graph"]["x_real_time"] / rate["trivial"]["x_real_time"],
+            "composed": rate["composed"],
+            "composed_ratio_to_reference": rate["composed"]["x_real_time"] / rate["trivial"]["x_real_time"],
             "seconds": s["lockstep_s"], "exit_codes": {k: v["exit_codes"] for k, v in lock.items()},
             "target": ">= 60x real time (floor about 100x)"}
     lat = {k: latency(v, dt) for k, v in real.items()}
     row7 = {"row": 7, "what": f"ROS graph in real time at 20 Hz for {s['realtime_s']:.0f} s: odom -> cmd_vel latency",
-            "ours": lat["graph"], "reference": lat["trivial"], "exit_codes": {k: v["exit_codes"] for k, v in real.items()},
+            "ours": lat["graph"], "composed": lat["composed"], "reference": lat["trivial"],
+            "exit_codes": {k: v["exit_codes"] for k, v in real.items()},
             "target": "p50 <= 0.5 ms, p99 <= 2 ms, no missed period in 10 min (--long)"}
     nodes = {}
-    for kind in ("graph", "trivial"):
+    for kind in ("graph", "composed", "trivial"):
         for name, end in real[kind]["memory_end_kib"].items():
             e = real[kind]["memory_early_kib"].get(name, {})
             nodes[name] = {"peak_mib": end.get("VmHWM", 0) / 1024, "rss_early_mib": e.get("VmRSS", 0) / 1024,
@@ -307,6 +313,10 @@ def print_rows(rows: list[dict]) -> None:
             print(f"{6:>3}  {r['what']:72} {o['ms_per_step']:8.2f} ms/step = {o['x_real_time']:5.0f}x real time "
                   f"({o['steps']} steps); trivial chain {ref['ms_per_step']:.2f} ms/step = {ref['x_real_time']:.0f}x; "
                   f"ratio {r['ratio_to_reference']:.2f}  [target {r['target']}]")
+            c = r["composed"]
+            print(f"       {'the same graph composed into one process (--layout single)':72} {c['ms_per_step']:8.2f} "
+                  f"ms/step = {c['x_real_time']:5.0f}x real time; ratio to the trivial chain "
+                  f"{r['composed_ratio_to_reference']:.2f}")
         elif r["row"] == 7:
             def fmt(d):
                 if "p50_ms" not in d:
@@ -315,6 +325,7 @@ def print_rows(rows: list[dict]) -> None:
                         f"missed {d['missed']}/{d['periods']}")
             print(f"{7:>3}  {r['what']:72} ours: {fmt(r['ours'])}; trivial: {fmt(r['reference'])}  "
                   f"[target {r['target']}]")
+            print(f"       {'composed (--layout single)':72} {fmt(r['composed'])}")
         elif r["row"] == 9:
             print(f"{9:>3}  {r['what']:72}  [target {r['target']}]")
             for name, m in r["nodes"].items():

@@ -169,7 +169,8 @@ def test_everything_at_100_m_flies_exactly_the_planar_scenario(tmp_path):
 
 def test_the_vertical_scenarios_through_the_lockstep_graph_equal_the_in_process_runner(tmp_path):
     """``config/vertical`` (an overflight 100 m up; an intruder climbing into the CPA and one
-    descending through our altitude far from it) through the three node processes in lockstep:
+    descending through our altitude far from it) through the graph in lockstep, composed into one
+    process (``--layout single``; the determinism test shows the layouts fly the same truth):
     each meets its expectations (only the intruder that is a conflict in both dimensions is
     resolved) and flies the in-process runner's path, which applies the same vertical test, within
     the parity test's 1e-6 m; the own-ship holds its altitude."""
@@ -184,7 +185,7 @@ def test_the_vertical_scenarios_through_the_lockstep_graph_equal_the_in_process_
     from procs import bringup, read_csv
 
     assert vertical_names() == ["v1_overflight", "v2_climbing_intruder"]
-    proc = bringup("--scenario", "vertical", "--out", str(tmp_path / "graph"))
+    proc = bringup("--scenario", "vertical", "--out", str(tmp_path / "graph"), "--layout", "single")
     _, err = proc.communicate(timeout=400)
     assert proc.returncode == 0, err[-2000:]
     inproc = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.run", "--scenario", "vertical", "--out",

@@ -37,14 +37,16 @@ def demo_runs(tmp_path_factory):
 @pytest.mark.timeout(1800)  # two graphs of the six scenarios on a busy machine (up to 900 s each)
 def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(tmp_path, busy_machine, demo_bags,
                                                                        demo_runs, lease_domain):
-    """All six scenarios, twice at once in two other domains, with both cores kept busy: the
-    sim's truth files are identical byte for byte, and every trajectory equals the in-process
+    """All six scenarios, twice at once in two other domains, with both cores kept busy, the
+    first graph as separate processes and the second composed into one (``--layout single``):
+    the sim's truth files are identical byte for byte, and every trajectory equals the in-process
     runner's. No wall-clock timeout decides what a lockstep step computes. The first run also
     records a bag per scenario (as make demo does): each opens with rosbags and with mcap and
     holds the odometry of every truth step (replayed by the next test)."""
     bags = demo_bags
     d1, d2 = lease_domain(), lease_domain()
-    procs = [bringup("--scenario", "all", "--out", str(tmp_path / str(d)), *(("--record", str(bags)) if i == 0 else ()),
+    procs = [bringup("--scenario", "all", "--out", str(tmp_path / str(d)),
+                     *(("--record", str(bags)) if i == 0 else ("--layout", "single")),
                      env={**os.environ, "ROS_DOMAIN_ID": str(d)})
              for i, d in enumerate((d1, d2))]
     outs = [p.communicate(timeout=900) for p in procs]
@@ -69,6 +71,9 @@ def test_lockstep_is_deterministic_on_a_busy_machine_for_every_scenario(tmp_path
         assert dev <= 1e-6, (name, dev)
         m = json.loads((tmp_path / str(d1) / name / "metrics.json").read_text())
         assert m["steps_without_status"] == 0 and m["steps_without_fresh_command"] == 0, name
+        composed = json.loads((tmp_path / str(d2) / name / "metrics.json").read_text())
+        assert m["layout"] == "process" and len(m["node_exit_codes"]) == 3, name
+        assert composed["layout"] == "single" and composed["node_exit_codes"] == {"graph": 0}, name
         # the run's steps (to DONE): the sim steps on while the graph stops, and the recording
         # may end raggedly after them (bringup's own check allows that tail, and only that)
         truth = [t for t in read_truth(tmp_path / str(d1) / name / "truth.csv") if t.k < n]

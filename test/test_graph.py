@@ -231,15 +231,15 @@ def test_a_foreign_vehicle_replaces_the_sim_and_is_steered(ros, tmp_path):
     assert math.hypot(20 - state["x"], 20 - state["y"]) < math.hypot(20, 20) - 2.0
 
 
-def bringup_running(tmp_path):
-    """A bringup of scenario 2 (long enough) with its three node processes started."""
-    proc = bringup("--scenario", "s2_zigzag", "--out", str(tmp_path))
+def bringup_running(tmp_path, *args: str, processes: int = 3):
+    """A bringup of scenario 2 (long enough) with its node processes started."""
+    proc = bringup("--scenario", "s2_zigzag", "--out", str(tmp_path), *args)
     deadline = time.monotonic() + 30
     kids = []
-    while time.monotonic() < deadline and len(kids) < 3:
+    while time.monotonic() < deadline and len(kids) < processes:
         time.sleep(0.2)
         kids = children(proc.pid)
-    assert len(kids) == 3, kids
+    assert len(kids) == processes, kids
     time.sleep(2.0)
     return proc, kids
 
@@ -257,12 +257,25 @@ def test_killing_a_node_makes_bringup_exit_nonzero_and_name_it(ros, tmp_path, no
     assert not any(alive(k) for k in kids)
 
 
-@pytest.mark.parametrize("module", ["detector_node", "controller_node"])
-def test_respawn_restarts_a_dead_node_and_the_run_carries_on(ros, tmp_path, module):
-    proc = bringup("--scenario", "s5_slow_uav_intruder", "--respawn", "--out", str(tmp_path))
+def test_killing_a_composed_graph_makes_bringup_exit_nonzero_and_name_its_nodes(ros, tmp_path):
+    proc, kids = bringup_running(tmp_path, "--layout", "single", processes=1)
+    assert "uav_fuzzy_nav.container" in Path(f"/proc/{kids[0]}/cmdline").read_text()
+    os.kill(kids[0], signal.SIGKILL)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert "process graph (uav_sim, conflict_detector, fuzzy_controller) exited" in err, err[-2000:]
+    assert not any(alive(k) for k in kids)
+
+
+@pytest.mark.parametrize("module,layout", [("detector_node", "process"), ("controller_node", "process"),
+                                          ("uav_fuzzy_nav.container", "vehicle")])
+def test_respawn_restarts_a_dead_node_and_the_run_carries_on(ros, tmp_path, module, layout):
+    """Kill a node's process mid-run (composed: the process of the detector and the controller):
+    it is started again, configures and activates itself, and the run reaches its goal."""
+    proc = bringup("--scenario", "s5_slow_uav_intruder", "--respawn", "--out", str(tmp_path), "--layout", layout)
     deadline = time.monotonic() + 30
     kids = []
-    while time.monotonic() < deadline and len(kids) < 3:
+    while time.monotonic() < deadline and len(kids) < (3 if layout == "process" else 2):
         time.sleep(0.2)
         kids = children(proc.pid)
     time.sleep(2.0)

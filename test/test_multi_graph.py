@@ -46,13 +46,15 @@ def bringup(out: Path, *args: str, timeout: float = 600.0) -> subprocess.Complet
 
 
 def test_multi_uav_graph_in_lockstep_on_a_busy_machine_is_the_in_process_run(tmp_path, busy_machine):
-    for name in ("m4_eight_antipodal", "m2_crossing"):
-        r = bringup(tmp_path, "--scenario", name)
+    # the eight-UAV swap with each vehicle's detector and controller composed into one process
+    for name, layout in (("m4_eight_antipodal", "vehicle"), ("m2_crossing", "process")):
+        r = bringup(tmp_path, "--scenario", name, "--layout", layout)
         assert r.returncode == 0, r.stderr[-3000:]
         graph = json.loads((tmp_path / name / "metrics.json").read_text())
         assert graph["runner"] == "ros_graph" and check_expected_multi(graph) == []
-        # 1 sim + a detector and a controller per vehicle, every one ended through its lifecycle
-        assert len(graph["node_exit_codes"]) == 1 + 2 * graph["vehicles_total"]
+        # 1 sim + a detector and a controller per vehicle (composed: one process per vehicle),
+        # every one ended through its lifecycle
+        assert len(graph["node_exit_codes"]) == 1 + (1 if layout == "vehicle" else 2) * graph["vehicles_total"]
         assert set(graph["node_exit_codes"].values()) == {0}
         inproc, _ = run_multi(load_scenario(name))
         assert graph["steps"] == inproc["steps"]

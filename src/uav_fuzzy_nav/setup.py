@@ -37,5 +37,6 @@ setup(
         "traffic = uav_fuzzy_nav.traffic_node:main",
         "ardupilot_bridge = uav_fuzzy_nav.ardupilot_node:main",
         "mavlink_bridge = uav_fuzzy_nav.mavlink_node:main",
+        "container = uav_fuzzy_nav.container:main",
     ]},
 )

@@ -137,6 +137,10 @@ class ArduPilotBridge(ManagedNode):
                                                       **{f"rejected_{k}": v for k, v in self.rejected_by_input.items()}})
 
 
+#: the node this module runs (``python -m`` it alone, or compose it: ``uav_fuzzy_nav.container``)
+NODE = ArduPilotBridge
+
+
 def main(args: list[str] | None = None) -> int:
     return run(ArduPilotBridge, args)
 

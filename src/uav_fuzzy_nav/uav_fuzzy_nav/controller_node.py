@@ -426,6 +426,10 @@ class FuzzyController(ManagedNode):
                                                                             for k, v in values.items()]))
 
 
+#: the node this module runs (``python -m`` it alone, or compose it: ``uav_fuzzy_nav.container``)
+NODE = FuzzyController
+
+
 def main(args: list[str] | None = None) -> int:
     return run(FuzzyController, args)
 

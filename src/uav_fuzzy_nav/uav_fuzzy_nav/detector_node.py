@@ -363,6 +363,10 @@ def _marker(stamp, frame: str, ns: str, mid: int, kind: int, scale: float, point
     return m
 
 
+#: the node this module runs (``python -m`` it alone, or compose it: ``uav_fuzzy_nav.container``)
+NODE = ConflictDetector
+
+
 def main(args: list[str] | None = None) -> int:
     return run(ConflictDetector, args)
 

@@ -279,6 +279,10 @@ class MavlinkBridge(ManagedNode):
                 "link_error": self.link.errors[-1] if self.link.errors else ""}
 
 
+#: the node this module runs (``python -m`` it alone, or compose it: ``uav_fuzzy_nav.container``)
+NODE = MavlinkBridge
+
+
 def main(args: list[str] | None = None) -> int:
     return run(MavlinkBridge, args)
 

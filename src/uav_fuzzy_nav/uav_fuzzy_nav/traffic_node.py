@@ -156,6 +156,10 @@ class TrafficNode(ManagedNode):
         return values
 
 
+#: the node this module runs (``python -m`` it alone, or compose it: ``uav_fuzzy_nav.container``)
+NODE = TrafficNode
+
+
 def main(args: list[str] | None = None) -> int:
     return run(TrafficNode, args)
 

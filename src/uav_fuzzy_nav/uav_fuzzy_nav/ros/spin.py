@@ -14,7 +14,7 @@ import os
 import signal
 import sys
 import threading
-from typing import Callable
+from typing import Callable, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -61,6 +61,15 @@ TEARDOWN_DEADLINE_S = 3.0
 
 
 def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
+    """One node in its process (``python -m uav_fuzzy_nav.<node>``)."""
+    return run_nodes([make_node], args)
+
+
+def run_nodes(makers: Sequence[Callable[[], Node]], args: list[str] | None = None) -> int:
+    """Several nodes in one process under one executor (``uav_fuzzy_nav.container``), or one:
+    each made, autostarted if it asks to be, spun until the context stops or every node has been
+    shut down through its lifecycle; exit code 0, 2 on a bad parameter of any node, 1 on an error.
+    The executor is the first node's choice (its ``executor`` parameter)."""
     # `kill -USR1 <pid>` prints every thread's stack to stderr (the node's log): a hung node
     # can be diagnosed without a debugger; bringup does it before it resorts to SIGKILL.
     faulthandler.register(signal.SIGUSR1, all_threads=True)
@@ -81,22 +90,27 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     rclpy.init(args=args)
-    node = None
+    nodes: list[Node] = []
     executor = None
     code = 0
-    profile_dir = os.environ.get("UAV_FUZZY_PROFILE")  # developer aid: cProfile of the spin loop
+    profile_dir = os.environ.get("UAV_FUZZY_PROFILE")  # developer aid: cProfile (CPU time) of the spin loop
     profiler = None
     try:
-        node = make_node()
-        if getattr(node, "autostart", False):
-            node.start()  # a managed node without a supervisor: configure + activate now
-        executor = make_executor(executor_choice(node))
-        executor.add_node(node)
+        for make_node in makers:
+            node = make_node()
+            nodes.append(node)
+            if getattr(node, "autostart", False):
+                node.start()  # a managed node without a supervisor: configure + activate now
+        executor = make_executor(executor_choice(nodes[0]))
+        for node in nodes:
+            executor.add_node(node)
         if profile_dir:
             import cProfile
-            profiler = cProfile.Profile()
+            import time
+            profiler = cProfile.Profile(time.thread_time)  # CPU time: the wall time of a spin is mostly waiting
             profiler.enable()
-        while rclpy.ok() and not getattr(node, "finalized", False):  # lifecycle shutdown ends the process
+        # lifecycle shutdown of every node ends the process
+        while rclpy.ok() and not all(getattr(node, "finalized", False) for node in nodes):
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -111,7 +125,7 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
             raise
     finally:
         # DDS teardown (destroy_node) has been seen to hang under load (stack in the log from
-        # SIGUSR1: rclpy Node.destroy_node -> destroy_when_not_in_use). The node has stopped
+        # SIGUSR1: rclpy Node.destroy_node -> destroy_when_not_in_use). The nodes have stopped
         # working by now; do not let the library's teardown keep the process alive.
         tearing_down.set()
 
@@ -122,13 +136,14 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
 
         if profiler is not None:
             profiler.disable()
-            profiler.dump_stats(os.path.join(profile_dir, f"{node.get_name()}.{os.getpid()}.prof"))
+            name = "+".join(node.get_name() for node in nodes)
+            profiler.dump_stats(os.path.join(profile_dir, f"{name}.{os.getpid()}.prof"))
         deadline = threading.Timer(TEARDOWN_DEADLINE_S, abandon)
         deadline.daemon = True
         deadline.start()
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
-        if node is not None:
+        for node in nodes:
             node.destroy_node()
         try:
             rclpy.try_shutdown()

@@ -89,7 +89,7 @@ def prepare_path(path: Path) -> None:
 def params_files(graph) -> dict[str, Path]:
     """The params file each node of a ``supervisor.Graph`` was started with (from its command line)."""
     out = {}
-    for name, cmd in graph.cmds.items():
+    for name, cmd in graph.node_args.items():
         for flag, value in zip(cmd, cmd[1:]):
             if flag == "--params-file":
                 out[name] = Path(value)

@@ -38,8 +38,8 @@ from .mavlink_vehicle import ADSB_ADDRESS_BASE
 from ..evaluation.metrics import StepRow, build_metrics
 from ..evaluation.run import summary_table, write_outputs
 from ..sim.scenario import Scenario, expand, load_scenario
-from .supervisor import (ConfigureFailed, Graph, NodeDied, bring_down, bring_up,  # noqa: F401 (re-exported)
-                         check_shared_parameters)
+from .supervisor import (LAYOUTS, ConfigureFailed, Graph, NodeDied, bring_down, bring_up,  # noqa: F401
+                         check_shared_parameters)  # (re-exported)
 from .truth import TruthRow, TruthTail, read_truth, truth_path_of
 
 
@@ -80,12 +80,12 @@ def rows_from_truth(truth: list[TruthRow], status: dict[int, dict[str, str]], dt
 
 def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, namespace: str,
               timeout_s: float, rclpy_mod, respawn: bool = False, stall_s: float = 30.0,
-              record: Path | None = None, bridge: str | None = None) -> dict:
+              record: Path | None = None, bridge: str | None = None, layout: str = "process") -> dict:
     """One scenario through the graph; returns its metrics (and writes its files); ``record``:
     also a bag of every topic (``bag.BagRecorder``), checked against the truth afterwards. A
     multi-UAV scenario runs one sim and a detector and a controller per equipped vehicle;
-    ``bridge``: the sim is that autopilot (``Graph(bridge=...)``)."""
-    from rclpy.executors import SingleThreadedExecutor
+    ``bridge``: the sim is that autopilot (``Graph(bridge=...)``); ``layout``: ``supervisor.LAYOUTS``."""
+    from uav_fuzzy_nav.ros.spin import make_executor
 
     from .recorder import StatusRecorder
     wall0 = time.perf_counter()
@@ -107,13 +107,13 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     radii = [i.radius_m for i in scenario.world.intruders]
     graph = Graph(scenario_ref, profile_path.resolve(), clock, namespace, d / "logs", truth=truth_path,
                   wait_for=("bringup_recorder",), managed=True, vehicles=vehicles, bridge=bridge,
-                  intruder_radius_m=max(radii, default=5.0))
+                  intruder_radius_m=max(radii, default=5.0), layout=layout)
     if bag is not None:
         bag.set_run_info(run_info(scenario, scenario_ref, clock, namespace, profile_path, graph))
     dt = scenario.profile.vehicle.dt_s
     tails = {n: TruthTail(p) for n, p in truth_paths.items()}
-    executor = SingleThreadedExecutor()
-    executor.add_node(recorder)
+    executor = make_executor(os.environ.get("UAV_FUZZY_EXECUTOR", "events"))  # the nodes' executor: half the
+    executor.add_node(recorder)  # single-threaded one's cost per message, and the recorder takes two per step
     try:
         bring_up(graph, recorder, executor, namespace, respawn)
         _fly(scenario, graph, recorder, executor, tails, respawn, stall_s, timeout_s, d / "logs")
@@ -137,6 +137,7 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     metrics["clock"] = clock
     metrics["node_exit_codes"] = codes
     metrics["respawns"] = graph.respawns
+    metrics["layout"] = layout
     if bridge is not None:
         metrics["bridge"] = bridge
         metrics["path_vs_in_process_m"] = path_against_in_process(scenario, trace)
@@ -332,6 +333,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="fly through an autopilot bridge (real time, single-UAV scenarios): the sim speaks "
                              "ArduPilot's ROS 2 topics or MAVLink, the bridge and the traffic node run beside the "
                              "stack, the intruders come as ADS-B (docs/ardupilot.md, docs/mavlink.md)")
+    parser.add_argument("--layout", choices=LAYOUTS, default="process",
+                        help="how the nodes share processes: process (default: one each), vehicle (the sim "
+                             "alone, each vehicle's detector and controller in one), single (the whole graph in "
+                             "one); composed nodes keep their names, parameters, lifecycle and logs "
+                             "(docs/ros-interface.md \"Composition\")")
     parser.add_argument("--check", action="store_true",
                         help="exit 1 when a scenario misses its expectations (bridged: or strays more than "
                              f"{PATH_TOLERANCE_M} m from the in-process path)")
@@ -384,7 +390,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for sc, ref in scenarios:
             m = run_graph(sc, ref, args.clock, out, args.namespace, args.timeout_s, rclpy, args.respawn,
-                          record=bags[sc.name], bridge=args.bridge)
+                          record=bags[sc.name], bridge=args.bridge, layout=args.layout)
             all_metrics.append(m)
             path = m.get("path_vs_in_process_m")
             print(f"{sc.name}: goal={m['goal_reached']} min_sep={m['min_separation_m']:.2f} m "

@@ -395,6 +395,10 @@ class UavSim(ManagedNode):
             **({"vehicles": len(self.crafts)} if len(self.crafts) > 1 else {})})
 
 
+#: the node this module runs (``python -m`` it alone, or compose it: ``uav_fuzzy_nav.container``)
+NODE = UavSim
+
+
 def main(args: list[str] | None = None) -> int:
     return run(UavSim, args)
 

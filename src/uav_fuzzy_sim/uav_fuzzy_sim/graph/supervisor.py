@@ -1,13 +1,16 @@
 """The graph's processes and their lifecycle: what bringup, replay and the fault campaign share.
 
 ``Graph`` starts the sim, the detector and the controller (one detector and controller per
-equipped vehicle in a multi-UAV scenario) as separate processes with their params files,
-profile, namespace and remappings, and stops them by process group (SIGINT, SIGTERM, SIGKILL).
-``bring_up`` / ``bring_down`` drive their ``lifecycle_msgs`` services as a supervisor does.
+equipped vehicle in a multi-UAV scenario) with their params files, profile, namespace and
+remappings, as separate processes or composed (``LAYOUTS``: several nodes in one
+``uav_fuzzy_nav.container`` process), and stops them by process group (SIGINT, SIGTERM,
+SIGKILL). ``bring_up`` / ``bring_down`` drive their ``lifecycle_msgs`` services as a supervisor
+does, node by node, whatever the layout.
 """
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -23,6 +26,14 @@ NODES = (("uav_sim", "uav_fuzzy_sim.sim_node"),
 BRIDGES = {"ardupilot": ("ardupilot_bridge", "uav_fuzzy_nav.ardupilot_node"),
            "mavlink": ("mavlink_bridge", "uav_fuzzy_nav.mavlink_node")}
 TRAFFIC_NODE = ("traffic", "uav_fuzzy_nav.traffic_node")
+#: how the nodes share processes: ``process`` one each (isolation, both cores); ``vehicle`` the
+#: sim alone and each vehicle's detector and controller in one; ``single`` the sim and every
+#: stack in one. The bridges and the traffic node keep their own processes (their links and
+#: threads stay apart from the control loop's executor).
+LAYOUTS = ("process", "vehicle", "single")
+CONTAINER = "uav_fuzzy_nav.container"
+#: the logger of an rcutils console line: ``[LEVEL] [stamp] [logger]: message``
+_LOG_LINE = re.compile(r"^\[\w+\] \[[0-9.]+\] \[([^\]]+)\]")
 #: wall time between "the bridge is connected" and the first step: the detector and the controller
 #: read the bridge's odometry, which the sim cannot see them subscribe to
 BRIDGE_START_DELAY_S = 2.0
@@ -79,27 +90,38 @@ def die_with_parent() -> None:
 
 
 class NodeDied(RuntimeError):
-    def __init__(self, name: str, code: int):
-        super().__init__(f"node {name} exited with code {code}")
-        self.name, self.code = name, code
+    """A process of the graph ended: ``name`` is the process (a node's name, or a container's
+    with its nodes in the message)."""
+
+    def __init__(self, name: str, code: int, nodes: tuple[str, ...] = ()):
+        what = f"node {name}" if not nodes or nodes == (name,) else f"process {name} ({', '.join(nodes)})"
+        super().__init__(f"{what} exited with code {code}")
+        self.name, self.code, self.nodes = name, code, nodes or (name,)
 
 
 class Graph:
-    """The three node processes of one run."""
+    """The node processes of one run (``nodes``: node -> the process that runs it)."""
 
     def __init__(self, scenario: str, profile_path: Path, clock: str, namespace: str, log_dir: Path,
                  extra: dict[str, list[str]] | None = None, only: tuple[str, ...] | None = None,
                  truth: Path | None = None, wait_for: tuple[str, ...] = (), managed: bool = False,
-                 vehicles: dict[str, Path] | None = None, bridge: str | None = None, intruder_radius_m: float = 5.0):
+                 vehicles: dict[str, Path] | None = None, bridge: str | None = None, intruder_radius_m: float = 5.0,
+                 layout: str = "process"):
         """``managed``: start the nodes unconfigured (``autostart:=false``) for a lifecycle
         supervisor (:func:`bring_up`) to configure and activate; else they autostart.
         ``vehicles`` (a multi-UAV scenario): vehicle name -> its profile file; each gets its own
         detector and controller in namespace ``<namespace>/<vehicle>`` (process names
         ``<vehicle>/conflict_detector``, ...), the sim one process for all. ``bridge`` (ardupilot
         or mavlink, one vehicle, real time): the sim is that autopilot, and the bridge and the
-        traffic node run beside the stack (:func:`bridge_arguments`)."""
+        traffic node run beside the stack (:func:`bridge_arguments`). ``layout`` (``LAYOUTS``):
+        which nodes share a process; each keeps its name, arguments, lifecycle and log."""
+        if layout not in LAYOUTS:
+            raise ValueError(f"layout {layout!r}: one of {', '.join(LAYOUTS)}")
         self.procs: dict[str, subprocess.Popen] = {}
         self.cmds: dict[str, list[str]] = {}
+        self.node_args: dict[str, list[str]] = {}  # node -> its ROS arguments (after --ros-args)
+        self.nodes: dict[str, str] = {}  # node -> the process that runs it
+        self.loggers: dict[str, str] = {}  # node -> its logger's name (how its console lines begin)
         self.respawns: dict[str, int] = {}
         self.log_dir = log_dir
         self.logs = []
@@ -113,11 +135,13 @@ class Graph:
                 raise ValueError("a bridge flies one vehicle in real time")
             bridged = bridge_arguments(bridge, intruder_radius_m)
             plan += [(name, module, "", None) for name, module in (BRIDGES[bridge], TRAFFIC_NODE)]
+        modules: dict[str, str] = {}
+        groups: dict[str, list[str]] = {}  # process -> its nodes
         for proc_name, module, vehicle, prof in plan:
             name = proc_name.rpartition("/")[2]
             if only is not None and name not in only:
                 continue
-            cmd = [sys.executable, "-m", module, "--ros-args"]
+            cmd = ["--ros-args"]
             if prof is not None:  # one of our three (the bridges and the traffic node have no file: their defaults)
                 cmd += ["--params-file", str(params_file(name)), "-p", f"profile:={prof}"]
             node_ns = "/".join(x for x in (ns, vehicle) if x)
@@ -147,8 +171,46 @@ class Graph:
                     cmd += ["-p", "cmd_vel_stamped:=true"]
             cmd += ["-p", f"autostart:={'false' if managed else 'true'}"]
             cmd += bridged.get(name, []) + (extra or {}).get(name, [])
-            self.cmds[proc_name] = cmd
-            self._start(proc_name, "w")
+            self.node_args[proc_name], modules[proc_name] = cmd, module
+            self.loggers[proc_name] = ".".join(x for x in (ns, vehicle, name) if x)
+            groups.setdefault(_process_of(proc_name, vehicle, prof is None, layout), []).append(proc_name)
+        for process, members in groups.items():
+            if len(members) == 1 and process == members[0]:
+                self.cmds[process] = [sys.executable, "-m", modules[process], *self.node_args[process]]
+            else:
+                self.cmds[process] = [sys.executable, "-m", CONTAINER] + [
+                    a for m in members for a in ("--node", modules[m], *self.node_args[m])]
+            self.nodes.update({m: process for m in members})
+            self._start(process, "w")
+
+    def members(self, process: str) -> tuple[str, ...]:
+        """The nodes ``process`` runs."""
+        return tuple(n for n, p in self.nodes.items() if p == process)
+
+    def node_log(self, node: str) -> Path:
+        """The log of ``node``: its process's, or (composed) the lines of its own logger taken
+        out of its container's log (a line that names no logger, a traceback's, goes with the
+        line before it) into ``<node>.log``."""
+        process = self.nodes[node]
+        path = self.log_dir / f"{process.replace('/', '.')}.log"
+        if self.members(process) == (process,):
+            return path
+        out = {m: [] for m in self.members(process)}
+        owner = None
+        try:
+            lines = path.read_text(errors="replace").splitlines(keepends=True)
+        except OSError:
+            lines = []
+        for line in lines:
+            m = _LOG_LINE.match(line)
+            if m:
+                owner = next((n for n in out if m.group(1) == self.loggers[n]
+                              or m.group(1).startswith(self.loggers[n] + ".")), None)
+            if owner is not None:
+                out[owner].append(line)
+        for n, kept in out.items():
+            (self.log_dir / f"{n.replace('/', '.')}.log").write_text("".join(kept))
+        return self.log_dir / f"{node.replace('/', '.')}.log"
 
     def _start(self, name: str, mode: str) -> None:
         log = open(self.log_dir / f"{name.replace('/', '.')}.log", mode)  # noqa: SIM115 - closed in stop()
@@ -168,7 +230,7 @@ class Graph:
         for name, p in self.procs.items():
             code = p.poll()
             if code is not None:
-                return NodeDied(name, code)
+                return NodeDied(name, code, self.members(name))
         return None
 
     def stop(self, grace_s: float = 5.0) -> dict[str, int]:
@@ -193,7 +255,21 @@ class Graph:
                     pass
         for log in self.logs:
             log.close()
+        for node, process in self.nodes.items():  # composed: each node's own lines beside the container's log
+            if node != process:
+                self.node_log(node)
         return {name: p.returncode for name, p in self.procs.items()}
+
+
+def _process_of(node: str, vehicle: str, foreign: bool, layout: str) -> str:
+    """The process that runs ``node`` in ``layout`` (``foreign``: a bridge or the traffic node, always its own)."""
+    if layout == "process" or foreign:
+        return node
+    if node == "uav_sim":
+        return "uav_sim" if layout == "vehicle" else "graph"
+    if layout == "vehicle":
+        return f"{vehicle}/stack" if vehicle else "stack"
+    return "graph"
 
 
 #: parameters that mean one thing for the detector and the controller (``sync_inputs`` and the
@@ -279,43 +355,52 @@ def lifecycle_call(node, executor, service: str, transition_id: int, timeout_s: 
 def bring_up(graph: Graph, node, executor, namespace: str, respawn: bool = False, timeout_s: float = 60.0) -> None:
     """Drive the graph's lifecycle as a supervisor does: configure every node (side by side),
     then activate the detector and the controller, then the sim (which starts stepping once
-    they are active). A node that dies meanwhile ends the run (NodeDied) or, with ``respawn``,
-    is started again with autostart (no supervisor steps in for it mid-run)."""
+    they are active). A process that dies meanwhile ends the run (NodeDied) or, with ``respawn``,
+    is started again with autostart (no supervisor steps in for its nodes mid-run)."""
     from lifecycle_msgs.msg import Transition
 
     prefix = f"/{namespace.strip('/')}" if namespace.strip("/") else ""
-    names = list(graph.procs)  # the sim first (Graph starts it first)
-    respawned: set[str] = set()
+    names = list(graph.nodes)  # the sim first (Graph plans it first)
+    respawned: set[str] = set()  # processes
     for transition, label, groups in ((Transition.TRANSITION_CONFIGURE, "configure", [names]),
                                       (Transition.TRANSITION_ACTIVATE, "activate", [names[1:], names[:1]])):
         for group in groups:
-            calls = {n: (f"{prefix}/{n}/change_state", transition, graph.procs[n]) for n in group if n not in respawned}
+            calls = {n: (f"{prefix}/{n}/change_state", transition, graph.procs[graph.nodes[n]])
+                     for n in group if graph.nodes[n] not in respawned}
             for name, result in lifecycle_calls(node, executor, calls, timeout_s).items():
+                process = graph.nodes[name]
                 if isinstance(result, NodeDied):
+                    if process in respawned:
+                        continue
+                    died = NodeDied(process, result.code, graph.members(process))
                     if not respawn:
-                        raise result
-                    print(f"warning: {result}; respawning it ({graph.respawns.get(name, 0) + 1})", file=sys.stderr)
-                    graph.respawn(name)
-                    respawned.add(name)
+                        raise died
+                    print(f"warning: {died}; respawning it ({graph.respawns.get(process, 0) + 1})", file=sys.stderr)
+                    graph.respawn(process)
+                    respawned.add(process)
                 elif not result:
-                    reason = _last_error(graph.log_dir / f"{name.replace('/', '.')}.log")
+                    reason = _last_error(graph.node_log(name))
                     raise ConfigureFailed(f"node {name} refused to {label}" + (f": {reason}" if reason else ""))
 
 
 def bring_down(graph: Graph, node, executor, namespace: str, timeout_s: float = 3.0) -> None:
-    """Deactivate, then shut down every node through its lifecycle services (the process exits 0);
-    ``Graph.stop`` after it signals whatever did not stop."""
+    """Deactivate, then shut down every node through its lifecycle services (a process whose
+    nodes are all shut down exits 0); ``Graph.stop`` after it signals whatever did not stop."""
     from lifecycle_msgs.msg import Transition
 
     prefix = f"/{namespace.strip('/')}" if namespace.strip("/") else ""
-    for name in list(graph.procs):  # the sim first: no step is taken by a half-stopped graph
-        proc = graph.procs.get(name)
+    finalized: set[str] = set()
+    for name in list(graph.nodes):  # the sim first: no step is taken by a half-stopped graph
+        process = graph.nodes[name]
+        proc = graph.procs.get(process)
         if proc is None or proc.poll() is not None:
             continue
         service = f"{prefix}/{name}/change_state"
         try:
             lifecycle_call(node, executor, service, Transition.TRANSITION_DEACTIVATE, timeout_s)
             if lifecycle_call(node, executor, service, Transition.TRANSITION_INACTIVE_SHUTDOWN, timeout_s):
-                proc.wait(timeout=timeout_s)  # finalized: the process exits by itself
+                finalized.add(name)
+                if set(graph.members(process)) <= finalized:
+                    proc.wait(timeout=timeout_s)  # every node of it finalized: the process exits by itself
         except (TimeoutError, subprocess.TimeoutExpired):
             continue
