@@ -34,6 +34,11 @@ def test_a_bad_command_line_exits_2_naming_what_is_wrong(argv, words):
     assert r.returncode == 2 and words in r.stderr and "usage:" in r.stderr, r.stderr
 
 
+def test_help_exits_0_with_the_usage():
+    r = subprocess.run(CONTAINER + ["--help"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stdout.startswith("usage:") and "--node MODULE" in r.stdout, r.stdout
+
+
 @pytest.fixture
 def client():
     rclpy.init()

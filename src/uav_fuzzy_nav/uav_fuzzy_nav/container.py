@@ -69,6 +69,9 @@ def node_class(module: str):
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] in (["-h"], ["--help"]):
+        print(f"{USAGE}\n\n{__doc__}")
+        return 0
     try:
         groups = parse(argv)
         makers = [functools.partial(node_class(module), cli_args=args, use_global_arguments=False)
