@@ -116,8 +116,9 @@ def test_lockstep_graph_reproduces_the_in_process_trajectory(tmp_path, demo_runs
 @pytest.mark.timeout(1200)  # records the six itself when the determinism test ran elsewhere
 def test_every_recorded_scenario_replays_to_the_same_outputs(tmp_path, demo_bags, lease_domain):
     """The bags of the six scenarios (recorded by the determinism test, or here if it did not
-    run) fed back into fresh detector and controller nodes give the recorded outputs, step by
-    step; three replays at a time, each in its own domain."""
+    run) fed back into fresh detector and controller nodes, composed into one process
+    (``--layout vehicle``), give the recorded outputs, step by step; three replays at a time,
+    each in its own domain. (The tour and test_bag_replay replay into separate processes.)"""
     names = sorted(p.name for p in demo_bags.iterdir() if p.is_dir())
     if len(names) < 6:
         proc = bringup("--scenario", "all", "--record", str(demo_bags), "--out", str(tmp_path))
@@ -127,7 +128,8 @@ def test_every_recorded_scenario_replays_to_the_same_outputs(tmp_path, demo_bags
     assert len(names) == 6, names
     domains = [lease_domain() for _ in range(3)]
     for batch in (names[:3], names[3:]):
-        procs = [(name, subprocess.Popen([sys.executable, "-m", "uav_fuzzy_sim.replay", str(demo_bags / name)],
+        procs = [(name, subprocess.Popen([sys.executable, "-m", "uav_fuzzy_sim.replay", str(demo_bags / name),
+                                          "--layout", "vehicle"],
                                          env={**os.environ, "ROS_DOMAIN_ID": str(domains[i])},
                                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
                  for i, name in enumerate(batch)]

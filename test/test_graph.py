@@ -385,9 +385,10 @@ def test_a_collision_through_the_graph_is_reported_from_the_sims_truth(ros, tmp_
 
 
 def test_two_graphs_in_different_namespaces_of_one_domain_do_not_cross_talk(ros, tmp_path):
-    """Two namespaced bringups at once in this session's domain (each with its own /clock)."""
-    procs = [bringup("--scenario", "s5_slow_uav_intruder", "--namespace", ns, "--out", str(tmp_path / ns))
-             for ns in ("uav_a", "uav_b")]
+    """Two namespaced bringups at once in this session's domain (each with its own /clock), the
+    second composed into one process (its nodes' namespace and /clock remapping are their own)."""
+    procs = [bringup("--scenario", "s5_slow_uav_intruder", "--namespace", ns, "--out", str(tmp_path / ns), *layout)
+             for ns, layout in (("uav_a", ()), ("uav_b", ("--layout", "single")))]
     outs = [p.communicate(timeout=240) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], [o[1][-1000:] for o in outs]
     a, b = (json.loads((tmp_path / ns / "s5_slow_uav_intruder" / "metrics.json").read_text()) for ns in ("uav_a", "uav_b"))

@@ -41,6 +41,7 @@ from .bag import params_files
 from .bagread import BagContents, BagError, read_bag
 from .messages import cdr_stamp_ns, msg_class
 from .msgcompare import canonical, describe
+from .supervisor import LAYOUTS, Graph
 
 INPUTS = ("clock", "intruders", "scan", "odom")     # what the sim publishes per step, in its order
 OUTPUTS = ("conflicts", "cmd_vel", "nav_status")   # what is compared
@@ -202,18 +203,19 @@ _DEFAULT_TYPES = {"conflicts": "sensor_msgs/msg/PointCloud2", "cmd_vel": "geomet
                   "nav_status": "diagnostic_msgs/msg/DiagnosticStatus"}
 
 
-def run_replay(plan: Plan, log_dir: Path, step_timeout_s: float, ready_timeout_s: float) -> tuple[dict, dict]:
-    """Feed the plan to fresh nodes; returns (the outputs they sent, run facts)."""
-    from rclpy.executors import SingleThreadedExecutor
+def run_replay(plan: Plan, log_dir: Path, step_timeout_s: float, ready_timeout_s: float,
+               layout: str = "process") -> tuple[dict, dict]:
+    """Feed the plan to fresh nodes (``layout``: ``supervisor.LAYOUTS``); returns (the outputs
+    they sent, run facts)."""
+    from uav_fuzzy_nav.ros.spin import make_executor
 
-    from .supervisor import Graph
     prof = log_dir / "profile.yaml"
     prof.write_text(plan.info["profile_yaml"])
     node = make_node(plan)
-    executor = SingleThreadedExecutor()
+    executor = make_executor(os.environ.get("UAV_FUZZY_EXECUTOR", "events"))  # the nodes' executor
     executor.add_node(node)
     graph = Graph(plan.info.get("scenario_ref", plan.info["scenario"]), prof.resolve(), "lockstep",
-                  plan.info["namespace"], log_dir, only=NODES)
+                  plan.info["namespace"], log_dir, only=NODES, layout=layout)
     recorded = plan.info.get("params", {})
     for name, path in params_files(graph).items():
         if name in recorded and path.read_text() != recorded[name]:
@@ -230,7 +232,7 @@ def run_replay(plan: Plan, log_dir: Path, step_timeout_s: float, ready_timeout_s
                 break
         died = graph.dead()
         if died:
-            raise ReplayError(f"{died} (log: {log_dir / (died.name + '.log')})")
+            raise ReplayError(f"{died} (log: {log_dir / (died.name.replace('/', '.') + '.log')})")
 
     try:
         deadline = time.monotonic() + ready_timeout_s
@@ -321,6 +323,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ready-timeout-s", type=float, default=60.0, help="wall time for the nodes to connect")
     parser.add_argument("--show", type=int, default=5, help="mismatches listed in the report")
     parser.add_argument("--network", action="store_true", help="allow DDS discovery beyond this host")
+    parser.add_argument("--layout", choices=LAYOUTS, default="process",
+                        help="the replayed nodes as separate processes (default) or composed into one (vehicle, "
+                             "single); the same outputs either way")
     args = parser.parse_args(argv)
     for flag in ("step_timeout_s", "ready_timeout_s"):
         if not getattr(args, flag) > 0:
@@ -345,7 +350,7 @@ def main(argv: list[str] | None = None) -> int:
         tmp = tempfile.TemporaryDirectory(prefix="uav_replay_")
         log_dir = Path(tmp.name)
     try:
-        got, facts = run_replay(plan, log_dir, args.step_timeout_s, args.ready_timeout_s)
+        got, facts = run_replay(plan, log_dir, args.step_timeout_s, args.ready_timeout_s, args.layout)
     except ReplayError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
