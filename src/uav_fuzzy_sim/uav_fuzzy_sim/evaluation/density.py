@@ -3,8 +3,7 @@ report against traffic density (BlueSky's: conflicts, losses of separation, intr
 prevention rate, path and time overhead). No rclpy.
 
 Two families of scenarios, generated as scenario mappings (the multi-UAV YAML format, so that
-the in-process runner and ``bringup`` fly them alike; ``config/dense`` holds the ones the docs
-quote):
+the in-process runner and ``bringup`` fly them alike; the CLI writes each beside its results):
 
 * :func:`circle_swap`: N UAVs evenly on a circle swap antipodal positions (all meet at the
   centre without avoidance);
