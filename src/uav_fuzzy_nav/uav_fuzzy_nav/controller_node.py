@@ -63,6 +63,7 @@ Outcome = policy.Outcome  # kept importable here
 class FuzzyController(ManagedNode):
     def __init__(self, **kwargs):
         super().__init__("fuzzy_controller", **kwargs)
+        self._status_msg: DiagnosticStatus | None = None  # nav_status, reused (_publish_status)
 
     def configure(self) -> None:
         """Parameters, the cascade, state, publishers (lifecycle configure)."""
@@ -421,9 +422,16 @@ class FuzzyController(ManagedNode):
     def _publish_status(self, stamp, v_c: float, w_c: float, out: Outcome) -> None:
         values = {STAMP_KEY: str(convert.stamp_to_ns(stamp)) if out.answers_step else "", **self._values_for(out),
                   "cmd_v": repr(v_c), "cmd_omega": repr(w_c)}
-        self.pub_status.publish(DiagnosticStatus(level=LEVELS[out.level], name="fuzzy_controller", message=out.mode,
-                                                 hardware_id="uav", values=[KeyValue(key=k, value=v)
-                                                                            for k, v in values.items()]))
+        # one message reused: its key-value objects are made once (the keys do not change from
+        # step to step) and only their values set; rclpy copies the message at each publish
+        msg = self._status_msg
+        if msg is None or len(msg.values) != len(values) or any(kv.key != k for kv, k in zip(msg.values, values)):
+            msg = self._status_msg = DiagnosticStatus(name="fuzzy_controller", hardware_id="uav",
+                                                      values=[KeyValue(key=k) for k in values])
+        msg.level, msg.message = LEVELS[out.level], out.mode
+        for kv, v in zip(msg.values, values.values()):
+            kv.value = v
+        self.pub_status.publish(msg)
 
 
 #: the node this module runs (``python -m`` it alone, or compose it: ``uav_fuzzy_nav.container``)

@@ -136,8 +136,11 @@ def run_nodes(makers: Sequence[Callable[[], Node]], args: list[str] | None = Non
 
         if profiler is not None:
             profiler.disable()
-            name = "+".join(node.get_name() for node in nodes)
-            profiler.dump_stats(os.path.join(profile_dir, f"{name}.{os.getpid()}.prof"))
+            name = nodes[0].get_name() + (f"+{len(nodes) - 1}" if len(nodes) > 1 else "")  # a short file name
+            try:  # a developer aid must not stand in the way of the teardown
+                profiler.dump_stats(os.path.join(profile_dir, f"{name}.{os.getpid()}.prof"))
+            except OSError as exc:
+                print(f"warning: UAV_FUZZY_PROFILE: {exc}", file=sys.stderr)
         deadline = threading.Timer(TEARDOWN_DEADLINE_S, abandon)
         deadline.daemon = True
         deadline.start()

@@ -49,7 +49,7 @@ from ..sim.loop import sense
 from . import ardupilot_vehicle as apv
 from . import mavlink_vehicle as mlv
 from .sim_params import PARAMS, make_config  # the node's parameters
-from .sim_vehicle import SimVehicle, traffic_for, world_markers
+from .sim_vehicle import SimVehicle, traffic_for, traffic_of, world_markers
 from .start_gate import READY_WAIT_S, Gate, StartGate
 from .truth import TruthLog, truth_path_of
 
@@ -123,10 +123,11 @@ class UavSim(ManagedNode):
         """The sensing kernels and the message builders once, unpublished: loading the compiled
         code in the first step took 0.3 s, a stall at the start of a real-time run."""
         stamp = convert.ns_to_stamp(0)
+        traffic = traffic_of(self.scenario.world, self.crafts, 0.0)
         for i, c in enumerate(self.crafts):
             ranges, rel = sense(self.scenario.world, c.uav, c.profile)
             convert.laser_scan(stamp, rel, ranges[0], c.profile.sensing.range_m, c.frame(self.frames.base))
-            p, v, radii, ids = traffic_for(self.scenario.world, self.crafts, i, 0.0)
+            p, v, radii, ids = traffic_for(traffic, i)
             convert.intruder_cloud(stamp, p, v, radii, ids, self.frames.map)
 
     def activate(self) -> None:
@@ -345,8 +346,9 @@ class UavSim(ManagedNode):
                 and self.drop_rng.random() < self.config.fault_drop_rate)
         if drop:
             self.dropped += 1
+        traffic = traffic_of(self.scenario.world, self.crafts, t)  # once per step, every vehicle's view of it
         for i, c in enumerate(self.crafts):
-            p, v, radii, ids = traffic_for(self.scenario.world, self.crafts, i, t)
+            p, v, radii, ids = traffic_for(traffic, i)
             ranges, rel = sense(self.scenario.world, c.uav, c.profile)
             # faults (identity unless configured) act on the horizontal state, as before the altitude
             ranges, p_h, v_h = c.inject(ranges, p[None, :, :2].copy(), v[None, :, :2].copy())

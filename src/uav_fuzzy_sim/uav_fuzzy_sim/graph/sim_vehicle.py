@@ -62,23 +62,30 @@ class SimVehicle:
         return f"{self.prefix}{frame}" if self.prefix and not frame.startswith(self.prefix) else frame
 
 
-def traffic_for(world: World, crafts: list[SimVehicle], i: int,
-                t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """What vehicle ``i`` is told of the traffic (as ADS-B or Remote ID would): the other
-    vehicles, then the world's intruders (``fleet.traffic``'s order, each row's id its index
-    there: the track numbers of this vehicle's own traffic source); its detector applies its
-    own field of regard and range (``perception.detect``), the one home of the sensing model.
-    Returns (p (N, 3), v (N, 3), radius, id): positions and velocities with their altitude and
-    climb rate."""
+def traffic_of(world: World, crafts: list[SimVehicle],
+               t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Everything that flies at ``t_s``, in ``fleet.traffic``'s order: every vehicle, then the
+    world's intruders; (p (V + M, 3), v (V + M, 3), radius (V + M,)) with altitude and climb
+    rate. Built once per step; :func:`traffic_for` takes one vehicle's view of it."""
     p, v = world.intruder_states(t_s)
     z, vz = world.intruder_altitudes(t_s) if world.intruders else (np.zeros(0), np.zeros(0))
-    p, v = np.column_stack([p, z]), np.column_stack([v, vz])
-    others = [c for j, c in enumerate(crafts) if j != i]
-    if others:
-        p = np.concatenate([np.stack([np.r_[c.uav.position[0], c.z_m] for c in others]), p])
-        v = np.concatenate([np.stack([np.r_[c.uav.velocity[0], c.vz_m_s] for c in others]), v])
-    radii = np.concatenate([[c.vehicle.radius_m for c in others], [x.radius_m for x in world.intruders]])
-    return p, v, radii, np.arange(len(p), dtype=float)
+    own_p = np.array([[*c.uav.position[0], c.z_m] for c in crafts]).reshape(-1, 3)
+    own_v = np.array([[*c.uav.velocity[0], c.vz_m_s] for c in crafts]).reshape(-1, 3)
+    radii = np.array([c.vehicle.radius_m for c in crafts] + [x.radius_m for x in world.intruders], dtype=float)
+    return (np.concatenate([own_p, np.column_stack([p, z])]), np.concatenate([own_v, np.column_stack([v, vz])]),
+            radii)
+
+
+def traffic_for(traffic: tuple[np.ndarray, np.ndarray, np.ndarray],
+                i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What vehicle ``i`` is told of the traffic (as ADS-B or Remote ID would): the other
+    vehicles, then the world's intruders (``traffic_of``; each row's id its index in that list:
+    the track numbers of this vehicle's own traffic source); its detector applies its own field
+    of regard and range (``perception.detect``), the one home of the sensing model. Returns
+    (p (N, 3), v (N, 3), radius, id)."""
+    p, v, radii = traffic
+    keep = np.arange(len(p)) != i
+    return p[keep], v[keep], radii[keep], np.arange(len(p) - 1, dtype=float)
 
 
 def world_markers(world: World, frame: str) -> MarkerArray:
