@@ -48,7 +48,7 @@ def _spinners(nice: int):
 #: determinism file 280-390 s, test_graph about 250 s, the tour, the multi-UAV graph and the
 #: ecosystem files about 100 s each). Unlisted files follow in their usual order.
 LONGEST_FIRST = ("test_determinism.py", "test_graph.py", "test_paper_claims.py", "test_multi_graph.py",
-                 "test_docs.py", "test_ecosystem.py", "test_bench_smoke.py")
+                 "test_docs.py", "test_ecosystem.py", "test_bench_smoke.py", "test_dask_cluster.py")
 
 
 def pytest_collection_modifyitems(config, items):
