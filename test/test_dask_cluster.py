@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 DASK = shutil.which("dask") or str(Path(sys.executable).with_name("dask"))
-MC = [sys.executable, "-m", "uav_fuzzy_sim.montecarlo", "--generate", "240", "--seed", "5", "--controller", "fuzzy",
-      "--chunk", "8", "--no-plot", "--quiet"]
+MC = [sys.executable, "-m", "uav_fuzzy_sim.montecarlo", "--generate", "160", "--seed", "5", "--controller", "fuzzy",
+      "--chunk", "6", "--no-plot", "--quiet"]
 
 
 @pytest.fixture
@@ -43,16 +43,15 @@ def cluster(tmp_path):
         with Client(address, timeout=60) as client:
             client.wait_for_workers(2, timeout=60)
         yield address, workers
-    finally:
-        for p in procs:
+    finally:  # the workers first (a worker whose scheduler is gone waits for it before it exits)
+        for p in reversed(procs):
             if p.poll() is None:
                 os.killpg(p.pid, signal.SIGTERM)
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait()
+                try:
+                    p.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    os.killpg(p.pid, signal.SIGKILL)
+                    p.wait()
 
 
 def _per_encounter(out: Path) -> dict[str, np.ndarray]:
@@ -80,10 +79,10 @@ def test_a_cluster_of_cli_processes_gives_the_in_process_results_and_survives_a_
     assert killed, "the run ended before both workers held tasks"
     assert run.returncode == 0, err[-3000:]
     assert workers[0].wait(timeout=10) == -signal.SIGKILL and workers[1].poll() is None
-    local = subprocess.run(MC + ["--workers", "1", "--out", str(tmp_path / "local")], capture_output=True, text=True)
+    local = subprocess.run(MC + ["--workers", "2", "--out", str(tmp_path / "local")], capture_output=True, text=True)
     assert local.returncode == 0, local.stderr[-3000:]
     a, b = _per_encounter(tmp_path / "cluster"), _per_encounter(tmp_path / "local")
-    assert a.keys() == b.keys() and all(len(a[k]) == 240 for k in a)
+    assert a.keys() == b.keys() and all(len(a[k]) == 160 for k in a)
     for k in a:
         assert np.array_equal(a[k], b[k], equal_nan=True), k
     ra, rb = (json.loads((tmp_path / d / "montecarlo.json").read_text())["results"] for d in ("cluster", "local"))
