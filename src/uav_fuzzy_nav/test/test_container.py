@@ -11,9 +11,9 @@ import pytest
 import rclpy
 from geometry_msgs.msg import Twist
 from lifecycle_msgs.msg import State, Transition
-from lifecycle_msgs.srv import ChangeState, GetState
 
 from uav_fuzzy_nav.container import UsageError, parse
+from uav_fuzzy_nav.ros.lifecycle_client import lifecycle_change, lifecycle_state
 
 CONTAINER = [sys.executable, "-m", "uav_fuzzy_nav.container"]
 
@@ -39,36 +39,8 @@ def test_help_exits_0_with_the_usage():
     assert r.returncode == 0 and r.stdout.startswith("usage:") and "--node MODULE" in r.stdout, r.stdout
 
 
-@pytest.fixture
-def client():
-    rclpy.init()
-    node = rclpy.create_node(f"container_supervisor_{os.getpid()}")
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown()
-
-
-def _call(node, srv_type, name, request, timeout_s=30.0):
-    cli = node.create_client(srv_type, name)
-    try:
-        assert cli.wait_for_service(timeout_sec=timeout_s), f"{name} never came up"
-        future = cli.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
-        assert future.done(), f"{name} did not answer within {timeout_s} s"
-        return future.result()
-    finally:
-        node.destroy_client(cli)
-
-
-def _state(node, fq):
-    return _call(node, GetState, f"{fq}/get_state", GetState.Request()).current_state.id
-
-
-def _change(node, fq, transition):
-    return _call(node, ChangeState, f"{fq}/change_state", ChangeState.Request(transition=Transition(id=transition))).success
-
-
-def test_two_nodes_in_one_process_keep_their_own_namespace_and_lifecycle(client):
+def test_two_nodes_in_one_process_keep_their_own_namespace_and_lifecycle(lifecycle_client):
+    client = lifecycle_client
     a, b = f"/ca_{os.getpid()}", f"/cb_{os.getpid()}"
     proc = subprocess.Popen(CONTAINER + [
         "--node", "uav_fuzzy_nav.detector_node", "--ros-args", "-r", f"__ns:={a}", "-p", "autostart:=false",
@@ -78,24 +50,24 @@ def test_two_nodes_in_one_process_keep_their_own_namespace_and_lifecycle(client)
     cmds = []
     client.create_subscription(Twist, f"{b}/cmd_vel", cmds.append, 10)
     try:
-        assert _state(client, det) == State.PRIMARY_STATE_UNCONFIGURED == _state(client, ctl)
+        assert lifecycle_state(client, det) == State.PRIMARY_STATE_UNCONFIGURED == lifecycle_state(client, ctl)
         names = client.get_node_names_and_namespaces()
         assert ("conflict_detector", a) in names and ("fuzzy_controller", b) in names, names
-        assert _change(client, det, Transition.TRANSITION_CONFIGURE)  # one node moves, the other does not
-        assert _state(client, det) == State.PRIMARY_STATE_INACTIVE
-        assert _state(client, ctl) == State.PRIMARY_STATE_UNCONFIGURED
-        assert _change(client, det, Transition.TRANSITION_ACTIVATE)
-        assert _change(client, ctl, Transition.TRANSITION_CONFIGURE) and _change(client, ctl, Transition.TRANSITION_ACTIVATE)
+        assert lifecycle_change(client, det, Transition.TRANSITION_CONFIGURE)  # one node moves, the other does not
+        assert lifecycle_state(client, det) == State.PRIMARY_STATE_INACTIVE
+        assert lifecycle_state(client, ctl) == State.PRIMARY_STATE_UNCONFIGURED
+        assert lifecycle_change(client, det, Transition.TRANSITION_ACTIVATE)
+        assert lifecycle_change(client, ctl, Transition.TRANSITION_CONFIGURE) and lifecycle_change(client, ctl, Transition.TRANSITION_ACTIVATE)
         end = time.monotonic() + 3.0
         while time.monotonic() < end and len(cmds) < 5:  # the active controller's steady WAITING commands
             rclpy.spin_once(client, timeout_sec=0.05)
         assert len(cmds) >= 5
-        assert _change(client, det, Transition.TRANSITION_DEACTIVATE)
-        assert _change(client, det, Transition.TRANSITION_INACTIVE_SHUTDOWN)
+        assert lifecycle_change(client, det, Transition.TRANSITION_DEACTIVATE)
+        assert lifecycle_change(client, det, Transition.TRANSITION_INACTIVE_SHUTDOWN)
         time.sleep(0.5)
         assert proc.poll() is None  # one node finalized: the process serves the other
-        assert _change(client, ctl, Transition.TRANSITION_DEACTIVATE)
-        assert _change(client, ctl, Transition.TRANSITION_INACTIVE_SHUTDOWN)
+        assert lifecycle_change(client, ctl, Transition.TRANSITION_DEACTIVATE)
+        assert lifecycle_change(client, ctl, Transition.TRANSITION_INACTIVE_SHUTDOWN)
         assert proc.wait(timeout=10) == 0  # every node finalized: the process ends by itself, exit 0
     finally:
         if proc.poll() is None:

@@ -10,20 +10,17 @@ import pytest  # noqa: E402
 import rclpy  # noqa: E402
 from geometry_msgs.msg import Twist  # noqa: E402
 from lifecycle_msgs.msg import State, Transition  # noqa: E402
-from lifecycle_msgs.srv import ChangeState, GetState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+
+from uav_fuzzy_nav.ros.lifecycle_client import lifecycle_change, lifecycle_state  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 @pytest.fixture
-def client():
-    rclpy.init()
-    node = rclpy.create_node(f"supervisor_{os.getpid()}")
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown()
+def client(lifecycle_client):
+    return lifecycle_client
 
 
 def _start(ns: str, *params: str) -> subprocess.Popen:
@@ -34,25 +31,12 @@ def _start(ns: str, *params: str) -> subprocess.Popen:
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def _call(node, srv_type, name, request, timeout_s=30.0):
-    cli = node.create_client(srv_type, name)
-    try:
-        assert cli.wait_for_service(timeout_sec=timeout_s), f"{name} never came up"
-        future = cli.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
-        assert future.done(), f"{name} did not answer within {timeout_s} s"
-        return future.result()
-    finally:
-        node.destroy_client(cli)
-
-
 def _state(node, ns):
-    return _call(node, GetState, f"{ns}/fuzzy_controller/get_state", GetState.Request()).current_state.id
+    return lifecycle_state(node, f"{ns}/fuzzy_controller")
 
 
 def _change(node, ns, transition):
-    return _call(node, ChangeState, f"{ns}/fuzzy_controller/change_state",
-                 ChangeState.Request(transition=Transition(id=transition))).success
+    return lifecycle_change(node, f"{ns}/fuzzy_controller", transition)
 
 
 def _commands_within(node, box, seconds):

@@ -84,3 +84,4 @@ def node_process(module: str, *ros_args: str, stop_timeout_s: float = 20.0):
             out, _ = proc.communicate()
             raise AssertionError(f"{module} did not stop within {stop_timeout_s} s of SIGINT:\n{out[-3000:]}")
     assert proc.returncode == 0, f"{module} exited {proc.returncode}:\n{out[-3000:]}"
+

@@ -188,17 +188,21 @@ class Graph:
         return tuple(n for n, p in self.nodes.items() if p == process)
 
     def node_log(self, node: str) -> Path:
-        """The log of ``node``: its process's, or (composed) the lines of its own logger taken
-        out of its container's log (a line that names no logger, a traceback's, goes with the
-        line before it) into ``<node>.log``."""
+        """The log of ``node``: its process's, or (composed) ``<node>.log``, its own lines taken
+        out of its container's log (``split_log``)."""
         process = self.nodes[node]
-        path = self.log_dir / f"{process.replace('/', '.')}.log"
         if self.members(process) == (process,):
-            return path
+            return self.log_dir / f"{process.replace('/', '.')}.log"
+        self.split_log(process)
+        return self.log_dir / f"{node.replace('/', '.')}.log"
+
+    def split_log(self, process: str) -> None:
+        """Write each node of the container ``process`` its own ``<node>.log``: the lines of its
+        logger (a line that names no logger, a traceback's, goes with the line before it)."""
         out = {m: [] for m in self.members(process)}
         owner = None
         try:
-            lines = path.read_text(errors="replace").splitlines(keepends=True)
+            lines = (self.log_dir / f"{process.replace('/', '.')}.log").read_text(errors="replace").splitlines(keepends=True)
         except OSError:
             lines = []
         for line in lines:
@@ -210,7 +214,6 @@ class Graph:
                 out[owner].append(line)
         for n, kept in out.items():
             (self.log_dir / f"{n.replace('/', '.')}.log").write_text("".join(kept))
-        return self.log_dir / f"{node.replace('/', '.')}.log"
 
     def _start(self, name: str, mode: str) -> None:
         log = open(self.log_dir / f"{name.replace('/', '.')}.log", mode)  # noqa: SIM115 - closed in stop()
@@ -255,9 +258,8 @@ class Graph:
                     pass
         for log in self.logs:
             log.close()
-        for node, process in self.nodes.items():  # composed: each node's own lines beside the container's log
-            if node != process:
-                self.node_log(node)
+        for process in {p for n, p in self.nodes.items() if n != p}:  # composed: each node's own lines
+            self.split_log(process)  # beside its container's log
         return {name: p.returncode for name, p in self.procs.items()}
 
 
