@@ -73,13 +73,17 @@ def run_nodes(makers: Sequence[Callable[[], Node]], args: list[str] | None = Non
     # `kill -USR1 <pid>` prints every thread's stack to stderr (the node's log): a hung node
     # can be diagnosed without a debugger; bringup does it before it resorts to SIGKILL.
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    # Record a stop request. rclpy's own handler (installed by init) chains to this one.
+    # Record a stop request. rclpy's own handler (installed by init) chains to this one. While
+    # the nodes are being made (a kernel compile can take seconds) the request interrupts that
+    # work; once spinning it only sets the flag the loop checks within SPIN_TIMEOUT_S. Raising
+    # there could land in an except clause below (a take() interrupted by the same signal raises
+    # RuntimeError first, seen under load) and escape as an uncaught KeyboardInterrupt, exit -2.
     stopping = threading.Event()
-    tearing_down = threading.Event()
+    spinning = threading.Event()
 
     def on_stop(signum, frame):
         stopping.set()
-        if not tearing_down.is_set():  # never inside the teardown (an exception in a C++ destructor aborts)
+        if not spinning.is_set():
             raise KeyboardInterrupt
 
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -109,8 +113,10 @@ def run_nodes(makers: Sequence[Callable[[], Node]], args: list[str] | None = Non
             import time
             profiler = cProfile.Profile(time.thread_time)  # CPU time: the wall time of a spin is mostly waiting
             profiler.enable()
-        # lifecycle shutdown of every node ends the process
-        while rclpy.ok() and not all(getattr(node, "finalized", False) for node in nodes):
+        spinning.set()
+        # a stop request, or lifecycle shutdown of every node, ends the process
+        while (rclpy.ok() and not stopping.is_set()
+               and not all(getattr(node, "finalized", False) for node in nodes)):
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -127,7 +133,7 @@ def run_nodes(makers: Sequence[Callable[[], Node]], args: list[str] | None = Non
         # DDS teardown (destroy_node) has been seen to hang under load (stack in the log from
         # SIGUSR1: rclpy Node.destroy_node -> destroy_when_not_in_use). The nodes have stopped
         # working by now; do not let the library's teardown keep the process alive.
-        tearing_down.set()
+        spinning.set()  # a stop request during the teardown only sets the flag (an exception in a C++ destructor aborts)
 
         def abandon():
             print(f"warning: node teardown did not finish within {TEARDOWN_DEADLINE_S} s; exiting",
