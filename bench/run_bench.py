@@ -11,6 +11,7 @@ graph for 10 minutes.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import platform
 import statistics
@@ -303,15 +304,48 @@ def row_monte_carlo_scale(s):
             "target": "wall time printed; memory flat"}
 
 
+def row_monte_carlo_cluster(s):
+    """The montecarlo command on a Dask cluster of CLI processes on this host (``dask scheduler``
+    and W ``dask worker --nthreads 1 --no-nanny``), against the in-process pool of the same W
+    (``--workers W``), on the same encounters, end to end; the results must be identical."""
+    import subprocess
+    import tempfile
+
+    from uav_fuzzy_sim.evaluation.montecarlo.cluster import local_cli_cluster
+    out = []
+    for n, w in s["mc_cluster"]:
+        cmd = [sys.executable, "-m", "uav_fuzzy_sim.montecarlo", "--generate", str(n), "--seed", "7", "--controller",
+               "fuzzy", "--profile", "agile", "--no-plot", "--quiet"]
+        walls, reports = {}, {}
+        with tempfile.TemporaryDirectory() as tmp:
+            for kind in ("pool", "cluster"):
+                with (local_cli_cluster(w) if kind == "cluster" else contextlib.nullcontext((None, None))) as (addr, _):
+                    extra = ["--scheduler", addr] if addr else ["--workers", str(w)]
+                    t0 = time.perf_counter()
+                    subprocess.run(cmd + extra + ["--out", f"{tmp}/{kind}"], check=True, stdout=subprocess.DEVNULL)
+                    walls[kind] = time.perf_counter() - t0
+                reports[kind] = json.loads((Path(tmp) / kind / "montecarlo.json").read_text())
+        out.append({"encounters": n, "workers": w, "cluster_s": walls["cluster"], "pool_s": walls["pool"],
+                    "throughput_ratio": walls["pool"] / walls["cluster"],
+                    "identical": reports["pool"]["results"] == reports["cluster"]["results"],
+                    "tasks": reports["cluster"]["cluster"]["tasks"],
+                    "tasks_rerun": reports["cluster"]["cluster"]["tasks_rerun"]})
+    return {"row": 12, "what": "montecarlo command on a Dask cluster of CLI processes vs the in-process pool", "points": out,
+            "reference": "the same command with --workers W (forked local pool), same run",
+            "target": "cluster throughput >= 0.9 of the in-process pool; identical results"}
+
+
 SIZES = {
     "full": {"repeats": 5, "scalar_n": 300, "batch_n": 100_000, "skfuzzy_batch_n": 2_000, "fuzzylite_batch_n": 10_000, "accuracy_n": 10_000,
              "intruders": [1, 10, 100, 1000, 10000], "detector_number": 20, "traffic_aircraft": [1, 100, 1000], "loop_steps": None, "loop_stage_steps": 400,
              "loop_ref_steps": 100, "mc_batch": 2000, "mc_reference": 40, "mc_scale": [10_000, 100_000],
-             "lockstep_s": 10.0, "realtime_s": 30.0, "mem_batch": 10_000, "mem_batch_steps": 20},
+             "lockstep_s": 10.0, "realtime_s": 30.0, "mem_batch": 10_000, "mem_batch_steps": 20,
+             "mc_cluster": [(3000, 1), (3000, 2), (20_000, 2)]},
     "smoke": {"repeats": 1, "scalar_n": 4, "batch_n": 200, "skfuzzy_batch_n": 50, "fuzzylite_batch_n": 100, "accuracy_n": 100,
               "intruders": [1, 10], "detector_number": 2, "traffic_aircraft": [1, 10], "loop_steps": 5, "loop_stage_steps": 3, "loop_ref_steps": 2,
               "mc_batch": 6, "mc_reference": 2, "mc_scale": [20, 40],
-              "lockstep_s": 2.0, "realtime_s": 3.0, "mem_batch": 20, "mem_batch_steps": 2},
+              "lockstep_s": 2.0, "realtime_s": 3.0, "mem_batch": 20, "mem_batch_steps": 2,
+              "mc_cluster": [(20, 1)]},
 }
 
 
@@ -327,7 +361,8 @@ def main(argv=None) -> int:
     rows = []
     for name in ("oaflc", "ptflc"):
         rows += [row_scalar(name, s), row_batch(name, s), row_accuracy(name, s)]
-    rows += [row_loop(s), row_monte_carlo(s), row_detector(s), row_traffic(s), row_monte_carlo_scale(s)]
+    rows += [row_loop(s), row_monte_carlo(s), row_detector(s), row_traffic(s), row_monte_carlo_scale(s),
+             row_monte_carlo_cluster(s)]
     rows += graph_bench.graph_rows(s)
     report = {"machine": {"python": platform.python_version(), "machine": platform.machine(),
                           "processor": platform.processor(), "cpus": __import__("os").cpu_count()},
@@ -364,6 +399,10 @@ def main(argv=None) -> int:
                   f"memory largest/smallest run {r['memory_ratio_largest_to_smallest']:.2f}")
         elif r["row"] == 8:
             pts = "; ".join(f"{p['intruders']}: {p['ms']:.3f} ms ({p['ratio_to_first']:.1f}x)" for p in r["points"])
+            print(f"{r['row']:>3}  {r['what']:72}  {pts}  [target {r['target']}]")
+        elif r["row"] == 12:
+            pts = "; ".join(f"{p['encounters']} enc x {p['workers']} workers: {p['cluster_s']:.1f} s vs pool "
+                            f"{p['pool_s']:.1f} s = {p['throughput_ratio']:.2f}, identical {p['identical']}" for p in r["points"])
             print(f"{r['row']:>3}  {r['what']:72}  {pts}  [target {r['target']}]")
         elif r["row"] == 11:
             pts = "; ".join(f"{p['aircraft']}: {p['ms_per_cycle']:.3f} ms (detector {p['detector_ms']:.3f} ms, "

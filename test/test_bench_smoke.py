@@ -15,7 +15,7 @@ def test_bench_smoke_writes_every_row(tmp_path, lease_domain):
                           text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(out.read_text())
-    assert sorted({r["row"] for r in report["rows"]}) == [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]
+    assert sorted({r["row"] for r in report["rows"]}) == [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]
     for r in report["rows"]:
         if r["row"] in (1, 2):
             assert r["value_us"] > 0 and all(v > 0 for v in r["ratios"].values())
@@ -25,6 +25,8 @@ def test_bench_smoke_writes_every_row(tmp_path, lease_domain):
             assert all(p["compiled_equals_reference"] for p in r["points"])
         if r["row"] == 10:  # the montecarlo command ran at both sizes and reported p_los
             assert all(p["exit_code"] == 0 and p["p_los_fuzzy"] is not None for p in r["points"])
+        if r["row"] == 12:  # the command ran on a CLI cluster and on the pool, with the same results
+            assert all(p["identical"] and p["cluster_s"] > 0 and p["tasks_rerun"] == 0 for p in r["points"])
         if r["row"] in (6, 7):  # both graphs ran, produced steps and commands, and stopped cleanly
             assert all(c == 0 for codes in r["exit_codes"].values() for c in codes.values()), r["exit_codes"]
         if r["row"] == 6:

@@ -4,7 +4,6 @@ several), ``montecarlo --scheduler`` against it. One worker is SIGKILLed while i
 no encounter is lost and every per-encounter result is the in-process run's, bit for bit."""
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -14,44 +13,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-DASK = shutil.which("dask") or str(Path(sys.executable).with_name("dask"))
 MC = [sys.executable, "-m", "uav_fuzzy_sim.montecarlo", "--generate", "160", "--seed", "5", "--controller", "fuzzy",
       "--chunk", "6", "--no-plot", "--quiet"]
 
 
 @pytest.fixture
-def cluster(tmp_path):
+def cluster():
     """A scheduler and two single-threaded workers without nannies (a killed worker stays dead),
-    each its own process; all stopped at teardown."""
-    f = tmp_path / "scheduler.json"
-    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
-    sched = subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                              "--scheduler-file", str(f)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                             env=env, start_new_session=True)
-    procs = [sched]
-    try:
-        deadline = time.monotonic() + 60
-        while not f.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert f.exists(), "the scheduler wrote no scheduler file within 60 s"
-        address = json.loads(f.read_text())["address"]
-        workers = [subprocess.Popen([DASK, "worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
-                                     "--name", f"w{i}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
-                                    start_new_session=True) for i in range(2)]
-        procs += workers
-        from distributed import Client
-        with Client(address, timeout=60) as client:
-            client.wait_for_workers(2, timeout=60)
+    each its own CLI process (``cluster.local_cli_cluster``); all stopped at teardown."""
+    from uav_fuzzy_sim.evaluation.montecarlo.cluster import local_cli_cluster
+    with local_cli_cluster(2) as (address, workers):
         yield address, workers
-    finally:  # the workers first (a worker whose scheduler is gone waits for it before it exits)
-        for p in reversed(procs):
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGTERM)
-                try:
-                    p.wait(timeout=5)
-                except subprocess.TimeoutExpired:
-                    os.killpg(p.pid, signal.SIGKILL)
-                    p.wait()
 
 
 def _per_encounter(out: Path) -> dict[str, np.ndarray]:
@@ -64,7 +36,7 @@ def test_a_cluster_of_cli_processes_gives_the_in_process_results_and_survives_a_
     from distributed import Client
     run = subprocess.Popen(MC + ["--scheduler", address, "--out", str(tmp_path / "cluster")],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    killed = False
+    killed = 0  # tasks w0 held when it was killed
     with Client(address, timeout=60) as client:
         deadline = time.monotonic() + 180
         while run.poll() is None and time.monotonic() < deadline:  # kill w0 once both hold tasks
@@ -72,7 +44,7 @@ def test_a_cluster_of_cli_processes_gives_the_in_process_results_and_survives_a_
                     if w in client.scheduler_info()["workers"]}
             if busy.get("w0") and busy.get("w1"):
                 os.kill(workers[0].pid, signal.SIGKILL)
-                killed = True
+                killed = busy["w0"]
                 break
             time.sleep(0.02)
     out, err = run.communicate(timeout=600)
@@ -85,5 +57,12 @@ def test_a_cluster_of_cli_processes_gives_the_in_process_results_and_survives_a_
     assert a.keys() == b.keys() and all(len(a[k]) == 160 for k in a)
     for k in a:
         assert np.array_equal(a[k], b[k], equal_nan=True), k
-    ra, rb = (json.loads((tmp_path / d / "montecarlo.json").read_text())["results"] for d in ("cluster", "local"))
-    assert ra == rb
+    ra, rb = (json.loads((tmp_path / d / "montecarlo.json").read_text()) for d in ("cluster", "local"))
+    assert ra["results"] == rb["results"]
+    # the report says how many tasks ran again: at least those w0 held (each is started anew);
+    # 160 encounters in chunks of 6 are 27 tasks per controller (none and fuzzy), plus one classification
+    c = ra["cluster"]
+    assert rb["cluster"] is None and c["scheduler"] == address and c["tasks"] == 2 * 27 + 1, c
+    assert killed <= c["tasks_rerun"] <= c["reruns"] < c["tasks"] and c["workers_removed"] == 1, (killed, c)
+    assert c["task_starts"] == c["tasks"] + c["reruns"], c
+    assert f"{c['tasks_rerun']} of them run again" in (tmp_path / "cluster" / "report.md").read_text()

@@ -32,7 +32,7 @@ import dataclasses
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
@@ -42,14 +42,14 @@ from std_msgs.msg import String
 from . import command_policy as policy
 from . import conflict as cf
 from . import mission as ms
-from .alerting import LEVEL_NAMES
 from . import stamps
 from .freshness import InputSpec, StepSync
 from .guidance import INTRUDER, MODE_NAMES, STATIC, CascadeController, GuidanceState
 from .perception import detect, relative_altitude, scan_angles, scan_points, with_vertical
 from .ros import convert, qos
 from .detection_rows import detection_from_rows, top_alert
-from .ros.diagnostics import LEVELS, STAMP_KEY, Diagnostics, Readiness
+from .ros import nav_status
+from .ros.diagnostics import STAMP_KEY, Diagnostics, Readiness
 from .ros.managed import ManagedNode
 from .ros.params import declare, frames_of, on_set
 from .ros.spin import run
@@ -63,7 +63,7 @@ Outcome = policy.Outcome  # kept importable here
 class FuzzyController(ManagedNode):
     def __init__(self, **kwargs):
         super().__init__("fuzzy_controller", **kwargs)
-        self._status_msg: DiagnosticStatus | None = None  # nav_status, reused (_publish_status)
+        self._status = nav_status.ReusedStatus("fuzzy_controller")  # nav_status, one message reused
 
     def configure(self) -> None:
         """Parameters, the cascade, state, publishers (lifecycle configure)."""
@@ -394,44 +394,15 @@ class FuzzyController(ManagedNode):
         self.pub_cmd.publish(msg)
 
     def _values_for(self, out: Outcome) -> dict[str, str]:
-        m = self.mission
-        counts = self.sync.counts()
-        values = {
-            "ready": str(int(self.readiness.ready)), "mode": out.mode, "command": out.kind, "reason": out.reason, "stale": ",".join(out.stale),
-            "eta": f"{out.eta:.6f}", "critical": out.critical, "critical_track": str(out.track),
-            "direction": cf.direction_name(out.direction),
-            "alert": LEVEL_NAMES[out.alert[0]] if out.alert else "",
-            "alert_track": str(out.alert[1]) if out.alert else "",
-            "active_waypoint": str(int(m.active[0])) if m else "",
-            "reached": ",".join(str(i) for i in np.flatnonzero(m.status[0] == ms.REACHED)) if m else "",
-            "aborted": ",".join(str(i) for i in np.flatnonzero(m.status[0] == ms.ABORTED)) if m else "",
-            "critical_x": repr(float(out.point[0])) if out.point else "",
-            "critical_y": repr(float(out.point[1])) if out.point else "",
-            "rejected_messages": str(self.rejected),
-            "rejected_odom": str(counts["trigger"][1]), "rejected_conflicts": str(counts["conflicts"][1]),
-            "rejected_scan": str(counts["scan"][1]), "rejected_mission": str(self.rejected_mission),
-            "rejected_intruders": str(self.rejected_intruders),
-            "rows_dropped_conflicts": str(self.rows_dropped),
-            "failsafe_steps": str(self.counts["degraded"] + self.counts["loiter"]),
-            **{f"commands_{k}": str(v) for k, v in self.counts.items()},
-            "skipped_steps": str(self.sync.skipped),
-            **{f"odom_{k}": str(v) for k, v in self.odom_check.rejected_counts().items()},
-        }
-        return values
+        counters = {"rejected_messages": self.rejected, "rejected_mission": self.rejected_mission,
+                    "rejected_intruders": self.rejected_intruders, "rows_dropped_conflicts": self.rows_dropped}
+        return nav_status.step_values(out, self.mission, self.readiness.ready, self.sync.counts(), counters,
+                                      self.counts, self.sync.skipped, self.odom_check.rejected_counts())
 
     def _publish_status(self, stamp, v_c: float, w_c: float, out: Outcome) -> None:
         values = {STAMP_KEY: str(convert.stamp_to_ns(stamp)) if out.answers_step else "", **self._values_for(out),
                   "cmd_v": repr(v_c), "cmd_omega": repr(w_c)}
-        # one message reused: its key-value objects are made once (the keys do not change from
-        # step to step) and only their values set; rclpy copies the message at each publish
-        msg = self._status_msg
-        if msg is None or len(msg.values) != len(values) or any(kv.key != k for kv, k in zip(msg.values, values)):
-            msg = self._status_msg = DiagnosticStatus(name="fuzzy_controller", hardware_id="uav",
-                                                      values=[KeyValue(key=k) for k in values])
-        msg.level, msg.message = LEVELS[out.level], out.mode
-        for kv, v in zip(msg.values, values.values()):
-            kv.value = v
-        self.pub_status.publish(msg)
+        self.pub_status.publish(self._status.fill(out.level, out.mode, values))
 
 
 #: the node this module runs (``python -m`` it alone, or compose it: ``uav_fuzzy_nav.container``)

@@ -137,9 +137,12 @@ def main(argv: list[str] | None = None) -> int:
               "engine": args.engine,
               "nmac_m": args.nmac_m, "faults": asdict(faults), "workers": args.workers, "results": {},
               "classification": {}, "by_angle_p_los": {}, "sweeps": {}, "equipped": {}}
-    for pname, prof in profiles.items():
-        fly_profile(report, out, pname, with_cruise_speed(prof, es.own_speed_m_s), es, names, faults, intruders,
-                    equipped_own, n_eq, args)
+    with jobs.session(args.scheduler) as cluster:
+        for pname, prof in profiles.items():
+            fly_profile(report, out, pname, with_cruise_speed(prof, es.own_speed_m_s), es, names, faults, intruders,
+                        equipped_own, n_eq, args)
+        # on a cluster: how many tasks the scheduler ran again (a worker died while it ran or held one)
+        report["cluster"] = cluster.report() if cluster else None
     report["wall_time_s"] = time.perf_counter() - wall0
     (out / "montecarlo.json").write_text(json.dumps(report, indent=2) + "\n")
     write_report(out, report, not args.no_plot)

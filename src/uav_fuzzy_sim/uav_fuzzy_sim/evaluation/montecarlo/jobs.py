@@ -4,6 +4,7 @@ from __future__ import annotations
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,10 +102,11 @@ def map_tasks(fn, tasks, workers: int, scheduler: str | None, collect) -> None:
     """``collect(*fn(t))`` for every task: on a Dask cluster, on ``workers`` forked local
     processes, or in this process; at most a few tasks in flight per worker."""
     if scheduler:
-        from dask.distributed import Client, wait
-        with Client(scheduler) as client:
-            window = 4 * max(1, sum(client.nthreads().values()))
-            _windowed(tasks, window, lambda t: client.submit(fn, t, pure=False),
+        from dask.distributed import wait
+
+        from . import cluster
+        with cluster.use(scheduler) as c:  # the command's session, if there is one
+            _windowed(tasks, 4 * c.threads(), lambda t: c.submit(fn, t),
                       lambda fs: wait(fs, return_when="FIRST_COMPLETED"), collect)
     elif workers > 1:
         from concurrent.futures import FIRST_COMPLETED, wait
@@ -114,6 +116,15 @@ def map_tasks(fn, tasks, workers: int, scheduler: str | None, collect) -> None:
     else:
         for t in tasks:
             collect(*fn(t))
+
+
+def session(scheduler: str | None):
+    """A context in which every set flown on ``scheduler`` shares one client, whose ``report()``
+    says how many tasks the scheduler ran again; a null context (yielding None) without one."""
+    if not scheduler:
+        return nullcontext()
+    from . import cluster
+    return cluster.session(scheduler)
 
 
 _POOLS: dict[int, ProcessPoolExecutor] = {}

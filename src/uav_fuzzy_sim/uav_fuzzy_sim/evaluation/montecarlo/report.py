@@ -23,6 +23,11 @@ def write_report(out: Path, report: dict, plots: bool) -> None:
              f"{report['faults']}.\n", "Resolvable: some manoeuvre of a simple family (straight, or turns at 1/2 "
              "and full rate for 1-8 s or to the end, at v_min or v_max) started when the intruder first enters "
              "the field of regard and range keeps it at or above the NMAC distance (`encounters.classify`).\n"]
+    if report.get("cluster"):
+        c = report["cluster"]
+        lines.append(f"Flown on the Dask cluster at {c['scheduler']}: {c['tasks']} tasks, {c['tasks_rerun']} of them run "
+                     f"again ({c['reruns']} reruns; {c['workers_removed']} worker{'s' if c['workers_removed'] != 1 else ''} left during the run), as the "
+                     "scheduler counted them.\n")
     for prof, rows in report["results"].items():
         c = report["classification"][prof]
         lines.append(f"\n## Profile `{prof}`\n\nResolvable encounters: {c['resolvable']} of {report['encounters']}; "
