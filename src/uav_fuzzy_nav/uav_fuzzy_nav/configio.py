@@ -41,7 +41,8 @@ class ConfigError(ValueError):
 
 #: which package's share directory holds each kind of configuration
 KIND_PACKAGE = {"fuzzy": "uav_fuzzy_nav", "profiles": "uav_fuzzy_nav", "scenarios": "uav_fuzzy_sim",
-                "multi": "uav_fuzzy_sim", "vertical": "uav_fuzzy_sim", "faults": "uav_fuzzy_sim"}
+                "multi": "uav_fuzzy_sim", "vertical": "uav_fuzzy_sim", "manoeuvring": "uav_fuzzy_sim",
+                "faults": "uav_fuzzy_sim"}
 #: which package holds each node's parameter file (``params/<node>.yaml``)
 NODE_PACKAGE = {"conflict_detector": "uav_fuzzy_nav", "fuzzy_controller": "uav_fuzzy_nav",
                 "uav_sim": "uav_fuzzy_sim"}

@@ -93,8 +93,8 @@ def write_outputs(scenario: Scenario, metrics: dict[str, Any], trace, d: Path, p
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m uav_fuzzy_sim.run", description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", required=True, help="scenario name in config/scenarios or config/multi, a YAML "
-                        "path, 'all' (the six paper scenarios), 'multi' (the multi-UAV ones) or 'vertical' (config/vertical: "
-                        "with altitude)")
+                        "path, 'all' (the six paper scenarios), 'multi' (the multi-UAV ones), 'vertical' (config/vertical: "
+                        "with altitude) or 'manoeuvring' (config/manoeuvring: intruders that turn or change speed)")
     parser.add_argument("--out", default="results", help="output directory (default: results)")
     parser.add_argument("--profile", default=None, help="override the scenario's profile (e.g. paper, agile)")
     parser.add_argument("--seed", type=int, default=0, help="recorded in metrics.json; the models are deterministic")

@@ -312,8 +312,8 @@ def record_paths(record: str | None, names: list[str]) -> dict[str, Path | None]
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m uav_fuzzy_sim.bringup", description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", required=True, help="scenario name (config/scenarios or config/multi), a YAML "
-                        "path, 'all' (the six paper scenarios), 'multi' (the multi-UAV ones) or 'vertical' (config/vertical: "
-                        "with altitude)")
+                        "path, 'all' (the six paper scenarios), 'multi' (the multi-UAV ones), 'vertical' (config/vertical: "
+                        "with altitude) or 'manoeuvring' (config/manoeuvring: intruders that turn or change speed)")
     parser.add_argument("--clock", choices=["lockstep", "realtime"], default="lockstep")
     parser.add_argument("--out", default="results")
     parser.add_argument("--namespace", default="", help="ROS namespace of the graph (default: none)")

@@ -16,6 +16,7 @@ import numpy as np
 from uav_fuzzy_nav.configio import ConfigError, from_mapping, kind_dir, load_yaml, merge_sections, resolve
 from uav_fuzzy_nav.profile import Profile, profile_mapping
 
+from .intruder_motion import Manoeuvre, validate
 from .world import Circle, Intruder, Polygon, World
 
 SCENARIO_KEYS = {"name", "description", "paper", "profile", "profile_overrides", "duration_s",
@@ -93,6 +94,23 @@ def _number(d: Mapping, key: str, where: str, positive: bool = False, default: f
     if positive and v <= 0:
         raise ConfigError(f"{where}.{key}: must be > 0, got {v}")
     return float(v)
+
+
+def _manoeuvre(d: Any, where: str, velocity: np.ndarray) -> Manoeuvre:
+    """An intruder's ``manoeuvre: {start_s, duration_s, turn_deg_s | accel_m_s2}`` (one of the two)."""
+    if not isinstance(d, Mapping):
+        raise ConfigError(f"{where}: must be a mapping")
+    unknown = sorted(set(d) - {"start_s", "duration_s", "turn_deg_s", "accel_m_s2"})
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}")
+    if ("turn_deg_s" in d) == ("accel_m_s2" in d):
+        raise ConfigError(f"{where}: give turn_deg_s (a turn) or accel_m_s2 (a speed change), one of the two")
+    values = (_number(d, "start_s", where), _number(d, "duration_s", where, True),
+              math.radians(_number(d, "turn_deg_s", where, default=0.0)), _number(d, "accel_m_s2", where, default=0.0))
+    problems = validate(*values, speed_m_s=float(np.hypot(*velocity)))
+    if problems:
+        raise ConfigError(f"{where}: {problems[0]}")
+    return Manoeuvre(*values)
 
 
 def _rotate(points: np.ndarray, deg: float) -> np.ndarray:
@@ -230,12 +248,14 @@ def _world(data: Mapping[str, Any], source: str) -> World:
         w = f"{source}: intruders[{i}]"
         if not isinstance(d, Mapping):
             raise ConfigError(f"{w}: must be a mapping")
-        unknown = sorted(set(d) - {"name", "position", "velocity", "radius_m", "altitude_m", "climb_m_s"})
+        unknown = sorted(set(d) - {"name", "position", "velocity", "radius_m", "altitude_m", "climb_m_s", "manoeuvre"})
         if unknown:
             raise ConfigError(f"{w}: unknown key {unknown[0]!r}")
+        velocity = _vec2(d.get("velocity"), f"{w}.velocity")
         intruders.append(Intruder(str(d.get("name", f"intruder_{i}")), _vec2(d.get("position"), f"{w}.position"),
-                                  _vec2(d.get("velocity"), f"{w}.velocity"), _number(d, "radius_m", w, True, 0.5),
-                                  _number(d, "altitude_m", w, default=0.0), _number(d, "climb_m_s", w, default=0.0)))
+                                  velocity, _number(d, "radius_m", w, True, 0.5),
+                                  _number(d, "altitude_m", w, default=0.0), _number(d, "climb_m_s", w, default=0.0),
+                                  _manoeuvre(d["manoeuvre"], f"{w}.manoeuvre", velocity) if "manoeuvre" in d else None))
     names = [o.name for o in obstacles] + [i.name for i in intruders]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -246,11 +266,12 @@ def _world(data: Mapping[str, Any], source: str) -> World:
 
 def load_scenario(name_or_path: str, profile: str | None = None) -> Scenario:
     """Load ``config/scenarios/<name>.yaml``, ``config/multi/<name>.yaml`` (multi-UAV),
-    ``config/vertical/<name>.yaml`` (with a vertical geometry) or a path."""
+    ``config/vertical/<name>.yaml`` (with a vertical geometry), ``config/manoeuvring/<name>.yaml``
+    (intruders that turn or change speed) or a path."""
     try:
         path = resolve("scenarios", name_or_path)
     except ConfigError:
-        kind = next((k for k in ("multi", "vertical") if (kind_dir(k) / f"{name_or_path}.yaml").is_file()), None)
+        kind = next((k for k in GROUPS if k != "all" and (kind_dir(k) / f"{name_or_path}.yaml").is_file()), None)
         if kind is None:
             raise
         path = resolve(kind, name_or_path)
@@ -272,7 +293,15 @@ def vertical_names() -> list[str]:
     return sorted(p.stem for p in kind_dir("vertical").glob("*.yaml"))
 
 
+def manoeuvring_names() -> list[str]:
+    """The scenarios whose intruders manoeuvre, in config/manoeuvring (``manoeuvring``), sorted."""
+    return sorted(p.stem for p in kind_dir("manoeuvring").glob("*.yaml"))
+
+
+#: ``--scenario`` groups: the paper's six (config/scenarios) and the folders beside them
+GROUPS = {"all": scenario_names, "multi": multi_names, "vertical": vertical_names, "manoeuvring": manoeuvring_names}
+
+
 def expand(ref: str) -> list[str]:
-    """A ``--scenario`` argument as scenario references: ``all``, ``multi``, ``vertical``, or itself."""
-    groups = {"all": scenario_names, "multi": multi_names, "vertical": vertical_names}
-    return groups[ref]() if ref in groups else [ref]
+    """A ``--scenario`` argument as scenario references: a group of ``GROUPS``, or itself."""
+    return GROUPS[ref]() if ref in GROUPS else [ref]

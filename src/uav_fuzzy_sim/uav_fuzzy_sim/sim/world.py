@@ -12,6 +12,7 @@ import numpy as np
 from uav_fuzzy_nav.compiled import AVAILABLE
 
 from .compiled import cast_batch
+from .intruder_motion import Manoeuvre, track
 
 _EPS = 1e-12
 
@@ -39,17 +40,28 @@ class Circle:
 @dataclass(frozen=True)
 class Intruder:
     """A non-cooperative aircraft flying straight at constant speed (section 2.2), at an altitude
-    that changes at a constant climb rate (our addition; 0 and 0: the paper's plane)."""
+    that changes at a constant climb rate (our addition; 0 and 0: the paper's plane), or with
+    one ``manoeuvre`` (a turn or a speed change for a time; ``intruder_motion``, our addition)."""
 
     name: str
     p0: np.ndarray  # (2,) position at t = 0, m
-    velocity: np.ndarray  # (2,) m/s
+    velocity: np.ndarray  # (2,) m/s at t = 0 (throughout, without a manoeuvre)
     radius_m: float = 0.5  # collision radius (a collision is separation below it)
     z0_m: float = 0.0      # altitude at t = 0, m
     vz_m_s: float = 0.0    # climb rate, m/s
+    manoeuvre: Manoeuvre | None = None
 
     def position(self, t_s: float | np.ndarray) -> np.ndarray:
+        if self.manoeuvre is not None:
+            return self._track(t_s)[0]
         return self.p0 + np.multiply.outer(np.asarray(t_s, dtype=float), self.velocity)
+
+    def velocity_at(self, t_s: float) -> np.ndarray:
+        return self._track(t_s)[1] if self.manoeuvre is not None else self.velocity
+
+    def _track(self, t_s):
+        m = self.manoeuvre
+        return track(self.p0, self.velocity, t_s, m.start_s, m.duration_s, m.turn_rad_s, m.accel_m_s2)
 
     def altitude(self, t_s: float | np.ndarray) -> np.ndarray:
         return self.z0_m + np.asarray(t_s, dtype=float) * self.vz_m_s
@@ -94,7 +106,7 @@ class World:
         if not self.intruders:
             return np.zeros((0, 2)), np.zeros((0, 2))
         pos = np.stack([i.position(t_s) for i in self.intruders])
-        vel = np.stack([i.velocity for i in self.intruders])
+        vel = np.stack([i.velocity_at(t_s) for i in self.intruders])
         return pos, vel
 
     def intruder_altitudes(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
