@@ -114,6 +114,16 @@ def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
     return data
 
 
+def finite_number(d: Any, key: str, where: str) -> float:
+    """The required finite number ``d[key]``; ConfigError naming ``where.key`` otherwise."""
+    if not isinstance(d, Mapping) or key not in d:
+        raise ConfigError(f"{where}.{key}: missing required key")
+    v = d[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ConfigError(f"{where}.{key}: must be a finite number, got {v!r}")
+    return float(v)
+
+
 def bounded(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
             hi_open: bool = False, doc: str = "") -> dict[str, Any]:
     """Field metadata for a numeric range check (use as ``field(metadata=bounded(...))``)."""

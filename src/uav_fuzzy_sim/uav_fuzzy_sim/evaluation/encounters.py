@@ -20,6 +20,11 @@ in both profiles); their stack is configured for that speed to within ``STACK_SP
 velocity. Flown by U_I alone (controller ``none``), such an intruder keeps exactly its
 unmitigated straight line. A set can record the controllers its intruders are meant to be
 equipped with (``intruder_controllers``, a default for the command line).
+
+*Manoeuvring* intruders (``generate(manoeuvring=True)``, ``montecarlo --manoeuvring``) leave that
+straight line near their CPA: each flies one manoeuvre (``IntruderManoeuvres``; a turn of up to
+90 deg or a speed change, ``sim.intruder_motion``), so the detector's straight-line prediction
+meets what it cannot predict. ``intruder_track`` gives every runner the same true track.
 """
 from __future__ import annotations
 
@@ -32,12 +37,13 @@ import numpy as np
 import yaml
 
 from uav_fuzzy_nav.resolution import CONTROLLERS
-from uav_fuzzy_nav.configio import SAFE_LOADER, ConfigError
+from uav_fuzzy_nav.configio import SAFE_LOADER, ConfigError, finite_number as _num
 from uav_fuzzy_nav.perception import in_field_of_regard
 from uav_fuzzy_nav.profile import Profile, VehicleLimits, with_cruise_speed
 
 from ..sim.dynamics import UAVState, step
 from ..sim.world import Polygon
+from .manoeuvring import IntruderManoeuvres, draw_manoeuvres, intruder_track, load_manoeuvre, manoeuvre_doc
 
 #: encounter classes by intruder course relative to own course (deg, ranges on [0, 360))
 CLASSES: dict[str, tuple[tuple[float, float], ...]] = {
@@ -68,6 +74,8 @@ class EncounterSet:
     #: controllers the intruders are meant to be equipped with (``montecarlo --intruder-controller``'s
     #: default for this set); empty: unequipped (straight lines) only
     intruder_controllers: tuple[str, ...] = ()
+    #: each intruder's manoeuvre near its CPA; None: every intruder flies straight
+    manoeuvres: IntruderManoeuvres | None = None
 
     def __len__(self) -> int:
         return len(self.kind)
@@ -76,7 +84,8 @@ class EncounterSet:
         """The encounters ``idx`` (index array or slice), same fields and settings."""
         return replace(self, kind=self.kind[idx], angle_deg=self.angle_deg[idx], speed_ratio=self.speed_ratio[idx],
                        miss_m=self.miss_m[idx], t_cpa_s=self.t_cpa_s[idx], intruder_p0=self.intruder_p0[idx],
-                       intruder_v=self.intruder_v[idx], field=self.field[idx])
+                       intruder_v=self.intruder_v[idx], field=self.field[idx],
+                       manoeuvres=self.manoeuvres.take(idx) if self.manoeuvres is not None else None)
 
     @property
     def route_end(self) -> np.ndarray:
@@ -137,8 +146,10 @@ def intruder_states(angle_deg, speed_ratio, miss_m, t_cpa_s, own_speed):
 def generate(n: int, seed: int, profile: Profile, intruders: int = 1, classes: tuple[str, ...] = tuple(CLASSES),
              miss_m: tuple[float, float] = (-2.0, 2.0), speed_ratio: tuple[float, float] = (0.5, 1.5),
              t_cpa_s: tuple[float, float] = (15.0, 30.0), fields: int = 0, obstacles_per_field: int = 4,
-             tail_s: float = 15.0) -> EncounterSet:
-    """``n`` encounters drawn uniformly: class, angle within the class, speed ratio, miss, CPA time."""
+             tail_s: float = 15.0, manoeuvring: bool = False) -> EncounterSet:
+    """``n`` encounters drawn uniformly: class, angle within the class, speed ratio, miss, CPA time.
+    ``manoeuvring``: every intruder also flies one manoeuvre near its CPA (``draw_manoeuvres``,
+    from a stream of its own: the encounters are those of the same seed without manoeuvres)."""
     for c in classes:
         if c not in CLASSES:
             raise ValueError(f"unknown encounter class {c!r}; choose from {', '.join(CLASSES)}")
@@ -177,7 +188,10 @@ def generate(n: int, seed: int, profile: Profile, intruders: int = 1, classes: t
             obs.append(Polygon(f"f{len(field_sets)}_o{k}", sq @ np.array([[c, s], [-s, c]]) + [cx, cy]))
         field_sets.append(tuple(obs))
     field = rng.integers(0, fields, n) if fields else np.full(n, -1)
-    return EncounterSet(seed, own, duration, kind, angle, ratio, miss, t_cpa, p0, v_a, field, tuple(field_sets))
+    manoeuvres = (draw_manoeuvres(np.random.default_rng([seed, 1]), t_cpa, ratio * own, profile.vehicle.omega_max_rad_s)
+                  if manoeuvring else None)
+    return EncounterSet(seed, own, duration, kind, angle, ratio, miss, t_cpa, p0, v_a, field, tuple(field_sets),
+                        manoeuvres=manoeuvres)
 
 
 def save(es: EncounterSet, path: str | Path) -> None:
@@ -186,21 +200,13 @@ def save(es: EncounterSet, path: str | Path) -> None:
            "fields": [[{"name": p.name, "vertices": p.vertices.tolist()} for p in f] for f in es.fields],
            "encounters": [{"kind": str(es.kind[e]), "field": int(es.field[e]),
                            "intruders": [{"angle_deg": float(es.angle_deg[e, j]), "speed_ratio": float(es.speed_ratio[e, j]),
-                                          "miss_m": float(es.miss_m[e, j]), "t_cpa_s": float(es.t_cpa_s[e, j])}
+                                          "miss_m": float(es.miss_m[e, j]), "t_cpa_s": float(es.t_cpa_s[e, j]),
+                                          **manoeuvre_doc(es.manoeuvres, e, j)}
                                          for j in range(es.angle_deg.shape[1])]}
                           for e in range(len(es))]}
     if es.intruder_controllers:
         doc["intruder_controllers"] = list(es.intruder_controllers)
     Path(path).write_text(yaml.safe_dump(doc, sort_keys=False, width=120))
-
-
-def _num(d: Any, key: str, where: str) -> float:
-    if not isinstance(d, dict) or key not in d:
-        raise ConfigError(f"{where}.{key}: missing required key")
-    v = d[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ConfigError(f"{where}.{key}: must be a finite number, got {v!r}")
-    return float(v)
 
 
 def load(path: str | Path) -> EncounterSet:
@@ -223,7 +229,7 @@ def load(path: str | Path) -> EncounterSet:
             raise ConfigError(f"{where}.fields[{i}]: bad polygon: {exc}") from exc
     rows = doc["encounters"]
     n_int = None
-    kind, fld, cols = [], [], {k: [] for k in ("angle_deg", "speed_ratio", "miss_m", "t_cpa_s")}
+    kind, fld, mans, cols = [], [], [], {k: [] for k in ("angle_deg", "speed_ratio", "miss_m", "t_cpa_s")}
     for e, enc in enumerate(rows):
         w = f"{where}.encounters[{e}]"
         ints = enc.get("intruders") if isinstance(enc, dict) else None
@@ -243,13 +249,17 @@ def load(path: str | Path) -> EncounterSet:
         fld.append(f)
         for key in cols:
             cols[key].append([_num(i, key, f"{w}.intruders[{j}]") for j, i in enumerate(ints)])
+        mans.append([load_manoeuvre(i, f"{w}.intruders[{j}]", own) for j, i in enumerate(ints)])
     arr = {k: np.array(v) for k, v in cols.items()}
     p0, v_a = intruder_states(arr["angle_deg"], arr["speed_ratio"], arr["miss_m"], arr["t_cpa_s"], own)
     if not np.all(np.isfinite(p0)):
         raise ConfigError(f"{where}: an intruder has no defined CPA (relative speed zero)")
+    m = np.array(mans, dtype=float)  # (E, N, 4)
+    manoeuvres = IntruderManoeuvres(*np.moveaxis(m, -1, 0)) if np.any(m[..., 1] > 0) else None
     return EncounterSet(int(doc.get("seed", -1)), own, duration, np.array(kind), arr["angle_deg"],
                         arr["speed_ratio"], arr["miss_m"], arr["t_cpa_s"], p0, v_a, np.array(fld), tuple(fields),
-                        _controller_names(doc.get("intruder_controllers", []), f"{where}.intruder_controllers"))
+                        _controller_names(doc.get("intruder_controllers", []), f"{where}.intruder_controllers"),
+                        manoeuvres)
 
 
 def _controller_names(value: Any, where: str) -> tuple[str, ...]:
@@ -270,7 +280,7 @@ def first_seen(es: EncounterSet, profile: Profile) -> np.ndarray:
     dt = profile.vehicle.dt_s
     t = np.arange(0.0, float(es.t_cpa_s.max()) + 5.0, dt)
     own = np.stack([es.own_speed_m_s * t, np.zeros_like(t)], -1)  # (T, 2)
-    rel = es.intruder_p0[None] + es.intruder_v[None] * t[:, None, None, None] - own[:, None, None, :]  # (T, E, N, 2)
+    rel = intruder_track(es, t[:, None, None])[0] - own[:, None, None, :]  # (T, E, N, 2)
     rng = np.linalg.norm(rel, axis=-1)
     seen = in_field_of_regard(np.arctan2(rel[..., 1], rel[..., 0]), rng, profile.sensing)
     seen &= t[:, None, None] <= es.t_cpa_s[None] + 5.0
@@ -311,7 +321,7 @@ def _classify_block(es: EncounterSet, profile: Profile, threshold_m: float) -> d
     t = np.arange(0.0, t_end, dt)
     # unmitigated separation
     own = np.stack([es.own_speed_m_s * t, np.zeros_like(t)], -1)
-    d0 = np.linalg.norm(es.intruder_p0[None] + es.intruder_v[None] * t[:, None, None, None] - own[:, None, None, :], axis=-1)
+    d0 = np.linalg.norm(intruder_track(es, t[:, None, None])[0] - own[:, None, None, :], axis=-1)
     unmitigated = d0.min(axis=(0, 2))
     start = np.where(np.isfinite(t_seen), t_seen, t_end)
     rate = np.array([f[0] for f in fam])
@@ -327,7 +337,9 @@ def _classify_block(es: EncounterSet, profile: Profile, threshold_m: float) -> d
     t_last = np.repeat(es.t_cpa_s.max(axis=1) + 5.0, M)
     for k, tk in enumerate(t):
         live = tk <= t_last
-        d = np.linalg.norm(p0 + va * tk - st.position[:, None, :], axis=-1).min(axis=1)
+        pk = intruder_track(es, tk)[0] if es.manoeuvres is not None else None  # (E, N, 2), the same for every manoeuvre
+        d = np.linalg.norm((np.repeat(pk, M, axis=0) if pk is not None else p0 + va * tk) - st.position[:, None, :],
+                           axis=-1).min(axis=1)
         min_sep = np.where(live, np.minimum(min_sep, d), min_sep)
         after = tk >= t0
         turning = after & (tk < t0 + dur_b)

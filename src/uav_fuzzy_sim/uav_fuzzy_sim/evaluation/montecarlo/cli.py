@@ -55,6 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="--generate: time of the unmitigated closest approach (s)")
     parser.add_argument("--own-speed", type=float, metavar="M_S",
                         help="--generate: the own-ship's cruise speed (default: the first profile's)")
+    parser.add_argument("--manoeuvring", action="store_true",
+                        help="--generate: every intruder flies one manoeuvre near its CPA (a turn of up to 90 deg or "
+                             "a speed change; encounters.draw_manoeuvres); the same encounters otherwise")
     parser.add_argument("--save-encounters", help="write the encounter set to this YAML file")
     parser.add_argument("--noise", type=float, default=0.0, help="sensor noise sigma on intruder p, v and ranges")
     parser.add_argument("--drop-rate", type=float, default=0.0, help="probability a sensor update is lost")
@@ -107,7 +110,11 @@ def load_inputs(args: argparse.Namespace):
         es = enc.load(args.encounters)
     else:
         es = enc.generate(args.generate, args.seed, first, intruders=args.intruders, fields=args.fields,
-                          miss_m=tuple(args.miss_m), speed_ratio=tuple(args.speed_ratio), t_cpa_s=tuple(args.t_cpa_s))
+                          miss_m=tuple(args.miss_m), speed_ratio=tuple(args.speed_ratio), t_cpa_s=tuple(args.t_cpa_s),
+                          manoeuvring=args.manoeuvring)
+    if es.manoeuvres is not None and (args.intruder_controller or es.intruder_controllers):
+        raise ValueError("manoeuvring intruders fly their manoeuvre; they cannot also be equipped "
+                         "(--intruder-controller, or the set's intruder_controllers)")
     if args.intruder_controller:
         es = replace(es, intruder_controllers=tuple(dict.fromkeys(args.intruder_controller)))
     return faults, profiles, es
@@ -134,6 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     wall0 = time.perf_counter()
     names = list(dict.fromkeys(["none"] + args.controller))  # none is the reference of risk_ratio
     report = {"encounters": len(es), "seed": es.seed, "source": args.encounters or f"--generate {args.generate}",
+              "manoeuvring_intruders": es.manoeuvres is not None,
               "engine": args.engine,
               "nmac_m": args.nmac_m, "faults": asdict(faults), "workers": args.workers, "results": {},
               "classification": {}, "by_angle_p_los": {}, "sweeps": {}, "equipped": {}}

@@ -58,16 +58,17 @@ def run_chunk(es: enc.EncounterSet, controller: str, profile: Profile, faults: S
     inject = FaultInjector(faults, seed, profile.sensing.range_m) if faults.active else None
     truth = OwnTruth(B, world if f >= 0 else None, route_tol_m, dt)
     if intruder_controller is not None:
+        if es.manoeuvres is not None:
+            raise ValueError("manoeuvring intruders fly their manoeuvre; they cannot also be equipped")
         return _fly_equipped(es, state, world, ctrl, intruder_controller, profile, steps, truth, inject,
                              loop_engine)
-    if loop_engine is engines.COMPILED and not faults.active and ctrl.compiled:
-        return _fly_compiled(es, state, world, ctrl, steps, f >= 0, route_tol_m)
+    if loop_engine is engines.COMPILED and not faults.active and ctrl.compiled and es.manoeuvres is None:
+        return _fly_compiled(es, state, world, ctrl, steps, f >= 0, route_tol_m)  # straight intruders, in the kernel
     for k in range(steps):
-        t = k * dt
-        p = es.intruder_p0 + es.intruder_v * t
+        p, v = enc.intruder_track(es, k * dt)
         pos = state.uav.position
         truth.before_step(pos, p)
-        state, rec = closed_loop_step(state, world, ctrl, p, es.intruder_v, perceive=inject, engine=loop_engine)
+        state, rec = closed_loop_step(state, world, ctrl, p, v, perceive=inject, engine=loop_engine)
         truth.after_step(k, pos, state, rec.command.mode != CRUISE)
     return truth.results(state.uav.x_m)
 
