@@ -14,7 +14,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- montecarlo: Dask (distributed) for clusters, tqdm for progress -->
+  <!-- montecarlo: Dask (distributed) for clusters, with cloudpickle (a dependency of dask: the
+       cluster's scheduler plugin is sent by value), tqdm for progress -->
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <!-- pip-only: pyrvo (the ORCA baseline of montecarlo) -->

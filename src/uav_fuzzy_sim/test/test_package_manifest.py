@@ -12,7 +12,10 @@ SRC = Path(__file__).resolve().parents[2]
 KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "numba": "python3-numba", "matplotlib": "python3-matplotlib",
         "networkx": "python3-networkx", "dask": "python3-dask", "tqdm": "python3-tqdm",
         "hypothesis": "python3-hypothesis", "pytest": "python3-pytest", "websockets": "python3-websockets",
-        "catkin_pkg": "python3-catkin-pkg"}
+        "catkin_pkg": "python3-catkin-pkg",
+        # montecarlo's cluster: distributed (dask[distributed]) and cloudpickle, which dask itself
+        # depends on, come with the python3-dask key (package.xml says so)
+        "distributed": "python3-dask", "cloudpickle": "python3-dask"}
 PIP_ONLY = {"pyrvo": "pyrvo", "skfuzzy": "scikit-fuzzy", "rosbags": "rosbags", "mcap": "mcap",
             "mcap_ros2": "mcap-ros2-support", "foxglove": "foxglove-sdk", "fuzzylite": "pyfuzzylite",
             "pymap3d": "pymap3d", "pymavlink": "pymavlink", "mavsdk": "mavsdk"}

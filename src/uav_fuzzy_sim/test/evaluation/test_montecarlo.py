@@ -135,14 +135,16 @@ def test_cli_writes_report_and_refuses_bad_input(tmp_path, capsys):
     out = tmp_path / "mc"
     assert mc.main(["--generate", "6", "--seed", "1", "--out", str(out), "--controller", "fuzzy", "geometric",
                     "--workers", "1", "--quiet", "--no-plot", "--save-encounters", str(tmp_path / "e.yaml"),
-                    "--sweep", "drop", "--sweep-n", "3", "--sweep-controllers", "fuzzy"]) == 0
+                    "--sweep", "drop", "delay", "--sweep-n", "3", "--sweep-controllers", "fuzzy"]) == 0
     report = json.loads((out / "montecarlo.json").read_text())
     rows = report["results"]["agile"]
     assert set(rows) == {"none", "fuzzy", "geometric"}
     for m in rows.values():
         assert 0.0 <= m["p_nmac"] <= m["p_los"] <= 1.0
     assert "risk_ratio" in rows["fuzzy"] and "risk_ratio" not in rows["none"]
-    assert report["sweeps"]["agile/drop"]["levels"][0] == 0.0
+    assert report["sweeps"]["agile/drop"]["levels"][0] == 0.0 and report["sweeps"]["agile/delay"]["levels"] == [0, 2, 5, 10]
+    # level 0 of every sweep is the fault-free run
+    assert report["sweeps"]["agile/drop"]["p_los"]["fuzzy"][0] == report["sweeps"]["agile/delay"]["p_los"]["fuzzy"][0]
     assert "| fuzzy |" in (out / "report.md").read_text()
     # the saved set reruns to the same numbers
     assert mc.main(["--encounters", str(tmp_path / "e.yaml"), "--out", str(tmp_path / "again"), "--controller",

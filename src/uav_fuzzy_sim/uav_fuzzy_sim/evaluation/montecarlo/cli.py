@@ -29,7 +29,8 @@ from .scoring import by_angle, summarize
 
 SWEEPS = {"noise": ("position / velocity / range noise sigma (m, m/s, m)", (0.0, 0.1, 0.25, 0.5),
                     lambda s: SensorFaults(intruder_pos_sigma_m=s, intruder_vel_sigma_m_s=s, range_sigma_m=s)),
-          "drop": ("dropped sensor updates (rate)", (0.0, 0.2, 0.5, 0.8), lambda s: SensorFaults(drop_rate=s))}
+          "drop": ("dropped sensor updates (rate)", (0.0, 0.2, 0.5, 0.8), lambda s: SensorFaults(drop_rate=s)),
+          "delay": ("sensor updates late (steps of 0.05 s)", (0, 2, 5, 10), lambda s: SensorFaults(delay_steps=s))}
 
 
 def build_parser() -> argparse.ArgumentParser:
