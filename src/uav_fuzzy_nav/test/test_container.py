@@ -51,7 +51,12 @@ def test_two_nodes_in_one_process_keep_their_own_namespace_and_lifecycle(lifecyc
     client.create_subscription(Twist, f"{b}/cmd_vel", cmds.append, 10)
     try:
         assert lifecycle_state(client, det) == State.PRIMARY_STATE_UNCONFIGURED == lifecycle_state(client, ctl)
-        names = client.get_node_names_and_namespaces()
+        # the node names travel on their own discovery topic (ros_discovery_info): they can reach
+        # the graph after the services answered (seen on a loaded fresh clone), so wait for them
+        end = time.monotonic() + 10.0
+        while not {("conflict_detector", a), ("fuzzy_controller", b)} <= set(
+                names := client.get_node_names_and_namespaces()) and time.monotonic() < end:
+            rclpy.spin_once(client, timeout_sec=0.1)
         assert ("conflict_detector", a) in names and ("fuzzy_controller", b) in names, names
         assert lifecycle_change(client, det, Transition.TRANSITION_CONFIGURE)  # one node moves, the other does not
         assert lifecycle_state(client, det) == State.PRIMARY_STATE_INACTIVE

@@ -140,7 +140,8 @@ def test_cli_writes_report_and_refuses_bad_input(tmp_path, capsys):
     rows = report["results"]["agile"]
     assert set(rows) == {"none", "fuzzy", "geometric"}
     for m in rows.values():
-        assert 0.0 <= m["p_nmac"] <= m["p_los"] <= 1.0
+        assert 0.0 <= m["p_nmac"] <= m["p_los"] <= m["p_lowc"] <= 1.0  # NMAC inside LoS inside LoWC
+    assert "lowc_ratio" in rows["fuzzy"] and len(rows["fuzzy"]["lowc_ratio_ci95"]) == 2 and "lowc_ratio" not in rows["none"]
     assert "risk_ratio" in rows["fuzzy"] and "risk_ratio" not in rows["none"]
     assert report["sweeps"]["agile/drop"]["levels"][0] == 0.0 and report["sweeps"]["agile/delay"]["levels"] == [0, 2, 5, 10]
     # level 0 of every sweep is the fault-free run
@@ -189,3 +190,20 @@ def test_the_agile_tuned_profile_is_the_fuzzy_tuned_controller():
     b = mc.run_set(es, "fuzzy_tuned", AGILE, progress=False)
     for k in mc.PER_ENCOUNTER:
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+def test_the_loss_of_well_clear_ratio_counts_separations_below_d_m_against_the_unequipped_run():
+    """LoWC below the profile's d_m (3 m): 3 of 8 unequipped encounters, 1 of 8 equipped -> 1/3;
+    an encounter between r_a and d_m is a LoWC and not a LoS."""
+    from uav_fuzzy_sim.evaluation.montecarlo.scoring import summarize, well_clear_m
+    es = enc.generate(8, 2, AGILE)
+    assert well_clear_m(AGILE) == AGILE.guidance.d_m_m == 3.0
+    blank = {"min_static_m": np.full(8, np.inf), "alerted": np.zeros(8, bool), "path_m": np.ones(8),
+             "progress_m": np.ones(8), "rejoin_s": np.full(8, np.nan)}
+    ref = {**blank, "min_sep_m": np.array([0.2, 2.0, 2.9, 5, 6, 7, 8, 9.0])}
+    own = {**blank, "min_sep_m": np.array([2.5, 3.5, 4.0, 5, 6, 7, 8, 9.0])}
+    cls = {"resolvable": np.ones(8, bool), "unmitigated_min_sep_m": ref["min_sep_m"]}
+    m = summarize(own, ref, cls, es, AGILE, 0.5)
+    assert m["p_lowc"] == 1 / 8 and m["p_los"] == 0.0 and m["lowc_ratio"] == pytest.approx(1 / 3)
+    lo, hi = m["lowc_ratio_ci95"]
+    assert lo <= 1 / 3 <= hi

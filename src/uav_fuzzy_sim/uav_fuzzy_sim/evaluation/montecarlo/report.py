@@ -19,7 +19,8 @@ def _fmt(v, pct=False):
 
 def write_report(out: Path, report: dict, plots: bool) -> None:
     lines = [f"# Monte Carlo safety report\n", f"Encounters: {report['encounters']} (seed {report['seed']}, "
-             f"source {report['source']}); NMAC below {report['nmac_m']} m; LOS below r_a; sensor faults: "
+             f"source {report['source']}); NMAC below {report['nmac_m']} m; LOS below r_a; loss of well clear (LoWC) below the "
+             f"profile's d_m (eq. 10, a horizontal distance: a cylinder, no time term); sensor faults: "
              f"{report['faults']}.\n", "Resolvable: some manoeuvre of a simple family (straight, or turns at 1/2 "
              "and full rate for 1-8 s or to the end, at v_min or v_max) started when the intruder first enters "
              "the field of regard and range keeps it at or above the NMAC distance (`encounters.classify`).\n"]
@@ -36,15 +37,17 @@ def write_report(out: Path, report: dict, plots: bool) -> None:
         c = report["classification"][prof]
         lines.append(f"\n## Profile `{prof}`\n\nResolvable encounters: {c['resolvable']} of {report['encounters']}; "
                      f"never seen before the CPA: {c['never_seen']}.\n")
-        lines.append("| controller | p_los | p_nmac | risk ratio (95 % CI) | risk ratio, resolvable | induced LOS | "
+        lines.append("| controller | p_los | p_nmac | risk ratio (95 % CI) | risk ratio, resolvable | LoWC ratio (95 % CI) | induced LOS | "
                      "NMAC resolvable / unresolvable | alert rate, no conflict | path overhead % | rejoined route (of alerted), "
                      "median s | min sep m |")
-        lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
+        lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for name, m in rows.items():
             rr = (f"{_fmt(m['risk_ratio'])} ({_fmt(m['risk_ratio_ci95'][0])}-{_fmt(m['risk_ratio_ci95'][1])})"
                   if "risk_ratio" in m else "—")
             rrr = _fmt(m["risk_ratio_resolvable"]) if "risk_ratio_resolvable" in m else "—"
-            lines.append(f"| {name} | {m['p_los']:.3f} | {m['p_nmac']:.4f} | {rr} | {rrr} | {m.get('induced_los', '—')} | "
+            lw = (f"{_fmt(m['lowc_ratio'])} ({_fmt(m['lowc_ratio_ci95'][0])}-{_fmt(m['lowc_ratio_ci95'][1])})"
+                  if "lowc_ratio" in m else "—")
+            lines.append(f"| {name} | {m['p_los']:.3f} | {m['p_nmac']:.4f} | {rr} | {rrr} | {lw} | {m.get('induced_los', '—')} | "
                          f"{m['nmac_resolvable']} / {m['nmac_unresolvable']} | {_fmt(m['alert_rate_no_conflict'])} | "
                          f"{_fmt(m['path_overhead_pct'], True)} | {m.get('alerted', 0) - m['never_rejoined']} of {m.get('alerted', '?')}, "
                          f"{_fmt(m['rejoin_median_s'], True)} | "

@@ -11,11 +11,20 @@ from ..statistics import bootstrap_ratio, induced_los, no_conflict, nuisance_ale
 
 from .engine import MANOEUVRE_M
 
+def well_clear_m(profile: Profile) -> float:
+    """The well-clear volume of the loss-of-well-clear ratio: a horizontal distance, the
+    detector's own protected separation ``d_m`` (eq. 10; 3 m in both profiles), beside NMAC
+    (0.5 m) and LoS (r_a, 1.7 m). Planar, with no time (tau_mod) term: a cylinder, not DO-365's
+    volume scaled down."""
+    return profile.guidance.d_m_m
+
+
 def summarize(res: dict, ref: dict | None, cls: dict, es: enc.EncounterSet, profile: Profile, nmac_m: float) -> dict:
     r_a = profile.guidance.r_a_m
     sep = res["min_sep_m"]
-    los, nmac = sep < r_a, sep < nmac_m
+    los, nmac, lowc = sep < r_a, sep < nmac_m, sep < well_clear_m(profile)
     out = {"encounters": len(sep), "p_los": float(los.mean()), "p_nmac": float(nmac.mean()),
+           "p_lowc": float(lowc.mean()),
            "min_separation_m": float(sep.min()), "median_min_separation_m": float(np.median(sep))}
     if np.isfinite(res["min_static_m"]).any():
         out["p_static_collision"] = float((res["min_static_m"] <= 0).mean())
@@ -24,6 +33,9 @@ def summarize(res: dict, ref: dict | None, cls: dict, es: enc.EncounterSet, prof
         out["risk_ratio"] = float(nmac.mean() / ref_nmac.mean()) if ref_nmac.any() else float("nan")
         out["risk_ratio_ci95"] = list(bootstrap_ratio(nmac.astype(float), ref_nmac.astype(float)))
         out["induced_los"] = induced_los(sep, ref["min_sep_m"], r_a)
+        ref_lowc = ref["min_sep_m"] < well_clear_m(profile)
+        out["lowc_ratio"] = float(lowc.mean() / ref_lowc.mean()) if ref_lowc.any() else float("nan")
+        out["lowc_ratio_ci95"] = list(bootstrap_ratio(lowc.astype(float), ref_lowc.astype(float)))
         rv = cls["resolvable"]
         ref_rv = ref_nmac[rv]
         out["risk_ratio_resolvable"] = float(nmac[rv].mean() / ref_rv.mean()) if ref_rv.any() else float("nan")
