@@ -83,10 +83,11 @@ test-packages: build
 
 test-workspace: build
 	$(ENV) nice -n 10 python -m pytest -q -p no:cacheprovider --durations=20 -n $(PYTEST_WORKERS) --dist loadfile \
-	    -m "not realtime" test
+	    -m "not realtime and not after_realtime" test
 
 test-realtime: build
 	$(ENV) python -m pytest -q -p no:cacheprovider --durations=20 -m realtime test
+	$(ENV) nice -n 10 python -m pytest -q -p no:cacheprovider --durations=5 -m after_realtime test
 
 # docs/ as a site in site/ (mkdocs-material); --strict: a broken link or anchor is an error.
 docs: venv

@@ -5,9 +5,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 BENCH = Path(__file__).resolve().parents[1] / "bench" / "run_bench.py"
 
 
+@pytest.mark.after_realtime  # rows 7 and 9 run the graph in real time
 def test_bench_smoke_writes_every_row(tmp_path, lease_domain):
     out = tmp_path / "bench.json"
     env = {**os.environ, "ROS_DOMAIN_ID": str(lease_domain()), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}

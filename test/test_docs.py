@@ -132,6 +132,7 @@ def bash(block: str, cwd: Path, timeout: float) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.timeout(1200)  # four blocks of commands (about 3 min)
+@pytest.mark.after_realtime  # the live view is a real-time run
 def test_the_tour_flies_records_replays_and_evaluates_as_written(tmp_path):
     fly = bash(tour_block(r"uav_fuzzy_sim\.run --scenario"), tmp_path, 600)
     assert fly.returncode == 0, fly.stderr[-2000:]
