@@ -266,18 +266,19 @@ def test_signing_rejects_unsigned_and_wrongly_signed_messages_and_counts_them(ro
     key_file.write_text(key.hex())
     key_file.chmod(0o600)
     ns = f"/mavsig_{os.getpid()}"
-    odom, diags = [], []
-    node.create_subscription(Odometry, f"{ns}/odom", odom.append, QoSProfile(depth=10,
-                                                                             reliability=ReliabilityPolicy.BEST_EFFORT))
-    node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diags.extend(
-        s for s in m.status if s.name.endswith(f"{ns[1:]}/mavlink_bridge")), 50)
-    for label, vehicle_key, flows in (("signed", key, True), ("unsigned", None, False),
-                                      ("wrong key", bytes(32), False)):
+    for i, (label, vehicle_key, flows) in enumerate((("signed", key, True), ("unsigned", None, False),
+                                                     ("wrong key", bytes(32), False))):
+        # a namespace per phase: an odometry message of the previous phase's node, received but
+        # not yet taken when that node stopped, must not count in this one (seen on a fresh clone)
+        pns = f"{ns}_{i}"
+        odom, diags = [], []
+        node.create_subscription(Odometry, f"{pns}/odom", odom.append,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        node.create_subscription(DiagnosticArray, "/diagnostics", lambda m, diags=diags, pns=pns: diags.extend(
+            s for s in m.status if s.name.endswith(f"{pns[1:]}/mavlink_bridge")), 50)
         port = free_udp_port()
-        odom.clear()
-        diags.clear()
         vehicle = Autopilot(port, vehicle_key)
-        with node_process("uav_fuzzy_nav.mavlink_node", "-r", f"__ns:={ns}", "-p", f"url:=udpin:127.0.0.1:{port}",
+        with node_process("uav_fuzzy_nav.mavlink_node", "-r", f"__ns:={pns}", "-p", f"url:=udpin:127.0.0.1:{port}",
                           "-p", f"signing_key_file:={key_file}") as proc:
             _spin(node, vehicle, 25.0, lambda: len(diags) >= 3 and (len(odom) > 10 or not flows))
             values = {kv.key: kv.value for kv in diags[-1].values} if diags else {}
