@@ -175,32 +175,21 @@ def test_the_vertical_scenarios_through_the_lockstep_graph_equal_the_in_process_
     resolved) and flies the in-process runner's path, which applies the same vertical test, within
     the parity test's 1e-6 m; the own-ship holds its altitude."""
     import json
-    import subprocess
-    import sys
 
     from uav_fuzzy_sim.evaluation.metrics import check_expected
     from uav_fuzzy_sim.graph.truth import read_truth
     from uav_fuzzy_sim.sim.scenario import load_scenario, vertical_names
 
-    from procs import bringup, read_csv
+    from procs import fly_graph_and_inproc, path_deviation_m
 
     assert vertical_names() == ["v1_overflight", "v2_climbing_intruder"]
-    proc = bringup("--scenario", "vertical", "--out", str(tmp_path / "graph"), "--layout", "single")
-    _, err = proc.communicate(timeout=400)
-    assert proc.returncode == 0, err[-2000:]
-    inproc = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.run", "--scenario", "vertical", "--out",
-                             str(tmp_path / "inproc"), "--no-plot"], capture_output=True, text=True)
-    assert inproc.returncode == 0, inproc.stderr
+    fly_graph_and_inproc("vertical", tmp_path, "--layout", "single")
     for name, resolved in (("v1_overflight", "intruder_1"), ("v2_climbing_intruder", "climbing")):
         m = json.loads((tmp_path / "graph" / name / "metrics.json").read_text())
         assert check_expected(m) == [], (name, check_expected(m))
         assert {r["obstacle"] for r in m["resolutions"]} == {resolved}
-        g = read_csv(tmp_path / "graph" / name / "trajectory.csv")
-        i = read_csv(tmp_path / "inproc" / name / "trajectory.csv")
-        assert len(g) == len(i) > 400
-        dev = max(np.hypot(float(a["x_m"]) - float(b["x_m"]), float(a["y_m"]) - float(b["y_m"]))
-                  for a, b in zip(g, i))
-        assert dev <= 1e-6, (name, dev)
+        n_g, n_i, dev = path_deviation_m(*(tmp_path / run / name / "trajectory.csv" for run in ("graph", "inproc")))
+        assert n_g == n_i > 400 and dev <= 1e-6, (name, n_g, n_i, dev)
         z0 = load_scenario(name).start.z_m
         truth = read_truth(tmp_path / "graph" / name / "truth.csv")
         assert all(t.z_m == z0 and t.cmd_vz_m_s == 0.0 for t in truth), name

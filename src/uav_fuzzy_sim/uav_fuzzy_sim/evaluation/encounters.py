@@ -331,15 +331,12 @@ def _classify_block(es: EncounterSet, profile: Profile, threshold_m: float) -> d
     st = UAVState.make(np.zeros(B), np.zeros(B), np.zeros(B), np.full(B, es.own_speed_m_s))
     t0 = np.repeat(start, M)
     w_cmd, dur_b, v_cmd = np.tile(rate, E), np.tile(dur, E), np.tile(speed, E)
-    p0 = np.repeat(es.intruder_p0, M, axis=0)
-    va = np.repeat(es.intruder_v, M, axis=0)
     min_sep = np.full(B, np.inf)
     t_last = np.repeat(es.t_cpa_s.max(axis=1) + 5.0, M)
     for k, tk in enumerate(t):
         live = tk <= t_last
-        pk = intruder_track(es, tk)[0] if es.manoeuvres is not None else None  # (E, N, 2), the same for every manoeuvre
-        d = np.linalg.norm((np.repeat(pk, M, axis=0) if pk is not None else p0 + va * tk) - st.position[:, None, :],
-                           axis=-1).min(axis=1)
+        pk = np.repeat(intruder_track(es, tk)[0], M, axis=0)  # (E * M, N, 2): the same intruders for every manoeuvre
+        d = np.linalg.norm(pk - st.position[:, None, :], axis=-1).min(axis=1)
         min_sep = np.where(live, np.minimum(min_sep, d), min_sep)
         after = tk >= t0
         turning = after & (tk < t0 + dur_b)

@@ -3,14 +3,13 @@
 (``intruder_track``; closed form, ``sim.intruder_motion``)."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from uav_fuzzy_nav.configio import ConfigError, finite_number as _num
+from uav_fuzzy_nav.configio import finite_number as _num
 
-from ..sim.intruder_motion import track, validate
+from ..sim.intruder_motion import from_mapping, track
 
 
 @dataclass(frozen=True)
@@ -76,18 +75,9 @@ def manoeuvre_doc(m: IntruderManoeuvres | None, e: int, j: int) -> dict:
 
 
 def load_manoeuvre(intruder: dict, where: str, own_speed_m_s: float) -> tuple[float, float, float, float]:
-    """An intruder's optional ``manoeuvre`` (as in a scenario file) as (start, duration, rate, accel)."""
+    """An intruder's optional ``manoeuvre`` (the scenario files' form, ``intruder_motion.from_mapping``)
+    as (start, duration, rate, accel); zeros (straight flight) without one."""
     if "manoeuvre" not in intruder:
         return (0.0, 0.0, 0.0, 0.0)
-    d, w = intruder["manoeuvre"], f"{where}.manoeuvre"
-    if not isinstance(d, dict) or sorted(set(d) - {"start_s", "duration_s", "turn_deg_s", "accel_m_s2"}):
-        raise ConfigError(f"{w}: must be a mapping of start_s, duration_s and turn_deg_s or accel_m_s2")
-    if ("turn_deg_s" in d) == ("accel_m_s2" in d):
-        raise ConfigError(f"{w}: give turn_deg_s (a turn) or accel_m_s2 (a speed change), one of the two")
-    values = (_num(d, "start_s", w), _num(d, "duration_s", w),
-              math.radians(_num(d, "turn_deg_s", w)) if "turn_deg_s" in d else 0.0,
-              _num(d, "accel_m_s2", w) if "accel_m_s2" in d else 0.0)
-    problems = validate(*values, speed_m_s=_num(intruder, "speed_ratio", where) * own_speed_m_s)
-    if problems:
-        raise ConfigError(f"{w}: {problems[0]}")
-    return values
+    m = from_mapping(intruder["manoeuvre"], f"{where}.manoeuvre", _num(intruder, "speed_ratio", where) * own_speed_m_s)
+    return (m.start_s, m.duration_s, m.turn_rad_s, m.accel_m_s2)

@@ -9,9 +9,16 @@ closed-form (no integration, no state), so every runner, batched or not, sees th
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any, Mapping
 
 import numpy as np
+
+from uav_fuzzy_nav.configio import ConfigError, finite_number
+
+#: the keys of a ``manoeuvre`` mapping (scenario files and saved encounter sets)
+KEYS = {"start_s", "duration_s", "turn_deg_s", "accel_m_s2"}
 
 
 @dataclass(frozen=True)
@@ -46,6 +53,28 @@ def validate(start_s, duration_s, turn_rad_s, accel_m_s2, speed_m_s=None) -> lis
     if speed_m_s is not None and speed_m_s + accel_m_s2 * duration_s <= 0:
         out.append(f"the speed change ends at {speed_m_s + accel_m_s2 * duration_s:.3g} m/s (must stay > 0)")
     return out
+
+
+def from_mapping(d: Any, where: str, speed_m_s: float) -> Manoeuvre:
+    """A ``manoeuvre: {start_s, duration_s, turn_deg_s | accel_m_s2}`` mapping (one of the two)
+    of an intruder flying at ``speed_m_s``; ConfigError naming ``where`` and the key otherwise."""
+    if not isinstance(d, Mapping):
+        raise ConfigError(f"{where}: must be a mapping")
+    unknown = sorted(set(d) - KEYS)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}")
+    if ("turn_deg_s" in d) == ("accel_m_s2" in d):
+        raise ConfigError(f"{where}: give turn_deg_s (a turn) or accel_m_s2 (a speed change), one of the two")
+    duration = finite_number(d, "duration_s", where)
+    if duration <= 0:
+        raise ConfigError(f"{where}.duration_s: must be > 0, got {duration}")
+    values = (finite_number(d, "start_s", where), duration,
+              math.radians(finite_number(d, "turn_deg_s", where)) if "turn_deg_s" in d else 0.0,
+              finite_number(d, "accel_m_s2", where) if "accel_m_s2" in d else 0.0)
+    problems = validate(*values, speed_m_s=speed_m_s)
+    if problems:
+        raise ConfigError(f"{where}: {problems[0]}")
+    return Manoeuvre(*values)
 
 
 def track(p0: np.ndarray, v0: np.ndarray, t_s, start_s, duration_s, turn_rad_s, accel_m_s2

@@ -16,7 +16,7 @@ import numpy as np
 from uav_fuzzy_nav.configio import ConfigError, from_mapping, kind_dir, load_yaml, merge_sections, resolve
 from uav_fuzzy_nav.profile import Profile, profile_mapping
 
-from .intruder_motion import Manoeuvre, validate
+from .intruder_motion import from_mapping as manoeuvre_from_mapping
 from .world import Circle, Intruder, Polygon, World
 
 SCENARIO_KEYS = {"name", "description", "paper", "profile", "profile_overrides", "duration_s",
@@ -94,23 +94,6 @@ def _number(d: Mapping, key: str, where: str, positive: bool = False, default: f
     if positive and v <= 0:
         raise ConfigError(f"{where}.{key}: must be > 0, got {v}")
     return float(v)
-
-
-def _manoeuvre(d: Any, where: str, velocity: np.ndarray) -> Manoeuvre:
-    """An intruder's ``manoeuvre: {start_s, duration_s, turn_deg_s | accel_m_s2}`` (one of the two)."""
-    if not isinstance(d, Mapping):
-        raise ConfigError(f"{where}: must be a mapping")
-    unknown = sorted(set(d) - {"start_s", "duration_s", "turn_deg_s", "accel_m_s2"})
-    if unknown:
-        raise ConfigError(f"{where}: unknown key {unknown[0]!r}")
-    if ("turn_deg_s" in d) == ("accel_m_s2" in d):
-        raise ConfigError(f"{where}: give turn_deg_s (a turn) or accel_m_s2 (a speed change), one of the two")
-    values = (_number(d, "start_s", where), _number(d, "duration_s", where, True),
-              math.radians(_number(d, "turn_deg_s", where, default=0.0)), _number(d, "accel_m_s2", where, default=0.0))
-    problems = validate(*values, speed_m_s=float(np.hypot(*velocity)))
-    if problems:
-        raise ConfigError(f"{where}: {problems[0]}")
-    return Manoeuvre(*values)
 
 
 def _rotate(points: np.ndarray, deg: float) -> np.ndarray:
@@ -255,7 +238,7 @@ def _world(data: Mapping[str, Any], source: str) -> World:
         intruders.append(Intruder(str(d.get("name", f"intruder_{i}")), _vec2(d.get("position"), f"{w}.position"),
                                   velocity, _number(d, "radius_m", w, True, 0.5),
                                   _number(d, "altitude_m", w, default=0.0), _number(d, "climb_m_s", w, default=0.0),
-                                  _manoeuvre(d["manoeuvre"], f"{w}.manoeuvre", velocity) if "manoeuvre" in d else None))
+                                  manoeuvre_from_mapping(d["manoeuvre"], f"{w}.manoeuvre", float(np.hypot(*velocity))) if "manoeuvre" in d else None))
     names = [o.name for o in obstacles] + [i.name for i in intruders]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
