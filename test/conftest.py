@@ -52,8 +52,7 @@ LONGEST_FIRST = ("test_determinism.py", "test_graph.py", "test_paper_claims.py",
 
 
 def pytest_collection_modifyitems(config, items):
-    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: a file's tests keep their order
+    longest_first(items, LONGEST_FIRST)
 
 
 @pytest.fixture

@@ -17,3 +17,12 @@ def lifecycle_client():
     yield node
     node.destroy_node()
     rclpy.try_shutdown()
+
+
+#: the longest files first (measured 2026-12-24: about 80, 40 and 25 s of a 150 s run), so that
+#: none starts last on one xdist worker while the other idles (``testing.longest_first``)
+LONGEST_FIRST = ("test_bad_input.py", "test_mavlink_bridge.py", "test_lifecycle.py", "test_ros_adapters.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    longest_first(items, LONGEST_FIRST)

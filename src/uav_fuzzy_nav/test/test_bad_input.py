@@ -37,6 +37,19 @@ STATS = {"commands": 0, "normal_steps": 0, "examples": 0, "bands": 0}
 
 
 @st.composite
+def table(draw, n: int, width: int):
+    """An n x width float table: sane values from a seeded generator, then up to 12 drawn cells
+    (wild ones among them) at drawn places, or, now and then, one wild value everywhere. Drawing
+    every cell was most of this test's time (like the scan's ranges)."""
+    rows = np.random.default_rng(draw(st.integers(0, 2**32 - 1))).uniform(-20.0, 20.0, (n, width))
+    if n and draw(st.integers(0, 7)) == 0:
+        return np.full((n, width), draw(wild))
+    for cell in draw(st.lists(value, max_size=12)) if n else ():
+        rows[draw(st.integers(0, n - 1)), draw(st.integers(0, width - 1))] = cell
+    return rows
+
+
+@st.composite
 def odometry(draw):
     yaw = draw(st.one_of(st.floats(-4, 4), wild))
     msg = convert.odometry(convert.ns_to_stamp(draw(stamps)), draw(value), draw(value), 0.0, draw(value),
@@ -72,7 +85,7 @@ def scan(draw):
 @st.composite
 def intruders(draw):
     n = draw(st.integers(0, 12))
-    rows = np.array(draw(st.lists(st.lists(value, min_size=5, max_size=5), min_size=n, max_size=n))).reshape(n, 5)
+    rows = draw(table(n, 5))
     ids = np.array(draw(st.lists(st.integers(0, 3), min_size=n, max_size=n)), dtype=float)  # duplicates too
     msg = convert.intruder_cloud(convert.ns_to_stamp(draw(stamps)), rows[:, 0:2], rows[:, 2:4], rows[:, 4], ids,
                                  frame=draw(frames))
@@ -86,10 +99,7 @@ def intruders(draw):
 
 @st.composite
 def conflicts(draw):
-    n = draw(st.integers(0, 8))
-    rows = np.array(draw(st.lists(st.lists(value, min_size=len(convert.CONFLICT_FIELDS),
-                                           max_size=len(convert.CONFLICT_FIELDS)), min_size=n, max_size=n)))
-    rows = rows.reshape(n, len(convert.CONFLICT_FIELDS))
+    rows = draw(table(draw(st.integers(0, 8)), len(convert.CONFLICT_FIELDS)))
     return ("conflicts", convert.conflict_cloud(convert.ns_to_stamp(draw(stamps)), rows, frame=draw(frames)))
 
 

@@ -21,7 +21,7 @@ import pytest
 from .ros import domain
 
 __all__ = ["pytest_configure", "pytest_report_header", "lease_domain", "domain_id_is_the_leased_one",
-           "node_process"]
+           "node_process", "longest_first"]
 
 _session: domain.Lease | None = None
 _inherited: str | None = None
@@ -63,6 +63,15 @@ def domain_id_is_the_leased_one():
     assert os.environ.get("ROS_DOMAIN_ID") == expected, "ROS_DOMAIN_ID changed outside the allocator"
     yield
     assert os.environ.get("ROS_DOMAIN_ID") == expected, "a test changed ROS_DOMAIN_ID outside the allocator"
+
+
+def longest_first(items: list, names: tuple[str, ...]) -> None:
+    """Put the test files ``names`` first, in that order, for a conftest's
+    ``pytest_collection_modifyitems``: ``--dist loadfile`` hands files out in collection order as
+    workers free up, so a long file that starts last leaves one worker busy while the other
+    idles. Stable: a file's tests keep their order, unlisted files follow in theirs."""
+    rank = {name: i for i, name in enumerate(names)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
 
 
 @contextlib.contextmanager
