@@ -25,6 +25,11 @@ equipped with (``intruder_controllers``, a default for the command line).
 straight line near their CPA: each flies one manoeuvre (``IntruderManoeuvres``; a turn of up to
 90 deg or a speed change, ``sim.intruder_motion``), so the detector's straight-line prediction
 meets what it cannot predict. ``intruder_track`` gives every runner the same true track.
+
+A set may carry an importance *weight* per encounter (``EncounterSet.weight``; ``weight:`` in
+the file, on every encounter or none), when it was not drawn from the distribution it stands
+for; ``generate(importance_miss_m=...)`` draws such a set (``draw_importance_miss``). Every rate
+is then weighted (``statistics``).
 """
 from __future__ import annotations
 
@@ -76,6 +81,9 @@ class EncounterSet:
     intruder_controllers: tuple[str, ...] = ()
     #: each intruder's manoeuvre near its CPA; None: every intruder flies straight
     manoeuvres: IntruderManoeuvres | None = None
+    #: (E,) importance weight of each encounter when the set was not drawn from the distribution
+    #: it stands for (true density / sampling density, any scale; ``statistics``); None: each once
+    weight: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.kind)
@@ -85,7 +93,8 @@ class EncounterSet:
         return replace(self, kind=self.kind[idx], angle_deg=self.angle_deg[idx], speed_ratio=self.speed_ratio[idx],
                        miss_m=self.miss_m[idx], t_cpa_s=self.t_cpa_s[idx], intruder_p0=self.intruder_p0[idx],
                        intruder_v=self.intruder_v[idx], field=self.field[idx],
-                       manoeuvres=self.manoeuvres.take(idx) if self.manoeuvres is not None else None)
+                       manoeuvres=self.manoeuvres.take(idx) if self.manoeuvres is not None else None,
+                       weight=self.weight[idx] if self.weight is not None else None)
 
     @property
     def route_end(self) -> np.ndarray:
@@ -146,10 +155,14 @@ def intruder_states(angle_deg, speed_ratio, miss_m, t_cpa_s, own_speed):
 def generate(n: int, seed: int, profile: Profile, intruders: int = 1, classes: tuple[str, ...] = tuple(CLASSES),
              miss_m: tuple[float, float] = (-2.0, 2.0), speed_ratio: tuple[float, float] = (0.5, 1.5),
              t_cpa_s: tuple[float, float] = (15.0, 30.0), fields: int = 0, obstacles_per_field: int = 4,
-             tail_s: float = 15.0, manoeuvring: bool = False) -> EncounterSet:
+             tail_s: float = 15.0, manoeuvring: bool = False, importance_miss_m: float | None = None) -> EncounterSet:
     """``n`` encounters drawn uniformly: class, angle within the class, speed ratio, miss, CPA time.
     ``manoeuvring``: every intruder also flies one manoeuvre near its CPA (``draw_manoeuvres``,
-    from a stream of its own: the encounters are those of the same seed without manoeuvres)."""
+    from a stream of its own: the encounters are those of the same seed without manoeuvres).
+    ``importance_miss_m``: the miss distances are drawn instead from a normal of that sigma
+    about 0, truncated to ``miss_m``, so that close encounters (the rare NMACs) are sampled more,
+    and each encounter carries the importance weight that makes every rate that of the uniform
+    draw (``draw_importance_miss``; its own stream: everything else is the uniform set's)."""
     for c in classes:
         if c not in CLASSES:
             raise ValueError(f"unknown encounter class {c!r}; choose from {', '.join(CLASSES)}")
@@ -172,6 +185,9 @@ def generate(n: int, seed: int, profile: Profile, intruders: int = 1, classes: t
                     break
                 ratio[e, j] = rng.uniform(*speed_ratio)
     miss = rng.uniform(*miss_m, shape)
+    weight = None
+    if importance_miss_m is not None:
+        miss, weight = draw_importance_miss(np.random.default_rng([seed, 2]), shape, miss_m, importance_miss_m)
     t_cpa = rng.uniform(*t_cpa_s, shape)
     p0, v_a = intruder_states(angle, ratio, miss, t_cpa, own)
     duration = float(t_cpa_s[1] + tail_s)
@@ -191,7 +207,28 @@ def generate(n: int, seed: int, profile: Profile, intruders: int = 1, classes: t
     manoeuvres = (draw_manoeuvres(np.random.default_rng([seed, 1]), t_cpa, ratio * own, profile.vehicle.omega_max_rad_s)
                   if manoeuvring else None)
     return EncounterSet(seed, own, duration, kind, angle, ratio, miss, t_cpa, p0, v_a, field, tuple(field_sets),
-                        manoeuvres=manoeuvres)
+                        manoeuvres=manoeuvres, weight=weight)
+
+
+def draw_importance_miss(rng: np.random.Generator, shape: tuple[int, int], miss_m: tuple[float, float],
+                         sigma_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(miss (E, N), weight (E,)): misses from a normal N(0, sigma) truncated to ``miss_m``
+    (by rejection), and per encounter the product over its intruders of uniform density /
+    sampling density, scaled to mean 1."""
+    lo, hi = miss_m
+    if not (math.isfinite(sigma_m) and sigma_m > 0) or not lo < hi:
+        raise ValueError(f"importance sampling of the miss needs sigma > 0 and LO < HI, got {sigma_m!r}, {miss_m!r}")
+    mass = 0.5 * (math.erf(hi / (sigma_m * math.sqrt(2))) - math.erf(lo / (sigma_m * math.sqrt(2))))
+    if mass < 1e-3:
+        raise ValueError(f"importance sampling of the miss: N(0, {sigma_m}) puts {mass:.2g} of its mass in {miss_m}")
+    miss = np.full(shape, np.nan)
+    while np.isnan(miss).any():
+        todo = np.isnan(miss)
+        draw = rng.normal(0.0, sigma_m, int(todo.sum()))
+        miss[todo] = np.where((draw >= lo) & (draw <= hi), draw, np.nan)
+    q = np.exp(-0.5 * (miss / sigma_m) ** 2) / (sigma_m * math.sqrt(2 * math.pi)) / mass
+    weight = np.prod((1.0 / (hi - lo)) / q, axis=1)
+    return miss, weight / weight.mean()
 
 
 def save(es: EncounterSet, path: str | Path) -> None:
@@ -199,6 +236,7 @@ def save(es: EncounterSet, path: str | Path) -> None:
            "duration_s": es.duration_s,
            "fields": [[{"name": p.name, "vertices": p.vertices.tolist()} for p in f] for f in es.fields],
            "encounters": [{"kind": str(es.kind[e]), "field": int(es.field[e]),
+                           **({"weight": float(es.weight[e])} if es.weight is not None else {}),
                            "intruders": [{"angle_deg": float(es.angle_deg[e, j]), "speed_ratio": float(es.speed_ratio[e, j]),
                                           "miss_m": float(es.miss_m[e, j]), "t_cpa_s": float(es.t_cpa_s[e, j]),
                                           **manoeuvre_doc(es.manoeuvres, e, j)}
@@ -230,6 +268,7 @@ def load(path: str | Path) -> EncounterSet:
     rows = doc["encounters"]
     n_int = None
     kind, fld, mans, cols = [], [], [], {k: [] for k in ("angle_deg", "speed_ratio", "miss_m", "t_cpa_s")}
+    weights = _weights(rows, where)
     for e, enc in enumerate(rows):
         w = f"{where}.encounters[{e}]"
         ints = enc.get("intruders") if isinstance(enc, dict) else None
@@ -259,7 +298,24 @@ def load(path: str | Path) -> EncounterSet:
     return EncounterSet(int(doc.get("seed", -1)), own, duration, np.array(kind), arr["angle_deg"],
                         arr["speed_ratio"], arr["miss_m"], arr["t_cpa_s"], p0, v_a, np.array(fld), tuple(fields),
                         _controller_names(doc.get("intruder_controllers", []), f"{where}.intruder_controllers"),
-                        manoeuvres)
+                        manoeuvres, weights)
+
+
+def _weights(rows: list, where: str) -> np.ndarray | None:
+    """The encounters' optional ``weight`` keys: on every encounter or on none, each finite and
+    >= 0, not all zero."""
+    has = [isinstance(r, dict) and "weight" in r for r in rows]
+    if not any(has):
+        return None
+    if not all(has):
+        raise ConfigError(f"{where}.encounters[{has.index(False)}].weight: missing (a set weights every "
+                          f"encounter or none)")
+    w = np.array([_num(r, "weight", f"{where}.encounters[{e}]") for e, r in enumerate(rows)])
+    if np.any(w < 0):
+        raise ConfigError(f"{where}.encounters[{int(np.argmax(w < 0))}].weight: must be >= 0, got {w[w < 0][0]!r}")
+    if not np.any(w > 0):
+        raise ConfigError(f"{where}.encounters[*].weight: all zero")
+    return w
 
 
 def _controller_names(value: Any, where: str) -> tuple[str, ...]:

@@ -19,6 +19,7 @@ from uav_fuzzy_nav.configio import ConfigError
 from uav_fuzzy_nav.profile import load_profile, with_cruise_speed
 
 from .. import encounters as enc
+from ..statistics import rate
 from ...sim.faults import SensorFaults
 
 from . import jobs
@@ -59,6 +60,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--manoeuvring", action="store_true",
                         help="--generate: every intruder flies one manoeuvre near its CPA (a turn of up to 90 deg or "
                              "a speed change; encounters.draw_manoeuvres); the same encounters otherwise")
+    parser.add_argument("--importance-miss", type=float, metavar="SIGMA_M",
+                        help="--generate: draw the miss distances from N(0, SIGMA_M) truncated to --miss-m instead of "
+                             "uniformly, with importance weights that make every rate the uniform draw's "
+                             "(close encounters sampled more; encounters.draw_importance_miss)")
     parser.add_argument("--save-encounters", help="write the encounter set to this YAML file")
     parser.add_argument("--noise", type=float, default=0.0, help="sensor noise sigma on intruder p, v and ranges")
     parser.add_argument("--drop-rate", type=float, default=0.0, help="probability a sensor update is lost")
@@ -93,7 +98,9 @@ def check_args(args: argparse.Namespace) -> list[str]:
         ("miss_m", np.all(np.isfinite(args.miss_m)) and args.miss_m[0] <= args.miss_m[1], "finite LO <= HI"),
         ("speed_ratio", 0 < args.speed_ratio[0] <= args.speed_ratio[1] < 100, "0 < LO <= HI"),
         ("t_cpa_s", 0 < args.t_cpa_s[0] <= args.t_cpa_s[1] < 3600, "0 < LO <= HI"),
-        ("own_speed", args.own_speed is None or (np.isfinite(args.own_speed) and args.own_speed > 0), "> 0")) if not ok]
+        ("own_speed", args.own_speed is None or (np.isfinite(args.own_speed) and args.own_speed > 0), "> 0"),
+        ("importance_miss", args.importance_miss is None or (np.isfinite(args.importance_miss)
+                                                             and args.importance_miss > 0), "> 0")) if not ok]
 
 
 def load_inputs(args: argparse.Namespace):
@@ -112,7 +119,7 @@ def load_inputs(args: argparse.Namespace):
     else:
         es = enc.generate(args.generate, args.seed, first, intruders=args.intruders, fields=args.fields,
                           miss_m=tuple(args.miss_m), speed_ratio=tuple(args.speed_ratio), t_cpa_s=tuple(args.t_cpa_s),
-                          manoeuvring=args.manoeuvring)
+                          manoeuvring=args.manoeuvring, importance_miss_m=args.importance_miss)
     if es.manoeuvres is not None and (args.intruder_controller or es.intruder_controllers):
         raise ValueError("manoeuvring intruders fly their manoeuvre; they cannot also be equipped "
                          "(--intruder-controller, or the set's intruder_controllers)")
@@ -142,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     wall0 = time.perf_counter()
     names = list(dict.fromkeys(["none"] + args.controller))  # none is the reference of risk_ratio
     report = {"encounters": len(es), "seed": es.seed, "source": args.encounters or f"--generate {args.generate}",
-              "manoeuvring_intruders": es.manoeuvres is not None,
+              "manoeuvring_intruders": es.manoeuvres is not None, "weighted": es.weight is not None,
               "engine": args.engine,
               "nmac_m": args.nmac_m, "faults": asdict(faults), "workers": args.workers, "results": {},
               "classification": {}, "by_angle_p_los": {}, "sweeps": {}, "equipped": {}}
@@ -195,7 +202,7 @@ def sweep(key: str, es, pname: str, prof, args: argparse.Namespace) -> dict:
                          args.workers, args.scheduler, args.chunk, not args.quiet)
     for n in args.sweep_controllers:
         vals = [runs[f"{n}/{key}={lv}"]["min_sep_m"] for lv in levels]
-        p_los[n] = [float((v < prof.guidance.r_a_m).mean()) for v in vals]
-        p_nmac[n] = [float((v < args.nmac_m).mean()) for v in vals]
+        p_los[n] = [rate(v < prof.guidance.r_a_m, sub.weight) for v in vals]
+        p_nmac[n] = [rate(v < args.nmac_m, sub.weight) for v in vals]
     return {"what": what, "profile": pname, "levels": list(levels), "encounters": len(sub),
             "p_los": p_los, "p_nmac": p_nmac}

@@ -28,6 +28,13 @@ def write_report(out: Path, report: dict, plots: bool) -> None:
         lines.append("Every intruder flies one manoeuvre near its CPA (a turn of up to 90 deg or a speed change, "
                      "`encounters.draw_manoeuvres`): the miss distance and CPA time above are those of its initial "
                      "straight line; separation, losses and resolvability are from its true track.\n")
+    if report.get("weighted"):
+        ess = {p: next(iter(rows.values()))["effective_encounters"] for p, rows in report["results"].items()}
+        lines.append("Importance-weighted: the set carries a weight per encounter (true over sampling density), and "
+                     "every rate, ratio and interval below is weighted (sum(w x) / sum(w); intervals resample "
+                     "encounters with their weights); counts, minima and medians are of the encounters flown. "
+                     "Effective number of encounters (Kish): "
+                     + ", ".join(f"{e:.0f} (`{p}`)" for p, e in ess.items()) + ".\n")
     if report.get("cluster"):
         c = report["cluster"]
         lines.append(f"Flown on the Dask cluster at {c['scheduler']}: {c['tasks']} tasks, {c['tasks_rerun']} of them run "
