@@ -69,6 +69,14 @@ def test_adsb_over_mavlink_and_a_geodetic_topic_become_intruders_in_the_local_fr
         fix_pub = node.create_publisher(NavSatFix, f"{ns}/fix", be)
         traffic_pub = node.create_publisher(PointCloud2, f"{ns}/traffic", 10)
         mav = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=42)
+        # ready: active (its first diagnostics: the MAVLink socket is open, or UDP sent before is
+        # lost, 13 of 35 reports heard once on a loaded fresh clone) and reading our three topics
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not (diags and all(
+                p.get_subscription_count() for p in (odom_pub, fix_pub, traffic_pub))):
+            rclpy.spin_once(node, timeout_sec=0.05)
+            assert proc.poll() is None, proc.stdout.read()
+        assert diags, "the traffic node sent no diagnostics within 30 s"
         t0 = time.monotonic()
 
         def spin_for(seconds, fix=False, mavlink=True, topic=True, bad=False):

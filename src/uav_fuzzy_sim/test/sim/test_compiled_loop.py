@@ -1,5 +1,6 @@
 """The compiled closed loop against the numpy reference: ray cast, dynamics, static separation,
 the fused step on recorded states of all six scenarios, and the Monte Carlo on a saved set."""
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -82,6 +83,7 @@ def test_dynamics_and_static_separation_kernels_equal_the_reference():
     assert (ref < 0).any()  # some points inside an obstacle
 
 
+@functools.lru_cache(maxsize=1)  # s6 is recorded for two tests, one after the other (FusedLoop copies its inputs)
 def _recorded(name):
     """The reference loop over the whole scenario: every state and step record."""
     sc = load_scenario(name)
