@@ -9,7 +9,7 @@
 #
 # Then `python bench/million_check.py OUT` flies the first 10,000 of the same encounters
 # in-process and compares them with the cluster's per-encounter results.
-set -euo pipefail
+set -eo pipefail  # not -u: colcon's setup scripts read unset variables
 N=${1:-1000000}
 OUT=${2:-results/mc_1m}
 KILL_AT_S=${KILL_AT_S:-900}
@@ -19,7 +19,8 @@ source .venv/bin/activate && source install/setup.bash
 mkdir -p "$OUT"
 export DASK_DISTRIBUTED__WORKER__DAEMON=False
 pids=()
-cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; }
+# the workers first: a worker whose scheduler is gone waits for it before it exits
+cleanup() { for ((i=${#pids[@]}-1; i>=0; i--)); do kill "${pids[i]}" 2>/dev/null || true; done; wait 2>/dev/null || true; }
 trap cleanup EXIT
 dask scheduler --host 127.0.0.1 --port 8786 --no-dashboard > "$OUT/scheduler.log" 2>&1 & pids+=($!)
 sleep 5
