@@ -3,7 +3,7 @@ import pytest
 
 from uav_fuzzy_nav.guidance import CascadeController
 from uav_fuzzy_nav.profile import load_profile
-from uav_fuzzy_nav.resolution import CONTROLLERS, ResolutionStage, make_controller
+from uav_fuzzy_nav.resolution import CONTROLLERS, CruiseOnly, ResolutionStage, make_controller
 
 
 @pytest.mark.parametrize("name", list(CONTROLLERS))
@@ -12,7 +12,8 @@ def test_every_stage_satisfies_the_protocol(name):
     assert isinstance(stage, ResolutionStage), name
     # the compiled form is there exactly when the stage says it is (FusedLoop reads ``kernel``)
     assert stage.compiled == (stage.kernel is not None), name
-    assert stage.compiled == (isinstance(stage, CascadeController) and stage.kernel is not None)
+    # the cascades, and ``none`` (U_I alone in the same kernel)
+    assert stage.compiled == (isinstance(stage, (CascadeController, CruiseOnly)) and stage.kernel is not None)
 
 
 def test_an_object_without_the_members_is_not_a_stage():

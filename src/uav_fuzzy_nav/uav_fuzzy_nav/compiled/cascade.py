@@ -21,7 +21,8 @@ RAD2DEG = 180.0 / math.pi
 (P_V_MIN, P_V_MAX, P_W_MAX, P_TAU_V, P_TAU_TH, P_HEADING_GAIN, P_CRUISE_SPEED, P_SLOWDOWN, P_RELEASE_DM,
  P_LOOKAHEAD, P_INTRUDER_RADIUS, P_SB, P_BAND, P_TIE, P_SIDE_HOLD, P_TRACK, P_HYST, P_RANGE, P_HEADING_MODE,
  P_RES_GAIN, P_OA_VLO, P_OA_VHI, P_OA_WS, P_PT_VLO, P_PT_VHI, P_PT_WS, P_T_W, P_T_V, P_RELEASE_CLEAR,
- P_PLAN0) = range(30)
+ P_CRUISE_ONLY, P_PLAN0) = range(31)
+# P_CRUISE_ONLY: 1 for the ``none`` stage (U_I alone), which the fused loop flies without detection
 N_PARAMS = P_PLAN0 + N_PLAN  # the manoeuvre resolution's vector (compiled.manoeuvre) from P_PLAN0 on
 HEADING, MANOEUVRE = 1, 2    # P_HEADING_MODE: 0 virtual obstacle, 1 the eq. 11-13 heading, 2 manoeuvre.py
 

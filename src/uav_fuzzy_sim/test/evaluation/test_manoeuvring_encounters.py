@@ -8,6 +8,7 @@ import yaml
 
 from uav_fuzzy_nav.configio import ConfigError
 from uav_fuzzy_nav.profile import load_profile
+from uav_fuzzy_sim.evaluation import classification
 from uav_fuzzy_sim.evaluation import encounters as enc
 from uav_fuzzy_sim.evaluation import manoeuvring as man
 from uav_fuzzy_sim.evaluation import montecarlo as mc
@@ -73,7 +74,7 @@ def test_the_runner_measures_the_true_track_and_both_engines_fly_it_alike():
     truth = np.linalg.norm(enc.intruder_track(es, t)[0] - own[:, :, None, :], axis=-1).min(axis=(0, 2))
     np.testing.assert_allclose(none["min_sep_m"], truth, rtol=0, atol=1e-9)
     assert np.mean(np.abs(truth - np.abs(es.miss_m[:, 0])) > 0.5) > 0.3  # the manoeuvres changed the encounters
-    cls = enc.classify(es, AGILE, 0.5)
+    cls = classification.classify(es, AGILE, 0.5)
     np.testing.assert_allclose(cls["unmitigated_min_sep_m"], truth, rtol=0, atol=1e-9)
     compiled = mc.run_set(es, "fuzzy", AGILE, progress=False)
     reference = mc.run_set(es, "fuzzy", AGILE, progress=False, engine="reference")

@@ -10,6 +10,7 @@ from uav_fuzzy_nav.configio import ConfigError
 from uav_fuzzy_nav.guidance import GuidanceState
 from uav_fuzzy_nav.perception import detect, scan_angles
 from uav_fuzzy_nav.profile import load_profile
+from uav_fuzzy_sim.evaluation import classification
 from uav_fuzzy_sim.evaluation import encounters as enc
 from uav_fuzzy_sim.evaluation import montecarlo as mc
 from uav_fuzzy_sim.sim.faults import FaultInjector, SensorFaults
@@ -55,11 +56,31 @@ def test_classification_separates_resolvable_from_hopeless_encounters():
                                  np.array([[20.0], [20.0]]), 2.0)
     es = enc.EncounterSet(0, 2.0, 30.0, np.array(["head_on", "overtaking"]), np.array([[180.0], [0.0]]),
                           np.array([[1.0], [1.5]]), np.zeros((2, 1)), np.full((2, 1), 20.0), p0, va, np.full(2, -1))
-    cls = enc.classify(es, AGILE, 0.5)
+    cls = classification.classify(es, AGILE, 0.5)
     assert cls["resolvable"][0] and not cls["resolvable"][1]
     assert cls["t_seen_s"][1] >= 19.9  # in view only at the collision itself
     assert cls["unmitigated_min_sep_m"][0] < 1e-6
     assert cls["t_seen_s"][0] < 20.0 - 10.0 / 4.0 + 0.1  # inside 10 m at a 4 m/s closing speed
+
+
+@pytest.mark.parametrize("kind", ["two intruders", "manoeuvring"])
+def test_the_compiled_classification_is_the_reference(kind):
+    """The kernel's search (one manoeuvre at a time, abandoned at its first step inside the
+    threshold, stopped at the first that resolves) finds the reference's first resolving one."""
+    es = (enc.generate(40, 11, AGILE, intruders=2) if kind == "two intruders"
+          else enc.generate(40, 6, AGILE, manoeuvring=True))
+    threshold_m = 4.0  # some encounters resolvable, some not (at the NMAC 0.5 m all are)
+    ref = classification.classify(es, AGILE, threshold_m, block=16, engine="reference")
+    fast = classification.classify(es, AGILE, threshold_m, block=16)
+    np.testing.assert_array_equal(fast["resolving_manoeuvre"], ref["resolving_manoeuvre"])
+    np.testing.assert_array_equal(fast["t_seen_s"], ref["t_seen_s"])
+    np.testing.assert_array_equal(fast["resolvable"], ref["resolvable"])
+    assert 0 < ref["resolvable"].sum() < len(es)  # both labels occur
+    assert len(set(ref["resolving_manoeuvre"][ref["resolvable"]])) > 2  # not only the first manoeuvres resolve
+    straight = ref["unmitigated_min_sep_m"] >= threshold_m  # straight at cruise is the family's first manoeuvre
+    np.testing.assert_array_equal(ref["resolving_manoeuvre"][straight], 0)
+    with pytest.raises(ValueError, match="reference"):
+        classification.classify(es, AGILE, 0.5, engine="numpy")
 
 
 def test_fault_injector_noise_drop_delay():

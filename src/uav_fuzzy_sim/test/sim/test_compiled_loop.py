@@ -170,7 +170,7 @@ def test_monte_carlo_results_are_unchanged_by_the_compiled_path_on_a_saved_set()
     es = enc.load(DATA / "mc_saved_set.yaml")
     prof = load_profile("agile")
     prof = with_cruise_speed(prof, es.own_speed_m_s)
-    for ctrl in ("fuzzy", "fuzzy_tuned", "velocity_obstacle"):
+    for ctrl in ("none", "fuzzy", "fuzzy_tuned", "velocity_obstacle"):  # none: U_I alone in the fused kernel
         a = mc.run_set(es, ctrl, prof, chunk=40, progress=False)
         b = mc.run_set(es, ctrl, prof, chunk=40, progress=False, engine="reference")
         for key in a:

@@ -8,9 +8,9 @@ own-ship's straight path: encounter angle (intruder course relative to own cours
 time of that CPA. Optional fields of random static squares beside the route (|y| >= 2.5 m)
 are shared by groups of encounters so that each group still runs as one batch.
 
-``classify`` labels each encounter *resolvable* when some manoeuvre of a small family flown
-by the Table 3 vehicle, starting when the intruder first enters the field of regard and the
-sensing range on the unmitigated paths, keeps the separation at or above a threshold.
+``classification.classify`` labels each encounter *resolvable* when some manoeuvre of a small
+family flown by the Table 3 vehicle, starting when the intruder first enters the field of regard
+and the sensing range on the unmitigated paths, keeps the separation at or above a threshold.
 
 *Equipped* intruders (``montecarlo --intruder-controller``) fly the same encounters with an
 avoidance stack of their own. Their vehicle (``intruder_vehicle``) is the own-ship's with its top
@@ -43,10 +43,8 @@ import yaml
 
 from uav_fuzzy_nav.resolution import CONTROLLERS
 from uav_fuzzy_nav.configio import SAFE_LOADER, ConfigError, finite_number as _num
-from uav_fuzzy_nav.perception import in_field_of_regard
 from uav_fuzzy_nav.profile import Profile, VehicleLimits, with_cruise_speed
 
-from ..sim.dynamics import UAVState, step
 from ..sim.world import Polygon
 from .manoeuvring import IntruderManoeuvres, draw_manoeuvres, intruder_track, load_manoeuvre, manoeuvre_doc
 
@@ -328,75 +326,3 @@ def _controller_names(value: Any, where: str) -> tuple[str, ...]:
         if not isinstance(name, str) or name not in CONTROLLERS:
             raise ConfigError(f"{where}[{i}]: must be one of {', '.join(CONTROLLERS)}, got {name!r}")
     return tuple(value)
-
-
-def first_seen(es: EncounterSet, profile: Profile) -> np.ndarray:
-    """(E, N): first time each intruder is inside the field of regard and range on the
-    unmitigated paths (inf if never before its CPA + 5 s)."""
-    dt = profile.vehicle.dt_s
-    t = np.arange(0.0, float(es.t_cpa_s.max()) + 5.0, dt)
-    own = np.stack([es.own_speed_m_s * t, np.zeros_like(t)], -1)  # (T, 2)
-    rel = intruder_track(es, t[:, None, None])[0] - own[:, None, None, :]  # (T, E, N, 2)
-    rng = np.linalg.norm(rel, axis=-1)
-    seen = in_field_of_regard(np.arctan2(rel[..., 1], rel[..., 0]), rng, profile.sensing)
-    seen &= t[:, None, None] <= es.t_cpa_s[None] + 5.0
-    first = np.where(seen.any(axis=0), t[np.argmax(seen, axis=0)], np.inf)
-    return first
-
-
-def manoeuvre_family(profile: Profile) -> list[tuple[float, float, float]]:
-    """(turn rate rad/s, turn duration s, speed command m/s): straight flight, and turns either
-    way at 1/2 and the full rate for 1, 2, 4, 8 s or to the end, at v_min and v_max."""
-    lim = profile.vehicle
-    fam = [(0.0, 0.0, profile.guidance.cruise_speed_m_s), (0.0, 0.0, lim.v_min_m_s), (0.0, 0.0, lim.v_max_m_s)]
-    for w in (-1.0, -0.5, 0.5, 1.0):
-        for dur in (1.0, 2.0, 4.0, 8.0, np.inf):
-            for v in (lim.v_min_m_s, lim.v_max_m_s):
-                fam.append((w * lim.omega_max_rad_s, dur, v))
-    return fam
-
-
-def classify(es: EncounterSet, profile: Profile, threshold_m: float, block: int = 2000) -> dict[str, np.ndarray]:
-    """Per encounter: ``t_seen_s`` (first intruder seen), ``unmitigated_min_sep_m`` and
-    ``resolvable`` (some manoeuvre of ``manoeuvre_family`` started at t_seen keeps every
-    intruder at >= ``threshold_m`` until the last CPA + 5 s). Static obstacles are not
-    considered. Vectorized over encounters x manoeuvres, ``block`` encounters at a time (memory
-    stays flat; each encounter's result does not depend on the others)."""
-    parts = [_classify_block(es.take(slice(i, i + block)), profile, threshold_m) for i in range(0, len(es), block)]
-    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-
-
-def _classify_block(es: EncounterSet, profile: Profile, threshold_m: float) -> dict[str, np.ndarray]:
-    seen = first_seen(es, profile)
-    t_seen = seen.min(axis=1)
-    fam = manoeuvre_family(profile)
-    E, M = len(es), len(fam)
-    lim = profile.vehicle
-    dt = lim.dt_s
-    t_end = float(es.t_cpa_s.max()) + 5.0
-    t = np.arange(0.0, t_end, dt)
-    # unmitigated separation
-    own = np.stack([es.own_speed_m_s * t, np.zeros_like(t)], -1)
-    d0 = np.linalg.norm(intruder_track(es, t[:, None, None])[0] - own[:, None, None, :], axis=-1)
-    unmitigated = d0.min(axis=(0, 2))
-    start = np.where(np.isfinite(t_seen), t_seen, t_end)
-    rate = np.array([f[0] for f in fam])
-    dur = np.array([f[1] for f in fam])
-    speed = np.array([f[2] for f in fam])
-    B = E * M
-    st = UAVState.make(np.zeros(B), np.zeros(B), np.zeros(B), np.full(B, es.own_speed_m_s))
-    t0 = np.repeat(start, M)
-    w_cmd, dur_b, v_cmd = np.tile(rate, E), np.tile(dur, E), np.tile(speed, E)
-    min_sep = np.full(B, np.inf)
-    t_last = np.repeat(es.t_cpa_s.max(axis=1) + 5.0, M)
-    for k, tk in enumerate(t):
-        live = tk <= t_last
-        pk = np.repeat(intruder_track(es, tk)[0], M, axis=0)  # (E * M, N, 2): the same intruders for every manoeuvre
-        d = np.linalg.norm(pk - st.position[:, None, :], axis=-1).min(axis=1)
-        min_sep = np.where(live, np.minimum(min_sep, d), min_sep)
-        after = tk >= t0
-        turning = after & (tk < t0 + dur_b)
-        st = step(st, np.where(after, v_cmd, es.own_speed_m_s), np.where(turning, w_cmd, 0.0), lim)
-    best = min_sep.reshape(E, M).max(axis=1)
-    return {"t_seen_s": t_seen, "unmitigated_min_sep_m": unmitigated, "best_manoeuvre_min_sep_m": best,
-            "resolvable": best >= threshold_m}

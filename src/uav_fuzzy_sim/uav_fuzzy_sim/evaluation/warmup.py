@@ -17,6 +17,7 @@ from uav_fuzzy_nav.resolution import make_controller
 from uav_fuzzy_nav.perception import describe_static, scan_angles
 from uav_fuzzy_nav.profile import load_profile
 
+from . import classification
 from . import encounters as enc
 from . import montecarlo as mc
 
@@ -30,6 +31,7 @@ def warm() -> float:
     es = enc.generate(4, 0, prof, fields=1)
     for engine_ctrl in ("fuzzy", "velocity_obstacle"):
         mc.run_set(es.take(slice(0, 2)), engine_ctrl, prof, progress=False)  # fused path, stage path
+    classification.classify(es.take(slice(0, 2)), prof, 0.5)  # the manoeuvre search
     angles = scan_angles(prof.sensing)
     describe_static(np.zeros(2), np.array([1.0, 0.0]), 0.0, np.full(len(angles), 5.0), angles, np.arange(3),
                     prof.guidance)

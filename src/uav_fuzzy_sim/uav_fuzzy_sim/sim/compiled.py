@@ -1,6 +1,6 @@
 """The closed loop compiled: the ray cast (``World.cast``), the Table 3 dynamics (``dynamics.step``),
-the static separation of the metrics, and the whole step -- sense, mission, detect (eq. 1-13),
-the cascade (Tables 1-2, eq. 14), dynamics -- fused into one kernel per vehicle, plus a kernel
+the static separation of the metrics, the classification's manoeuvre search, and the whole
+step -- sense, mission, detect (eq. 1-13), the cascade (Tables 1-2, eq. 14), dynamics -- fused into one kernel per vehicle, plus a kernel
 that flies whole Monte Carlo encounters with the bookkeeping of ``montecarlo.run_chunk``.
 
 Each function mirrors the numpy reference operation for operation (the tests compare them on
@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from uav_fuzzy_nav.compiled import kernel
-from uav_fuzzy_nav.compiled.cascade import CRUISE, cascade_row
+from uav_fuzzy_nav.compiled.cascade import CRUISE, P_CRUISE_ONLY, cascade_row, cruise
 from uav_fuzzy_nav.compiled.detection import critical_static, detect_intruders, free_side
 from uav_fuzzy_nav.compiled.mission import advance_row
 
@@ -115,6 +115,41 @@ def dynamics_row(x, y, psi, v, w, v_c, w_c, dp):
 
 
 @kernel
+def resolving_manoeuvre(t, start, t_last, own_speed, track, fam, threshold, dp):
+    """classification.classify's search: per encounter e, the first of the manoeuvres ``fam``
+    (M, 3: turn rate, turn duration, speed command) that keeps every intruder (``track``
+    (T, E, N, 2), their true positions at ``t``) at >= ``threshold`` until ``t_last[e]``, the
+    own-ship starting at the origin eastbound at ``own_speed`` and flying the manoeuvre from
+    ``start[e]`` (inf: never); -1 if none does. A manoeuvre is abandoned at its first step
+    closer than ``threshold``."""
+    n_e, n_m, n_int = start.shape[0], fam.shape[0], track.shape[2]
+    found = np.full(n_e, -1, np.int64)
+    for e in range(n_e):
+        for m in range(n_m):
+            rate, dur, v_cmd = fam[m, 0], fam[m, 1], fam[m, 2]
+            x, y, psi, v, w = 0.0, 0.0, 0.0, own_speed, 0.0
+            clear = True
+            for k in range(t.shape[0]):
+                tk = t[k]
+                if tk > t_last[e]:
+                    break
+                for n in range(n_int):
+                    dx, dy = track[k, e, n, 0] - x, track[k, e, n, 1] - y
+                    if math.sqrt(dx * dx + dy * dy) < threshold:
+                        clear = False
+                if not clear:
+                    break
+                after = tk >= start[e]
+                turning = after and tk < start[e] + dur
+                x, y, psi, v, w = dynamics_row(x, y, psi, v, w, v_cmd if after else own_speed,
+                                               rate if turning else 0.0, dp)
+            if clear:
+                found[e] = m
+                break
+    return found
+
+
+@kernel
 def static_separation_row(px, py, edges, e_vec, poly_off, circles):
     """min over obstacles of World.static_separation for one point (negative inside)."""
     best = np.inf
@@ -147,13 +182,24 @@ def loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdi
              ranges, det, fis_out, cmd):
     """One closed-loop step of vehicle ``b``, in place; ``cmd[b]`` gets (v_c, omega_c, mode, eta,
     kind, index, direction). ``sensing`` = (half field of regard, range, d_m, look-ahead, ahead
-    angle, waypoint radius, abort radius, the resolution sense rule (``conflict.sense_code``))."""
+    angle, waypoint radius, abort radius, the resolution sense rule (``conflict.sense_code``)).
+    A stage whose ``prm`` says cruise only (the ``none`` stage) flies U_I alone: no detection,
+    mode CRUISE, as its ``step`` commands."""
     half_for, range_max, d_m, lookahead, ahead = sensing[0], sensing[1], sensing[2], sensing[3], sensing[4]
     px, py, hd, sp, om = x[b], y[b], psi[b], v[b], w[b]
     cast_row(px, py, hd, rel, edges, e_vec, poly_off, poly_bound, circles, range_max, True, ranges)
     n_wp = waypoints.shape[1]
     act = advance_row(waypoints[b], status[b], active[b], px, py, hd, rel, ranges, sensing[5], sensing[6])
     active[b] = act
+    i_wp = min(act, n_wp - 1)
+    if prm[P_CRUISE_ONLY] > 0:  # the unequipped reference: U_I to the waypoint, nothing detected
+        v_c, w_c = cruise(px, py, hd, sp, om, waypoints[b, i_wp, 0], waypoints[b, i_wp, 1], act >= n_wp - 1, prm)
+        cmd[b, 0], cmd[b, 1], cmd[b, 2], cmd[b, 3] = v_c, w_c, CRUISE, 1.0
+        cmd[b, 4], cmd[b, 5], cmd[b, 6] = 0, -1, 0
+        if act >= n_wp:
+            v_c, w_c = dp[D_V_MIN], 0.0
+        x[b], y[b], psi[b], v[b], w[b] = dynamics_row(px, py, hd, sp, om, v_c, w_c, dp)
+        return
     vx, vy = sp * math.cos(hd), sp * math.sin(hd)
     s_range, s_bearing, k_crit = critical_static(ranges, rel, ahead)
     s_side = free_side(ranges, rel, k_crit, 0.5)
@@ -162,7 +208,6 @@ def loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdi
     detect_intruders(px, py, vx, vy, hd, ip[b], iv[b], half_for, range_max, d_m, lookahead, int(sensing[7]),
                      rng, bearing, theta, d_c, d_p, tau, conflict, v_r, h_cw, h_acw, f_cw, f_acw, res_dir,
                      heading, valid, rel_b, i_rel, s_u)
-    i_wp = min(act, n_wp - 1)
     v_c, w_c, mode, eta, kind, index, direction, keep = cascade_row(
         px, py, hd, sp, om, waypoints[b, i_wp, 0], waypoints[b, i_wp, 1], act >= n_wp - 1,
         s_range, s_bearing, s_side, valid, rng, d_c, tau, conflict, res_dir, h_cw, h_acw, f_cw, f_acw,

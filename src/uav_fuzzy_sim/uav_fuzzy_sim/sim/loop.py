@@ -98,13 +98,13 @@ class FusedLoop:
     """The whole closed-loop step of ``closed_loop_step`` (no ``perceive`` hook) as one compiled
     call per step (``compiled.step_batch``), the state kept in preallocated arrays.
 
-    For the cascade only (a ``CascadeController`` whose fuzzy systems are compiled); the
-    baselines run through ``closed_loop_step``. ``state()`` gives the ``LoopState`` back.
+    For a stage with a fused kernel (``compiled``: the cascades with compiled fuzzy systems, and
+    ``none``, U_I alone); the other baselines run through ``closed_loop_step``. ``state()`` gives the ``LoopState`` back.
     """
 
     def __init__(self, state: LoopState, world: World, controller: CascadeController):
         if not controller.compiled:
-            raise ValueError("FusedLoop needs a CascadeController with compiled fuzzy systems")
+            raise ValueError(f"FusedLoop needs a stage with a fused kernel; {controller.name!r} has none")
         prof = controller.profile
         self.world, self.controller, self.t_s = world, controller, state.t_s
         u, m, g = state.uav, state.mission, state.guidance

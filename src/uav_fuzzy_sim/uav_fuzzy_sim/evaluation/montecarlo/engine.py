@@ -38,8 +38,8 @@ def run_chunk(es: enc.EncounterSet, controller: str, profile: Profile, faults: S
     """Fly one chunk (every encounter in one static field) as one batch; per-encounter results.
 
     ``engine``: ``compiled`` flies the cascade's encounters whole in one compiled call
-    (``compiled.fly_encounters``) when it can (a cascade controller, no sensor faults, unequipped
-    intruders), and every other case through ``closed_loop_step``'s compiled stages; ``reference``
+    (``compiled.fly_encounters``) when it can (a stage with a fused kernel: the cascades and
+    ``none``; no sensor faults, unequipped intruders), and every other case through ``closed_loop_step``'s compiled stages; ``reference``
     runs the numpy reference of every stage. The results are the same (a test checks it on a saved
     set). ``intruder_controller``: the intruders fly that controller (``_fly_equipped``) instead
     of straight lines; sensor faults then apply to the own-ship's sensing only."""

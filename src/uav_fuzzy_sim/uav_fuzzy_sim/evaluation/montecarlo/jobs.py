@@ -11,6 +11,7 @@ import numpy as np
 
 from uav_fuzzy_nav.profile import Profile
 
+from .. import classification
 from .. import encounters as enc
 from ...sim.faults import SensorFaults
 
@@ -143,12 +144,12 @@ def _pool(workers: int) -> ProcessPoolExecutor:
 
 def _classify_task(args):
     start, sub, profile, threshold_m = args
-    return start, enc.classify(sub, profile, threshold_m)
+    return start, classification.classify(sub, profile, threshold_m)
 
 
 def classify_set(es: enc.EncounterSet, profile: Profile, threshold_m: float, workers: int = 1,
                  scheduler: str | None = None, block: int = 2000) -> dict[str, np.ndarray]:
-    """``encounters.classify`` in blocks on the same workers as the encounters (identical result)."""
+    """``classification.classify`` in blocks on the same workers as the encounters (identical result)."""
     out: dict[str, np.ndarray] = {}
 
     def collect(start, res):

@@ -23,7 +23,7 @@ def write_report(out: Path, report: dict, plots: bool) -> None:
              f"profile's d_m (eq. 10, a horizontal distance: a cylinder, no time term); sensor faults: "
              f"{report['faults']}.\n", "Resolvable: some manoeuvre of a simple family (straight, or turns at 1/2 "
              "and full rate for 1-8 s or to the end, at v_min or v_max) started when the intruder first enters "
-             "the field of regard and range keeps it at or above the NMAC distance (`encounters.classify`).\n"]
+             "the field of regard and range keeps it at or above the NMAC distance (`classification.classify`).\n"]
     if report.get("manoeuvring_intruders"):
         lines.append("Every intruder flies one manoeuvre near its CPA (a turn of up to 90 deg or a speed change, "
                      "`encounters.draw_manoeuvres`): the miss distance and CPA time above are those of its initial "
