@@ -94,13 +94,18 @@ def _static_side(th_s_deg, th_w, s_side, sdir_in, use_static, tie, prm):
     return s_dir, th_static
 
 
-@kernel
+@kernel(inline=True)
 def cascade_row(px, py, psi, v, omega, wx, wy, final,
                 s_range, s_bearing, s_side, valid, rng, d_c, tau, conflict, res_dir,
-                h_cw, h_acw, f_cw, f_acw, rel_bearing, i_rel, s_u, v_r,
-                mode_in, dir_in, sdir_in, prm, oa, oa_work, pt, pt_work, fis_out, dir_out):
+                resolution, rel_bearing, i_rel, s_u, v_r,
+                mode_in, dir_in, sdir_in, prm, fis, fis_out, dir_out):
     """One control step of one vehicle. Writes the new latched directions into ``dir_out`` (N,)
-    and returns (v_c, omega_c, mode, eta, kind, index, direction, static_direction)."""
+    and returns (v_c, omega_c, mode, eta, kind, index, direction, static_direction).
+    ``resolution`` = (h_cw, h_acw, f_cw, f_acw) of eq. 11-13; ``fis`` = (oa, oa_work, pt, pt_work).
+
+    Inlined into its callers, as ``loop_row`` is (its docstring says why): at most 30 arguments."""
+    h_cw, h_acw, f_cw, f_acw = resolution
+    oa, oa_work, pt, pt_work = fis
     n_int = rng.shape[0]
     q = prm[P_PLAN0:]
     res_mode = int(prm[P_HEADING_MODE])
@@ -190,5 +195,5 @@ def cascade_batch(position, psi, v, omega, waypoint, final, s_range, s_bearing, 
         (v_c[b], w_c[b], mode[b], eta[b], kind[b], index[b], direction[b], keep[b]) = cascade_row(
             position[b, 0], position[b, 1], psi[b], v[b], omega[b], waypoint[b, 0], waypoint[b, 1], final[b],
             s_range[b], s_bearing[b], s_side[b], valid[b], rng[b], d_c[b], tau[b], conflict[b], res_dir[b],
-            h_cw[b], h_acw[b], f_cw[b], f_acw[b], rel_bearing[b], i_rel[b], s_u[b], v_r[b],
-            mode_in[b], dir_in[b], sdir_in[b], prm, oa, oa_work, pt, pt_work, fis_out, dir_out[b])
+            (h_cw[b], h_acw[b], f_cw[b], f_acw[b]), rel_bearing[b], i_rel[b], s_u[b], v_r[b],
+            mode_in[b], dir_in[b], sdir_in[b], prm, (oa, oa_work, pt, pt_work), fis_out, dir_out[b])

@@ -176,15 +176,23 @@ def static_separation_row(px, py, edges, e_vec, poly_off, circles):
     return best
 
 
-@kernel
+@kernel(inline=True)
 def loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdir, ip, iv,
              rel, edges, e_vec, poly_off, poly_bound, circles, sensing, prm, dp, oa, oa_work, pt, pt_work,
-             ranges, det, fis_out, cmd):
+             scratch, cmd):
     """One closed-loop step of vehicle ``b``, in place; ``cmd[b]`` gets (v_c, omega_c, mode, eta,
     kind, index, direction). ``sensing`` = (half field of regard, range, d_m, look-ahead, ahead
-    angle, waypoint radius, abort radius, the resolution sense rule (``conflict.sense_code``)).
+    angle, waypoint radius, abort radius, the resolution sense rule (``conflict.sense_code``));
+    ``scratch`` = (ranges, the detection's work arrays, fis_out).
     A stage whose ``prm`` says cruise only (the ``none`` stage) flies U_I alone: no detection,
-    mode CRUISE, as its ``step`` commands."""
+    mode CRUISE, as its ``step`` commands.
+
+    Inlined into its two callers: every array crossing a compiled call costs a reference-count
+    increment and decrement (about 15 ns each, measured), and this call carries some 90 arrays
+    per vehicle per step -- 2.4 us of a step as a call. Its arguments stay at 30 or fewer
+    (``scratch`` is one tuple) because numba cannot inline a call that CPython compiles with
+    ``*args``, as it does past 30 positional arguments."""
+    ranges, det, fis_out = scratch
     half_for, range_max, d_m, lookahead, ahead = sensing[0], sensing[1], sensing[2], sensing[3], sensing[4]
     px, py, hd, sp, om = x[b], y[b], psi[b], v[b], w[b]
     cast_row(px, py, hd, rel, edges, e_vec, poly_off, poly_bound, circles, range_max, True, ranges)
@@ -210,8 +218,8 @@ def loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdi
                      heading, valid, rel_b, i_rel, s_u)
     v_c, w_c, mode, eta, kind, index, direction, keep = cascade_row(
         px, py, hd, sp, om, waypoints[b, i_wp, 0], waypoints[b, i_wp, 1], act >= n_wp - 1,
-        s_range, s_bearing, s_side, valid, rng, d_c, tau, conflict, res_dir, h_cw, h_acw, f_cw, f_acw,
-        rel_b, i_rel, s_u, v_r, g_mode[b], g_dir[b], g_sdir[b], prm, oa, oa_work, pt, pt_work, fis_out, dir_new)
+        s_range, s_bearing, s_side, valid, rng, d_c, tau, conflict, res_dir, (h_cw, h_acw, f_cw, f_acw),
+        rel_b, i_rel, s_u, v_r, g_mode[b], g_dir[b], g_sdir[b], prm, (oa, oa_work, pt, pt_work), fis_out, dir_new)
     g_mode[b] = mode
     g_sdir[b] = keep
     for n in range(dir_new.shape[0]):
@@ -239,7 +247,7 @@ def step_batch(x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdir
     for b in range(x.shape[0]):
         loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdir, ip, iv,
                  rel, edges, e_vec, poly_off, poly_bound, circles, sensing, prm, dp, oa, oa_work, pt, pt_work,
-                 ranges, det, fis_out, cmd)
+                 (ranges, det, fis_out), cmd)
 
 
 @kernel
@@ -251,6 +259,7 @@ def fly_encounters(steps, x, y, psi, v, w, waypoints, status, active, g_mode, g_
     (separation measured from the simulator's state before each step)."""
     dt = dp[D_DT]
     n_int = p0.shape[1]
+    scratch = (ranges, det, fis_out)
     for b in range(x.shape[0]):
         for k in range(steps):
             t = k * dt
@@ -264,7 +273,7 @@ def fly_encounters(steps, x, y, psi, v, w, waypoints, status, active, g_mode, g_
                 min_static[b] = min(min_static[b], static_separation_row(px, py, edges, e_vec, poly_off, circles))
             loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdir, ip, iv,
                      rel, edges, e_vec, poly_off, poly_bound, circles, sensing, prm, dp, oa, oa_work, pt, pt_work,
-                     ranges, det, fis_out, cmd)
+                     scratch, cmd)
             alert = cmd[b, 2] != CRUISE
             if alert:
                 alerted[b] = True
