@@ -58,11 +58,13 @@ def random_scene(rng, B, N, prof, static_share=0.2):
     return pos, vel, psi, v, ranges, angles, ip, iv
 
 
+@pytest.mark.parametrize("sum_z", [0.0, 2.0])  # SUM off, and on (conflict.protected_distance)
 @pytest.mark.parametrize("sense", ["smaller_turn", "right", "miss_side", "cooperative"])
 @pytest.mark.parametrize("N", [0, 1, 5])
-def test_detect_kernel_equals_the_numpy_reference_on_random_batches(N, sense):
+def test_detect_kernel_equals_the_numpy_reference_on_random_batches(N, sense, sum_z):
     prof = load_profile("agile")
-    prof = with_guidance(prof, resolution_sense=sense)
+    prof = with_guidance(prof, resolution_sense=sense, sum_z=sum_z, sum_position_sigma_m=0.3,
+                         sum_velocity_sigma_m_s=0.1)
     rng = np.random.default_rng(10 + N)
     pos, vel, psi, _, ranges, angles, ip, iv = random_scene(rng, 400, N, prof)
     a = detect(pos, vel, psi, ranges, angles, ip, iv, prof.sensing, prof.guidance)

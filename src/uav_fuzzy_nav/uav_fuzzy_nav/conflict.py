@@ -158,9 +158,23 @@ def time_to_closest_approach(d_p: np.ndarray, v_r_norm: np.ndarray) -> np.ndarra
         return np.where(v_r_norm > _EPS, d_p / np.maximum(v_r_norm, _EPS), np.inf)
 
 
-def in_conflict(d_c: np.ndarray, tau: np.ndarray, d_m: float, lookahead_s: float) -> np.ndarray:
+def in_conflict(d_c: np.ndarray, tau: np.ndarray, d_m: np.ndarray | float, lookahead_s: float) -> np.ndarray:
     """Conflict test of eq. 10: d_c < d_m and tau in [0, T)."""
     return (d_c < d_m) & (tau >= 0.0) & (tau < lookahead_s)
+
+
+def protected_distance(d_m: float, tau: np.ndarray, lookahead_s: float, widen_p_m: float = 0.0,
+                       widen_v_m_s: float = 0.0) -> np.ndarray:
+    """Sensor uncertainty mitigation (SUM; our addition, in the spirit of DAIDALUS's): the
+    separation of eq. 10 and eq. 11 for each intruder, d_m + z sigma_p + z sigma_v clip(tau, 0, T).
+
+    An intruder's position known to sigma_p per axis moves its predicted miss d_c by about
+    sigma_p; its velocity known to sigma_v moves the miss by sigma_v t after t seconds, so by
+    sigma_v tau at the closest approach (tau clipped to the look-ahead: a CPA behind or beyond
+    it is judged at its end). ``widen_p_m``, ``widen_v_m_s`` are z sigma_p and z sigma_v
+    (``GuidanceConfig.sum_widening``); both 0 give d_m, the paper's test exactly."""
+    tau = np.asarray(tau, dtype=float)
+    return d_m + widen_p_m + widen_v_m_s * np.clip(tau, 0.0, lookahead_s)
 
 
 # --- the vertical half of the conflict test (our addition: the paper is planar) ------------------
@@ -223,7 +237,8 @@ def vertical_conflict(d_c: np.ndarray, tau: np.ndarray, v_r_norm: np.ndarray, dz
 
 
 def conflict_metrics(p_u: np.ndarray, v_u: np.ndarray, p_a: np.ndarray, v_a: np.ndarray,
-                     d_m: float, lookahead_s: float) -> ConflictMetrics:
+                     d_m: float, lookahead_s: float, widen_p_m: float = 0.0,
+                     widen_v_m_s: float = 0.0) -> ConflictMetrics:
     """Eq. 1-10 for every obstacle at once.
 
     Parameters
@@ -236,6 +251,8 @@ def conflict_metrics(p_u: np.ndarray, v_u: np.ndarray, p_a: np.ndarray, v_a: np.
         Minimum separation used by the conflict test, m.
     lookahead_s : float
         Look-ahead time T, s.
+    widen_p_m, widen_v_m_s : float
+        SUM's widening of d_m per intruder (``protected_distance``); 0 = none.
 
     Zero relative velocity gives theta = 0, d_c = r, d_p = r cos 0 = r but tau = inf, so it is
     never a conflict by eq. 10 (a loss of separation is reported separately by callers).
@@ -249,11 +266,12 @@ def conflict_metrics(p_u: np.ndarray, v_u: np.ndarray, p_a: np.ndarray, v_a: np.
     tau = time_to_closest_approach(d_p, np.linalg.norm(v_r, axis=-1))
     return ConflictMetrics(
         range_m=rng, bearing_rad=np.arctan2(r[..., 1], r[..., 0]), theta_rad=theta,
-        d_c_m=d_c, d_p_m=d_p, tau_s=tau, conflict=in_conflict(d_c, tau, d_m, lookahead_s), v_r=v_r,
+        d_c_m=d_c, d_p_m=d_p, tau_s=tau, v_r=v_r,
+        conflict=in_conflict(d_c, tau, protected_distance(d_m, tau, lookahead_s, widen_p_m, widen_v_m_s), lookahead_s),
     )
 
 
-def resolution_angle(theta_s: np.ndarray, range_m: np.ndarray, d_m: float, direction: int) -> np.ndarray:
+def resolution_angle(theta_s: np.ndarray, range_m: np.ndarray, d_m: np.ndarray | float, direction: int) -> np.ndarray:
     """Required direction of the relative velocity, theta_m = theta_s -/+ theta_d (eq. 11, ENU).
 
     theta_d = asin(d_m / r) is the half-angle of the cone of the d_m circle seen from the
@@ -302,8 +320,9 @@ def resolution_heading(theta_m: np.ndarray, v_a: np.ndarray, speed_u: np.ndarray
 
 
 def resolve(metrics: ConflictMetrics, v_a: np.ndarray, speed_u: np.ndarray, psi: np.ndarray,
-            d_m: float, sense: str = "smaller_turn") -> Resolution:
+            d_m: np.ndarray | float, sense: str = "smaller_turn") -> Resolution:
     """Both resolution solutions (eq. 11-13), their feasibility, and the chosen direction.
+    ``d_m``: eq. 11's separation, one for all or per obstacle (SUM's ``protected_distance``).
 
     Rule (``sense``, see ``sense_code``): by default ``smaller_turn`` takes, of the feasible
     solutions, the one needing the smaller heading change from the current heading ``psi``,

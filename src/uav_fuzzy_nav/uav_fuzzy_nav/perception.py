@@ -148,8 +148,10 @@ def detect(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray, ranges: 
     s_side, s_beam = np.empty(B, dtype=np.int64), np.empty(B, dtype=np.int64)
     outs = (f(), f(), f(), f(), f(), f(), b_(), np.empty((B, N, 2)), f(), f(), b_(), b_(),
             np.empty((B, N), dtype=np.int64), f(), b_(), f(), f(), f())
+    widen_p, widen_v = guidance.sum_widening
     detect_batch(position, velocity, psi, ranges, angles, intruder_p, intruder_v, sensing.half_for_rad,
-                 float(sensing.range_m), float(guidance.d_m_m), float(guidance.lookahead_s),
+                 float(sensing.range_m), float(guidance.d_m_m), float(widen_p), float(widen_v),
+                 float(guidance.lookahead_s),
                  np.radians(guidance.track_angle_deg), cf.sense_code(guidance.resolution_sense), s_range,
                  s_bearing, s_side, s_beam, *outs)
     (rng, bearing, theta, d_c, d_p, tau, conflict, v_r, h_cw, h_acw, f_cw, f_acw, direction, heading, valid,
@@ -168,10 +170,11 @@ def detect_reference(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray
     side = free_side(ranges, angles, k_crit)
     speed = np.linalg.norm(velocity, axis=-1)
     metrics = cf.conflict_metrics(position[:, None, :], velocity[:, None, :], intruder_p, intruder_v,
-                                  guidance.d_m_m, guidance.lookahead_s)
+                                  guidance.d_m_m, guidance.lookahead_s, *guidance.sum_widening)
     rel = cf.wrap_angle(metrics.bearing_rad - psi[:, None])
     valid = in_field_of_regard(rel, metrics.range_m, sensing)
-    res = cf.resolve(metrics, intruder_v, speed[:, None], psi[:, None], guidance.d_m_m, guidance.resolution_sense)
+    d_m = cf.protected_distance(guidance.d_m_m, metrics.tau_s, guidance.lookahead_s, *guidance.sum_widening)
+    res = cf.resolve(metrics, intruder_v, speed[:, None], psi[:, None], d_m, guidance.resolution_sense)
     psi_i, s_u, _ = cf.collision_heading(intruder_p - position[:, None, :], intruder_v, speed[:, None])
     return Detection(s_range, s_bearing, side, valid, metrics, res, rel, cf.wrap_angle(psi_i - psi[:, None]), s_u,
                      k_crit)
@@ -196,8 +199,9 @@ def with_vertical(det: Detection, dz_m: np.ndarray, dvz_m_s: np.ndarray, guidanc
     """``det`` with each intruder's eq. 10 conflict kept only where the vertical test holds too
     (``conflict.vertical_conflict`` with the guidance's h_m: the cylinder rule). dz, dvz (B, N)."""
     m = det.intruder_metrics
+    d_m = cf.protected_distance(guidance.d_m_m, m.tau_s, guidance.lookahead_s, *guidance.sum_widening)
     vertical = cf.vertical_conflict(m.d_c_m, m.tau_s, np.linalg.norm(m.v_r, axis=-1), dz_m, dvz_m_s,
-                                    guidance.d_m_m, guidance.h_m_m, guidance.lookahead_s)
+                                    d_m, guidance.h_m_m, guidance.lookahead_s)
     return replace(det, intruder_metrics=replace(m, conflict=m.conflict & vertical))
 
 
@@ -220,9 +224,10 @@ def describe_static(position: np.ndarray, velocity: np.ndarray, psi: float, rang
     if not compiled.AVAILABLE:  # pragma: no cover
         return describe_static_reference(position, velocity, psi, pts, angles[beams], beams, guidance)
     # the intruder kernel of ``detect`` with zero velocities is exactly eq. 7-13 for static points
+    # (measured by the scan: SUM's intruder uncertainties do not apply)
     det = detect(np.asarray(position, float)[None], np.asarray(velocity, float)[None], np.array([float(psi)]),
                  np.full((1, 1), np.inf), np.zeros(1), pts[None], np.zeros((1,) + pts.shape),
-                 SensingConfig(), guidance)
+                 SensingConfig(), replace(guidance, sum_z=0.0))
     return StaticView(beams, pts, angles[beams], take_rows(det.intruder_metrics, 0),
                       take_rows(det.intruder_resolution, 0))
 

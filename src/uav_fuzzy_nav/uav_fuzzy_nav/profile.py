@@ -120,6 +120,20 @@ class GuidanceConfig:
     manoeuvre_step_s: float = field(default=0.25, metadata=bounded(0.01, 2.0, doc="prediction step of a candidate"))
     manoeuvre_horizon_s: float = field(default=0.0, metadata=bounded(
         0.0, 120.0, doc="how far a candidate is flown; 0 = lookahead_s"))
+    #: sensor uncertainty mitigation (SUM, in the spirit of DAIDALUS's; conflict.protected_distance):
+    #: with intruder states known to within these standard deviations (per axis), each intruder's
+    #: eq. 10 separation and eq. 11 cone widen to d_m + z (sigma_p + sigma_v clip(tau, 0, T)).
+    #: z = 0 (the default) is the paper's test exactly
+    sum_z: float = field(default=0.0, metadata=bounded(0.0, 5.0, doc="SUM z-score (0 = off)"))
+    sum_position_sigma_m: float = field(default=0.0, metadata=bounded(
+        0.0, 100.0, doc="SUM: standard deviation of an intruder's position, per axis (m)"))
+    sum_velocity_sigma_m_s: float = field(default=0.0, metadata=bounded(
+        0.0, 100.0, doc="SUM: standard deviation of an intruder's velocity, per axis (m/s)"))
+
+    @property
+    def sum_widening(self) -> tuple[float, float]:
+        """SUM's (z sigma_p in m, z sigma_v in m/s): conflict.protected_distance's widening."""
+        return self.sum_z * self.sum_position_sigma_m, self.sum_z * self.sum_velocity_sigma_m_s
 
     def __post_init__(self) -> None:
         for key, value, choices in (("release_rule", self.release_rule, RELEASE_RULES),

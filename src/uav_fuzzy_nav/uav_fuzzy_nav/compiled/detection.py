@@ -57,10 +57,11 @@ def resolution_heading(theta_m, vax, vay, speed_u, psi):
 
 
 @kernel
-def detect_intruders(px, py, vx, vy, psi, ip, iv, half_for, range_max, d_m, lookahead, sense,
+def detect_intruders(px, py, vx, vy, psi, ip, iv, half_for, range_max, d_m_0, widen_p, widen_v, lookahead, sense,
                      rng_o, bearing_o, theta_o, d_c_o, d_p_o, tau_o, conflict_o, v_r_o,
                      h_cw_o, h_acw_o, f_cw_o, f_acw_o, dir_o, heading_o, valid_o, rel_o, i_rel_o, s_u_o):
-    """Eq. 1-13 for every intruder of one vehicle (``ip``, ``iv``: (N, 2)); outputs (N,) / (N, 2)."""
+    """Eq. 1-13 for every intruder of one vehicle (``ip``, ``iv``: (N, 2)); outputs (N,) / (N, 2).
+    Each intruder's d_m is conflict.protected_distance(d_m_0, tau, T, widen_p, widen_v) (SUM)."""
     speed = math.sqrt(vx * vx + vy * vy)
     for n in range(ip.shape[0]):
         rx, ry = ip[n, 0] - px, ip[n, 1] - py
@@ -72,6 +73,7 @@ def detect_intruders(px, py, vx, vy, psi, ip, iv, half_for, range_max, d_m, look
         d_p = rng * math.cos(theta)
         vrn = math.sqrt(vrx * vrx + vry * vry)
         tau = d_p / max(vrn, EPS) if vrn > EPS else np.inf
+        d_m = d_m_0 + widen_p + widen_v * min(max(tau, 0.0), lookahead)  # conflict.protected_distance
         bearing = math.atan2(ry, rx)
         rng_o[n], bearing_o[n], theta_o[n] = rng, bearing, theta
         d_c_o[n], d_p_o[n], tau_o[n] = d_c, d_p, tau
@@ -170,7 +172,7 @@ def _breaks(ranges, angles, i, jump_m):
 
 @kernel
 def detect_batch(position, velocity, psi, ranges, angles, intruder_p, intruder_v, half_for, range_max,
-                 d_m, lookahead, ahead_rad, sense, s_range, s_bearing, s_side, s_beam, *outs):
+                 d_m, widen_p, widen_v, lookahead, ahead_rad, sense, s_range, s_bearing, s_side, s_beam, *outs):
     """perception.detect over B vehicles into preallocated outputs (see ``perception.detect``)."""
     (rng_o, bearing_o, theta_o, d_c_o, d_p_o, tau_o, conflict_o, v_r_o, h_cw_o, h_acw_o, f_cw_o, f_acw_o,
      dir_o, heading_o, valid_o, rel_o, i_rel_o, s_u_o) = outs
@@ -179,7 +181,7 @@ def detect_batch(position, velocity, psi, ranges, angles, intruder_p, intruder_v
         s_range[b], s_bearing[b], s_beam[b] = r, brg, k
         s_side[b] = free_side(ranges[b], angles, k, 0.5)
         detect_intruders(position[b, 0], position[b, 1], velocity[b, 0], velocity[b, 1], psi[b],
-                         intruder_p[b], intruder_v[b], half_for, range_max, d_m, lookahead, sense,
+                         intruder_p[b], intruder_v[b], half_for, range_max, d_m, widen_p, widen_v, lookahead, sense,
                          rng_o[b], bearing_o[b], theta_o[b], d_c_o[b], d_p_o[b], tau_o[b], conflict_o[b],
                          v_r_o[b], h_cw_o[b], h_acw_o[b], f_cw_o[b], f_acw_o[b], dir_o[b], heading_o[b],
                          valid_o[b], rel_o[b], i_rel_o[b], s_u_o[b])

@@ -23,8 +23,9 @@ MANOEUVRE_SUFFIX = "_manoeuvre"
 def _manoeuvre(profile: Profile) -> CascadeController:
     """``fuzzy_manoeuvre``: the cascade with the ``manoeuvre`` resolution and the guidance the study
     chose for this profile (``<name>_manoeuvre.yaml``); a profile that already selects the
-    ``manoeuvre`` resolution (or is a ``*_manoeuvre`` profile) is flown as it is. The cruise speed stays the given profile's (the
-    Monte Carlo sets it to the encounter set's)."""
+    ``manoeuvre`` resolution (or is a ``*_manoeuvre`` profile) is flown as it is. The cruise speed
+    and SUM's uncertainties stay the given profile's (the Monte Carlo sets the speed to the
+    encounter set's)."""
     if profile.guidance.intruder_resolution == "manoeuvre" or profile.name.endswith(MANOEUVRE_SUFFIX):
         return CascadeController.from_config(profile)
     from ..profile import load_profile
@@ -35,5 +36,9 @@ def _manoeuvre(profile: Profile) -> CascadeController:
     if any(getattr(tuned.vehicle, k) != getattr(profile.vehicle, k) for k in keys) or tuned.sensing != profile.sensing:
         raise ValueError(f"fuzzy_manoeuvre: {profile.name}{MANOEUVRE_SUFFIX} has another turn rate, lag or sensor "
                          f"than {profile.name}: its guidance was tuned for those")
-    own = with_cruise_speed(replace(profile, guidance=tuned.guidance, alerts=tuned.alerts), profile.guidance.cruise_speed_m_s)
+    # SUM's uncertainties describe the sensor, not the tuned guidance: they stay the given profile's
+    g = profile.guidance
+    guidance = replace(tuned.guidance, sum_z=g.sum_z, sum_position_sigma_m=g.sum_position_sigma_m,
+                       sum_velocity_sigma_m_s=g.sum_velocity_sigma_m_s)
+    own = with_cruise_speed(replace(profile, guidance=guidance, alerts=tuned.alerts), g.cruise_speed_m_s)
     return CascadeController.from_config(own)

@@ -16,6 +16,12 @@ PARAMS = [
     ParamSpec("lookahead_s", 0.0, "look-ahead time T of eq. 10 (s; 0 = the profile's)", 0.0, 120.0),
     ParamSpec("h_m_m", 0.0, "vertical separation of the conflict test: a conflict needs eq. 10 and |dz| below this "
               "at a common time (m; 0 = the profile's, 10 m)", 0.0, 1.0e4),
+    ParamSpec("sum_z", 0.0, "sensor uncertainty mitigation: each intruder's d_m widens to d_m + z (sigma_p + "
+              "sigma_v clip(tau, 0, T)) (z-score; 0 = the profile's, off in every shipped profile)", 0.0, 5.0),
+    ParamSpec("sum_position_sigma_m", 0.0, "SUM: standard deviation of an intruder's position per axis "
+              "(m; 0 = the profile's)", 0.0, 100.0),
+    ParamSpec("sum_velocity_sigma_m_s", 0.0, "SUM: standard deviation of an intruder's velocity per axis "
+              "(m/s; 0 = the profile's)", 0.0, 100.0),
     ParamSpec("sync_inputs", ["scan", "intruders"], "inputs a conflicts message needs, fresh ([none]: odometry "
               "alone, e.g. a foreign vehicle without scan or traffic)", choices=("scan", "intruders", "none"),
               read_only=True),
@@ -55,7 +61,10 @@ def make_config(values: dict) -> DetectorConfig:
     prof = load_profile(values["profile"])
     g = dataclasses.replace(prof.guidance, d_m_m=values["d_m_m"] or prof.guidance.d_m_m,
                             lookahead_s=values["lookahead_s"] or prof.guidance.lookahead_s,
-                            h_m_m=values["h_m_m"] or prof.guidance.h_m_m)
+                            h_m_m=values["h_m_m"] or prof.guidance.h_m_m,
+                            sum_z=values["sum_z"] or prof.guidance.sum_z,
+                            sum_position_sigma_m=values["sum_position_sigma_m"] or prof.guidance.sum_position_sigma_m,
+                            sum_velocity_sigma_m_s=values["sum_velocity_sigma_m_s"] or prof.guidance.sum_velocity_sigma_m_s)
     topics = check_topics("intruder_topics", values["intruder_topics"])
     return DetectorConfig(dataclasses.replace(prof, guidance=g), tuple(values["sync_inputs"]), values["rate_hz"],
                           values["sync_wait_periods"], values["input_deadline_periods"], values["lockstep"],

@@ -8,7 +8,7 @@ import pytest
 
 from uav_fuzzy_nav import compiled as nav_compiled
 from uav_fuzzy_nav.guidance import CascadeController
-from uav_fuzzy_nav.profile import load_profile, with_cruise_speed
+from uav_fuzzy_nav.profile import load_profile, with_cruise_speed, with_guidance
 from uav_fuzzy_sim.sim import compiled
 from uav_fuzzy_sim.evaluation import encounters as enc
 from uav_fuzzy_sim.evaluation import montecarlo as mc
@@ -182,6 +182,22 @@ def test_monte_carlo_results_are_unchanged_by_the_compiled_path_on_a_saved_set()
         for thr in (prof.guidance.r_a_m, 0.5):
             assert (a["min_sep_m"] < thr).mean() == (b["min_sep_m"] < thr).mean()
     assert np.isfinite(a["min_static_m"]).any()
+
+
+def test_sum_flies_the_same_encounters_in_both_engines_and_changes_them():
+    """SUM (conflict.protected_distance) in the fused kernel (the sensing vector's widening)
+    against the reference's stages, on the first encounters of the saved set; and it widens the
+    avoidance: the same encounters fly differently from SUM off."""
+    es = enc.load(DATA / "mc_saved_set.yaml").take(slice(0, 12))
+    prof = with_cruise_speed(load_profile("agile"), es.own_speed_m_s)
+    mitigated = with_guidance(prof, sum_z=2.0, sum_position_sigma_m=0.3, sum_velocity_sigma_m_s=0.1)
+    a = mc.run_set(es, "fuzzy", mitigated, chunk=12, progress=False)
+    b = mc.run_set(es, "fuzzy", mitigated, chunk=12, progress=False, engine="reference")
+    for key in ("min_sep_m", "alerted", "path_m", "progress_m"):
+        np.testing.assert_allclose(a[key].astype(float), b[key].astype(float), rtol=0, atol=1e-9, err_msg=key)
+    plain = mc.run_set(es, "fuzzy", prof, chunk=12, progress=False)
+    assert a["alerted"].sum() >= plain["alerted"].sum()
+    assert not np.allclose(a["min_sep_m"], plain["min_sep_m"])
 
 
 @pytest.mark.parametrize("profile", ["agile", "paper"])

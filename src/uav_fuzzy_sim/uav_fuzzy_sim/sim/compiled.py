@@ -182,7 +182,8 @@ def loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdi
              scratch, cmd):
     """One closed-loop step of vehicle ``b``, in place; ``cmd[b]`` gets (v_c, omega_c, mode, eta,
     kind, index, direction). ``sensing`` = (half field of regard, range, d_m, look-ahead, ahead
-    angle, waypoint radius, abort radius, the resolution sense rule (``conflict.sense_code``));
+    angle, waypoint radius, abort radius, the resolution sense rule (``conflict.sense_code``), SUM's
+    widening z sigma_p and z sigma_v (``GuidanceConfig.sum_widening``));
     ``scratch`` = (ranges, the detection's work arrays, fis_out).
     A stage whose ``prm`` says cruise only (the ``none`` stage) flies U_I alone: no detection,
     mode CRUISE, as its ``step`` commands.
@@ -213,7 +214,8 @@ def loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdi
     s_side = free_side(ranges, rel, k_crit, 0.5)
     (rng, bearing, theta, d_c, d_p, tau, conflict, v_r, h_cw, h_acw, f_cw, f_acw, res_dir, heading, valid,
      rel_b, i_rel, s_u, dir_new) = det
-    detect_intruders(px, py, vx, vy, hd, ip[b], iv[b], half_for, range_max, d_m, lookahead, int(sensing[7]),
+    detect_intruders(px, py, vx, vy, hd, ip[b], iv[b], half_for, range_max, d_m, sensing[8], sensing[9],
+                     lookahead, int(sensing[7]),
                      rng, bearing, theta, d_c, d_p, tau, conflict, v_r, h_cw, h_acw, f_cw, f_acw, res_dir,
                      heading, valid, rel_b, i_rel, s_u)
     v_c, w_c, mode, eta, kind, index, direction, keep = cascade_row(

@@ -116,7 +116,7 @@ class FusedLoop:
         gd = prof.guidance
         self.sensing = np.array([prof.sensing.half_for_rad, prof.sensing.range_m, gd.d_m_m, gd.lookahead_s,
                                  np.radians(gd.track_angle_deg), gd.waypoint_radius_m, gd.abort_radius_m,
-                                 float(sense_code(gd.resolution_sense))])
+                                 float(sense_code(gd.resolution_sense)), *gd.sum_widening])
         self.kernel_args = (*world.kernel_arrays, self.sensing, *controller.kernel[:1],
                             compiled.dynamics_params(prof.vehicle), *controller.kernel[1:])
         n = self.g_dir.shape[1]
