@@ -5,7 +5,6 @@ ADS-B traffic), flying the setpoints it is sent. A foreign rclpy client publishe
 reads odom, origin, traffic and /diagnostics."""
 import math
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -24,6 +23,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import NavSatFix, PointCloud2
 
 from uav_fuzzy_nav.bridges import mavlink as mv
+from uav_fuzzy_nav.mavlink_link import free_udp_port
 from uav_fuzzy_nav.ros import convert
 from uav_fuzzy_nav.testing import node_process
 from uav_fuzzy_nav.wire import TRAFFIC_FIELDS
@@ -81,10 +81,6 @@ def test_ned_frd_to_enu_flu_from_packed_messages():
                                                                                                  abs=1e-6)
 
 
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Autopilot:
@@ -294,3 +290,17 @@ def test_signing_rejects_unsigned_and_wrongly_signed_messages_and_counts_them(ro
                            "-p", f"signing_key_file:={key_file}"], capture_output=True, text=True, timeout=60)
     out = proc.stdout + proc.stderr
     assert proc.returncode != 0 and "signing_key_file" in out and str(key_file) in out, out
+
+
+def test_free_udp_ports_are_drawn_outside_the_ephemeral_range_and_are_bindable():
+    """A port the kernel could hand to any sender socket (the ephemeral range) can be taken
+    between the draw and the listener's bind; ours are drawn below it."""
+    from uav_fuzzy_nav.mavlink_link import FREE_PORT_RANGE
+    lo, hi = (int(x) for x in open("/proc/sys/net/ipv4/ip_local_port_range").read().split())
+    assert FREE_PORT_RANGE[1] < lo and FREE_PORT_RANGE[1] < 7400  # below the ephemeral range and DDS's ports
+    import socket
+    for _ in range(20):
+        port = free_udp_port()
+        assert FREE_PORT_RANGE[0] <= port <= FREE_PORT_RANGE[1]
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.bind(("127.0.0.1", port))

@@ -5,7 +5,6 @@ carries both where they are, in the odometry's frame and stamp, and drops each w
 says it is stale; nothing is published before the origin is known, and bad input is counted."""
 import math
 import os
-import socket
 import time
 
 import numpy as np
@@ -19,6 +18,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import NavSatFix, NavSatStatus, PointCloud2, PointField
 
+from uav_fuzzy_nav.mavlink_link import free_udp_port
 from uav_fuzzy_nav.ros import convert
 from uav_fuzzy_nav.testing import node_process
 
@@ -28,10 +28,6 @@ ALL_VALID = (mavlink2.ADSB_FLAGS_VALID_COORDS | mavlink2.ADSB_FLAGS_VALID_ALTITU
 MAV_ADDR, TOPIC_ADDR = 0xABC123, 0x00BEEF
 
 
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def geodetic_cloud(rows) -> PointCloud2:

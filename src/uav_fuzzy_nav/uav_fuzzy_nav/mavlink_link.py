@@ -11,6 +11,32 @@ import threading
 from typing import Callable
 
 
+#: where ``free_udp_port`` draws from: below Linux's default ephemeral range (32768-60999), so that
+#: no socket the kernel numbers itself (every client socket, a udpout sender) can take the port
+#: between the draw and the bind of the process it is meant for, and below DDS's (RTPS ports
+#: start at 7400 + 250 x the domain id), so that no participant of any domain can either
+FREE_PORT_RANGE = (4000, 7000)
+
+
+def free_udp_port() -> int:
+    """A UDP port on 127.0.0.1 that nothing holds now, drawn at random outside the ephemeral
+    range. A port from ``bind(0)`` is an ephemeral one: on a busy machine another process's
+    sender can be given it before our listener binds it (seen: ``Address already in use`` when a
+    bridge started 2 s after the draw)."""
+    import random
+    import socket
+    lo, hi = FREE_PORT_RANGE
+    for _ in range(200):
+        port = random.randint(lo, hi)
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            try:
+                sock.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+        return port
+    raise OSError(f"no free UDP port in {lo}-{hi} after 200 draws")
+
+
 class MavlinkLink:
     """Talks MAVLink on ``url`` (a pymavlink connection string) until :meth:`close`."""
 

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from uav_fuzzy_nav.configio import ConfigError, load_yaml, params_file
+from uav_fuzzy_nav.mavlink_link import free_udp_port  # noqa: F401  (re-exported: tests use it from here)
 
 NODES = (("uav_sim", "uav_fuzzy_sim.sim_node"),
          ("conflict_detector", "uav_fuzzy_nav.detector_node"),
@@ -37,14 +38,6 @@ _LOG_LINE = re.compile(r"^\[\w+\] \[[0-9.]+\] \[([^\]]+)\]")
 #: wall time between "the bridge is connected" and the first step: the detector and the controller
 #: read the bridge's odometry, which the sim cannot see them subscribe to
 BRIDGE_START_DELAY_S = 2.0
-
-
-def free_udp_port() -> int:
-    """A UDP port on 127.0.0.1 that nothing holds now."""
-    import socket
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 def bridge_arguments(bridge: str, intruder_radius_m: float) -> dict[str, list[str]]:
