@@ -21,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from uav_fuzzy_nav.profile import load_profile, with_cruise_speed, with_guidance
+from uav_fuzzy_nav.profile import Profile, load_profile, with_cruise_speed, with_guidance
 from uav_fuzzy_nav.resolution.registry import CONTROLLERS
 
 from ..sim.faults import SensorFaults
@@ -58,8 +58,7 @@ def check_args(args: argparse.Namespace) -> list[str]:
     return bad
 
 
-def run(args: argparse.Namespace) -> dict:
-    profile = load_profile(args.profile)
+def run(args: argparse.Namespace, profile: Profile) -> dict:
     es = enc.generate(args.generate, args.seed, profile)
     profile = with_cruise_speed(profile, es.own_speed_m_s)
     ref = mc.run_set(es, "none", profile, workers=args.workers, progress=False)
@@ -98,12 +97,12 @@ def main(argv: list[str] | None = None) -> int:
         print("uncertainty: " + "; ".join(bad), file=sys.stderr)
         return 2
     try:
-        load_profile(args.profile)
+        profile = load_profile(args.profile)
     except Exception as exc:  # noqa: BLE001 - a bad argument ends the command, naming it
         print(f"uncertainty: {exc}", file=sys.stderr)
         return 2
     t0 = time.perf_counter()
-    report = run(args)
+    report = run(args, profile)
     report["wall_time_s"] = round(time.perf_counter() - t0, 1)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
