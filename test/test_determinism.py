@@ -155,11 +155,10 @@ def check_bag(bag: Path, truth) -> None:
         topics = {c.topic for c in reader.connections}
         assert {"/odom", "/scan", "/intruders", "/conflicts", "/cmd_vel", "/nav_status", "/tf"} <= topics, topics
         odom = [c for c in reader.connections if c.topic == "/odom"]
-        seen = {reader.deserialize(raw, c.msgtype).header.stamp.sec * 10**9
-                + reader.deserialize(raw, c.msgtype).header.stamp.nanosec
-                for c, _, raw in reader.messages(connections=odom)}
+        seen = {stamp.sec * 10**9 + stamp.nanosec
+                for stamp in (reader.deserialize(raw, c.msgtype).header.stamp
+                              for c, _, raw in reader.messages(connections=odom))}
     assert stamps <= seen, (bag, len(stamps - seen))
     with open(next(bag.glob("*.mcap")), "rb") as f:
-        count = sum(1 for _, channel, _, _ in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()
-                    if channel.topic == "/odom")
+        count = sum(1 for _ in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=["/odom"]))
     assert count >= len(stamps), (bag, count, len(stamps))

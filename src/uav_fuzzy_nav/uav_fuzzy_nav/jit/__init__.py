@@ -14,7 +14,28 @@ except ImportError:  # pragma: no cover
 
 AVAILABLE = numba is not None
 
+
+def _load_numba_arraymath_without_its_blas_probe() -> None:
+    """numba's ``numba.np.arraymath`` asks at import whether BLAS is there by importing
+    ``scipy.linalg`` (0.4 s of CPU, in every process that loads a kernel: each node). Its answer
+    only picks ``np.vdot``'s implementation; ``np.dot`` and ``np.linalg`` check BLAS again when
+    a kernel using them is compiled, and none of ours does. So the probe is told no, once."""
+    import sys
+    probe = "scipy.linalg.cython_blas"
+    if probe in sys.modules or os.environ.get("UAV_FUZZY_BLAS_PROBE"):
+        return
+    sys.modules[probe] = None  # `import` of a None entry fails at once, without importing scipy.linalg
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        if sys.modules.get(probe, 0) is None:
+            del sys.modules[probe]
+
+
 if numba is not None:
+    import os
+
+    _load_numba_arraymath_without_its_blas_probe()
     from . import cache
 
     #: where this process's kernels are cached (``cache.configure``)
