@@ -96,21 +96,24 @@ def test_this_process_caches_under_the_key_of_the_shipped_kernels():
     assert jit.CACHE_DIR.name == cache.source_key(files, dirs)
 
 
-def test_numba_starts_without_importing_scipy_linalg_and_blas_still_compiles():
-    """jit/__init__ answers numba's import-time BLAS probe without importing scipy.linalg (0.2-0.3 s
-    of CPU per node process); a kernel that does use BLAS (np.dot) still compiles and runs."""
+def test_numba_starts_without_importing_coverage_or_scipy_linalg_and_both_still_work():
+    """jit/__init__ answers numba's import-time probes for coverage and BLAS without importing
+    them (about 0.35 s of CPU per node process); afterwards both import, and a kernel that uses
+    BLAS (np.dot) compiles and runs."""
     code = textwrap.dedent("""
         import sys
         import numpy as np
         import uav_fuzzy_nav.jit
         from numba.core.registry import cpu_target
         cpu_target.target_context.refresh()  # what loading the first kernel does
-        assert "scipy.linalg" not in sys.modules, "numba's BLAS probe imported scipy.linalg"
-        assert "scipy.linalg.cython_blas" not in sys.modules, "the probe's block was left behind"
+        for name in ("scipy.linalg", "coverage"):
+            assert name not in sys.modules, f"numba's probe imported {name}"
+        assert not [m for m in uav_fuzzy_nav.jit.PROBES if m in sys.modules], "a probe's block was left behind"
+        import coverage  # noqa: F401
         import numba
         print(numba.njit(lambda a, b: np.dot(a, b))(np.arange(3.0), np.ones(3)))
     """)
-    env = {k: v for k, v in os.environ.items() if k != "UAV_FUZZY_BLAS_PROBE"}
+    env = {k: v for k, v in os.environ.items() if k != "UAV_FUZZY_NUMBA_PROBES"}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip() == "3.0"

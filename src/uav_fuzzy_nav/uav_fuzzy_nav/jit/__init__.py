@@ -7,35 +7,44 @@ numpy reference.
 """
 from __future__ import annotations
 
-try:
-    import numba
-except ImportError:  # pragma: no cover
-    numba = None
+import os
+import sys
+from contextlib import contextmanager
+
+#: modules numba imports only to ask a question whose answer we know, each blocked while numba
+#: is imported (unless already imported, or ``UAV_FUZZY_NUMBA_PROBES=1``), together about 0.35 s
+#: of CPU in every process that loads a kernel (each node):
+#: - ``coverage``: numba's JIT line coverage, which works only if coverage started first, and
+#:   then it is already imported (pytest-cov, ``COVERAGE_PROCESS_START``);
+#: - ``scipy.linalg.cython_blas``: ``numba.np.arraymath``'s import-time BLAS check imports
+#:   ``scipy.linalg``; its answer only picks ``np.vdot``'s implementation, while ``np.dot`` and
+#:   ``np.linalg`` check BLAS again when a kernel using them compiles (none of ours does).
+PROBES = ("coverage", "scipy.linalg.cython_blas")
+
+
+@contextmanager
+def _probes_answered_no():
+    blocked = [] if os.environ.get("UAV_FUZZY_NUMBA_PROBES") else [m for m in PROBES if m not in sys.modules]
+    for name in blocked:
+        sys.modules[name] = None  # `import` of a None entry fails at once, importing nothing
+    try:
+        yield
+    finally:
+        for name in blocked:
+            if name in sys.modules and sys.modules[name] is None:
+                del sys.modules[name]  # later imports of them work as usual
+
+
+with _probes_answered_no():
+    try:
+        import numba
+        import numba.np.arraymath  # noqa: F401  (its BLAS check runs here, not at the first kernel)
+    except ImportError:  # pragma: no cover
+        numba = None
 
 AVAILABLE = numba is not None
 
-
-def _load_numba_arraymath_without_its_blas_probe() -> None:
-    """numba's ``numba.np.arraymath`` asks at import whether BLAS is there by importing
-    ``scipy.linalg`` (0.4 s of CPU, in every process that loads a kernel: each node). Its answer
-    only picks ``np.vdot``'s implementation; ``np.dot`` and ``np.linalg`` check BLAS again when
-    a kernel using them is compiled, and none of ours does. So the probe is told no, once."""
-    import sys
-    probe = "scipy.linalg.cython_blas"
-    if probe in sys.modules or os.environ.get("UAV_FUZZY_BLAS_PROBE"):
-        return
-    sys.modules[probe] = None  # `import` of a None entry fails at once, without importing scipy.linalg
-    try:
-        import numba.np.arraymath  # noqa: F401
-    finally:
-        if sys.modules.get(probe, 0) is None:
-            del sys.modules[probe]
-
-
 if numba is not None:
-    import os
-
-    _load_numba_arraymath_without_its_blas_probe()
     from . import cache
 
     #: where this process's kernels are cached (``cache.configure``)
