@@ -168,6 +168,10 @@ def test_cli_writes_report_and_refuses_bad_input(tmp_path, capsys):
     # level 0 of every sweep is the fault-free run
     assert report["sweeps"]["agile/drop"]["p_los"]["fuzzy"][0] == report["sweeps"]["agile/delay"]["p_los"]["fuzzy"][0]
     assert "| fuzzy |" in (out / "report.md").read_text()
+    # the alerting along the unmitigated tracks (evaluation.alert_performance), in the report too
+    alerting = report["alerting"]["agile"]
+    assert alerting["pairs"] == 6 and set(alerting["lead_s"]) == {"PREVENTIVE", "CORRECTIVE", "WARNING"}
+    assert "Alerting on the unmitigated tracks" in (out / "report.md").read_text()
     # the saved set reruns to the same numbers
     assert mc.main(["--encounters", str(tmp_path / "e.yaml"), "--out", str(tmp_path / "again"), "--controller",
                     "fuzzy", "--workers", "1", "--quiet", "--no-plot"]) == 0

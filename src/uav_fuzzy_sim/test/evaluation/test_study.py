@@ -72,6 +72,10 @@ def test_the_split_and_every_controller_are_in_the_report(tiny_study):
     assert opts == ["fuzzy (paper parameters)"] + [label for label, _ in study.OPTIONS]
     md = (out / "study.md").read_text()
     assert "Test set `test_nuisance`" in md and "Targets" in md and "seed" in md
+    # the alerting of each test set's unmitigated tracks (evaluation.alert_performance)
+    alerting = report["profiles"]["agile"]["alerting"]
+    assert set(alerting) == {name for name, (role, _) in roles.items() if role == "test"}
+    assert "Alerting on the unmitigated tracks of test set `test_nuisance`" in md
 
 
 def test_the_written_profile_is_the_chosen_guidance_and_reproduces_its_test_row(tiny_study):

@@ -47,6 +47,7 @@ from uav_fuzzy_nav.resolution import MANOEUVRE_SUFFIX, TUNED_HEADING_GAIN
 from uav_fuzzy_nav.configio import ConfigError
 from uav_fuzzy_nav.profile import Profile, load_profile, with_cruise_speed, with_guidance
 
+from . import alert_performance
 from . import encounters as enc
 from . import montecarlo as mc
 from .statistics import bootstrap_ratio, induced_los, nuisance_alert_rate
@@ -365,15 +366,18 @@ def study_profile(pname: str, base: Profile, train_specs: list[SetSpec], test_sp
     (out / f"{pname}{MANOEUVRE_SUFFIX}.yaml").write_text(text)
     if args.write_profiles:
         (Path(args.write_profiles) / f"{pname}{MANOEUVRE_SUFFIX}.yaml").write_text(text)
-    test = {}
+    test, alerting = {}, {}
     if test_specs:
         log(f"{pname}: test sets")
         benches = [prepare(s, base, args) for s in test_specs]
         variants = {n: ("fuzzy" if n == "fuzzy_manoeuvre" else n, chosen if n == "fuzzy_manoeuvre" else base)
                     for n in TEST_CONTROLLERS}
         test = test_rows(fly(benches, variants, args), benches, base)
+        for b in benches:  # the detector's alerting on each test set's unmitigated tracks (controller-free)
+            prof = with_cruise_speed(base, b.spec.own_speed_m_s)
+            alerting[b.spec.name] = alert_performance.summarize(alert_performance.timeline(b.es, prof), prof, b.es.weight)
     log(f"{pname}: the six scenarios")
-    return {"tuning": tuning, "test": test, "targets": targets(test) if test else [],
+    return {"tuning": tuning, "test": test, "targets": targets(test) if test else [], "alerting": alerting,
             "scenarios": [] if args.skip_scenarios else scenario_check(base, tuning["chosen"])}
 
 

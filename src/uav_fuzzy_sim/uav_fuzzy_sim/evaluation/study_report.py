@@ -4,6 +4,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from .alert_performance import report_lines
+
 
 def _f(v, digits=3):
     return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{digits}f}"
@@ -60,6 +62,8 @@ def write_report(out: Path, report: dict) -> None:
                          f"{r.get('induced_los', '—')} | {_f(r['alert_rate_no_conflict'])} | {_f(r['alert_rate'])} | "
                          f"{_f(r['path_overhead_pct'], 1)} |")
             L.append("")
+        for set_name, a in p.get("alerting", {}).items():
+            L += report_lines(a, f" of test set `{set_name}`")
         if p["scenarios"]:
             L.append("The paper's six scenarios (a check, not used for the choice): min separation m, expected outcomes\n")
             L.append(f"| scenario | `{pname}` | chosen guidance |")

@@ -9,7 +9,20 @@ sim's truth file and the multi-UAV metrics call these; the Monte Carlo kernel mi
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from uav_fuzzy_nav.profile import Profile
+
+
+def well_clear_m(profile: "Profile") -> float:
+    """The well-clear volume (loss of well clear: the LoWC ratio, alerting performance): a
+    horizontal distance, the detector's own protected separation ``d_m`` (eq. 10; 3 m in both
+    profiles), beside NMAC (0.5 m) and LoS (r_a, 1.7 m). Planar, with no time (tau_mod) term: a
+    cylinder, not DO-365's volume scaled down."""
+    return profile.guidance.d_m_m
 
 
 def min_separation(static_m: np.ndarray, centre_m: np.ndarray) -> np.ndarray:

@@ -18,6 +18,7 @@ from uav_fuzzy_nav.resolution import CONTROLLERS
 from uav_fuzzy_nav.configio import ConfigError
 from uav_fuzzy_nav.profile import load_profile, with_cruise_speed
 
+from .. import alert_performance
 from .. import encounters as enc
 from ..statistics import rate
 from ...sim.faults import SensorFaults
@@ -172,6 +173,9 @@ def fly_profile(report: dict, out: Path, pname: str, prof, es, names: list[str],
     cls = classify_set(es, prof, args.nmac_m, args.workers, args.scheduler)
     report["classification"][pname] = {"resolvable": int(cls["resolvable"].sum()),
                                        "never_seen": int(np.sum(~np.isfinite(cls["t_seen_s"])))}
+    # the detector's alerting along the unmitigated tracks, clean sensing (evaluation.alert_performance)
+    report.setdefault("alerting", {})[pname] = alert_performance.summarize(
+        alert_performance.timeline(es, prof), prof, es.weight)
     runs = jobs.run_jobs({n: Job(es, n, prof, faults, args.seed, args.engine) for n in names}, args.workers,
                          args.scheduler, args.chunk, not args.quiet)
     raw = {n: runs[n] for n in names}

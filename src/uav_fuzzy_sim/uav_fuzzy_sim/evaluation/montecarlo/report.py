@@ -7,6 +7,7 @@ import numpy as np
 
 
 from .. import encounters as enc
+from ..alert_performance import report_lines as alerting_lines
 
 
 def _fmt(v, pct=False):
@@ -68,6 +69,8 @@ def write_report(out: Path, report: dict, plots: bool) -> None:
             cells += [f"{m['by_speed_ratio'][k]['p_los']:.3f} / {m['by_speed_ratio'][k]['p_nmac']:.3f}"
                       if k in m["by_speed_ratio"] else "—" for k in ("intruder slower", "intruder faster")]
             lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        if report.get("alerting", {}).get(prof):
+            lines += alerting_lines(report["alerting"][prof])
         if plots:
             lines.append(f"\n![min separation]({prof}_min_separation.png) ![by angle]({prof}_los_by_angle.png)\n")
         if report.get("equipped", {}).get(prof):

@@ -6,17 +6,13 @@ import numpy as np
 
 from uav_fuzzy_nav.profile import Profile
 
+from ...sim.separation import well_clear_m
 from .. import encounters as enc
 from ..statistics import bootstrap_ratio, effective_sample_size, induced_los, no_conflict, nuisance_alert_rate, rate
 
 from .engine import MANOEUVRE_M
 
-def well_clear_m(profile: Profile) -> float:
-    """The well-clear volume of the loss-of-well-clear ratio: a horizontal distance, the
-    detector's own protected separation ``d_m`` (eq. 10; 3 m in both profiles), beside NMAC
-    (0.5 m) and LoS (r_a, 1.7 m). Planar, with no time (tau_mod) term: a cylinder, not DO-365's
-    volume scaled down."""
-    return profile.guidance.d_m_m
+__all__ = ["summarize", "well_clear_m"]
 
 
 def summarize(res: dict, ref: dict | None, cls: dict, es: enc.EncounterSet, profile: Profile, nmac_m: float) -> dict:
