@@ -48,12 +48,14 @@ def test_the_highest_satisfied_level_wins(d_c, tau, rng, level):
 
 def test_corrective_is_eq_10s_conflict_flag_on_random_encounters():
     """With the defaults, raw CORRECTIVE or above is exactly the conflict flag the detector
-    sends (the cascade manoeuvres on it), also with the detector's d_m / T overrides."""
+    sends (the cascade manoeuvres on it), also with the detector's d_m / T overrides and with
+    SUM widening both (z 2, sigma_p 0.3 m, sigma_v 0.2 m/s)."""
     angles = scan_angles(AGILE.sensing)
     rng = np.random.default_rng(3)
-    for d_m, lookahead in ((3.0, 10.0), (4.5, 6.0)):
-        prof = dataclasses.replace(AGILE, guidance=dataclasses.replace(AGILE.guidance, d_m_m=d_m,
-                                                                       lookahead_s=lookahead))
+    for d_m, lookahead, sum_z in ((3.0, 10.0, 0.0), (4.5, 6.0, 0.0), (3.0, 10.0, 2.0)):
+        prof = dataclasses.replace(AGILE, guidance=dataclasses.replace(
+            AGILE.guidance, d_m_m=d_m, lookahead_s=lookahead, sum_z=sum_z, sum_position_sigma_m=0.3,
+            sum_velocity_sigma_m_s=0.2))
         vol = al.AlertVolumes.of_profile(prof)
         flags, levels = [], []
         for _ in range(100):
@@ -69,6 +71,24 @@ def test_corrective_is_eq_10s_conflict_flag_on_random_encounters():
         flags, levels = np.concatenate(flags), np.concatenate(levels)
         assert flags.sum() > 20 and (~flags).sum() > 20
         assert np.array_equal(levels >= C, flags)
+
+
+def test_sum_widens_every_level_by_the_intruders_own_tau():
+    """SUM (z sigma_p + z sigma_v clip(tau, 0, T), conflict.protected_distance) on each level's
+    d_c threshold, z sigma_p on its near range; zeros leave the volumes as they were."""
+    g = dataclasses.replace(AGILE.guidance, sum_z=2.0, sum_position_sigma_m=0.25, sum_velocity_sigma_m_s=0.1)
+    vol = al.AlertVolumes.of_profile(dataclasses.replace(AGILE, guidance=g))
+    assert (vol.widen_p_m, vol.widen_v_m_s, vol.lookahead_s) == (0.5, 0.2, 10.0)
+    # d_c 3.5 m at tau 5 s: beyond d_m = 3 m, inside 3 + 0.5 + 0.2 x 5 = 4.5 m: CORRECTIVE with SUM
+    assert al.raw_levels(np.array([3.5]), np.array([5.0]), np.array([8.0]), VOL).tolist() == [P]
+    assert al.raw_levels(np.array([3.5]), np.array([5.0]), np.array([8.0]), vol).tolist() == [C]
+    # at tau 1 s the widening is 0.7 m: 3.8 m stays outside; WARNING's 2.9 s window at 2 s: 3 + 0.9
+    assert al.raw_levels(np.array([3.8]), np.array([1.0]), np.array([8.0]), vol).tolist() == [P]
+    assert al.raw_levels(np.array([3.8]), np.array([2.0]), np.array([8.0]), vol).tolist() == [W]
+    # the near range: 3 + 0.5 m
+    assert al.raw_levels(np.array([20.0]), np.array([-5.0]), np.array([3.4]), vol).tolist() == [P]
+    assert al.raw_levels(np.array([20.0]), np.array([-5.0]), np.array([3.4]), VOL).tolist() == [N]
+    assert (VOL.widen_p_m, VOL.widen_v_m_s) == (0.0, 0.0)
 
 
 def test_levels_are_vectorized_over_a_batch_of_vehicles_and_intruders():

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .conflict import in_conflict, vertical_conflict
+from .conflict import in_conflict, protected_distance, vertical_conflict
 from .profile import AlertConfig, Profile
 
 NONE, PREVENTIVE, CORRECTIVE, WARNING = 0, 1, 2, 3
@@ -43,17 +43,25 @@ class AlertVolumes:
     release_margin_s: float
     hold_s: float
     h_m_m: float = np.inf  # the vertical threshold of every level (the guidance's, conflict.vertical_conflict)
+    #: sensor uncertainty mitigation (``conflict.protected_distance``): each level's d_c threshold
+    #: widens by z sigma_p + z sigma_v clip(tau, 0, lookahead_s), its near range by z sigma_p
+    widen_p_m: float = 0.0
+    widen_v_m_s: float = 0.0
+    lookahead_s: float = 0.0
 
     @classmethod
-    def of(cls, config: AlertConfig, d_m_m: float, lookahead_s: float, h_m_m: float = np.inf) -> "AlertVolumes":
-        """From the ``alerts`` settings and eq. 10's d_m and T (what a 0 threshold stands for)."""
+    def of(cls, config: AlertConfig, d_m_m: float, lookahead_s: float, h_m_m: float = np.inf,
+           sum_widening: tuple[float, float] = (0.0, 0.0)) -> "AlertVolumes":
+        """From the ``alerts`` settings and eq. 10's d_m and T (what a 0 threshold stands for), with
+        SUM's (z sigma_p, z sigma_v) (``GuidanceConfig.sum_widening``; zeros: none)."""
         d_c, tau, rng = (np.array(col, dtype=float) for col in zip(*config.resolve(d_m_m, lookahead_s)))
-        return cls(d_c, tau, rng, config.release_margin_m, config.release_margin_s, config.hold_s, float(h_m_m))
+        return cls(d_c, tau, rng, config.release_margin_m, config.release_margin_s, config.hold_s, float(h_m_m),
+                   float(sum_widening[0]), float(sum_widening[1]), float(lookahead_s))
 
     @classmethod
     def of_profile(cls, profile: Profile) -> "AlertVolumes":
         g = profile.guidance
-        return cls.of(profile.alerts, g.d_m_m, g.lookahead_s, g.h_m_m)
+        return cls.of(profile.alerts, g.d_m_m, g.lookahead_s, g.h_m_m, g.sum_widening)
 
 
 Vertical = tuple  #: (v_r_m_s, dz_m, dvz_m_s) arrays like d_c: |v_r| (eq. 3) and the vertical geometry
@@ -67,12 +75,15 @@ def satisfied(d_c_m: np.ndarray, tau_s: np.ndarray, range_m: np.ndarray, volumes
     level's d_c and tau thresholds and ``volumes.h_m_m``; a near range needs |dz| < h_m now)."""
     d_c, tau, rng = (np.asarray(a, dtype=float)[..., None] for a in (d_c_m, tau_s, range_m))
     dm, ds = (volumes.release_margin_m, volumes.release_margin_s) if widened else (0.0, 0.0)
-    near = np.where(volumes.range_m > 0.0, volumes.range_m + dm, 0.0)  # 0: no near-range test
-    cpa = in_conflict(d_c, tau, volumes.d_c_m + dm, volumes.tau_s + ds)
+    near = np.where(volumes.range_m > 0.0, volumes.range_m + dm + volumes.widen_p_m, 0.0)  # 0: no near-range test
+    d_c_max = volumes.d_c_m + dm
+    if volumes.widen_p_m or volumes.widen_v_m_s:  # SUM: each intruder's thresholds by its own tau
+        d_c_max = protected_distance(d_c_max, tau, volumes.lookahead_s, volumes.widen_p_m, volumes.widen_v_m_s)
+    cpa = in_conflict(d_c, tau, d_c_max, volumes.tau_s + ds)
     close = rng < near
     if vertical is not None:
         v_r, dz, dvz = (np.asarray(a, dtype=float)[..., None] for a in vertical)
-        cpa &= vertical_conflict(d_c, tau, v_r, dz, dvz, volumes.d_c_m + dm, volumes.h_m_m, volumes.tau_s + ds)
+        cpa &= vertical_conflict(d_c, tau, v_r, dz, dvz, d_c_max, volumes.h_m_m, volumes.tau_s + ds)
         close &= np.abs(dz) < volumes.h_m_m
     return cpa | close
 

@@ -17,7 +17,8 @@ PARAMS = [
     ParamSpec("h_m_m", 0.0, "vertical separation of the conflict test: a conflict needs eq. 10 and |dz| below this "
               "at a common time (m; 0 = the profile's, 10 m)", 0.0, 1.0e4),
     ParamSpec("sum_z", 0.0, "sensor uncertainty mitigation: each intruder's d_m widens to d_m + z (sigma_p + "
-              "sigma_v clip(tau, 0, T)) (z-score; 0 = the profile's, off in every shipped profile)", 0.0, 5.0),
+              "sigma_v clip(tau, 0, T)) in eq. 10, eq. 11 and the alert levels (z-score; 0 = the profile's, off in every "
+              "shipped profile)", 0.0, 5.0),
     ParamSpec("sum_position_sigma_m", 0.0, "SUM: standard deviation of an intruder's position per axis "
               "(m; 0 = the profile's)", 0.0, 100.0),
     ParamSpec("sum_velocity_sigma_m_s", 0.0, "SUM: standard deviation of an intruder's velocity per axis "

@@ -71,6 +71,19 @@ def test_exact_straight_line_prediction_gives_no_nuisance_and_no_flip_and_noise_
         assert s["late_rate"] + s["timely_rate"] + s["missed_rate"] == pytest.approx(1.0)
 
 
+def test_sum_alerts_earlier_and_more_often_under_noise():
+    """SUM's widened alert volumes, told the noise: fewer late alerts and longer leads, more
+    nuisances (the trade the widening makes)."""
+    es = enc.generate(400, 11, AGILE, miss_m=ap.WIDE_MISS_M)
+    g = dataclasses.replace(AGILE.guidance, sum_z=2.0, sum_position_sigma_m=0.25, sum_velocity_sigma_m_s=0.25)
+    with_sum = dataclasses.replace(AGILE, guidance=g)
+    off = ap.summarize(ap.timeline(es, AGILE, 0.25, 0.25, seed=1), AGILE)
+    on = ap.summarize(ap.timeline(es, with_sum, 0.25, 0.25, seed=1), with_sum)
+    assert on["lowc_pairs"] == off["lowc_pairs"]
+    assert on["late_rate"] <= off["late_rate"] and on["nuisance_rate"] > off["nuisance_rate"]
+    assert on["lead_s"]["CORRECTIVE"]["quantiles"]["p50"] >= off["lead_s"]["CORRECTIVE"]["quantiles"]["p50"]
+
+
 def test_manoeuvring_intruders_turn_some_alerts_into_nuisances():
     es = enc.generate(300, 5, AGILE, manoeuvring=True)
     s = ap.summarize(ap.timeline(es, AGILE), AGILE)
@@ -99,9 +112,14 @@ def test_the_command_writes_the_table_and_refuses_bad_arguments(tmp_path, capsys
     assert ap.main(["--generate", "20", "--profile", "agile", "--sigma", "0", "0.2", "--out", str(tmp_path)]) == 0
     rows = json.loads((tmp_path / "alerting.json").read_text())["rows"]
     assert [(r["set"], r["sigma"]) for r in rows] == [("straight", 0.0), ("straight", 0.2), ("wide", 0.0), ("wide", 0.2)]
-    assert "| agile | wide | 0.2 |" in (tmp_path / "alerting.md").read_text()
+    assert "| agile | wide | 0.2 | off |" in (tmp_path / "alerting.md").read_text()
+    assert ap.main(["--generate", "20", "--profile", "agile", "--sigma", "0", "0.2", "--sum-z", "2", "--out",
+                    str(tmp_path / "sum")]) == 0
+    rows = json.loads((tmp_path / "sum" / "alerting.json").read_text())["rows"]
+    assert [(r["set"], r["sigma"], r["sum_z"]) for r in rows if r["set"] == "wide"] == [
+        ("wide", 0.0, 0.0), ("wide", 0.2, 0.0), ("wide", 0.2, 2.0)]
     for bad, flag in ((["--generate", "0"], "--generate"), (["--sigma", "-1"], "--sigma"),
-                      (["--profile", "no_such_profile"], "no_such_profile"), (["--encounters", "/no/file"], "--encounters")):
+                      (["--profile", "no_such_profile"], "no_such_profile"), (["--encounters", "/no/file"], "--encounters"), (["--sum-z", "-1"], "--sum-z")):
         assert ap.main([*bad, "--out", str(tmp_path / "bad")]) == 2
         assert flag in capsys.readouterr().err
     assert not (tmp_path / "bad").exists()

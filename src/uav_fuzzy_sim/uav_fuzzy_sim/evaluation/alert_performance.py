@@ -25,6 +25,9 @@ Per pair, with the well-clear distance ``sim.separation.well_clear_m`` (eq. 10's
 - *flip*: an alerted pair whose alert was lowered below CORRECTIVE and raised again.
 
 Rates carry the set's importance weights (``statistics.rate``; a pair weighs as its encounter).
+``--sum-z`` adds, for each noisy row, the same noise with SUM's alert volumes told it
+(``alerting.AlertVolumes``: every level's d_c threshold widened by z sigma_p + z sigma_v
+clip(tau, 0, T), its near range by z sigma_p).
 
     python -m uav_fuzzy_sim.evaluation.alert_performance --generate 2000 --profile agile paper \\
         --manoeuvring --sigma 0 0.25 --out results/alerting
@@ -44,7 +47,7 @@ import numpy as np
 from uav_fuzzy_nav import alerting as al
 from uav_fuzzy_nav.conflict import conflict_metrics
 from uav_fuzzy_nav.perception import in_field_of_regard
-from uav_fuzzy_nav.profile import Profile, load_profile
+from uav_fuzzy_nav.profile import Profile, load_profile, with_guidance
 
 from ..sim.separation import well_clear_m
 from . import encounters as enc
@@ -174,13 +177,13 @@ def _quantiles(x: np.ndarray, w: np.ndarray | None) -> list[float]:
 
 def table(rows: list[dict]) -> str:
     """Markdown: one row per (profile, set, noise) summary (``summarize`` plus ``profile``, ``set``, ``sigma``)."""
-    head = ("| profile | set | noise sigma | LoWC pairs | needed (s) | missed (unseen) | late | nuisance | flip | "
+    head = ("| profile | set | noise sigma | SUM z | LoWC pairs | needed (s) | missed (unseen) | late | nuisance | flip | "
             "lead p5 / p50 / p95 (s): preventive | corrective | warning |")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         lead = " | ".join(" / ".join(_fmt(r["lead_s"][n]["quantiles"][p]) for p in ("p5", "p50", "p95"))
                           for n in LEVELS)
-        lines.append(f"| {r['profile']} | {r['set']} | {r['sigma']} | {r['lowc_pairs']} of {r['pairs']} | "
+        lines.append(f"| {r['profile']} | {r['set']} | {r['sigma']} | {r['sum_z'] or 'off'} | {r['lowc_pairs']} of {r['pairs']} | "
                      f"{r['needed_s']:.2f} | {_fmt(r['missed_rate'])} ({_fmt(r['missed_unseen_rate'])}) | "
                      f"{_fmt(r['late_rate'])} | {_fmt(r['nuisance_rate'])} | {_fmt(r['flip_rate'])} | {lead} |")
     return "\n".join(lines) + "\n"
@@ -218,6 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "(besides the straight set, miss within +-2 m, and the wide set, +-8 m)")
     parser.add_argument("--sigma", type=float, nargs="+", default=[0.0],
                         help="noise on perceived intruder position (m) and velocity (m/s), per axis (0 = none)")
+    parser.add_argument("--sum-z", type=float, default=0.0, metavar="Z",
+                        help="also each noisy row with SUM's alert volumes told the noise (z-score Z; 0 = not)")
     parser.add_argument("--out", default="results/alerting", help="directory for alerting.json and alerting.md")
     return parser
 
@@ -226,6 +231,7 @@ def check_args(args: argparse.Namespace) -> list[str]:
     bad = [f"--generate: must be > 0, got {args.generate}"] if args.encounters is None and args.generate <= 0 else []
     bad += [f"--intruders: must be >= 1, got {args.intruders}"] if args.intruders < 1 else []
     bad += [f"--sigma: must be >= 0 and finite, got {s}" for s in args.sigma if not 0.0 <= s < math.inf]
+    bad += [f"--sum-z: must be in [0, 5], got {args.sum_z}"] if not 0.0 <= args.sum_z <= 5.0 else []
     bad += [f"--encounters: no such file: {args.encounters}"] if args.encounters and not Path(args.encounters).is_file() else []
     return bad
 
@@ -259,8 +265,10 @@ def main(argv: list[str] | None = None) -> int:
                                                    manoeuvring=True)
         for name, es in sets.items():
             for sigma in args.sigma:
-                s = summarize(timeline(es, profile, sigma, sigma, seed=args.seed), profile, es.weight)
-                rows.append({"profile": profile.name, "set": name, "sigma": sigma, **s})
+                for z in (0.0, args.sum_z) if args.sum_z and sigma > 0 else (0.0,):
+                    p = with_guidance(profile, sum_z=z, sum_position_sigma_m=sigma, sum_velocity_sigma_m_s=sigma) if z else profile
+                    s = summarize(timeline(es, p, sigma, sigma, seed=args.seed), p, es.weight)
+                    rows.append({"profile": profile.name, "set": name, "sigma": sigma, "sum_z": z, **s})
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "alerting.json").write_text(json.dumps({"rows": rows, "seconds": time.perf_counter() - t0}, indent=1))
