@@ -117,3 +117,48 @@ def test_realtime_under_load_keeps_separation_and_reports_the_manoeuvre(tmp_path
     v = [float(s["cmd_v"]) for s in statuses if s.get("cmd_v")]
     assert all(math.isfinite(x) and 1.0 <= x <= 2.0 for x in v)
     assert min(float(s["cmd_v"]) for s in avoid) < 1.5  # the foreign reader sees the speed resolution
+
+
+def blind_sector_scenario(memory_s: float) -> dict:
+    """Encounter 5350 of the study's test set (seed 2001) under ``agile_manoeuvre``: an intruder at
+    about our speed overtakes through the blind sector behind the field of regard; without the
+    blind-sector memory the UAV turns back to its route when it loses sight of it and loses r_a
+    (docs/evaluation.md "The induced losses, one by one")."""
+    import numpy as np
+    from uav_fuzzy_nav.profile import load_profile
+    from uav_fuzzy_sim.evaluation import study
+    es = study.SetSpec("test", 10000, 2001, 1.5, (-2.0, 2.0), (0.5, 1.5), (15.0, 55.0)).generate(
+        load_profile("agile")).take(np.array([5350]))
+    return {"name": "t_blind_sector", "profile": "agile_manoeuvre", "duration_s": float(es.duration_s),
+            "profile_overrides": {"guidance": {"cruise_speed_m_s": 1.5, "intruder_memory_s": memory_s}},
+            "description": "study test encounter 5350: an overtaker through the blind sector",
+            "start": {"x_m": 0.0, "y_m": 0.0, "psi_deg": 0.0, "v_m_s": 1.5},
+            "waypoints": [es.route_end.tolist()],
+            "intruders": [{"name": "intruder_1", "position": es.intruder_p0[0, 0].tolist(),
+                           "velocity": es.intruder_v[0, 0].tolist(), "radius_m": 0.5}]}
+
+
+def test_the_blind_sector_memory_through_the_lockstep_graph_equals_the_in_process_runner(tmp_path):
+    """The detector node's memory (its track table coasted, detection_rows.coast_tracks) flies what
+    the in-process loop's (perception.remember) does, and keeps r_a, which the same encounter
+    without memory loses (in-process)."""
+    runs = {}
+    for memory in (0.0, 60.0):
+        path = tmp_path / f"blind_{memory:g}.yaml"
+        path.write_text(yaml.safe_dump(blind_sector_scenario(memory), sort_keys=False))
+        out = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.run", "--scenario", str(path), "--out",
+                              str(tmp_path / f"inproc_{memory:g}"), "--no-plot"], capture_output=True, text=True)
+        assert out.returncode == 0, out.stderr[-2000:]
+        runs[memory] = rows(tmp_path / f"inproc_{memory:g}" / "t_blind_sector" / "trajectory.csv")
+    graph = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.bringup", "--scenario", str(tmp_path / "blind_60.yaml"),
+                            "--clock", "lockstep", "--out", str(tmp_path / "graph"), "--timeout-s", "200",
+                            "--layout", "single"], capture_output=True, text=True, timeout=300)
+    assert graph.returncode == 0, graph.stdout[-2000:] + graph.stderr[-2000:]
+    run = tmp_path / "graph" / "t_blind_sector"
+    g, i = rows(run / "trajectory.csv"), runs[60.0]
+    assert len(g) == len(i)
+    dev = max(math.hypot(float(a["x_m"]) - float(b["x_m"]), float(a["y_m"]) - float(b["y_m"])) for a, b in zip(g, i))
+    assert dev <= 1e-6, dev
+    assert truth_min_separation(run) > R_A
+    m0, m60 = (json.loads((tmp_path / f"inproc_{m}" / "t_blind_sector" / "metrics.json").read_text()) for m in (0, 60))
+    assert m0["min_separation_m"] < R_A < m60["min_separation_m"]  # without the memory it loses r_a

@@ -73,3 +73,23 @@ def test_mission_reaches_and_aborts_in_order():
     assert m.done.tolist() == [True, False]
     with pytest.raises(ValueError):
         ms.MissionState.start(np.zeros((0, 2)))
+
+
+def test_remember_coasts_an_intruder_out_of_view_on_its_last_state_for_the_memory_time():
+    from uav_fuzzy_nav.perception import IntruderMemory, remember
+    mem = IntruderMemory.start(1, 3)
+    p = np.array([[[5.0, 0.0], [0.0, 5.0], [9.0, 9.0]]])
+    v = np.array([[[-1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]])
+    mem, pe, ve, coast = remember(mem, 1.0, np.array([[True, True, False]]), p, v, 2.0)
+    assert coast.tolist() == [[False, False, False]]  # in view, or never seen
+    np.testing.assert_array_equal(pe, p)
+    assert mem.t_s.tolist() == [[1.0, 1.0, -np.inf]]
+    later = p + 10.0  # the truth moved on; the sensor no longer sees the first
+    mem2, pe, ve, coast = remember(mem, 2.5, np.array([[False, True, False]]), later, v * 3, 2.0)
+    assert coast.tolist() == [[True, False, False]]
+    np.testing.assert_allclose(pe[0, 0], [5.0 - 1.5, 0.0])  # last seen at 1.0 s, coasted 1.5 s
+    np.testing.assert_array_equal(ve[0, 0], v[0, 0])
+    np.testing.assert_array_equal(pe[0, 1:], later[0, 1:])  # the others as given
+    _, pe, _, coast = remember(mem2, 3.5, np.array([[False, True, False]]), later, v, 2.0)
+    assert coast.tolist() == [[False, False, False]]  # 2.5 s > the 2 s memory
+    np.testing.assert_array_equal(pe, later)

@@ -12,8 +12,8 @@ import numpy as np
 
 from . import alerting
 from . import conflict as cf
-from .perception import (Detection, StaticView, describe_static, detect, relative_altitude, static_objects, take_rows,
-                         with_vertical)
+from .perception import (Detection, IntruderMemory, StaticView, describe_static, detect, relative_altitude, remember,
+                         static_objects, take_rows, with_memory, with_vertical)
 from .profile import Profile
 from .wire import CONFLICT_FIELDS
 
@@ -97,9 +97,52 @@ def detection_from_rows(rows: np.ndarray, psi: float, v: float) -> tuple[Detecti
     return det, it[:, F["id"]].astype(int), it[:, F["track"]].astype(np.int64)
 
 
+class TrackMemory:
+    """The detector's blind-sector memory (``perception.remember``) keyed by track number: a track
+    is in view at a cycle when it was reported in that cycle's step and is inside the field of
+    regard and the sensing range (``valid``); one out of view that was in view within the memory
+    is coasted from the state it was last in view with. Tracks that are gone are forgotten."""
+
+    def __init__(self) -> None:
+        self._seen: dict[int, tuple[float, np.ndarray, np.ndarray]] = {}
+
+    def apply(self, track_ids: np.ndarray, rows: np.ndarray, stamp_ns: np.ndarray, now_ns: int,
+              valid: np.ndarray, memory_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """(rows with the coasted positions and velocities, coasting (N,)) for the tracks of ``rows``."""
+        rows = np.asarray(rows, dtype=float)
+        ids = [int(t) for t in track_ids]
+        n = len(ids)
+        t_seen, p_seen, v_seen = np.full((1, n), -np.inf), np.zeros((1, n, 2)), np.zeros((1, n, 2))
+        for k, track in enumerate(ids):
+            if track in self._seen:
+                t_seen[0, k], p_seen[0, k], v_seen[0, k] = self._seen[track]
+        in_view = np.asarray(valid, dtype=bool) & (np.asarray(stamp_ns, dtype=np.int64) >= now_ns)
+        memory, p, v, coasting = remember(IntruderMemory(t_seen, p_seen, v_seen), now_ns / 1e9, in_view[None],
+                                          rows[None, :, 0:2], rows[None, :, 2:4], memory_s)
+        self._seen = {track: (float(memory.t_s[0, k]), memory.p[0, k].copy(), memory.v[0, k].copy())
+                      for k, track in enumerate(ids)}
+        out = rows.copy()
+        out[:, 0:2], out[:, 2:4] = p[0], v[0]
+        return out, coasting[0]
+
+
+def remembered(memory: TrackMemory, position: np.ndarray, velocity: np.ndarray, psi: float, ranges: np.ndarray,
+               angles: np.ndarray, intruder_meta: np.ndarray, intruders: np.ndarray, stamp_ns: np.ndarray,
+               now_ns: int, profile: Profile) -> tuple[np.ndarray, np.ndarray]:
+    """The tracks for ``conflict_table`` under the blind-sector memory: which are in view now
+    (``detect``'s field of regard and range on the reported states), then ``memory.apply``.
+    Returns (rows, coasting); the rows as given when the profile has no memory."""
+    memory_s = profile.guidance.intruder_memory_s
+    if not memory_s > 0.0 or not len(intruders):
+        return intruders, np.zeros(len(intruders), dtype=bool)
+    seen = detect(position[None], velocity[None], np.array([psi]), ranges[None], angles, intruders[None, :, 0:2],
+                  intruders[None, :, 2:4], profile.sensing, profile.guidance).intruder_valid[0]
+    return memory.apply(np.asarray(intruder_meta)[:, 2], intruders, stamp_ns, now_ns, seen, memory_s)
+
+
 def conflict_table(position: np.ndarray, velocity: np.ndarray, psi: float, ranges: np.ndarray, angles: np.ndarray,
                    intruder_meta: np.ndarray, intruders: np.ndarray, profile: Profile, own_z_m: float = 0.0,
-                   own_vz_m_s: float = 0.0) -> tuple[Detection, np.ndarray]:
+                   own_vz_m_s: float = 0.0, coasting: np.ndarray | None = None) -> tuple[Detection, np.ndarray]:
     """One detector cycle for one vehicle: ``detect``, the vertical test (``with_vertical``) and
     the rows of the conflicts stream.
 
@@ -111,9 +154,12 @@ def conflict_table(position: np.ndarray, velocity: np.ndarray, psi: float, range
     intruder_meta : ndarray (N, 3) id, source, track; intruders : ndarray (N, >= 4) rows x, y, vx, vy, radius,
         id, z, vz (``wire.INTRUDER_FIELDS``; without z, or z NaN, an intruder is co-altitude)
     own_z_m, own_vz_m_s : the own-ship's altitude and climb rate (odometry's frame)
+    coasting : (N,) the intruders ``TrackMemory`` coasted: in play within the sensing range
     """
     det = detect(position[None], velocity[None], np.array([psi]), ranges[None], angles,
                  intruders[None, :, 0:2], intruders[None, :, 2:4], profile.sensing, profile.guidance)
+    if coasting is not None and np.any(coasting):
+        det = with_memory(det, np.asarray(coasting, dtype=bool)[None], profile.sensing)
     dz, dvz, _ = relative_altitude(intruders, own_z_m, own_vz_m_s)
     det = with_vertical(det, dz[None], dvz[None], profile.guidance)
     # static rows: the critical point first, then the nearest point of every obstacle

@@ -35,7 +35,7 @@ from .perception import relative_altitude, scan_angles
 from .ros import convert, qos
 from .bands_rows import F as BF
 from .bands_rows import bands_table
-from .detection_rows import F, conflict_table, top_alert, with_alerts
+from .detection_rows import F, TrackMemory, conflict_table, remembered, top_alert, with_alerts
 from .ros.diagnostics import Diagnostics, Readiness
 from .ros.managed import ManagedNode
 from .ros.params import frames_of
@@ -60,7 +60,9 @@ class ConflictDetector(ManagedNode):
                               for n in ("scan", "intruders")],
                              cfg.period_s, cfg.sync_wait_periods * cfg.period_s, cfg.lockstep)
         self.odom_check = stamps.OdometryCheck(cfg.profile.vehicle.v_max_m_s)
-        self.tracks = TrackTable(cfg.intruder_timeout_s, cfg.track_gate_m)
+        # a track stays for the blind-sector memory too, if that is longer (TrackMemory)
+        self.tracks = TrackTable(max(cfg.intruder_timeout_s, cfg.profile.guidance.intruder_memory_s), cfg.track_gate_m)
+        self.memory = TrackMemory()
         self.rows_dropped = {"intruders": 0, "conflicts_out": 0}
         self.rejected_by_topic = {t: 0 for t in cfg.intruder_topics}  # whole intruder messages
         self.withheld = 0            # steps for which no conflicts message could be vouched for
@@ -98,7 +100,7 @@ class ConflictDetector(ManagedNode):
 
     def config_changed(self) -> None:
         self.alert_volumes = alerting.AlertVolumes.of_profile(self.config.profile)  # d_m_m, lookahead_s
-        self.tracks.timeout_ns = int(self.config.intruder_timeout_s * 1e9)
+        self.tracks.timeout_ns = int(max(self.config.intruder_timeout_s, self.config.profile.guidance.intruder_memory_s) * 1e9)
 
     @property
     def rejected(self) -> int:
@@ -241,7 +243,9 @@ class ConflictDetector(ManagedNode):
             ranges = np.full(len(self.angles), np.inf)
         self.tracks.expire(self._clock_ns())
         meta, rows = self.tracks.current()
-        det, table = conflict_table(pos, vel, psi, ranges, self.angles, meta, rows, cfg.profile, z, vz)
+        rows, coasting = remembered(self.memory, pos, vel, psi, ranges, self.angles, meta, rows, self.tracks.stamps(),
+                                    d.stamp_ns, cfg.profile)  # the blind-sector memory (none by default)
+        det, table = conflict_table(pos, vel, psi, ranges, self.angles, meta, rows, cfg.profile, z, vz, coasting)
         table = self._alerts(table, d.stamp_ns, vel)
         table, bad = valid_rows(table, CONFLICT_BOUNDS)  # the controller's own bounds: it refuses nothing we send
         if bad:

@@ -180,6 +180,49 @@ def detect_reference(position: np.ndarray, velocity: np.ndarray, psi: np.ndarray
                      k_crit)
 
 
+@dataclass(frozen=True)
+class IntruderMemory:
+    """Blind-sector memory of B vehicles for N intruders: when each was last in view (``t_s``,
+    -inf never) and the position and velocity it had then (B, N, 2)."""
+
+    t_s: np.ndarray
+    p: np.ndarray
+    v: np.ndarray
+
+    @classmethod
+    def start(cls, batch: int, intruders: int) -> "IntruderMemory":
+        return cls(np.full((batch, intruders), -np.inf), np.zeros((batch, intruders, 2)), np.zeros((batch, intruders, 2)))
+
+
+def remember(memory: IntruderMemory, t_s: float, in_view: np.ndarray, intruder_p: np.ndarray,
+             intruder_v: np.ndarray, memory_s: float) -> tuple[IntruderMemory, np.ndarray, np.ndarray, np.ndarray]:
+    """Blind-sector memory (``GuidanceConfig.intruder_memory_s``; ours, the paper's detection has
+    none): an intruder in view now is remembered with its state; one out of view that was in view
+    within ``memory_s`` is *coasted*, its position predicted on the velocity it was last seen with,
+    p + v (t - t_seen). Returns (the new memory, the states to detect on (B, N, 2) each: the
+    coasted ones where coasting, the given ones elsewhere, and ``coasting`` (B, N)). The caller
+    keeps a coasted intruder in play only while its coasted range is within the sensing range
+    (``with_memory``). The simulator's fused step mirrors both, operation for operation; the
+    detector node keeps the same memory by track (``detection_rows.TrackMemory``)."""
+    in_view = np.asarray(in_view, dtype=bool)
+    t_seen = np.where(in_view, t_s, memory.t_s)
+    p_seen = np.where(in_view[..., None], intruder_p, memory.p)
+    v_seen = np.where(in_view[..., None], intruder_v, memory.v)
+    coasting = ~in_view & (t_s - t_seen <= memory_s)
+    with np.errstate(invalid="ignore", over="ignore"):  # never seen: t - t_seen = inf, not used
+        coasted = p_seen + v_seen * (t_s - t_seen)[..., None]
+    p = np.where(coasting[..., None], coasted, intruder_p)
+    v = np.where(coasting[..., None], v_seen, intruder_v)
+    return IntruderMemory(t_seen, p_seen, v_seen), p, v, coasting
+
+
+def with_memory(det: Detection, coasting: np.ndarray, sensing: SensingConfig) -> Detection:
+    """``det`` (detected on ``remember``'s states) with each coasted intruder in play while its
+    coasted range is within the sensing range."""
+    keep = np.asarray(coasting, dtype=bool) & (det.intruder_metrics.range_m <= sensing.range_m)
+    return replace(det, intruder_valid=det.intruder_valid | keep)
+
+
 def relative_altitude(intruders: np.ndarray, own_z_m: float, own_vz_m_s: float
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(dz, dvz, unknown) of intruder rows (N, 8: ``wire.INTRUDER_FIELDS``; planar rows of 6

@@ -129,6 +129,11 @@ class GuidanceConfig:
         0.0, 100.0, doc="SUM: standard deviation of an intruder's position, per axis (m)"))
     sum_velocity_sigma_m_s: float = field(default=0.0, metadata=bounded(
         0.0, 100.0, doc="SUM: standard deviation of an intruder's velocity, per axis (m/s)"))
+    #: blind-sector memory (``perception.remember``): an intruder that leaves the field of regard
+    #: stays in play for this long, coasted on the state it was last seen with, while its coasted
+    #: position is within the sensing range. 0 (the default) is the paper's memoryless detection
+    intruder_memory_s: float = field(default=0.0, metadata=bounded(
+        0.0, 120.0, doc="how long an intruder out of view stays in play, coasted (s; 0 = off)"))
 
     @property
     def sum_widening(self) -> tuple[float, float]:

@@ -122,5 +122,9 @@ class TrackTable:
         meta = np.column_stack([self.rows[order, 5], self.source[order], self.track[order]]).astype(float)
         return meta.reshape(-1, 3), self.rows[order]
 
+    def stamps(self) -> np.ndarray:
+        """The stamp (ns) of each live track's last report, in ``current``'s order."""
+        return self.stamp_ns[np.argsort(self.track, kind="stable")]
+
     def clear(self) -> None:
         self._keep(np.zeros(len(self.track), dtype=bool))

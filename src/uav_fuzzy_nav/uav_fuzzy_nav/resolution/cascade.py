@@ -25,7 +25,7 @@ def _manoeuvre(profile: Profile) -> CascadeController:
     chose for this profile (``<name>_manoeuvre.yaml``); a profile that already selects the
     ``manoeuvre`` resolution (or is a ``*_manoeuvre`` profile) is flown as it is. The cruise speed
     and SUM's uncertainties stay the given profile's (the Monte Carlo sets the speed to the
-    encounter set's)."""
+    encounter set's), and so does its blind-sector memory if it sets one."""
     if profile.guidance.intruder_resolution == "manoeuvre" or profile.name.endswith(MANOEUVRE_SUFFIX):
         return CascadeController.from_config(profile)
     from ..profile import load_profile
@@ -39,6 +39,8 @@ def _manoeuvre(profile: Profile) -> CascadeController:
     # SUM's uncertainties describe the sensor, not the tuned guidance: they stay the given profile's
     g = profile.guidance
     guidance = replace(tuned.guidance, sum_z=g.sum_z, sum_position_sigma_m=g.sum_position_sigma_m,
-                       sum_velocity_sigma_m_s=g.sum_velocity_sigma_m_s)
+                       sum_velocity_sigma_m_s=g.sum_velocity_sigma_m_s,
+                       # the blind-sector memory: the given profile's if it sets one, else the tuned one's
+                       intruder_memory_s=g.intruder_memory_s or tuned.guidance.intruder_memory_s)
     own = with_cruise_speed(replace(profile, guidance=guidance, alerts=tuned.alerts), g.cruise_speed_m_s)
     return CascadeController.from_config(own)

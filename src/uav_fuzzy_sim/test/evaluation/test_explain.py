@@ -23,7 +23,7 @@ def test_the_trace_flies_the_monte_carlos_encounter():
 
 def synthetic(in_view, bearing, sep):
     n = len(in_view)
-    return {"t_s": 0.05 * np.arange(n), "sep_m": np.asarray(sep, float), "in_view": np.asarray(in_view),
+    return {"t_s": 0.05 * np.arange(n), "sep_m": np.asarray(sep, float), "sensed": np.asarray(in_view),
             "rel_bearing_deg": np.asarray(bearing, float), "mode": np.zeros(n, int)}
 
 
@@ -34,6 +34,12 @@ def test_the_diagnosis_names_the_blind_sector_the_range_or_the_resolution():
     assert "range" in d.cause
     d = explain.diagnose(synthetic([1, 1, 1, 1], [10, 20, 30, 30], [5, 4, 3, 2]), 2, AGILE)
     assert "in view at the closest approach" in d.cause and d.in_view_at_min
+    memory = explain.diagnose({**synthetic([1, 1, 0, 0], [120, 134.9, 150, 160], [5, 4, 3, 2]),
+                               "in_play": np.array([1, 1, 1, 0])}, 4, load_profile("agile_manoeuvre"))
+    assert "longer than the 60 s memory" in memory.cause
+    coasted = explain.diagnose({**synthetic([1, 1, 0, 0], [120, 134.9, 150, 160], [5, 4, 3, 2]),
+                                "in_play": np.array([1, 1, 1, 1])}, 5, load_profile("agile_manoeuvre"))
+    assert coasted.cause.startswith("remembered")
     d = explain.diagnose(synthetic([0, 0], [0, 0], [5, 4]), 3, AGILE)
     assert d.cause.startswith("never") and d.last_in_view_s == np.inf
 

@@ -214,6 +214,60 @@ def test_the_manoeuvre_resolution_flies_the_same_encounters_in_both_engines(prof
     assert a["alerted"].any()
 
 
+#: encounters of the study's test set (seed 2001) whose intruder overtakes through the blind sector
+#: behind the field of regard (docs/evaluation.md "The induced losses, one by one")
+BLIND_SECTOR = [4169, 5350, 3584, 4559]
+
+
+@pytest.mark.parametrize("profile", ["agile", "paper"])
+def test_the_blind_sector_memory_flies_the_same_in_both_engines_and_keeps_those_intruders_off(profile):
+    """perception.remember in closed_loop_step (numpy) against the fused kernel's mirror, on the
+    encounters whose losses it exists for; without memory both engines lose r_a in some of them
+    while straight flight does not, with it none does."""
+    from uav_fuzzy_sim.evaluation import study
+    base = load_profile(profile)
+    es = study.SetSpec("test", 10000, 2001, 1.5, (-2.0, 2.0), (0.5, 1.5), (15.0, 55.0)).generate(base).take(
+        np.array(BLIND_SECTOR))
+    prof = with_cruise_speed(base, 1.5)
+    r_a = prof.guidance.r_a_m
+    straight = mc.run_set(es, "none", prof, chunk=4, progress=False)["min_sep_m"]
+    assert (straight >= r_a).all()
+    results = {}
+    for memory in (0.0, 60.0):
+        flown = with_guidance(load_profile(f"{profile}_manoeuvre"), cruise_speed_m_s=1.5, intruder_memory_s=memory)
+        a = mc.run_set(es, "fuzzy_manoeuvre", flown, chunk=4, progress=False)
+        b = mc.run_set(es, "fuzzy_manoeuvre", flown, chunk=4, progress=False, engine="reference")
+        for key in ("min_sep_m", "alerted", "path_m", "progress_m"):
+            np.testing.assert_allclose(a[key].astype(float), b[key].astype(float), rtol=0, atol=1e-9,
+                                       err_msg=f"{memory} {key}")
+        results[memory] = a["min_sep_m"]
+    assert (results[0.0] < r_a).any()
+    assert (results[60.0] >= r_a).all()
+
+
+def test_the_fused_loop_carries_the_memory_in_its_state():
+    """FusedLoop's state() gives the memory back, and a loop started from it goes on alike."""
+    sc, ctrl, recorded = _recorded("s6_fast_uav_intruder")
+    prof = with_guidance(ctrl.profile, intruder_memory_s=5.0)
+    from uav_fuzzy_nav.guidance import CascadeController
+    mem_ctrl = CascadeController.from_config(prof)
+    start = recorded[0][0]
+    whole = FusedLoop(start, sc.world, mem_ctrl)
+    for _ in range(200):
+        whole.step()
+    first = FusedLoop(start, sc.world, mem_ctrl)
+    for _ in range(100):
+        first.step()
+    mid = first.state()
+    assert np.isfinite(mid.memory.t_s).any()  # the intruder was seen
+    second = FusedLoop(mid, sc.world, mem_ctrl)
+    for _ in range(100):
+        second.step()
+    a, b = whole.state(), second.state()
+    np.testing.assert_array_equal([a.uav.x_m, a.uav.y_m], [b.uav.x_m, b.uav.y_m])
+    np.testing.assert_array_equal(a.memory.t_s, b.memory.t_s)
+
+
 def test_bad_engine_is_refused():
     es = enc.generate(2, 0, load_profile("agile"))
     with pytest.raises(ValueError, match="engine"):

@@ -3,10 +3,12 @@ separation (no ROS). For studying a Monte Carlo's losses one by one.
 
 ``trace`` flies one encounter of a set through ``closed_loop_step`` with the numpy reference of
 every stage (the compiled runs give the same separation: tested) and records, at every step, the
-true states, what the detection saw of the intruder (in view or not, its relative bearing, d_c,
-tau) and the command. ``diagnose`` reduces a trace to the facts that name a loss's cause: the
-minimum separation and when, whether the intruder was in view then, when and at which relative
-bearing it was last in view, how often it went in and out of view, and the mode at the loss.
+true states, what the detection saw of the intruder (``sensed``: inside the field of regard and
+the sensing range, the sensor's rule on the true geometry; ``in_play``: what the detection
+considered, which includes a remembered intruder, ``perception.remember``; its relative bearing,
+d_c, tau) and the command. ``diagnose`` reduces a trace to the facts that name a loss's cause: the
+minimum separation and when, whether the intruder was sensed then, when and at which relative
+bearing it was last sensed, how often it went in and out of view, and the mode at the loss.
 
     python -m uav_fuzzy_sim.evaluation.explain --study-set test --profile paper --induced
     python -m uav_fuzzy_sim.evaluation.explain --generate 2000 --seed 7 --index 17 --csv out.csv
@@ -26,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from uav_fuzzy_nav.guidance import CRUISE
+from uav_fuzzy_nav.perception import in_field_of_regard
 from uav_fuzzy_nav.profile import Profile, load_profile, with_cruise_speed
 from uav_fuzzy_nav.resolution.registry import CONTROLLERS, make_controller
 
@@ -36,7 +39,7 @@ from ..sim.world import World
 from . import encounters as enc
 
 COLUMNS = ("t_s", "x_m", "y_m", "psi_deg", "v_m_s", "omega_deg_s", "sep_m", "mode", "v_cmd_m_s", "omega_cmd_deg_s",
-           "direction", "in_view", "rel_bearing_deg", "d_c_m", "tau_s")
+           "direction", "sensed", "in_play", "rel_bearing_deg", "d_c_m", "tau_s")
 
 
 @dataclass(frozen=True)
@@ -55,8 +58,8 @@ class Diagnosis:
 
     def line(self) -> str:
         return (f"#{self.index}: min sep {self.min_sep_m:.3f} m at t {self.t_min_s:.2f} s, "
-                f"{'in view' if self.in_view_at_min else 'out of view'}, mode {'CRUISE' if self.mode_at_min == CRUISE else self.mode_at_min}; "
-                f"last in view {self.last_in_view_s:.2f} s before at relative bearing {self.last_rel_bearing_deg:.1f} deg; "
+                f"{'sensed' if self.in_view_at_min else 'not sensed'}, mode {'CRUISE' if self.mode_at_min == CRUISE else self.mode_at_min}; "
+                f"last sensed {self.last_in_view_s:.2f} s before at relative bearing {self.last_rel_bearing_deg:.1f} deg; "
                 f"{self.view_changes} view changes: {self.cause}")
 
 
@@ -73,11 +76,14 @@ def trace(es: enc.EncounterSet, index: int, controller: str, profile: Profile) -
         p, v = enc.intruder_track(one, k * dt)
         u = state.uav
         sep = float(np.hypot(*(p[0, 0] - u.position[0])))
+        rel = p[0, 0] - u.position[0]
+        sensed = bool(in_field_of_regard(np.arctan2(rel[1], rel[0]) - u.psi_rad[0], np.hypot(*rel),
+                                         ctrl.profile.sensing))
         state, rec = closed_loop_step(state, world, ctrl, p, v, engine=eng)
         d, c = rec.detection, rec.command
         rows.append((k * dt, u.x_m[0], u.y_m[0], np.degrees(u.psi_rad[0]), u.v_m_s[0], np.degrees(u.omega_rad_s[0]),
                      sep, int(c.mode[0]), c.v_m_s[0], np.degrees(c.omega_rad_s[0]), int(c.direction[0]),
-                     bool(d.intruder_valid[0, 0]), np.degrees(d.intruder_rel_bearing_rad[0, 0]),
+                     sensed, bool(d.intruder_valid[0, 0]), np.degrees(np.arctan2(rel[1], rel[0]) - u.psi_rad[0]),
                      d.intruder_metrics.d_c_m[0, 0], d.intruder_metrics.tau_s[0, 0]))
     cols = list(zip(*rows))
     return {name: np.asarray(col) for name, col in zip(COLUMNS, cols)}
@@ -86,17 +92,23 @@ def trace(es: enc.EncounterSet, index: int, controller: str, profile: Profile) -
 def diagnose(tr: dict[str, np.ndarray], index: int, profile: Profile) -> Diagnosis:
     """The closest approach of a trace and the cause it points to."""
     k = int(np.argmin(tr["sep_m"]))
-    seen = tr["in_view"][: k + 1].astype(bool)
+    seen = tr["sensed"][: k + 1].astype(bool)
+    in_play = tr.get("in_play", tr["sensed"])[: k + 1].astype(bool)
     last = np.flatnonzero(seen)
     changes = int(np.sum(seen[1:] != seen[:-1]))
     if not len(last):
         return Diagnosis(index, float(tr["sep_m"][k]), float(tr["t_s"][k]), False, int(tr["mode"][k]), np.inf,
                          np.nan, changes, "never in view before the closest approach")
     j = last[-1]
-    bearing = float(tr["rel_bearing_deg"][j])
+    bearing = float((tr["rel_bearing_deg"][j] + 180.0) % 360.0 - 180.0)
     edge = abs(abs(bearing) - np.degrees(profile.sensing.half_for_rad)) < 1.0
     if seen[k]:
         cause = "in view at the closest approach: the resolution did not keep r_a"
+    elif in_play[k]:
+        cause = "remembered (out of view, coasted) at the closest approach: the resolution did not keep r_a"
+    elif edge and in_play[j:].any() and (~in_play[j:]).any() and profile.guidance.intruder_memory_s > 0:
+        cause = (f"left the field of regard through its edge and stayed out of view longer than the "
+                 f"{profile.guidance.intruder_memory_s:g} s memory")
     elif edge:
         cause = ("left the field of regard through its edge into the blind sector behind, and the "
                  "own-ship, no longer avoiding what it could not see, closed on it")
@@ -161,11 +173,12 @@ def main(argv: list[str] | None = None) -> int:
     picks = args.index if args.index else induced(es, args.controller, profile, args.workers).tolist()
     print(f"{args.controller} under {args.profile} ({len(es)} encounters): "
           + (f"{len(picks)} induced losses of separation" if args.induced else f"tracing {len(picks)}"))
+    flown = make_controller(args.controller, profile).profile  # the stage's own (fuzzy_manoeuvre: the tuned one)
     for n, i in enumerate(picks):
         tr = trace(es, i, args.controller, profile)
         print(f"angle {es.angle_deg[i, 0]:.1f} deg, speed ratio {es.speed_ratio[i, 0]:.2f}, miss {es.miss_m[i, 0]:.3f} m, "
               f"CPA {es.t_cpa_s[i, 0]:.1f} s")
-        print("  " + diagnose(tr, i, profile).line())
+        print("  " + diagnose(tr, i, flown).line())
         if args.csv and n == 0:
             Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
             with open(args.csv, "w", newline="") as f:

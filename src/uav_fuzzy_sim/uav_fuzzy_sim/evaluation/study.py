@@ -95,6 +95,9 @@ OPTIONS: tuple[tuple[str, dict], ...] = (
     ("+ least-cost sense", {"manoeuvre_sense": "least_cost"}),
     ("+ clear-path release", {"release_rule": "clear_path"}),
     ("+ prefer the waypoint", {"manoeuvre_prefer": "waypoint"}),
+    # the detection's blind-sector memory (perception.remember; added 2026-12-25 after the
+    # induced losses of the test set were traced to intruders leaving the field of regard)
+    ("+ blind-sector memory", {"intruder_memory_s": 10.0}),
 )
 TEST_CONTROLLERS = ("none", "fuzzy", "fuzzy_tuned", "fuzzy_manoeuvre", "orca")
 #: objective weights: p_los + W_NMAC x NMAC rate among resolvable + W_INDUCED x induced-LOS rate

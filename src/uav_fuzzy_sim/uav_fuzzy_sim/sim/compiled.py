@@ -183,8 +183,10 @@ def loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdi
     """One closed-loop step of vehicle ``b``, in place; ``cmd[b]`` gets (v_c, omega_c, mode, eta,
     kind, index, direction). ``sensing`` = (half field of regard, range, d_m, look-ahead, ahead
     angle, waypoint radius, abort radius, the resolution sense rule (``conflict.sense_code``), SUM's
-    widening z sigma_p and z sigma_v (``GuidanceConfig.sum_widening``));
-    ``scratch`` = (ranges, the detection's work arrays, fis_out).
+    widening z sigma_p and z sigma_v (``GuidanceConfig.sum_widening``), the blind-sector memory
+    ``intruder_memory_s``); ``scratch`` = (ranges, the detection's work arrays, fis_out, memory), memory
+    = (t_seen (B, N), p_seen (B, N, 2), v_seen (B, N, 2), the coasted states (N, 2) twice, coasting (N,),
+    the clock (1,): this step's time, as ``closed_loop_step``'s ``t_s``) (``perception.remember``).
     A stage whose ``prm`` says cruise only (the ``none`` stage) flies U_I alone: no detection,
     mode CRUISE, as its ``step`` commands.
 
@@ -193,7 +195,7 @@ def loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdi
     per vehicle per step -- 2.4 us of a step as a call. Its arguments stay at 30 or fewer
     (``scratch`` is one tuple) because numba cannot inline a call that CPython compiles with
     ``*args``, as it does past 30 positional arguments."""
-    ranges, det, fis_out = scratch
+    ranges, det, fis_out, memory = scratch
     half_for, range_max, d_m, lookahead, ahead = sensing[0], sensing[1], sensing[2], sensing[3], sensing[4]
     px, py, hd, sp, om = x[b], y[b], psi[b], v[b], w[b]
     cast_row(px, py, hd, rel, edges, e_vec, poly_off, poly_bound, circles, range_max, True, ranges)
@@ -218,6 +220,34 @@ def loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdi
                      lookahead, int(sensing[7]),
                      rng, bearing, theta, d_c, d_p, tau, conflict, v_r, h_cw, h_acw, f_cw, f_acw, res_dir,
                      heading, valid, rel_b, i_rel, s_u)
+    if sensing[10] > 0.0:  # blind-sector memory: perception.remember, then in play within range
+        seen_t, seen_p, seen_v, ip_eff, iv_eff, coast, clock = memory
+        t = clock[0]
+        any_coast = False
+        for n in range(ip.shape[1]):
+            if valid[n]:
+                seen_t[b, n] = t
+                seen_p[b, n, 0], seen_p[b, n, 1] = ip[b, n, 0], ip[b, n, 1]
+                seen_v[b, n, 0], seen_v[b, n, 1] = iv[b, n, 0], iv[b, n, 1]
+            c = (not valid[n]) and (t - seen_t[b, n] <= sensing[10])
+            coast[n] = c
+            if c:
+                dt_seen = t - seen_t[b, n]
+                ip_eff[n, 0] = seen_p[b, n, 0] + seen_v[b, n, 0] * dt_seen
+                ip_eff[n, 1] = seen_p[b, n, 1] + seen_v[b, n, 1] * dt_seen
+                iv_eff[n, 0], iv_eff[n, 1] = seen_v[b, n, 0], seen_v[b, n, 1]
+                any_coast = True
+            else:
+                ip_eff[n, 0], ip_eff[n, 1] = ip[b, n, 0], ip[b, n, 1]
+                iv_eff[n, 0], iv_eff[n, 1] = iv[b, n, 0], iv[b, n, 1]
+        if any_coast:
+            detect_intruders(px, py, vx, vy, hd, ip_eff, iv_eff, half_for, range_max, d_m, sensing[8], sensing[9],
+                             lookahead, int(sensing[7]),
+                             rng, bearing, theta, d_c, d_p, tau, conflict, v_r, h_cw, h_acw, f_cw, f_acw, res_dir,
+                             heading, valid, rel_b, i_rel, s_u)
+            for n in range(ip.shape[1]):
+                if coast[n] and rng[n] <= range_max:
+                    valid[n] = True
     v_c, w_c, mode, eta, kind, index, direction, keep = cascade_row(
         px, py, hd, sp, om, waypoints[b, i_wp, 0], waypoints[b, i_wp, 1], act >= n_wp - 1,
         s_range, s_bearing, s_side, valid, rng, d_c, tau, conflict, res_dir, (h_cw, h_acw, f_cw, f_acw),
@@ -233,6 +263,12 @@ def loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdi
     x[b], y[b], psi[b], v[b], w[b] = dynamics_row(px, py, hd, sp, om, v_c, w_c, dp)
 
 
+def memory_scratch(seen_t: np.ndarray, seen_p: np.ndarray, seen_v: np.ndarray):
+    """``loop_row``'s memory tuple over the given (B, N) memory arrays (C-contiguous, updated in place)."""
+    n = seen_t.shape[1]
+    return (seen_t, seen_p, seen_v, np.empty((n, 2)), np.empty((n, 2)), np.zeros(n, np.bool_), np.zeros(1))
+
+
 def detection_scratch(n: int):
     """The per-vehicle work arrays of ``loop_row`` for N intruders."""
     f = [np.empty(n) for _ in range(6)]
@@ -244,25 +280,27 @@ def detection_scratch(n: int):
 @kernel
 def step_batch(x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdir, ip, iv,
                rel, edges, e_vec, poly_off, poly_bound, circles, sensing, prm, dp, oa, oa_work, pt, pt_work,
-               ranges, det, fis_out, cmd):
+               ranges, det, fis_out, memory, cmd):
     """loop_row over every vehicle (one step)."""
     for b in range(x.shape[0]):
         loop_row(b, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdir, ip, iv,
                  rel, edges, e_vec, poly_off, poly_bound, circles, sensing, prm, dp, oa, oa_work, pt, pt_work,
-                 (ranges, det, fis_out), cmd)
+                 (ranges, det, fis_out, memory), cmd)
 
 
 @kernel
 def fly_encounters(steps, x, y, psi, v, w, waypoints, status, active, g_mode, g_dir, g_sdir, p0, iv,
                    rel, edges, e_vec, poly_off, poly_bound, circles, sensing, prm, dp, oa, oa_work, pt, pt_work,
-                   ranges, det, fis_out, cmd, ip, has_static, route_tol, psi_tol,
+                   ranges, det, fis_out, memory, cmd, ip, has_static, route_tol, psi_tol,
                    min_sep, min_static, alerted, path, last_alert, rejoined):
     """Every encounter for ``steps`` steps with montecarlo.run_chunk's ground-truth bookkeeping
     (separation measured from the simulator's state before each step)."""
     dt = dp[D_DT]
     n_int = p0.shape[1]
-    scratch = (ranges, det, fis_out)
+    scratch = (ranges, det, fis_out, memory)
+    clock = memory[6]
     for b in range(x.shape[0]):
+        clock[0] = 0.0  # as closed_loop_step's t_s: 0 + dt + dt ..., the memory's clock
         for k in range(steps):
             t = k * dt
             px, py = x[b], y[b]
@@ -287,3 +325,4 @@ def fly_encounters(steps, x, y, psi, v, w, waypoints, status, active, g_mode, g_
                 rejoined[b] = -1
             elif rejoined[b] < 0 and last_alert[b] >= 0 and on_route:
                 rejoined[b] = k
+            clock[0] = clock[0] + dt

@@ -13,7 +13,7 @@ import numpy as np
 from uav_fuzzy_nav import mission as ms
 from uav_fuzzy_nav.conflict import sense_code
 from uav_fuzzy_nav.guidance import CascadeController, Command, GuidanceState
-from uav_fuzzy_nav.perception import Detection, scan_angles, with_vertical
+from uav_fuzzy_nav.perception import Detection, IntruderMemory, remember, scan_angles, with_memory, with_vertical
 from uav_fuzzy_nav.profile import Profile
 from uav_fuzzy_nav.resolution.stage import ResolutionStage
 
@@ -29,6 +29,7 @@ class LoopState:
     uav: UAVState
     mission: ms.MissionState
     guidance: GuidanceState
+    memory: IntruderMemory | None = None  # the detection's blind-sector memory (None: none yet)
 
 
 @dataclass(frozen=True)
@@ -80,6 +81,15 @@ def closed_loop_step(state: LoopState, world: World, controller: ResolutionStage
     controller.observe_scan(ranges)  # for the stages that use every return
     det = engine.detect(position, velocity, uav.psi_rad, ranges, rel, intruder_p, intruder_v, profile.sensing,
                         profile.guidance)
+    memory = state.memory
+    if g.intruder_memory_s > 0.0 and intruder_p.shape[1]:  # blind-sector memory (perception.remember)
+        if memory is None:
+            memory = IntruderMemory.start(batch, intruder_p.shape[1])
+        memory, p_eff, v_eff, coasting = remember(memory, state.t_s, det.intruder_valid, intruder_p, intruder_v,
+                                                  g.intruder_memory_s)
+        if coasting.any():
+            det = with_memory(engine.detect(position, velocity, uav.psi_rad, ranges, rel, p_eff, v_eff,
+                                            profile.sensing, profile.guidance), coasting, profile.sensing)
     if vertical is not None:  # (dz, dvz) (B, N) of every intruder: the detector's vertical test
         det = with_vertical(det, vertical[0], vertical[1], profile.guidance)
     cmd, gstate = engine.resolve(controller)(det, position, uav.psi_rad, uav.v_m_s, uav.omega_rad_s,
@@ -90,7 +100,7 @@ def closed_loop_step(state: LoopState, world: World, controller: ResolutionStage
     w_c = np.where(done, 0.0, cmd.omega_rad_s)
     new_uav = step(uav, v_c, w_c, profile.vehicle)
     dt = profile.vehicle.dt_s
-    return (LoopState(state.t_s + dt, new_uav, mission, gstate),
+    return (LoopState(state.t_s + dt, new_uav, mission, gstate, memory),
             StepRecord(det, cmd))
 
 
@@ -116,11 +126,13 @@ class FusedLoop:
         gd = prof.guidance
         self.sensing = np.array([prof.sensing.half_for_rad, prof.sensing.range_m, gd.d_m_m, gd.lookahead_s,
                                  np.radians(gd.track_angle_deg), gd.waypoint_radius_m, gd.abort_radius_m,
-                                 float(sense_code(gd.resolution_sense)), *gd.sum_widening])
+                                 float(sense_code(gd.resolution_sense)), *gd.sum_widening, gd.intruder_memory_s])
         self.kernel_args = (*world.kernel_arrays, self.sensing, *controller.kernel[:1],
                             compiled.dynamics_params(prof.vehicle), *controller.kernel[1:])
         n = self.g_dir.shape[1]
-        self.scratch = (np.empty(len(self.rel)), compiled.detection_scratch(n), np.empty(2))
+        mem = state.memory or IntruderMemory.start(len(self.x), n)
+        self.memory = compiled.memory_scratch(*(c(a) for a in (mem.t_s, mem.p, mem.v)))
+        self.scratch = (np.empty(len(self.rel)), compiled.detection_scratch(n), np.empty(2), self.memory)
         self.cmd = np.zeros((len(self.x), 7))
 
     def step(self, intruder_p: np.ndarray | None = None, intruder_v: np.ndarray | None = None) -> np.ndarray:
@@ -131,6 +143,7 @@ class FusedLoop:
             p, v = self.world.intruder_states(self.t_s)
             intruder_p = np.broadcast_to(p, (B,) + p.shape)
             intruder_v = np.broadcast_to(v, (B,) + v.shape)
+        self.memory[6][0] = self.t_s  # the memory's clock, as closed_loop_step's t_s
         compiled.step_batch(self.x, self.y, self.psi, self.v, self.w, self.waypoints, self.status, self.active,
                             self.g_mode, self.g_dir, self.g_sdir, intruder_p, intruder_v, self.rel,
                             *self.kernel_args, *self.scratch, self.cmd)
@@ -140,5 +153,6 @@ class FusedLoop:
     def state(self) -> LoopState:
         uav = UAVState(self.x.copy(), self.y.copy(), self.psi.copy(), self.v.copy(), self.w.copy())
         mission = ms.MissionState(self.waypoints.copy(), self.status.copy(), self.active.copy())
+        memory = IntruderMemory(*(a.copy() for a in self.memory[:3]))
         return LoopState(self.t_s, uav, mission, GuidanceState(self.g_mode.copy(), self.g_dir.copy(),
-                                                               self.g_sdir.copy()))
+                                                               self.g_sdir.copy()), memory)
