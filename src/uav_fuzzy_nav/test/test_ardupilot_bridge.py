@@ -93,8 +93,12 @@ def test_arducopter_topics_become_our_odometry_origin_and_commands(bridge):
         assert c.header.frame_id == "base_link"  # body FLU: ArduPilot rotates it with its attitude
         assert (c.twist.linear.x, c.twist.linear.y, c.twist.linear.z, c.twist.angular.z) == (1.5, 0.0, 0.0, 0.2)
         n_odom = len(odoms)
+        bad_from_ns = node.get_clock().now().nanoseconds
         spin_for(1.0, bad_pose=True)  # a broken pose: no odometry from it, the node lives on
-        assert len(odoms) == n_odom
+        # (an odometry of a good pose still in flight may arrive now: none stamped with a broken one)
+        stamp_ns = lambda o: o.header.stamp.sec * 10**9 + o.header.stamp.nanosec  # noqa: E731
+        assert not [o for o in odoms[n_odom:] if stamp_ns(o) >= bad_from_ns], len(odoms) - n_odom
+        n_odom = len(odoms)
         spin_for(0.5)
         assert len(odoms) > n_odom
     finally:
