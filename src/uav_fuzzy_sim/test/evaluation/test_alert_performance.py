@@ -123,3 +123,6 @@ def test_the_command_writes_the_table_and_refuses_bad_arguments(tmp_path, capsys
         assert ap.main([*bad, "--out", str(tmp_path / "bad")]) == 2
         assert flag in capsys.readouterr().err
     assert not (tmp_path / "bad").exists()
+    (tmp_path / "a_file").write_text("")
+    assert ap.main(["--generate", "5", "--profile", "agile", "--out", str(tmp_path / "a_file")]) == 2
+    assert "--out" in capsys.readouterr().err

@@ -52,3 +52,5 @@ def test_the_command_traces_and_refuses_bad_arguments(tmp_path, capsys):
     assert "--index" in capsys.readouterr().err
     assert explain.main(["--study-set", "nope", "--index", "0"]) == 2
     assert "--study-set" in capsys.readouterr().err
+    assert explain.main(["--generate", "3", "--seed", "21", "--index", "1", "--csv", str(tmp_path)]) == 2  # a directory
+    assert "--csv" in capsys.readouterr().err

@@ -270,9 +270,13 @@ def main(argv: list[str] | None = None) -> int:
                     s = summarize(timeline(es, p, sigma, sigma, seed=args.seed), p, es.weight)
                     rows.append({"profile": profile.name, "set": name, "sigma": sigma, "sum_z": z, **s})
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "alerting.json").write_text(json.dumps({"rows": rows, "seconds": time.perf_counter() - t0}, indent=1))
-    (out / "alerting.md").write_text(table(rows))
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "alerting.json").write_text(json.dumps({"rows": rows, "seconds": time.perf_counter() - t0}, indent=1))
+        (out / "alerting.md").write_text(table(rows))
+    except OSError as exc:
+        print(f"error: --out: {exc}", file=sys.stderr)
+        return 2
     print(table(rows), end="")
     print(f"-> {out / 'alerting.md'} ({time.perf_counter() - t0:.1f} s)")
     return 0

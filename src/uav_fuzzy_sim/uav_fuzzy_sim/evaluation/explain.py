@@ -180,11 +180,15 @@ def main(argv: list[str] | None = None) -> int:
               f"CPA {es.t_cpa_s[i, 0]:.1f} s")
         print("  " + diagnose(tr, i, flown).line())
         if args.csv and n == 0:
-            Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
-            with open(args.csv, "w", newline="") as f:
-                w = csv.writer(f)
-                w.writerow(COLUMNS)
-                w.writerows(zip(*(tr[c] for c in COLUMNS)))
+            try:
+                Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
+                with open(args.csv, "w", newline="") as f:
+                    w = csv.writer(f)
+                    w.writerow(COLUMNS)
+                    w.writerows(zip(*(tr[c] for c in COLUMNS)))
+            except OSError as exc:
+                print(f"error: --csv: {exc}", file=sys.stderr)
+                return 2
     return 0
 
 
