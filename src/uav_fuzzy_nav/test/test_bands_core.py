@@ -9,7 +9,7 @@ import pytest
 from uav_fuzzy_nav import bands as bd
 from uav_fuzzy_nav import compiled
 from uav_fuzzy_nav.configio import ConfigError, from_mapping
-from uav_fuzzy_nav.profile import BandsConfig, Profile, load_profile
+from uav_fuzzy_nav.profile import BandsConfig, Profile, load_profile, with_guidance
 
 
 def scene(rng, B, N, prof):
@@ -41,6 +41,37 @@ def test_compiled_bands_equal_the_numpy_reference(profile):
     coarse = replace(prof, bands=replace(prof.bands, time_step_s=0.25))
     assert (bd.compute_bands(*args, coarse).heading_conflict == bd.compute_bands_reference(*args, coarse)
             .heading_conflict).all()
+    # with sensor uncertainty mitigation on: equal again, and more candidates in conflict
+    wide = with_guidance(prof, sum_z=2.0, sum_position_sigma_m=0.25, sum_velocity_sigma_m_s=0.1)
+    a_w, r_w = bd.compute_bands(*args, wide), bd.compute_bands_reference(*args, wide)
+    np.testing.assert_array_equal(a_w.heading_conflict, r_w.heading_conflict)
+    np.testing.assert_array_equal(a_w.speed_conflict, r_w.speed_conflict)
+    finite = np.isfinite(r_w.heading_time_to_los_s)
+    np.testing.assert_allclose(a_w.heading_time_to_los_s[finite], r_w.heading_time_to_los_s[finite], rtol=0, atol=1e-9)
+    assert (a.heading_conflict <= a_w.heading_conflict).all() and a_w.heading_conflict.sum() > a.heading_conflict.sum()
+
+
+@pytest.mark.parametrize("fn", [bd.compute_bands, bd.compute_bands_reference])
+def test_sum_widens_the_separation_by_the_uncertainty_grown_by_the_chord_end(fn):
+    """Straight ahead, an intruder head-on with a lateral miss of 3.3 m (d_m 3 m): free
+    without SUM; with z sigma_v = 0.1 m/s the protected distance at the closest approach is
+    3 + 0.1 t, so the miss is a conflict when the CPA is 5 s away and free when it is 2 s away
+    (and with z sigma_p = 0.5 m, a conflict at once at any range)."""
+    prof = load_profile("agile")
+    ahead = int(np.argmin(np.abs(bd.candidate_headings(prof))))  # the candidate heading 0
+
+    def straight_ahead_in_conflict(cpa_s, widen_p=0.0, widen_v=0.0):
+        p = with_guidance(prof, sum_z=1.0, sum_position_sigma_m=widen_p, sum_velocity_sigma_m_s=widen_v)
+        v = prof.vehicle.v_min_m_s  # closing at v + 1 m/s
+        ip = np.array([[[cpa_s * (v + 1.0), 3.3]]])
+        b = fn(np.zeros((1, 2)), np.zeros(1), np.full(1, v), np.zeros(1), ip, np.array([[[-1.0, 0.0]]]),
+               np.ones((1, 1), bool), p)
+        assert b.heading_min_separation_m[0, ahead] == pytest.approx(3.3, abs=1e-6)  # the true miss, unwidened
+        return bool(b.heading_conflict[0, ahead])
+
+    assert not straight_ahead_in_conflict(5.0) and not straight_ahead_in_conflict(2.0)
+    assert straight_ahead_in_conflict(5.0, widen_v=0.1) and not straight_ahead_in_conflict(2.0, widen_v=0.1)
+    assert straight_ahead_in_conflict(2.0, widen_p=0.5)
 
 
 def test_grids_follow_the_profile():
@@ -107,3 +138,29 @@ def test_non_finite_input_never_reads_free(fn):
     b = fn(pos, np.zeros(3), np.ones(3), np.zeros(3), ip, np.zeros((3, 1, 2)), valid, prof)
     assert b.heading_conflict[:2].all() and b.speed_conflict[:2].all()
     assert (b.heading_time_to_los_s[:2] == 0).all() and not b.heading_conflict[2].any()
+
+
+@pytest.mark.parametrize("fn", [bd.compute_bands, bd.compute_bands_reference])
+def test_the_exactly_opposite_heading_is_free_if_either_turn_clears(fn):
+    """Heading exactly 0, so the candidate -180 deg is exactly opposite: flown both ways round
+    (DAIDALUS counts it free if either turn reaches it clear). An obstacle-like intruder 3.6 m
+    to the right blocks the right turn only: the heading is free by the left turn; one on
+    each side blocks both: in conflict, at the later of the two losses."""
+    prof = load_profile("agile")
+    opp = int(bd.opposite_candidate(np.zeros(1), bd.candidate_headings(prof))[0])
+    assert opp == 0 and bd.candidate_headings(prof)[opp] == -np.pi
+
+    def bands(*ys):
+        ip = np.array([[[1.5, y] for y in ys]])
+        return fn(np.zeros((1, 2)), np.zeros(1), np.ones(1), np.zeros(1), ip, np.zeros_like(ip),
+                  np.ones((1, len(ys)), bool), prof)
+    right_blocked = bands(-3.6)
+    assert not right_blocked.heading_conflict[0, opp] and right_blocked.opposite_left[0]
+    assert right_blocked.heading_conflict[0, opp + 1]  # -175 deg, reached by the right turn: blocked
+    left_blocked = bands(3.6)
+    assert not left_blocked.heading_conflict[0, opp] and not left_blocked.opposite_left[0]
+    both = bands(-3.6, 3.6)
+    assert both.heading_conflict[0, opp]
+    assert both.heading_time_to_los_s[0, opp] == pytest.approx(right_blocked.heading_time_to_los_s[0, opp + 1], abs=0.2)
+    # off the grid by more than the tolerance: one turn only (the shorter way round), as before
+    assert bd.opposite_candidate(np.array([1e-6]), bd.candidate_headings(prof))[0] == -1

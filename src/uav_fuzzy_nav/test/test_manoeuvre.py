@@ -24,6 +24,7 @@ OPTIONS = [
     {"manoeuvre_sense": "least_cost", "manoeuvre_prefer": "waypoint"},
     {"resolution_speed": "when_needed", "manoeuvre_sense": "least_cost", "release_rule": "clear_path",
      "manoeuvre_heading_step_deg": 15.0, "manoeuvre_horizon_s": 6.0},
+    {"sum_z": 2.0, "sum_position_sigma_m": 0.25, "sum_velocity_sigma_m_s": 0.1},
 ]
 
 
@@ -97,6 +98,22 @@ def test_the_chosen_candidate_is_free_and_the_smallest_deviation_that_is():
         path = propagate(pos, psi, v, omega, np.array([[o]]), np.array([[2.0]]), m)
         t_los, _ = first_loss(path, ip, iv, valid, m)
         assert (t_los[0, 0] == np.inf) == expect_free, o
+
+
+def test_sum_makes_the_candidate_check_keep_the_widened_separation():
+    """With SUM on, the chosen candidate keeps d_m + z sigma_p (here 0.5 m more): it deviates
+    further than without, and the offset chosen without SUM is no longer free."""
+    prof = manoeuvre_profile("agile")
+    wide = manoeuvre_profile("agile", sum_z=2.0, sum_position_sigma_m=0.25)
+    args = head_on(prof, miss_m=0.3, rng_m=14.0)
+    off, _, free = mv.plan_reference(*args, np.array([cf.CW]), prof)
+    off_w, _, free_w = mv.plan_reference(*args, np.array([cf.CW]), wide)
+    assert free[0] and free_w[0] and off_w[0] < off[0] < 0
+    pos, psi, v, omega, wp, valid, ip, iv = args
+    for m, o, expect_free in ((mv.model(wide), off[0], False), (mv.model(wide), off_w[0], True)):
+        t_los, d_min = first_loss(propagate(pos, psi, v, omega, np.array([[o]]), np.array([[2.0]]), m), ip, iv, valid, m)
+        assert (t_los[0, 0] == np.inf) == expect_free
+    assert d_min[0, 0] >= prof.guidance.d_m_m + 0.5
 
 
 def test_at_the_paper_turn_rate_speed_resolves_a_crossing_no_heading_can():

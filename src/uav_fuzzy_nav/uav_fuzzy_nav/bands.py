@@ -23,7 +23,8 @@ the mean speed. The commands, held over each step:
 * speed ``v_cmd`` constant.
 
 *Heading band* of candidate psi_c: ``psi_target = psi_0 + wrap(psi_c - psi_0)`` (the shorter
-way round; exactly opposite, wrap's -pi: to the right) and ``v_cmd = v_0`` (clipped to the
+way round; exactly opposite, both ways round, and the candidate is the better of the two turns:
+free if either clears, else the later loss, as DAIDALUS counts it) and ``v_cmd = v_0`` (clipped to the
 limits, as the vehicle clips a command). *Speed band* of candidate v_c: ``psi_target = psi_0``
 (hold the present heading, the present turn rate cancelled) and ``v_cmd = v_c``: the speed
 approaches v_c through the lag and the acceleration limit.
@@ -31,7 +32,9 @@ approaches v_c through the lag and the acceleration limit.
 **Conflict**: intruders fly straight at constant velocity; a candidate is in conflict when the
 distance to any intruder in view falls below d_m at some t in [0, T], measured along the
 straight chord the UAV flies over each step (the exact closest approach per step, so a loss
-between samples is found). ``time_to_los_s`` is the first such t (inf if none),
+between samples is found). With sensor uncertainty mitigation on (``GuidanceConfig.sum_z``),
+d_m widens as the detector's eq. 10 does, d_m + z sigma_p + z sigma_v t, with t the chord's end
+(``Manoeuvre.chord_separation``). ``time_to_los_s`` is the first such t (inf if none),
 ``min_separation_m`` the least distance over [0, T] (inf with nothing in view). The end point
 (where the manoeuvre puts the UAV after ceil(T / h) steps) is returned for display (the fan).
 An intruder out of view (``valid`` False: outside the 270 deg field of regard or the sensing
@@ -73,6 +76,9 @@ class Bands:
     speed_time_to_los_s: np.ndarray     # (B, S)
     speed_min_separation_m: np.ndarray  # (B, S)
     speed_end_m: np.ndarray             # (B, S, 2)
+    #: (B,) the heading candidate exactly opposite the present heading is reached by the left
+    #: (anticlockwise) turn: its results are that turn's (``opposite_candidate``; else the right's)
+    opposite_left: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -90,6 +96,8 @@ class Manoeuvre:
     lag_theta: float       # 1 - exp(-h / tau_theta)
     lag_v: float           # 1 - exp(-h / tau_v)
     dv_max_m_s: float      # a_max h
+    widen_p_m: float = 0.0    # SUM: z sigma_p (GuidanceConfig.sum_widening; 0: none)
+    widen_v_m_s: float = 0.0  # SUM: z sigma_v
 
     @classmethod
     def of(cls, profile: Profile) -> "Manoeuvre":
@@ -97,16 +105,24 @@ class Manoeuvre:
         h = profile.bands.time_step_s or lim.dt_s
         return cls(h, max(1, math.ceil(g.lookahead_s / h - 1e-9)), g.lookahead_s, g.d_m_m, lim.tau_theta_s,
                    lim.omega_max_rad_s, lim.v_min_m_s, lim.v_max_m_s, 1.0 - math.exp(-h / lim.tau_theta_s),
-                   1.0 - math.exp(-h / lim.tau_v_s), lim.a_max_m_s2 * h)
+                   1.0 - math.exp(-h / lim.tau_v_s), lim.a_max_m_s2 * h, *g.sum_widening)
 
     def vector(self) -> np.ndarray:
         """As ``compiled.bands``' parameter vector."""
         from .compiled import bands as k
         p = np.zeros(k.N_PARAMS)
-        p[[k.P_H, k.P_T, k.P_DM, k.P_TAU_TH, k.P_W_MAX, k.P_V_MIN, k.P_V_MAX, k.P_LAG_TH, k.P_LAG_V, k.P_DV_MAX]] = (
+        p[[k.P_H, k.P_T, k.P_DM, k.P_TAU_TH, k.P_W_MAX, k.P_V_MIN, k.P_V_MAX, k.P_LAG_TH, k.P_LAG_V, k.P_DV_MAX,
+           k.P_WIDEN_P, k.P_WIDEN_V]] = (
             self.step_s, self.lookahead_s, self.d_m_m, self.tau_theta_s, self.omega_max_rad_s, self.v_min_m_s,
-            self.v_max_m_s, self.lag_theta, self.lag_v, self.dv_max_m_s)
+            self.v_max_m_s, self.lag_theta, self.lag_v, self.dv_max_m_s, self.widen_p_m, self.widen_v_m_s)
         return p
+
+    def chord_separation(self, t_end_s: np.ndarray) -> np.ndarray:
+        """The separation a chord ending at ``t_end_s`` must keep: d_m, widened by SUM as the
+        detector widens eq. 10 (``conflict.protected_distance``) with the chord's end as the
+        prediction time, so that the widening over the chord is never less than the uncertainty
+        grown by then (conservative by at most z sigma_v h)."""
+        return cf.protected_distance(self.d_m_m, t_end_s, self.lookahead_s, self.widen_p_m, self.widen_v_m_s)
 
 
 def candidate_headings(profile: Profile) -> np.ndarray:
@@ -131,24 +147,48 @@ def intruders_in_view(position: np.ndarray, psi: np.ndarray, intruder_p: np.ndar
                               profile.sensing)
 
 
+#: a heading candidate this close to exactly opposite the present heading is flown both ways round
+OPPOSITE_TOL_RAD = 1e-9
+
+
+def opposite_candidate(psi: np.ndarray, headings: np.ndarray) -> np.ndarray:
+    """(B,) the index of the heading candidate exactly opposite psi (within ``OPPOSITE_TOL_RAD``), -1 if none."""
+    opp = np.abs(np.abs(cf.wrap_angle(headings[None, :] - psi[:, None])) - np.pi) <= OPPOSITE_TOL_RAD
+    return np.where(opp.any(axis=1), np.argmax(opp, axis=1), -1)
+
+
 def _targets(psi: np.ndarray, v: np.ndarray, headings: np.ndarray, speeds: np.ndarray, m: Manoeuvre):
-    """Per candidate (B, H + S): the unwrapped target heading and the speed command."""
+    """Per candidate (B, H + S + 1): the unwrapped target heading and the speed command. The last
+    column is the left turn to the candidate exactly opposite (``opposite_candidate``; the
+    heading column turns right), flown so that the heading counts free if either turn clears."""
     B = len(psi)
     t_head = psi[:, None] + cf.wrap_angle(headings[None, :] - psi[:, None])
     t_speed = np.repeat(psi[:, None], len(speeds), axis=1)
     v_head = np.repeat(np.clip(v, m.v_min_m_s, m.v_max_m_s)[:, None], len(headings), axis=1)
     v_speed = np.broadcast_to(speeds, (B, len(speeds)))
-    return np.concatenate([t_head, t_speed], axis=1), np.concatenate([v_head, v_speed], axis=1)
+    return (np.concatenate([t_head, t_speed, (psi + np.pi)[:, None]], axis=1),
+            np.concatenate([v_head, v_speed, v_head[:, :1]], axis=1))
 
 
-def _split(headings, speeds, t_los, d_min, end, unknown) -> Bands:
-    """The (B, H + S) results as Bands; a row whose inputs are not all finite (``unknown``) is
-    lost at once on every candidate (separation 0): a state that cannot be predicted never reads free."""
+def _split(headings, speeds, t_los, d_min, end, unknown, psi) -> Bands:
+    """The (B, H + S + 1) results as Bands (the opposite candidate the better of its two turns);
+    a row whose inputs are not all finite (``unknown``) is lost at once on every candidate
+    (separation 0): a state that cannot be predicted never reads free."""
     H = len(headings)
+    j = opposite_candidate(psi, headings)
+    rows = np.flatnonzero(j >= 0)
+    left = np.zeros(len(psi), dtype=bool)
+    if rows.size:  # the left turn where it does better: free where the right turn is not, or a later loss
+        left_better = t_los[rows, -1] > t_los[rows, j[rows]]
+        take = rows[left_better]
+        left[take] = True
+        for a in (t_los, d_min, end):
+            a[take, j[take]] = a[take, -1]
+    t_los, d_min, end = t_los[:, :-1], d_min[:, :-1], end[:, :-1]
     bad = unknown[:, None] | np.isnan(t_los) | np.isnan(d_min)
     t_los, d_min = np.where(bad, 0.0, t_los), np.where(bad, 0.0, d_min)
     return Bands(headings, t_los[:, :H] < np.inf, t_los[:, :H], d_min[:, :H], end[:, :H], speeds,
-                 t_los[:, H:] < np.inf, t_los[:, H:], d_min[:, H:], end[:, H:])
+                 t_los[:, H:] < np.inf, t_los[:, H:], d_min[:, H:], end[:, H:], left)
 
 
 def _unknown(position, psi, v, omega, intruder_p, intruder_v, valid) -> np.ndarray:
@@ -192,7 +232,7 @@ def compute_bands(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: n
                 np.ascontiguousarray(valid, dtype=bool), f64(np.broadcast_to(v_in, np.shape(valid))),
                 f64(np.broadcast_to(v_out, np.shape(valid))), m.steps, m.vector(), t_los, d_min, end)
     return _split(headings, speeds, t_los, d_min, end,
-                  _unknown(position, psi, v, omega, intruder_p, intruder_v, valid))
+                  _unknown(position, psi, v, omega, intruder_p, intruder_v, valid), psi)
 
 
 def propagate(position: np.ndarray, psi: np.ndarray, v: np.ndarray, omega: np.ndarray, target: np.ndarray,
@@ -237,8 +277,9 @@ def first_loss(path: np.ndarray, intruder_p: np.ndarray, intruder_v: np.ndarray,
     q = intruder_p[:, None, :, None, :] + intruder_v[:, None, :, None, :] * t[:, None]  # (B, 1, N, K, 2)
     r = path[:, :, None, :-1, :] - q                                              # (B, C, N, K, 2)
     w = (path[:, :, None, 1:, :] - path[:, :, None, :-1, :]) / m.step_s - intruder_v[:, None, :, None, :]
+    d_k = m.chord_separation(t + m.step_s)                                        # (K,) SUM-widened d_m
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # non-finite rows: _unknown
-        c = np.sum(r * r, -1) - m.d_m_m ** 2
+        c = np.sum(r * r, -1) - d_k ** 2
         a = np.sum(w * w, -1)
         b = np.sum(r * w, -1)
         disc = b * b - a * c
@@ -273,7 +314,7 @@ def compute_bands_reference(position: np.ndarray, psi: np.ndarray, v: np.ndarray
     t_los, d_min = first_loss(path, np.asarray(intruder_p, float), np.asarray(intruder_v, float),
                               np.asarray(valid, bool), m, vertical)
     return _split(headings, speeds, t_los, d_min, path[:, :, -1, :].copy(),
-                  _unknown(position, psi, v, omega, intruder_p, intruder_v, np.asarray(valid, bool)))
+                  _unknown(position, psi, v, omega, intruder_p, intruder_v, np.asarray(valid, bool)), psi)
 
 
 def contiguous_bands(values: np.ndarray, conflict: np.ndarray, circular: bool = False

@@ -12,7 +12,7 @@ over +-180 deg (+180 is -180, to the right), each the bands' manoeuvre (``bands.
 at the rate limit through the lag with a deadbeat capture, then straight), flown at the
 prediction step ``manoeuvre_step_s`` for ``manoeuvre_horizon_s`` (0: the look-ahead T) against
 every intruder in view, straight at constant velocity. A candidate is *free* when no intruder
-comes within d_m over the horizon.
+comes within d_m over the horizon (widened by SUM when it is on, as the bands widen it).
 
 **Options** (GuidanceConfig, each a named choice; the study measures them added one after the
 other, docs/evaluation.md "Beating ORCA"):
@@ -68,7 +68,7 @@ def model(profile: Profile) -> Manoeuvre:
     h, T = g.manoeuvre_step_s, horizon_s(profile)
     return Manoeuvre(h, max(1, math.ceil(T / h - 1e-9)), T, g.d_m_m, lim.tau_theta_s, lim.omega_max_rad_s,
                      lim.v_min_m_s, lim.v_max_m_s, 1.0 - math.exp(-h / lim.tau_theta_s),
-                     1.0 - math.exp(-h / lim.tau_v_s), lim.a_max_m_s2 * h)
+                     1.0 - math.exp(-h / lim.tau_v_s), lim.a_max_m_s2 * h, *g.sum_widening)
 
 
 def offsets(profile: Profile) -> np.ndarray:

@@ -10,7 +10,8 @@ import numpy as np
 from . import kernel
 
 # indices into ``bands.Manoeuvre.vector``
-(P_H, P_T, P_DM, P_TAU_TH, P_W_MAX, P_V_MIN, P_V_MAX, P_LAG_TH, P_LAG_V, P_DV_MAX, N_PARAMS) = range(11)
+(P_H, P_T, P_DM, P_TAU_TH, P_W_MAX, P_V_MIN, P_V_MAX, P_LAG_TH, P_LAG_V, P_DV_MAX, P_WIDEN_P, P_WIDEN_V,
+ N_PARAMS) = range(13)
 
 
 @kernel(inline=True)
@@ -32,9 +33,10 @@ def fly_row(x, y, phi, v, w, target, v_cmd, ip, iv, valid, steps, prm):
 def fly_row_windowed(x, y, phi, v, w, target, v_cmd, ip, iv, valid, v_in, v_out, steps, prm):
     """One manoeuvre of one vehicle: (first loss time or inf, minimum separation (m, inf with
     nothing in view), end x, end y). ``v_in``, ``v_out`` (N,): each intruder's vertical window
-    (``conflict.vertical_window``), the only times a horizontal loss counts; empty: all co-altitude."""
+    (``conflict.vertical_window``), the only times a horizontal loss counts; empty: all co-altitude.
+    The separation of a chord is ``bands.chord_separation`` (d_m, widened by SUM at the chord's end)."""
     windowed = v_in.shape[0] > 0
-    h, lookahead, d2 = prm[P_H], prm[P_T], prm[P_DM] * prm[P_DM]
+    h, lookahead = prm[P_H], prm[P_T]
     tau, w_max, v_min, v_max = prm[P_TAU_TH], prm[P_W_MAX], prm[P_V_MIN], prm[P_V_MAX]
     v_c = _clip(v_cmd, v_min, v_max)
     t_los, d2_min = np.inf, np.inf
@@ -49,6 +51,8 @@ def fly_row_windowed(x, y, phi, v, w, target, v_cmd, ip, iv, valid, v_in, v_out,
         x_new = x + h * v_mid * math.cos(phi_mid)
         y_new = y + h * v_mid * math.sin(phi_mid)
         t0 = h * k
+        d_k = prm[P_DM] + prm[P_WIDEN_P] + prm[P_WIDEN_V] * min(max(t0 + h, 0.0), lookahead)  # chord_separation
+        d2 = d_k * d_k
         for n in range(ip.shape[0]):
             if not valid[n]:
                 continue

@@ -7,11 +7,15 @@ import numpy as np
 
 from .. import conflict as cf
 from ..guidance import INTRUDER, GuidanceState
-from ..bands import choose, compute_bands, compute_bands_reference
+from ..bands import OPPOSITE_TOL_RAD, choose, compute_bands, compute_bands_reference
 from ..perception import Detection, take_rows
 from ..profile import Profile
 from .cascade import _tuned
 from .geometric import engaged_intruders
+
+
+#: how far short of the opposite heading, on the left, the heading handed over is when only the left turn clears
+LEFT_OF_OPPOSITE_RAD = 1e-6
 
 
 class BandsResolution:
@@ -81,6 +85,11 @@ class BandsResolution:
         wp = waypoint[rows] - position[rows]
         ref = psi[rows] if self.prefer == "current" else np.arctan2(wp[:, 1], wp[:, 0])
         ch = choose(b, ref, v[rows], self.fallback)
+        # the opposite heading reached clear only by the left turn: hand over a heading just short
+        # of it on the left, so that the PTFLC (which turns the shorter way, right at exactly pi) turns left
+        opposite = np.abs(np.abs(cf.wrap_angle(ch.heading_rad - psi[rows])) - np.pi) <= OPPOSITE_TOL_RAD
+        ch = replace(ch, heading_rad=np.where(opposite & b.opposite_left, psi[rows] + np.pi - LEFT_OF_OPPOSITE_RAD,
+                                              ch.heading_rad))
         # the band heading for every intruder of those rows, both directions, feasible
         res = det.intruder_resolution
         arrays = [a.copy() for a in (res.heading_cw_rad, res.heading_acw_rad, res.feasible_cw, res.feasible_acw,
