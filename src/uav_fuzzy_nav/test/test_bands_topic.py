@@ -14,6 +14,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import PointCloud2, PointField  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
+from uav_fuzzy_nav.bands import continuous_margin  # noqa: E402  (the expected figure, not decoding)
 from uav_fuzzy_nav.perception import scan_angles  # noqa: E402  (feeding the node, not decoding)
 from uav_fuzzy_nav.profile import SensingConfig  # noqa: E402
 from uav_fuzzy_nav.ros import convert  # noqa: E402
@@ -83,7 +84,8 @@ def test_a_plain_subscriber_reads_the_bands_of_a_head_on_encounter(graph):
     assert np.isfinite(rows["x"]).all() and np.isfinite(rows["heading"]).all()
     deg = np.degrees(head["heading"])
     ahead, beam = head[np.argmin(np.abs(deg))], head[np.abs(np.abs(deg) - 90.0) < 1e-6]
-    assert ahead["conflict"] == 1.0 and ahead["time_to_los"] == pytest.approx(7.0 / 3.0)
+    margin = continuous_margin(0.05, 0.3, np.radians(30.0), 2.0)  # agile's Table 3 lag, dt and limits: 5.9 mm
+    assert ahead["conflict"] == 1.0 and ahead["time_to_los"] == pytest.approx((10.0 - 3.0 - margin) / 3.0, abs=1e-6)
     assert len(beam) == 2 and (beam["conflict"] == 0.0).all() and np.isinf(beam["time_to_los"]).all()
     assert ahead["min_separation"] == pytest.approx(0.0, abs=1e-6) and (beam["min_separation"] >= 3.0).all()
     red = np.abs(deg[head["conflict"] == 1.0])

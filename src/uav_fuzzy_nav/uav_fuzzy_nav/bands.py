@@ -32,7 +32,10 @@ approaches v_c through the lag and the acceleration limit.
 **Conflict**: intruders fly straight at constant velocity; a candidate is in conflict when the
 distance to any intruder in view falls below d_m at some t in [0, T], measured along the
 straight chord the UAV flies over each step (the exact closest approach per step, so a loss
-between samples is found). With sensor uncertainty mitigation on (``GuidanceConfig.sum_z``),
+between samples is found). d_m is widened by ``continuous_margin`` (unless the profile's
+``bands.continuous_margin`` is ``none``): the bound of how far the discrete prediction may stray
+from the continuous-time vehicle, so that a candidate read free keeps d_m in continuous time
+too (6 mm at Table 3's lag, 0.19 m with a lag near 0). With sensor uncertainty mitigation on (``GuidanceConfig.sum_z``),
 d_m widens as the detector's eq. 10 does, d_m + z sigma_p + z sigma_v t, with t the chord's end
 (``Manoeuvre.chord_separation``). ``time_to_los_s`` is the first such t (inf if none),
 ``min_separation_m`` the least distance over [0, T] (inf with nothing in view). The end point
@@ -98,14 +101,17 @@ class Manoeuvre:
     dv_max_m_s: float      # a_max h
     widen_p_m: float = 0.0    # SUM: z sigma_p (GuidanceConfig.sum_widening; 0: none)
     widen_v_m_s: float = 0.0  # SUM: z sigma_v
+    margin_m: float = 0.0     # continuous_margin: what the discretisation may stray from continuous time
 
     @classmethod
     def of(cls, profile: Profile) -> "Manoeuvre":
         lim, g = profile.vehicle, profile.guidance
         h = profile.bands.time_step_s or lim.dt_s
+        margin = continuous_margin(h, lim.tau_theta_s, lim.omega_max_rad_s, lim.v_max_m_s)
         return cls(h, max(1, math.ceil(g.lookahead_s / h - 1e-9)), g.lookahead_s, g.d_m_m, lim.tau_theta_s,
                    lim.omega_max_rad_s, lim.v_min_m_s, lim.v_max_m_s, 1.0 - math.exp(-h / lim.tau_theta_s),
-                   1.0 - math.exp(-h / lim.tau_v_s), lim.a_max_m_s2 * h, *g.sum_widening)
+                   1.0 - math.exp(-h / lim.tau_v_s), lim.a_max_m_s2 * h, *g.sum_widening,
+                   margin if profile.bands.continuous_margin == "bound" else 0.0)
 
     def vector(self) -> np.ndarray:
         """As ``compiled.bands``' parameter vector."""
@@ -113,8 +119,9 @@ class Manoeuvre:
         p = np.zeros(k.N_PARAMS)
         p[[k.P_H, k.P_T, k.P_DM, k.P_TAU_TH, k.P_W_MAX, k.P_V_MIN, k.P_V_MAX, k.P_LAG_TH, k.P_LAG_V, k.P_DV_MAX,
            k.P_WIDEN_P, k.P_WIDEN_V]] = (
-            self.step_s, self.lookahead_s, self.d_m_m, self.tau_theta_s, self.omega_max_rad_s, self.v_min_m_s,
-            self.v_max_m_s, self.lag_theta, self.lag_v, self.dv_max_m_s, self.widen_p_m, self.widen_v_m_s)
+            self.step_s, self.lookahead_s, self.d_m_m + self.margin_m, self.tau_theta_s, self.omega_max_rad_s,
+            self.v_min_m_s, self.v_max_m_s, self.lag_theta, self.lag_v, self.dv_max_m_s, self.widen_p_m,
+            self.widen_v_m_s)
         return p
 
     def chord_separation(self, t_end_s: np.ndarray) -> np.ndarray:
@@ -122,7 +129,26 @@ class Manoeuvre:
         detector widens eq. 10 (``conflict.protected_distance``) with the chord's end as the
         prediction time, so that the widening over the chord is never less than the uncertainty
         grown by then (conservative by at most z sigma_v h)."""
-        return cf.protected_distance(self.d_m_m, t_end_s, self.lookahead_s, self.widen_p_m, self.widen_v_m_s)
+        return cf.protected_distance(self.d_m_m + self.margin_m, t_end_s, self.lookahead_s, self.widen_p_m,
+                                     self.widen_v_m_s)
+
+
+def continuous_margin(h_s: float, tau_theta_s: float, omega_max_rad_s: float, v_max_m_s: float) -> float:
+    """How far (m) the manoeuvre flown at the prediction step h may stray from the same manoeuvre
+    flown by the continuous-time vehicle (the lag exact, the heading the exact integral of the
+    turn rate), a bound the bands add to d_m (``BandsConfig.continuous_margin``).
+
+    Over one step the trapezoid heading misses the exact integral of the lagged turn rate by
+    (omega - u) c, c = tau lambda - h (1 - lambda / 2), lambda = 1 - exp(-h / tau); the
+    differences decay by (1 - lambda) per step, so a turn-rate change of at most 2 omega_max
+    lags (or leads) the continuous heading by at most 2 omega_max |c| / lambda, the turn in
+    time by delta = 2 |c| / lambda, and a path delayed by delta strays at most 2 v delta from
+    the undelayed one. Add the chord's sagitta over a step at the rate limit, v h (omega_max h) / 8.
+    Tau 0.3 s, h 0.05 s, v 2 m/s: 5.9 mm; a lag near 0: 0.19 m (the half-step delay of the
+    trapezoid). Measured against a 1 ms continuous-time flight: within this bound (tested)."""
+    lam = 1.0 - math.exp(-h_s / tau_theta_s)
+    c = tau_theta_s * lam - h_s * (1.0 - lam / 2.0)
+    return 4.0 * v_max_m_s * abs(c) / lam + v_max_m_s * h_s * (omega_max_rad_s * h_s) / 8.0
 
 
 def candidate_headings(profile: Profile) -> np.ndarray:

@@ -218,6 +218,17 @@ class BandsConfig:
         0.01, 10.0, doc="largest spacing of the candidate speeds over [v_min, v_max]"))
     time_step_s: float = field(default=0.0, metadata=bounded(
         0.0, 1.0, doc="prediction step; 0 = vehicle.dt_s (the vehicle's own discretisation)"))
+    #: ``bound``: d_m widens by the bound of how far the prediction's discretisation can stray from
+    #: the continuous-time vehicle (``bands.continuous_margin``); ``none``: the discrete model alone
+    continuous_margin: str = "bound"
+
+    def __post_init__(self) -> None:
+        if self.continuous_margin not in CONTINUOUS_MARGINS:
+            raise ValueError(f"continuous_margin must be one of {', '.join(CONTINUOUS_MARGINS)}, "
+                             f"got {self.continuous_margin!r}")
+
+
+CONTINUOUS_MARGINS = ("bound", "none")  #: BandsConfig.continuous_margin
 
 
 @dataclass(frozen=True)

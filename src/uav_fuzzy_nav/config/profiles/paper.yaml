@@ -53,8 +53,11 @@ alerts:
   release_margin_s: 0.5
 # Kinematic bands (docs/algorithm.md "Bands"): candidate headings every 5 deg, speeds every 0.1 m/s, each
 # manoeuvre predicted at the vehicle's own step (time_step_s 0 = vehicle.dt_s) over the
-# guidance's lookahead_s against d_m_m. The same grids suit agile (30 deg/s).
+# guidance's lookahead_s against d_m_m, widened by the bound of what that discrete prediction may
+# stray from the continuous-time vehicle (continuous_margin: bound; 6 mm at Table 3's lag).
+# The same grids suit agile (30 deg/s).
 bands:
   heading_resolution_deg: 5.0
   speed_resolution_m_s: 0.1
   time_step_s: 0.0
+  continuous_margin: bound

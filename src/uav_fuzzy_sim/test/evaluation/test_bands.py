@@ -2,6 +2,8 @@
 flown with the simulator's own ``dynamics.step`` at the vehicle's dt, under a command law written
 here from the manoeuvre's definition (not the core's propagator), and the true minimum
 separation to the straight-line intruders over the look-ahead measured at every step."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -90,8 +92,11 @@ def candidates(psi, v, prof):
 
 
 def compare(profile, seed, lag_overshoot=True):
-    """300 random encounters: the bands, the brute force, and where they differ."""
+    """300 random encounters: the bands, the brute force, and where they differ. The bands' own
+    discrete model is compared (``continuous_margin: none``): the margin is the continuous-time
+    check's (below)."""
     prof = load_profile(profile)
+    prof = replace(prof, bands=replace(prof.bands, continuous_margin="none"))
     rng = np.random.default_rng(seed)
     E = 300
     pos, psi, v, omega, ip, iv = random_encounters(rng, E, prof)
@@ -161,7 +166,9 @@ def test_head_on_intruder_blocks_the_present_heading_and_leaves_the_beam_free():
     h = np.degrees(b.headings_rad)
     at = lambda deg: int(np.argmin(np.abs(cf.wrap_angle(np.radians(h - deg)))))  # noqa: E731
     assert b.heading_conflict[0, at(0.0)]
-    assert b.heading_time_to_los_s[0, at(0.0)] == pytest.approx((10.0 - 3.0) / 3.0, abs=1e-9)  # straight on
+    margin = bd.Manoeuvre.of(prof).margin_m  # continuous_margin: 5.9 mm here
+    assert 0.005 < margin < 0.007
+    assert b.heading_time_to_los_s[0, at(0.0)] == pytest.approx((10.0 - 3.0 - margin) / 3.0, abs=1e-9)  # straight on
     assert not b.heading_conflict[0, at(90.0)] and not b.heading_conflict[0, at(-90.0)]
     assert b.speed_conflict[0].all()  # no speed on the present heading avoids a head-on intruder
     bands_row = bd.contiguous_bands(b.headings_rad, b.heading_conflict[0], circular=True)
@@ -221,3 +228,91 @@ def test_the_brute_force_comparison_sees_the_turn_rate_lag():
     force's command law: candidates then differ beyond the tolerance (the test can fail)."""
     *_, near, differ = compare("agile", 1, lag_overshoot=False)
     assert (differ & ~near).sum() >= 10, (differ & ~near).sum()
+
+
+
+def continuous_flight(pos, psi, v, omega, targets, v_cmds, prof, step_s=2e-3):
+    """Every candidate flown by the continuous-time vehicle, independently of the core: over each
+    step of ``step_s`` (short against the lag) the turn rate follows the command exactly through
+    tau_theta, the heading is the exact integral of that turn rate (not a trapezoid), the speed
+    follows dv/dt = clip((v_c - v) / tau_v, +-a_max); the command steers the settling heading
+    psi + tau_theta omega onto the target at the rate limit (the manoeuvre's law, in the limit of
+    a short step). Yields (t, x, y) with x, y (E, C) from t = 0 to the look-ahead."""
+    lim = prof.vehicle
+    C = targets.shape[1]
+    tau, h, w_max = lim.tau_theta_s, step_s, lim.omega_max_rad_s
+    decay, decay_mid = np.exp(-h / tau), np.exp(-h / 2 / tau)
+    x, y = np.repeat(pos[:, None, 0], C, 1), np.repeat(pos[:, None, 1], C, 1)
+    heading, speed, rate = (np.repeat(a[:, None], C, 1) for a in (psi, v, omega))
+    v_c = np.clip(v_cmds, lim.v_min_m_s, lim.v_max_m_s)
+    for k in range(int(round(prof.guidance.lookahead_s / h)) + 1):
+        yield k * h, x, y
+        u = np.clip((targets - heading - tau * rate) / h, -w_max, w_max)
+        accel = np.clip((v_c - speed) / lim.tau_v_s, -lim.a_max_m_s2, lim.a_max_m_s2)
+        speed_new = np.clip(speed + accel * h, lim.v_min_m_s, lim.v_max_m_s)
+        heading_mid = heading + u * h / 2 + (rate - u) * tau * (1 - decay_mid)
+        x = x + h * 0.5 * (speed + speed_new) * np.cos(heading_mid)
+        y = y + h * 0.5 * (speed + speed_new) * np.sin(heading_mid)
+        heading = heading + u * h + (rate - u) * tau * (1 - decay)
+        rate, speed = u + (rate - u) * decay, speed_new
+
+
+def lag(profile, tau_theta_s):
+    prof = load_profile(profile)
+    return replace(prof, vehicle=replace(prof.vehicle, tau_theta_s=tau_theta_s))
+
+
+@pytest.mark.parametrize("profile,tau_theta_s", [("agile", 0.3), ("agile", 1e-3), ("paper", 1e-3)])
+def test_no_free_candidate_loses_separation_in_continuous_time(profile, tau_theta_s):
+    """The bands' independent continuous-time check, at Table 3's lag and at a lag near 0 (the
+    DAIDALUS-like instant turn, where the trapezoid heading's half-step delay is largest): with
+    ``continuous_margin: bound`` no candidate the bands read free comes within d_m in continuous
+    time. Without the margin the lag-free case has free candidates that do (the check sees it)."""
+    prof = lag(profile, tau_theta_s)
+    rng = np.random.default_rng(7)
+    E = 100
+    pos, psi, v, omega, ip, iv = random_encounters(rng, E, prof)
+    valid = in_view(pos, psi, v, ip, iv, prof)
+    headings, speeds = bd.candidate_headings(prof), bd.candidate_speeds(prof)
+    targets = np.concatenate([psi[:, None] + cf.wrap_angle(headings[None] - psi[:, None]),
+                              np.repeat(psi[:, None], len(speeds), 1)], 1)
+    v_cmds = np.concatenate([np.repeat(v[:, None], len(headings), 1), np.broadcast_to(speeds, (E, len(speeds)))], 1)
+    d_min = np.full(targets.shape, np.inf)
+    for t, x, y in continuous_flight(pos, psi, v, omega, targets, v_cmds, prof):
+        q = ip + iv * t                                                             # (E, N, 2)
+        d = np.hypot(x[:, :, None] - q[:, None, :, 0], y[:, :, None] - q[:, None, :, 1])
+        d_min = np.minimum(d_min, np.where(valid[:, None, :], d, np.inf).min(axis=2))
+    lost = d_min < prof.guidance.d_m_m
+
+    def free(p):
+        b = bd.compute_bands(pos, psi, v, omega, ip, iv, valid, p)
+        return np.concatenate([~b.heading_conflict, ~b.speed_conflict], 1)
+    with_margin = free(prof)
+    assert not (with_margin & lost).any(), d_min[with_margin & lost] - prof.guidance.d_m_m
+    assert 0.3 < with_margin.mean() < 0.95 and lost.any()
+    if tau_theta_s < 0.01:
+        without = free(replace(prof, bands=replace(prof.bands, continuous_margin="none")))
+        if profile == "agile":
+            assert (without & lost).any()  # the discrete model alone reads some of these free
+        assert with_margin.sum() < without.sum()
+
+
+@pytest.mark.parametrize("tau_theta_s", [0.3, 0.03, 1e-3])
+def test_the_continuous_margin_bounds_how_far_the_prediction_strays(tau_theta_s):
+    """bands.continuous_margin bounds the distance, at every step, between the predicted path
+    (bands.propagate at the vehicle's dt) and the continuous-time flight of 40 random commands
+    (heading and speed) from each of 30 random states, and is not loose by more than about 3x."""
+    prof = lag("agile", tau_theta_s)
+    lim = prof.vehicle
+    rng = np.random.default_rng(11)
+    pos, psi, v, omega, _, _ = random_encounters(rng, 30, prof)
+    targets = psi[:, None] + rng.uniform(-np.pi, np.pi, (30, 40))
+    v_cmds = rng.uniform(lim.v_min_m_s, lim.v_max_m_s, (30, 40))
+    m = bd.Manoeuvre.of(replace(prof, bands=replace(prof.bands, continuous_margin="none")))
+    predicted = bd.propagate(pos, psi, v, omega, targets, v_cmds, m)               # (E, C, K + 1, 2)
+    every = int(round(lim.dt_s / 2e-3))
+    worst = max(float(np.hypot(predicted[:, :, k // every, 0] - x, predicted[:, :, k // every, 1] - y).max())
+                for k, (_, x, y) in enumerate(continuous_flight(pos, psi, v, omega, targets, v_cmds, prof))
+                if k % every == 0)
+    bound = bd.continuous_margin(lim.dt_s, lim.tau_theta_s, lim.omega_max_rad_s, lim.v_max_m_s)
+    assert 0.3 * bound < worst <= bound
