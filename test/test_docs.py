@@ -118,8 +118,8 @@ def test_every_quoted_make_target_exists():
         assert proc.returncode == 0 and "No rule" not in proc.stderr, (t, proc.stderr)
 
 
-def tour_block(pattern: str) -> str:
-    blocks = [b for b in code_blocks(README) if re.search(pattern, b)]
+def tour_block(pattern: str, page: Path = README) -> str:
+    blocks = [b for b in code_blocks(page) if re.search(pattern, b)]
     assert len(blocks) == 1, pattern
     return blocks[0]
 
@@ -153,7 +153,9 @@ def test_the_tour_flies_records_replays_and_evaluates_as_written(tmp_path):
 
 def test_the_tour_plugs_a_foreign_vehicle_in_as_written(tmp_path, foreign_rclpy):
     """The detector and controller started by README's block come up and command a foreign
-    vehicle: a plain rclpy node sees ``nav_mode`` and ``cmd_vel`` from them on its topics."""
+    vehicle: a plain rclpy node sees ``nav_mode`` and ``cmd_vel`` from them on its topics; the
+    hot standby started beside them as docs/fault-campaign.md shows comes up on its own name
+    with the controller's params (its ``nav_mode_standby``)."""
     from geometry_msgs.msg import Twist
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
@@ -162,16 +164,20 @@ def test_the_tour_plugs_a_foreign_vehicle_in_as_written(tmp_path, foreign_rclpy)
     node.create_subscription(String, "nav_mode", lambda m: got["mode"].append(m.data),
                              QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                         durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    node.create_subscription(String, "nav_mode_standby", lambda m: got.setdefault("standby", []).append(m.data),
+                             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
     node.create_subscription(Twist, "/my_uav/cmd_vel", got["cmd"].append, 10)
-    block = tour_block(r"detector_node --ros-args")
+    block = tour_block(r"detector_node --ros-args") + "\n" + tour_block(r"standby:=true", ROOT / "docs" / "fault-campaign.md")
     prep = f"source {ROOT}/.venv/bin/activate && source {ROOT}/install/setup.bash && cd {tmp_path} && "
     shell = subprocess.Popen(["bash", "-ec", prep + block + "\nwait"], cwd=tmp_path, start_new_session=True,
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not (got["mode"] and len(got["cmd"]) >= 5):
+        while time.monotonic() < deadline and not (got["mode"] and len(got["cmd"]) >= 5 and got.get("standby")):
             executor.spin_once(timeout_sec=0.1)
         assert got["mode"] and got["mode"][-1] == "WAITING", got["mode"]
+        assert got.get("standby") == ["WAITING"], got.get("standby")
         assert len(got["cmd"]) >= 5  # commanding every period from the start (a loiter while WAITING)
     finally:
         os.killpg(shell.pid, signal.SIGTERM)

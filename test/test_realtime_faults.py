@@ -49,3 +49,20 @@ def test_a_fault_before_the_resolution_keeps_commands_flowing_and_the_truth_comp
             assert r.failsafe_entry_s is None, (r.failsafe_reason, r)  # the reason first: the repr is cut
             assert r.diagnostics_errors.get("fuzzy_controller", 0) == 0
         assert r.min_separation_m > R_A and not r.collided, r
+
+
+@pytest.mark.parametrize("fault", ["kill:fuzzy_controller", "stop:fuzzy_controller"])
+def test_a_hot_standby_keeps_the_vehicle_avoiding_when_the_controller_dies_or_stops(ros, tmp_path, background_load,
+                                                                                   fault):
+    """The controller SIGKILLed (respawned) or SIGSTOPped for 2 s just before the resolution,
+    with a hot standby beside it (``Graph(standby=True)``, its own process): the vehicle never
+    flies more than 3 steps on one command nor its own loiter failsafe, and keeps r_a (without
+    the standby: 20-39 steps on one command, then the loiter; docs/fault-campaign.md)."""
+    r = run_fault(fault, tmp_path, rclpy, standby=True)
+    assert r.completed, r.note
+    assert r.bad_commands == 0 and set(r.exit_codes.values()) == {0}, r
+    assert r.longest_cmd_age_periods <= 3 and r.vehicle_failsafe_steps == 0, r
+    assert r.min_separation_m > R_A and not r.collided, r
+    assert r.respawns == (1 if fault.startswith("kill") else 0), r
+    log = (tmp_path / fault.replace(":", "_") / "logs" / "fuzzy_controller_standby.log").read_text()
+    assert "taking over cmd_vel" in log and "standing by" in log  # it took over, and handed back

@@ -88,3 +88,15 @@ def test_the_direction_latch_follows_tracks_not_rows():
     assert latch.by_track == {9: -1}
     latch.clear()
     assert latch.directions(np.array([9])).tolist() == [[0]]
+
+
+def test_a_standby_publishes_only_once_the_primary_status_is_takeover_periods_old():
+    period = 0.05
+    assert not policy.standby_publishes(0.0, period) and not policy.standby_publishes(0.06, period)  # answering
+    assert policy.standby_publishes(0.08, period) and policy.standby_publishes(float("inf"), period)  # silent, never heard
+    assert not policy.standby_publishes(0.12, period, takeover_periods=3.0)
+    assert policy.standby_publishes(float("nan"), period)  # an unknown age is no proof of life
+    # a primary started again is WAITING until its first step, and may not reach every reader yet
+    assert not policy.primary_answers("WAITING", 2, 2)
+    assert all(policy.primary_answers(m, 2, 2) for m in ("CRUISE", "AVOID", "FAILSAFE", "DONE"))
+    assert not policy.primary_answers("CRUISE", 1, 2) and policy.primary_answers("CRUISE", 3, 2)

@@ -15,6 +15,10 @@ command) and calls these functions; the tests call them directly.
 
 ``timer_outcome`` decides which of waiting, loiter and hold a control period with no step
 gets; ``safe_command`` is the last word on every command published (finite, within Table 3).
+
+A **hot standby** controller (``standby``) runs all of the above on the same inputs, so that its
+state (latched directions, engagements, mission progress) is warm, and publishes its commands
+only while the primary is silent (``standby_publishes``).
 """
 from __future__ import annotations
 
@@ -163,3 +167,30 @@ class DirectionLatch:
 
     def clear(self) -> None:
         self.by_track = {}
+
+
+#: a standby takes over once the primary's last status is this many control periods old
+DEFAULT_TAKEOVER_PERIODS = 1.5
+
+
+def standby_publishes(primary_status_age_s: float, period_s: float,
+                      takeover_periods: float = DEFAULT_TAKEOVER_PERIODS) -> bool:
+    """Whether a hot standby publishes its command now: the primary's last ``nav_status`` (it
+    sends one with every command it publishes) arrived ``primary_status_age_s`` ago on the steady
+    clock (inf: never). While the primary answers each odometry step its status is at most about
+    one period old when the standby answers the next; dead or stopped, it ages past
+    ``takeover_periods`` within two steps, and the standby's command is the vehicle's from then
+    until the primary answers again. A primary that is only late makes both publish for a while:
+    two commands from the same core on the same inputs, never none."""
+    return not primary_status_age_s < takeover_periods * period_s
+
+
+def primary_answers(mode: str, primary_cmd_readers: int, own_cmd_readers: int) -> bool:
+    """Whether a status of the primary shows it in control of every reader the standby reaches:
+    in any mode but ``WAITING``, its ``cmd_vel`` matched to at least as many subscriptions as the
+    standby's (``cmd_readers`` in its status). A primary started again (respawned) is ``WAITING``
+    until its first step, and discovery matches each direction on its own: its status can reach
+    the standby, and its odometry come in, while its commands do not yet reach the vehicle
+    (measured: 6 steps on one command at the vehicle, 0.45-0.72 s of silence at a probe, when
+    the standby stood by on the status alone). Until then the standby keeps publishing."""
+    return mode != "WAITING" and primary_cmd_readers >= own_cmd_readers

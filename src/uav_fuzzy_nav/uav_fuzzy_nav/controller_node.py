@@ -19,6 +19,16 @@ In real time a command leaves every control period while the process lives (the 
 * **hold**: odometry slower than the control rate but not stale: the last command again;
 * **waiting** (``WAITING``, before the first step): the loiter command.
 
+**Hot standby** (``standby: true``; ``bringup --standby`` starts one as ``fuzzy_controller_standby``
+in its own process): the same node on the same inputs, computing every step, publishing
+``cmd_vel`` only while the primary's ``nav_status`` (read on ``primary_status``) is older than
+``takeover_periods`` (``command_policy.standby_publishes``) or shows it not yet in control of
+every reader the standby reaches (``command_policy.primary_answers``: ``WAITING``, or fewer
+``cmd_readers``, the matched subscriptions of its ``cmd_vel``, which real-time statuses carry);
+its own status and mode go on the topics its remappings give (``nav_status_standby``,
+``nav_mode_standby``), with ``standby`` = ``idle`` or ``active``. A standby is for real time: in
+lockstep both answer every step (the same command).
+
 Each switch of mode is logged with its reason and published on ``nav_mode`` (latched;
 ``WAITING`` at start). ``nav_status`` (diagnostic_msgs/DiagnosticStatus) goes with every
 command; ``/diagnostics`` once per second and on every change. In ``lockstep`` (a simulation
@@ -58,12 +68,14 @@ from .tracks import TrackTable
 from .ros.controller_params import PARAMS, make_config  # the node's parameters (ros/controller_params.py)
 
 Outcome = policy.Outcome  # kept importable here
+#: nav_status key: how many subscriptions this controller's cmd_vel is matched to (a standby reads it)
+CMD_READERS_KEY = "cmd_readers"
 
 
 class FuzzyController(ManagedNode):
     def __init__(self, **kwargs):
         super().__init__("fuzzy_controller", **kwargs)
-        self._status = nav_status.ReusedStatus("fuzzy_controller")  # nav_status, one message reused
+        self._status = nav_status.ReusedStatus(self.get_name())  # nav_status, one message reused
 
     def configure(self) -> None:
         """Parameters, the cascade, state, publishers (lifecycle configure)."""
@@ -98,6 +110,8 @@ class FuzzyController(ManagedNode):
         self.z_ref_m: float | None = None  # the altitude held: the own-ship's at the mission's first step
         self._last_cmd_wall = -float("inf")
         self._outcome = Outcome("waiting", "WAITING", "OK", "no mission yet")
+        self._primary_wall = -float("inf")  # standby: steady time of the primary's last status
+        self._standby_active = False
         stamped = cfg.cmd_vel_stamped
         self.pub_cmd = self.create_publisher(TwistStamped if stamped else Twist, "cmd_vel", qos.stream_out(cfg.lockstep))
         self.pub_mode = self.create_publisher(String, "nav_mode", qos.LATCHED)
@@ -115,6 +129,8 @@ class FuzzyController(ManagedNode):
         self.create_subscription(Path, "mission", self._on_mission, qos.LATCHED)
         for source, topic in enumerate(cfg.intruder_topics):
             self.create_subscription(PointCloud2, topic, lambda m, s=source: self._on_intruders(m, s), qos.SENSOR_IN)
+        if cfg.standby:
+            self.create_subscription(DiagnosticStatus, "primary_status", self._on_primary, qos.STREAM_IN)
         # steady time: the deadlines must fire when /clock stops too (use_sim_time and a dead sim)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(cfg.period_s / 5 if not cfg.lockstep else 0.1, self._on_timer, clock=steady)
@@ -234,6 +250,15 @@ class FuzzyController(ManagedNode):
             return self._warn(f"rejected conflicts: stamp {ns} ns is ahead of the clock")
         self.sync.accept("conflicts", ns, time.monotonic(), rows)
         self._try()
+
+    def _on_primary(self, msg: DiagnosticStatus) -> None:
+        """Standby: the primary is alive and in control (it sends a status with every command;
+        ``message`` is its mode, ``cmd_readers`` its command's matched subscriptions;
+        ``command_policy.primary_answers``)."""
+        readers = next((kv.value for kv in msg.values if kv.key == CMD_READERS_KEY), "")
+        if policy.primary_answers(msg.message, int(readers) if readers.isdigit() else 0,
+                                  self.pub_cmd.get_subscription_count()):
+            self._primary_wall = time.monotonic()
 
     # --- the clock of last resort ------------------------------------------------------------
     def _on_timer(self, now: float | None = None) -> None:
@@ -382,8 +407,19 @@ class FuzzyController(ManagedNode):
         self.diagnostics.update(out.level, out.reason, lambda: self._values_for(out))
 
     def _publish_cmd(self, stamp, v_c: float, w_c: float, vz_c: float = 0.0) -> None:
-        """linear.x the speed, angular.z the turn rate, linear.z the climb rate (altitude hold)."""
-        self._last_cmd_wall = time.monotonic()
+        """linear.x the speed, angular.z the turn rate, linear.z the climb rate (altitude hold).
+        A standby withholds it while the primary answers."""
+        self._last_cmd_wall = now = time.monotonic()
+        if self.config.standby:
+            active = policy.standby_publishes(now - self._primary_wall, self.config.period_s,
+                                              self.config.takeover_periods)
+            if active != self._standby_active:
+                self._standby_active = active
+                age = now - self._primary_wall
+                self.get_logger().warn(f"standby: the primary's last status is {age:.3f} s old: taking over cmd_vel"
+                                       if active else "standby: the primary answers again: standing by")
+            if not active:
+                return
         if self.config.cmd_vel_stamped:
             msg = TwistStamped()
             msg.header.stamp, msg.header.frame_id = stamp, self.frames.base
@@ -402,6 +438,10 @@ class FuzzyController(ManagedNode):
     def _publish_status(self, stamp, v_c: float, w_c: float, out: Outcome) -> None:
         values = {STAMP_KEY: str(convert.stamp_to_ns(stamp)) if out.answers_step else "", **self._values_for(out),
                   "cmd_v": repr(v_c), "cmd_omega": repr(w_c)}
+        if not self.config.lockstep:  # who listens is no output of a lockstep step (replay compares them)
+            values[CMD_READERS_KEY] = str(self.pub_cmd.get_subscription_count())
+        if self.config.standby:
+            values["standby"] = "active" if self._standby_active else "idle"
         self.pub_status.publish(self._status.fill(out.level, out.mode, values))
 
 

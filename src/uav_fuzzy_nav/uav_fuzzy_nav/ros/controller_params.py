@@ -21,6 +21,10 @@ PARAMS = [
               "(periods)", 1.0, 100.0, read_only=True),
     ParamSpec("failsafe_turn_fraction", policy.DEFAULT_TURN_FRACTION, "loiter turn rate as a fraction of omega_max "
               "(left turn)", 0.0, 1.0),
+    ParamSpec("standby", False, "hot standby: compute every step but publish cmd_vel only while the primary "
+              "controller's nav_status (read on primary_status) is older than takeover_periods", read_only=True),
+    ParamSpec("takeover_periods", policy.DEFAULT_TAKEOVER_PERIODS, "a standby publishes once the primary's last "
+              "status is this many periods old", 1.0, 100.0, read_only=True),
     *timing_specs(),
     *track_specs(),
     *frame_specs(),
@@ -46,6 +50,8 @@ class ControllerConfig:
     intruder_topics: tuple[str, ...]
     intruder_timeout_s: float
     track_gate_m: float
+    standby: bool = False
+    takeover_periods: float = policy.DEFAULT_TAKEOVER_PERIODS
 
     @property
     def period_s(self) -> float:
@@ -58,4 +64,5 @@ def make_config(values: dict) -> ControllerConfig:
                             values["sync_wait_periods"], values["input_deadline_periods"],
                             values["odom_deadline_periods"], values["lockstep"], values["liveness_s"],
                             values["failsafe_turn_fraction"], check_topics("intruder_topics", values["intruder_topics"]),
-                            values["intruder_timeout_s"], values["track_gate_m"])
+                            values["intruder_timeout_s"], values["track_gate_m"], values["standby"],
+                            values["takeover_periods"])

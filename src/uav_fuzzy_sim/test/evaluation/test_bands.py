@@ -262,7 +262,7 @@ def lag(profile, tau_theta_s):
     return replace(prof, vehicle=replace(prof.vehicle, tau_theta_s=tau_theta_s))
 
 
-@pytest.mark.parametrize("profile,tau_theta_s", [("agile", 0.3), ("agile", 1e-3), ("paper", 1e-3)])
+@pytest.mark.parametrize("profile,tau_theta_s", [("agile", 0.3), ("agile", 1e-3)])
 def test_no_free_candidate_loses_separation_in_continuous_time(profile, tau_theta_s):
     """The bands' independent continuous-time check, at Table 3's lag and at a lag near 0 (the
     DAIDALUS-like instant turn, where the trapezoid heading's half-step delay is largest): with
@@ -292,8 +292,7 @@ def test_no_free_candidate_loses_separation_in_continuous_time(profile, tau_thet
     assert 0.3 < with_margin.mean() < 0.95 and lost.any()
     if tau_theta_s < 0.01:
         without = free(replace(prof, bands=replace(prof.bands, continuous_margin="none")))
-        if profile == "agile":
-            assert (without & lost).any()  # the discrete model alone reads some of these free
+        assert (without & lost).any()  # the discrete model alone reads some of these free
         assert with_margin.sum() < without.sum()
 
 

@@ -80,11 +80,13 @@ def rows_from_truth(truth: list[TruthRow], status: dict[int, dict[str, str]], dt
 
 def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, namespace: str,
               timeout_s: float, rclpy_mod, respawn: bool = False, stall_s: float = 30.0,
-              record: Path | None = None, bridge: str | None = None, layout: str = "process") -> dict:
+              record: Path | None = None, bridge: str | None = None, layout: str = "process",
+              standby: bool = False) -> dict:
     """One scenario through the graph; returns its metrics (and writes its files); ``record``:
     also a bag of every topic (``bag.BagRecorder``), checked against the truth afterwards. A
     multi-UAV scenario runs one sim and a detector and a controller per equipped vehicle;
-    ``bridge``: the sim is that autopilot (``Graph(bridge=...)``); ``layout``: ``supervisor.LAYOUTS``."""
+    ``bridge``: the sim is that autopilot (``Graph(bridge=...)``); ``layout``: ``supervisor.LAYOUTS``;
+    ``standby``: a hot standby controller beside each controller (``Graph(standby=True)``)."""
     from uav_fuzzy_nav.ros.spin import make_executor
 
     from .recorder import StatusRecorder
@@ -107,7 +109,7 @@ def run_graph(scenario: Scenario, scenario_ref: str, clock: str, out: Path, name
     radii = [i.radius_m for i in scenario.world.intruders]
     graph = Graph(scenario_ref, profile_path.resolve(), clock, namespace, d / "logs", truth=truth_path,
                   wait_for=("bringup_recorder",), managed=True, vehicles=vehicles, bridge=bridge,
-                  intruder_radius_m=max(radii, default=5.0), layout=layout)
+                  intruder_radius_m=max(radii, default=5.0), layout=layout, standby=standby)
     if bag is not None:
         bag.set_run_info(run_info(scenario, scenario_ref, clock, namespace, profile_path, graph))
     dt = scenario.profile.vehicle.dt_s
@@ -338,6 +340,10 @@ def build_parser() -> argparse.ArgumentParser:
                              "alone, each vehicle's detector and controller in one), single (the whole graph in "
                              "one); composed nodes keep their names, parameters, lifecycle and logs "
                              "(docs/ros-interface.md \"Composition\")")
+    parser.add_argument("--standby", action="store_true",
+                        help="a hot standby controller beside each controller, in its own process: it computes "
+                             "every step and takes over cmd_vel when the controller falls silent "
+                             "(docs/fault-campaign.md \"Hot standby\")")
     parser.add_argument("--check", action="store_true",
                         help="exit 1 when a scenario misses its expectations (bridged: or strays more than "
                              f"{PATH_TOLERANCE_M} m from the in-process path)")
@@ -390,7 +396,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for sc, ref in scenarios:
             m = run_graph(sc, ref, args.clock, out, args.namespace, args.timeout_s, rclpy, args.respawn,
-                          record=bags[sc.name], bridge=args.bridge, layout=args.layout)
+                          record=bags[sc.name], bridge=args.bridge, layout=args.layout, standby=args.standby)
             all_metrics.append(m)
             path = m.get("path_vs_in_process_m")
             print(f"{sc.name}: goal={m['goal_reached']} min_sep={m['min_separation_m']:.2f} m "

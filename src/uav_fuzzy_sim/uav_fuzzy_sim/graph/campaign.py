@@ -82,6 +82,9 @@ class FaultResult:
     note: str = ""
     #: the controller's reason and stale inputs at the first FAILSAFE after the injection (why it fell back)
     failsafe_reason: str = ""
+    #: steps the vehicle flew its own failsafe (loiter: no command for cmd_timeout_s), from the truth
+    vehicle_failsafe_steps: int = 0
+    standby: bool = False
 
 
 def _scenario_path() -> Path:
@@ -195,12 +198,15 @@ class Probe:
         self.node.destroy_node()
 
 
-def run_fault(fault: str, out: Path, rclpy_mod, at_s: float = 3.8, timeout_s: float = 90.0) -> FaultResult:
-    """One real-time run of the head-on encounter with ``fault`` injected at sim time ``at_s``."""
+def run_fault(fault: str, out: Path, rclpy_mod, at_s: float = 3.8, timeout_s: float = 90.0,
+              standby: bool = False, run: int | None = None) -> FaultResult:
+    """One real-time run of the head-on encounter with ``fault`` injected at sim time ``at_s``
+    (``standby``: with a hot standby controller beside the controller, ``Graph(standby=True)``;
+    ``run``: the repetition, its own directory ``<fault>_<run>``)."""
     scenario = load_scenario(str(_scenario_path()))
     prof = scenario.profile
     lim = prof.vehicle
-    d = out / fault.replace(":", "_")
+    d = out / (fault.replace(":", "_") + ("" if run is None else f"_{run}"))
     (d / "logs").mkdir(parents=True, exist_ok=True)
     profile_path = d / "profile.yaml"
     profile_path.write_text(yaml.safe_dump(profile_to_mapping(prof), sort_keys=False))
@@ -215,7 +221,7 @@ def run_fault(fault: str, out: Path, rclpy_mod, at_s: float = 3.8, timeout_s: fl
         extra["uav_sim"] = ["-p", f"fault_odom_every_steps:={2 if fault == 'odom_10hz' else 4}"]
     probe = Probe(rclpy_mod, fault)
     graph = Graph(str(_scenario_path()), profile_path.resolve(), "realtime", "", d / "logs", extra=extra,
-                  truth=truth_path, wait_for=("fault_probe",))
+                  truth=truth_path, wait_for=("fault_probe",), standby=standby)
     injected_at = None
     stopped: str | None = None
     killed_sim = False
@@ -264,7 +270,10 @@ def run_fault(fault: str, out: Path, rclpy_mod, at_s: float = 3.8, timeout_s: fl
             os.killpg(graph.procs[stopped].pid, signal.SIGCONT)
         codes = graph.stop()
         probe.destroy()
-    return _measure(fault, truth_path, probe, injected_at, codes, graph.respawns, lim, note, d, ended_at)
+    res = _measure(fault, truth_path, probe, injected_at, codes, graph.respawns, lim, note, d, ended_at)
+    res.standby = standby
+    (d / "result.json").write_text(json.dumps(asdict(res), indent=2) + "\n")
+    return res
 
 
 def _finished(truth_path: Path, n_max: int) -> bool:
@@ -326,9 +335,9 @@ def _measure(fault, truth_path, probe, injected_at, codes, respawns, lim, note, 
         rejected={k: v for k, v in last.items() if k.startswith(("rejected_", "rows_dropped", "odom_", "commands_",
                                                                   "skipped"))}, note=note,
         failsafe_reason=(f"{fs_status[0][1].get('reason', '')} (stale: {fs_status[0][1].get('stale', '')})"
-                         if fs_status else ""))
+                         if fs_status else ""),
+        vehicle_failsafe_steps=sum(r.cmd_source == "vehicle_failsafe" for r in truth))
     res.rejected["missing_status_steps"] = ",".join(str(r.k) for r in asked if int(round(r.k * dt_ns)) not in answered)
-    (d / "result.json").write_text(json.dumps(asdict(res), indent=2) + "\n")
     return res
 
 
@@ -336,19 +345,19 @@ def table(results: list[FaultResult]) -> str:
     lines = ["| fault | longest cmd gap at the probe s (periods) / at the vehicle (periods) | "
              "FAILSAFE after injection s (periods after stale) | "
              "true min sep (m) | LOS | collided | steps / odometry steps without a received status | bad cmds | "
-             "respawns | "
+             "respawns | vehicle failsafe steps | "
              "exit codes | note |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         fs = "-" if r.failsafe_entry_s is None else f"{r.failsafe_entry_s:.3f}"
         if r.failsafe_after_stale_periods is not None:
             fs += f" ({r.failsafe_after_stale_periods:.1f})"
         codes = ", ".join(f"{k.split('_')[-1]} {v}" for k, v in r.exit_codes.items())
-        lines.append(f"| {r.fault} | {r.longest_cmd_gap_s:.3f} s ({r.longest_cmd_gap_periods:.1f}) / "
+        lines.append(f"| {r.fault}{' (standby)' if r.standby else ''} | {r.longest_cmd_gap_s:.3f} s ({r.longest_cmd_gap_periods:.1f}) / "
                      f"{r.longest_cmd_age_periods} | {fs} | "
                      f"{r.min_separation_m:.2f} | {'yes' if r.loss_of_separation else 'no'} | "
                      f"{'**yes**' if r.collided else 'no'} | {r.steps} / {r.steps_without_status} | {r.bad_commands} | "
-                     f"{r.respawns} | {codes} | {r.note} |")
+                     f"{r.respawns} | {r.vehicle_failsafe_steps} | {codes} | {r.note} |")
     return "\n".join(lines) + "\n"
 
 
@@ -360,7 +369,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--load", choices=("none", "background", "hog"), default="none",
                         help="keep both cores busy during the runs: two spinning processes at nice 10 "
                              "(background) or at the nodes' own priority (hog)")
+    parser.add_argument("--standby", action="store_true",
+                        help="a hot standby controller beside the controller (bringup --standby)")
+    parser.add_argument("--repeat", type=int, default=1, metavar="N", help="run each fault N times")
     args = parser.parse_args(argv)
+    if args.repeat < 1:
+        print(f"error: --repeat must be >= 1, got {args.repeat}", file=sys.stderr)
+        return 2
     faults = list(SHORT) if args.faults == ["short"] else args.faults
     unknown = [f for f in faults if f not in FAULTS]
     if unknown:
@@ -380,8 +395,8 @@ def main(argv: list[str] | None = None) -> int:
         subprocess.Popen(["nice", "-n", "10" if args.load == "background" else "0", sys.executable, "-c",
                           "while True: pass"]) for _ in range(2)]
     try:
-        for fault in faults:
-            r = run_fault(fault, out, rclpy, args.at_s)
+        for fault, run in [(f, i if args.repeat > 1 else None) for f in faults for i in range(args.repeat)]:
+            r = run_fault(fault, out, rclpy, args.at_s, standby=args.standby, run=run)
             results.append(r)
             print(f"{fault}: gap {r.longest_cmd_gap_periods:.1f} periods, failsafe after {r.failsafe_entry_s} s, "
                   f"min sep {r.min_separation_m:.2f} m, collided {r.collided}, steps {r.steps} "

@@ -17,6 +17,8 @@ import sys
 import time
 from pathlib import Path
 
+import yaml
+
 from uav_fuzzy_nav.configio import ConfigError, load_yaml, params_file
 from uav_fuzzy_nav.mavlink_link import free_udp_port  # noqa: F401  (re-exported: tests use it from here)
 
@@ -27,6 +29,13 @@ NODES = (("uav_sim", "uav_fuzzy_sim.sim_node"),
 BRIDGES = {"ardupilot": ("ardupilot_bridge", "uav_fuzzy_nav.ardupilot_node"),
            "mavlink": ("mavlink_bridge", "uav_fuzzy_nav.mavlink_node")}
 TRAFFIC_NODE = ("traffic", "uav_fuzzy_nav.traffic_node")
+#: ``Graph(standby=True)``: a hot standby controller beside each controller, always in its own
+#: process (what it stands by for is the primary's process dying): the controller node with
+#: ``standby:=true``, its status and mode on their own topics, the primary's status as its
+#: ``primary_status`` (``controller_node``)
+STANDBY = "fuzzy_controller_standby"
+STANDBY_ARGS = ["-r", f"__node:={STANDBY}", "-p", "standby:=true", "-r", "primary_status:=nav_status",
+                "-r", "nav_status:=nav_status_standby", "-r", "nav_mode:=nav_mode_standby"]
 #: how the nodes share processes: ``process`` one each (isolation, both cores); ``vehicle`` the
 #: sim alone and each vehicle's detector and controller in one; ``single`` the sim and every
 #: stack in one. The bridges and the traffic node keep their own processes (their links and
@@ -71,6 +80,19 @@ def bridge_arguments(bridge: str, intruder_radius_m: float) -> dict[str, list[st
             BRIDGES[bridge][0]: node, TRAFFIC_NODE[0]: traffic}
 
 
+def standby_params(log_dir: Path) -> Path:
+    """The controller's params file for the standby (its node name, ``STANDBY``, is not the one
+    the file is keyed by): the same file, re-keyed, written once into ``log_dir``."""
+    source = params_file("fuzzy_controller")
+    data = load_yaml(source)
+    key = next(k for k in data if str(k).rstrip("/").split("/")[-1] == "fuzzy_controller")
+    out = log_dir / f"{STANDBY}.yaml"
+    log_dir.mkdir(parents=True, exist_ok=True)
+    out.write_text(f"# {source}, keyed for {STANDBY}\n" + yaml.safe_dump({key.replace("fuzzy_controller", STANDBY): data[key]},
+                                                                         sort_keys=False))
+    return out
+
+
 def die_with_parent() -> None:
     """``preexec_fn`` of a child in its own session: Linux sends it SIGTERM when the process that
     started it dies (PR_SET_PDEATHSIG), so that a supervisor killed outright (SIGKILL, a test's
@@ -99,7 +121,7 @@ class Graph:
                  extra: dict[str, list[str]] | None = None, only: tuple[str, ...] | None = None,
                  truth: Path | None = None, wait_for: tuple[str, ...] = (), managed: bool = False,
                  vehicles: dict[str, Path] | None = None, bridge: str | None = None, intruder_radius_m: float = 5.0,
-                 layout: str = "process"):
+                 layout: str = "process", standby: bool = False):
         """``managed``: start the nodes unconfigured (``autostart:=false``) for a lifecycle
         supervisor (:func:`bring_up`) to configure and activate; else they autostart.
         ``vehicles`` (a multi-UAV scenario): vehicle name -> its profile file; each gets its own
@@ -107,7 +129,8 @@ class Graph:
         ``<vehicle>/conflict_detector``, ...), the sim one process for all. ``bridge`` (ardupilot
         or mavlink, one vehicle, real time): the sim is that autopilot, and the bridge and the
         traffic node run beside the stack (:func:`bridge_arguments`). ``layout`` (``LAYOUTS``):
-        which nodes share a process; each keeps its name, arguments, lifecycle and log."""
+        which nodes share a process; each keeps its name, arguments, lifecycle and log.
+        ``standby``: a hot standby controller per controller (``STANDBY``), in its own process."""
         if layout not in LAYOUTS:
             raise ValueError(f"layout {layout!r}: one of {', '.join(LAYOUTS)}")
         self.procs: dict[str, subprocess.Popen] = {}
@@ -121,7 +144,8 @@ class Graph:
         ns = namespace.strip("/")
         stacks = [("", profile_path)] if vehicles is None else list(vehicles.items())
         plan = [("uav_sim", NODES[0][1], "", profile_path)] + [
-            (f"{v}/{name}" if v else name, module, v, prof) for v, prof in stacks for name, module in NODES[1:]]
+            (f"{v}/{name}" if v else name, module, v, prof) for v, prof in stacks
+            for name, module in NODES[1:] + ((STANDBY, NODES[2][1]),) * standby]
         bridged = {}
         if bridge is not None:
             if vehicles is not None or clock != "realtime":
@@ -136,7 +160,9 @@ class Graph:
                 continue
             cmd = ["--ros-args"]
             if prof is not None:  # one of our three (the bridges and the traffic node have no file: their defaults)
-                cmd += ["--params-file", str(params_file(name)), "-p", f"profile:={prof}"]
+                file = params_file(name) if name != STANDBY else standby_params(log_dir)
+                cmd += ["--params-file", str(file), "-p", f"profile:={prof}"]
+                cmd += STANDBY_ARGS if name == STANDBY else []
             node_ns = "/".join(x for x in (ns, vehicle) if x)
             if node_ns:
                 cmd += ["-r", f"__ns:=/{node_ns}"]
@@ -147,7 +173,7 @@ class Graph:
             if vehicle:  # the sim publishes each vehicle's body frame under its name (REP 105 prefix)
                 cmd += ["-p", f"base_frame:={vehicle}/base_link"]
             if name == "uav_sim":
-                own = ("conflict_detector", "fuzzy_controller")
+                own = ("conflict_detector", "fuzzy_controller") + (STANDBY,) * standby
                 stack_nodes = own if vehicles is None else tuple(f"{v}/{n}" for v, _ in stacks for n in own)
                 waits = ",".join(stack_nodes + tuple(wait_for))
                 cmd += ["-p", f"scenario:={scenario}", "-p", f"clock_mode:={clock}"]
@@ -166,7 +192,8 @@ class Graph:
             cmd += bridged.get(name, []) + (extra or {}).get(name, [])
             self.node_args[proc_name], modules[proc_name] = cmd, module
             self.loggers[proc_name] = ".".join(x for x in (ns, vehicle, name) if x)
-            groups.setdefault(_process_of(proc_name, vehicle, prof is None, layout), []).append(proc_name)
+            groups.setdefault(_process_of(proc_name, vehicle, prof is None or name == STANDBY, layout),
+                              []).append(proc_name)
         for process, members in groups.items():
             if len(members) == 1 and process == members[0]:
                 self.cmds[process] = [sys.executable, "-m", modules[process], *self.node_args[process]]
