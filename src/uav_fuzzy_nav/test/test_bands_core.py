@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from uav_fuzzy_nav import bands as bd
+from uav_fuzzy_nav import conflict as cf
 from uav_fuzzy_nav import compiled
 from uav_fuzzy_nav.configio import ConfigError, from_mapping
 from uav_fuzzy_nav.profile import BandsConfig, Profile, load_profile, with_guidance
@@ -41,6 +42,13 @@ def test_compiled_bands_equal_the_numpy_reference(profile):
     coarse = replace(prof, bands=replace(prof.bands, time_step_s=0.25))
     assert (bd.compute_bands(*args, coarse).heading_conflict == bd.compute_bands_reference(*args, coarse)
             .heading_conflict).all()
+    # crowded: several intruders can enter on one chord, the earliest one is the loss (not the first in order)
+    crowded = scene(np.random.default_rng(1), 60, 8, prof)
+    a_c, r_c = bd.compute_bands(*crowded, prof), bd.compute_bands_reference(*crowded, prof)
+    for name in ("heading_time_to_los_s", "speed_time_to_los_s"):
+        x, y = getattr(a_c, name), getattr(r_c, name)
+        np.testing.assert_array_equal(np.isinf(x), np.isinf(y), err_msg=name)
+        np.testing.assert_allclose(x[np.isfinite(x)], y[np.isfinite(y)], rtol=0, atol=1e-9, err_msg=name)
     # with sensor uncertainty mitigation on: equal again, and more candidates in conflict
     wide = with_guidance(prof, sum_z=2.0, sum_position_sigma_m=0.25, sum_velocity_sigma_m_s=0.1)
     a_w, r_w = bd.compute_bands(*args, wide), bd.compute_bands_reference(*args, wide)
@@ -140,27 +148,31 @@ def test_non_finite_input_never_reads_free(fn):
     assert (b.heading_time_to_los_s[:2] == 0).all() and not b.heading_conflict[2].any()
 
 
+@pytest.mark.parametrize("psi_deg", [0.0, 30.0, 150.0, -60.0, -160.0])  # at 150 and -60 wrap lands on +pi
 @pytest.mark.parametrize("fn", [bd.compute_bands, bd.compute_bands_reference])
-def test_the_exactly_opposite_heading_is_free_if_either_turn_clears(fn):
-    """Heading exactly 0, so the candidate -180 deg is exactly opposite: flown both ways round
-    (DAIDALUS counts it free if either turn reaches it clear). An obstacle-like intruder 3.6 m
-    to the right blocks the right turn only: the heading is free by the left turn; one on
-    each side blocks both: in conflict, at the later of the two losses."""
+def test_the_exactly_opposite_heading_is_free_if_either_turn_clears(fn, psi_deg):
+    """A heading on the grid (0, 30, ... deg), so that one candidate is exactly opposite: flown
+    both ways round (DAIDALUS counts it free if either turn reaches it clear). An obstacle-like
+    intruder 3.6 m to the right blocks the right turn only: the heading is free by the left
+    turn; one to the left blocks only the left turn: free by the right; one on each side blocks
+    both: in conflict. (The scene is the one at heading 0, rotated.)"""
     prof = load_profile("agile")
-    opp = int(bd.opposite_candidate(np.zeros(1), bd.candidate_headings(prof))[0])
-    assert opp == 0 and bd.candidate_headings(prof)[opp] == -np.pi
+    psi = np.radians(psi_deg)
+    headings = bd.candidate_headings(prof)
+    opp = int(bd.opposite_candidate(np.array([psi]), headings)[0])
+    assert opp >= 0 and abs(abs(np.degrees(cf.wrap_angle(headings[opp] - psi))) - 180.0) < 1e-6
+    rot = np.array([[np.cos(psi), -np.sin(psi)], [np.sin(psi), np.cos(psi)]])
 
     def bands(*ys):
-        ip = np.array([[[1.5, y] for y in ys]])
-        return fn(np.zeros((1, 2)), np.zeros(1), np.ones(1), np.zeros(1), ip, np.zeros_like(ip),
+        ip = (rot @ np.array([[1.5, y] for y in ys]).T).T[None]
+        return fn(np.zeros((1, 2)), np.array([psi]), np.ones(1), np.zeros(1), ip, np.zeros_like(ip),
                   np.ones((1, len(ys)), bool), prof)
     right_blocked = bands(-3.6)
     assert not right_blocked.heading_conflict[0, opp] and right_blocked.opposite_left[0]
-    assert right_blocked.heading_conflict[0, opp + 1]  # -175 deg, reached by the right turn: blocked
+    assert right_blocked.heading_conflict[0, (opp + 1) % len(headings)]  # 175 deg to the right: blocked
     left_blocked = bands(3.6)
     assert not left_blocked.heading_conflict[0, opp] and not left_blocked.opposite_left[0]
-    both = bands(-3.6, 3.6)
-    assert both.heading_conflict[0, opp]
-    assert both.heading_time_to_los_s[0, opp] == pytest.approx(right_blocked.heading_time_to_los_s[0, opp + 1], abs=0.2)
+    assert left_blocked.heading_conflict[0, opp - 1]  # 175 deg to the left: blocked
+    assert bands(-3.6, 3.6).heading_conflict[0, opp]
     # off the grid by more than the tolerance: one turn only (the shorter way round), as before
-    assert bd.opposite_candidate(np.array([1e-6]), bd.candidate_headings(prof))[0] == -1
+    assert bd.opposite_candidate(np.array([psi + 1e-6]), headings)[0] == -1

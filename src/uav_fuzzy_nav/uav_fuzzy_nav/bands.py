@@ -144,8 +144,8 @@ def continuous_margin(h_s: float, tau_theta_s: float, omega_max_rad_s: float, v_
     lags (or leads) the continuous heading by at most 2 omega_max |c| / lambda, the turn in
     time by delta = 2 |c| / lambda, and a path delayed by delta strays at most 2 v delta from
     the undelayed one. Add the chord's sagitta over a step at the rate limit, v h (omega_max h) / 8.
-    Tau 0.3 s, h 0.05 s, v 2 m/s: 5.9 mm; a lag near 0: 0.19 m (the half-step delay of the
-    trapezoid). Measured against a 1 ms continuous-time flight: within this bound (tested)."""
+    Tau 0.3 s, h 0.05 s, v 2 m/s: 5.9 mm at 30 deg/s (5.6 at 5 deg/s); a lag near 0: 0.19 m (the half-step delay of the
+    trapezoid). Measured against a 2 ms continuous-time flight: within this bound (tested)."""
     lam = 1.0 - math.exp(-h_s / tau_theta_s)
     c = tau_theta_s * lam - h_s * (1.0 - lam / 2.0)
     return 4.0 * v_max_m_s * abs(c) / lam + v_max_m_s * h_s * (omega_max_rad_s * h_s) / 8.0
@@ -189,6 +189,9 @@ def _targets(psi: np.ndarray, v: np.ndarray, headings: np.ndarray, speeds: np.nd
     heading column turns right), flown so that the heading counts free if either turn clears."""
     B = len(psi)
     t_head = psi[:, None] + cf.wrap_angle(headings[None, :] - psi[:, None])
+    j = opposite_candidate(psi, headings)
+    rows = np.flatnonzero(j >= 0)
+    t_head[rows, j[rows]] = psi[rows] - np.pi  # the right turn (wrap may land just below +pi: a left one)
     t_speed = np.repeat(psi[:, None], len(speeds), axis=1)
     v_head = np.repeat(np.clip(v, m.v_min_m_s, m.v_max_m_s)[:, None], len(headings), axis=1)
     v_speed = np.broadcast_to(speeds, (B, len(speeds)))

@@ -1,6 +1,6 @@
 """Kinematic bands for B vehicles and C candidate manoeuvres, compiled: the row form of
 ``bands.compute_bands_reference`` (``bands.propagate`` + ``bands.first_loss``), the same
-operations in the same order (the entry test skipped once a loss is found)."""
+operations in the same order (the entry test skipped on the chords after the first loss)."""
 from __future__ import annotations
 
 import math
@@ -74,7 +74,7 @@ def fly_row_windowed(x, y, phi, v, w, target, v_cmd, ip, iv, valid, v_in, v_out,
             cx, cy = rx + wx * s, ry + wy * s
             if cx * cx + cy * cy < d2_min:
                 d2_min = cx * cx + cy * cy
-            if t_los == np.inf:
+            if t0 < t_los:  # a loss found on this chord may still come earlier for another intruder
                 disc = b * b - a * c
                 if c < 0.0:
                     entry = 0.0

@@ -192,3 +192,26 @@ def test_bringup_refuses_a_bridge_in_lockstep_naming_the_flag(tmp_path):
     r = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.bringup", "--scenario", "s5_slow_uav_intruder",
                         "--bridge", "mavlink", "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--bridge mavlink: needs --clock realtime" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "uav_fuzzy_sim.bringup", "--scenario", "s5_slow_uav_intruder",
+                        "--standby", "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--standby: needs --clock realtime" in r.stderr
+
+
+def test_the_standby_takes_the_controllers_inputs_and_params(tmp_path):
+    """Graph(standby=True) gives the standby the controller's per-node arguments (a bridge's
+    traffic topic, a campaign's remapping) and its params file re-keyed by node name only."""
+    from uav_fuzzy_sim.graph import supervisor as sv
+    relay = ["-r", "conflicts:=conflicts_relay"]
+    graph = sv.Graph("s1_straight", "agile", "realtime", "", tmp_path / "logs", extra={"fuzzy_controller": relay},
+                     only=(sv.STANDBY,), standby=True)
+    try:
+        args = graph.node_args[sv.STANDBY]
+    finally:
+        graph.stop()
+    assert list(graph.nodes) == [sv.STANDBY] and args[-2:] == relay
+    assert all(a in args for a in sv.STANDBY_ARGS)
+    data = sv.load_yaml(sv.standby_params(tmp_path))
+    assert list(data) == ["/**/fuzzy_controller_standby"]
+    assert data["/**/fuzzy_controller_standby"] == sv.load_yaml(sv.params_file("fuzzy_controller"))["/**/fuzzy_controller"]
+    with pytest.raises(ValueError, match="real time"):
+        sv.Graph("s1_straight", tmp_path / "p.yaml", "lockstep", "", tmp_path / "logs", standby=True)

@@ -365,6 +365,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.bridge and (args.clock != "realtime" or multi or args.record):
             raise ConfigError(f"--bridge {args.bridge}: needs --clock realtime and single-UAV scenarios, without "
                               "--record (an autopilot's interface carries no step stamp)")
+        if args.standby and args.clock != "realtime":
+            raise ConfigError("--standby: needs --clock realtime (in lockstep nothing stops: the standby would "
+                              "answer every step beside the controller)")
         check_shared_parameters({n: params_file(n) for n in ("conflict_detector", "fuzzy_controller")})
         domain_warning = domain.warning(domain.check_environment())
     except (ConfigError, domain.DomainIdError) as exc:

@@ -85,10 +85,13 @@ def standby_params(log_dir: Path) -> Path:
     the file is keyed by): the same file, re-keyed, written once into ``log_dir``."""
     source = params_file("fuzzy_controller")
     data = load_yaml(source)
-    key = next(k for k in data if str(k).rstrip("/").split("/")[-1] == "fuzzy_controller")
+
+    def rekey(key: str) -> str:  # only the node name, the last part of the key
+        head, sep, last = str(key).rstrip("/").rpartition("/")
+        return f"{head}{sep}{STANDBY}" if last == "fuzzy_controller" else key
     out = log_dir / f"{STANDBY}.yaml"
     log_dir.mkdir(parents=True, exist_ok=True)
-    out.write_text(f"# {source}, keyed for {STANDBY}\n" + yaml.safe_dump({key.replace("fuzzy_controller", STANDBY): data[key]},
+    out.write_text(f"# {source}, keyed for {STANDBY}\n" + yaml.safe_dump({rekey(k): v for k, v in data.items()},
                                                                          sort_keys=False))
     return out
 
@@ -133,6 +136,8 @@ class Graph:
         ``standby``: a hot standby controller per controller (``STANDBY``), in its own process."""
         if layout not in LAYOUTS:
             raise ValueError(f"layout {layout!r}: one of {', '.join(LAYOUTS)}")
+        if standby and clock != "realtime":
+            raise ValueError("a hot standby is for real time (--clock realtime): in lockstep nothing stops")
         self.procs: dict[str, subprocess.Popen] = {}
         self.cmds: dict[str, list[str]] = {}
         self.node_args: dict[str, list[str]] = {}  # node -> its ROS arguments (after --ros-args)
@@ -189,7 +194,8 @@ class Graph:
                 if name != "conflict_detector":
                     cmd += ["-p", "cmd_vel_stamped:=true"]
             cmd += ["-p", f"autostart:={'false' if managed else 'true'}"]
-            cmd += bridged.get(name, []) + (extra or {}).get(name, [])
+            role = "fuzzy_controller" if name == STANDBY else name  # the standby takes the controller's inputs
+            cmd += bridged.get(role, []) + (extra or {}).get(role, [])
             self.node_args[proc_name], modules[proc_name] = cmd, module
             self.loggers[proc_name] = ".".join(x for x in (ns, vehicle, name) if x)
             groups.setdefault(_process_of(proc_name, vehicle, prof is None or name == STANDBY, layout),
