@@ -197,18 +197,17 @@ def test_bringup_refuses_a_bridge_in_lockstep_naming_the_flag(tmp_path):
     assert r.returncode == 2 and "--standby: needs --clock realtime" in r.stderr
 
 
-def test_the_standby_takes_the_controllers_inputs_and_params(tmp_path):
+def test_the_standby_takes_the_controllers_inputs_and_params(tmp_path, monkeypatch):
     """Graph(standby=True) gives the standby the controller's per-node arguments (a bridge's
-    traffic topic, a campaign's remapping) and its params file re-keyed by node name only."""
+    traffic topic, a campaign's remapping) and its params file re-keyed by node name only.
+    (The plan only: no process is started, none could disturb the next test's graph.)"""
     from uav_fuzzy_sim.graph import supervisor as sv
+    monkeypatch.setattr(sv.Graph, "_start", lambda self, name, mode: None)
     relay = ["-r", "conflicts:=conflicts_relay"]
     graph = sv.Graph("s1_straight", "agile", "realtime", "", tmp_path / "logs", extra={"fuzzy_controller": relay},
-                     only=(sv.STANDBY,), standby=True)
-    try:
-        args = graph.node_args[sv.STANDBY]
-    finally:
-        graph.stop()
-    assert list(graph.nodes) == [sv.STANDBY] and args[-2:] == relay
+                     standby=True)
+    args = graph.node_args[sv.STANDBY]
+    assert sv.STANDBY in graph.nodes and graph.nodes[sv.STANDBY] == sv.STANDBY and args[-2:] == relay
     assert all(a in args for a in sv.STANDBY_ARGS)
     data = sv.load_yaml(sv.standby_params(tmp_path))
     assert list(data) == ["/**/fuzzy_controller_standby"]
