@@ -56,9 +56,14 @@ def run(args: list[str], timeout_s: float, marker: str) -> subprocess.CompletedP
     try:
         out, err = p.communicate(timeout=timeout_s)
     except subprocess.TimeoutExpired:
+        procs = "\n".join(line[:300] for line in subprocess.run(
+            ["ps", "-eo", "pid,stat,etime,time,args"], capture_output=True, text=True).stdout.splitlines()
+            if marker in line)  # what was still running, and how much CPU it had had
         os.killpg(p.pid, 9)
         out, err = p.communicate()
-        pytest.fail(f"{args[2]} did not end within {timeout_s} s:\n{out}\n{err}")
+        logs = "".join(f"--- {f.name}: {f.read_text(errors='replace')[-600:]}\n"
+                       for f in sorted(Path(marker).glob("**/logs/*.log")))
+        pytest.fail(f"{args[2]} did not end within {timeout_s} s:\n{out}\n{err}\n{procs}\n{logs}")
     deadline = time.monotonic() + 5.0
     while leftovers(marker) and time.monotonic() < deadline:
         time.sleep(0.1)
@@ -80,7 +85,7 @@ def recorded(tmp_path_factory):
     t0 = time.monotonic()
     r = run([sys.executable, "-m", "uav_fuzzy_sim.bringup", "--scenario", str(tmp / "s1_short.yaml"),
              "--clock", "lockstep", "--out", str(tmp / "out"), "--record", str(tmp / "out" / "s1.mcap")],
-            60.0, str(tmp))
+            150.0, str(tmp))  # 11-13 s here, beside two spinners too; a fresh clone's suite once took longer
     assert r.returncode == 0, r.stdout + r.stderr
     assert "bag " in r.stdout and f"odometry of all {STEPS} truth steps" in r.stdout, r.stdout
     metrics = json.loads((tmp / "out" / "s1_short" / "metrics.json").read_text())
