@@ -85,7 +85,7 @@ def recorded(tmp_path_factory):
     t0 = time.monotonic()
     r = run([sys.executable, "-m", "uav_fuzzy_sim.bringup", "--scenario", str(tmp / "s1_short.yaml"),
              "--clock", "lockstep", "--out", str(tmp / "out"), "--record", str(tmp / "out" / "s1.mcap")],
-            150.0, str(tmp))  # 11-13 s here, beside two spinners too; a fresh clone's suite once took longer
+            240.0, str(tmp))  # 11-13 s here, beside two spinners too; see supervisor.LIFECYCLE_TIMEOUT_S
     assert r.returncode == 0, r.stdout + r.stderr
     assert "bag " in r.stdout and f"odometry of all {STEPS} truth steps" in r.stdout, r.stdout
     metrics = json.loads((tmp / "out" / "s1_short" / "metrics.json").read_text())

@@ -380,7 +380,14 @@ def lifecycle_call(node, executor, service: str, transition_id: int, timeout_s: 
     return value
 
 
-def bring_up(graph: Graph, node, executor, namespace: str, respawn: bool = False, timeout_s: float = 60.0) -> None:
+#: how long bring_up waits for the nodes of one transition (process start included). A first
+#: configure on a fresh clone, at nice 10 beside the suite's real-time track at nice 0, took more
+#: than 60 s in three fresh clones in a row (the sim's; 11-13 s here, beside two spinners too)
+LIFECYCLE_TIMEOUT_S = 180.0
+
+
+def bring_up(graph: Graph, node, executor, namespace: str, respawn: bool = False,
+             timeout_s: float = LIFECYCLE_TIMEOUT_S) -> None:
     """Drive the graph's lifecycle as a supervisor does: configure every node (side by side),
     then activate the detector and the controller, then the sim (which starts stepping once
     they are active). A process that dies meanwhile ends the run (NodeDied) or, with ``respawn``,
