@@ -335,20 +335,34 @@ def _last_error(log: Path) -> str:
     return lines[-1].strip() if lines else ""
 
 
+#: a ChangeState request unanswered this long is checked with GetState and sent again if the node
+#: has not begun it: DDS can report the service ready before the server has matched this client's
+#: request writer, and that request is then lost (a fresh clone's first lockstep bringup: the sim
+#: never configured, yet answered the teardown's requests 180 s later)
+RESEND_S = 3.0
+#: the primary state each transition leads to (lifecycle_msgs/State ids)
+_GOAL = {1: 2, 3: 3, 4: 2, 2: 1}  # configure -> inactive, activate -> active, deactivate -> inactive, cleanup -> unconfigured
+
+
 def lifecycle_calls(node, executor, calls: dict[str, tuple[str, int, subprocess.Popen | None]],
                     timeout_s: float) -> dict[str, bool | NodeDied]:
     """``lifecycle_msgs/srv/ChangeState`` calls to several nodes at once (name -> (service,
     transition id, process)): True/False per transition's success, or NodeDied for a node whose
-    process is found dead while waiting. Concurrent, so that the nodes configure side by side."""
+    process is found dead while waiting. Concurrent, so that the nodes configure side by side. A
+    request unanswered for ``RESEND_S`` is checked with ``get_state``: already in the goal state,
+    it succeeded; still in the state it started from, it is sent again."""
     from lifecycle_msgs.msg import Transition
-    from lifecycle_msgs.srv import ChangeState
+    from lifecycle_msgs.srv import ChangeState, GetState
 
     clients = {name: node.create_client(ChangeState, service) for name, (service, _, _) in calls.items()}
+    probes = {name: node.create_client(GetState, service.rsplit("/", 1)[0] + "/get_state")
+              for name, (service, _, _) in calls.items()}
     results: dict[str, bool | NodeDied] = {}
-    futures = {}
+    futures, sent, checks, resent = {}, {}, {}, set()
     try:
         deadline = time.monotonic() + timeout_s
         while len(results) < len(calls):
+            now = time.monotonic()
             for name, (service, transition, proc) in calls.items():
                 if name in results:
                     continue
@@ -356,8 +370,26 @@ def lifecycle_calls(node, executor, calls: dict[str, tuple[str, int, subprocess.
                     results[name] = NodeDied(name, proc.returncode)
                 elif name not in futures and clients[name].service_is_ready():
                     futures[name] = clients[name].call_async(ChangeState.Request(transition=Transition(id=transition)))
-                elif name in futures and futures[name].done():
-                    results[name] = bool(futures[name].result().success)
+                    sent[name] = now
+                elif name in futures and futures[name].done() and name not in checks:
+                    ok = bool(futures[name].result().success)
+                    if ok or name not in resent:
+                        results[name] = ok
+                    else:  # a re-sent request refused: the first may have arrived after all
+                        checks[name] = probes[name].call_async(GetState.Request())
+                elif name in checks and checks[name].done():
+                    state = checks.pop(name).result().current_state.id
+                    if state == _GOAL.get(transition):
+                        results[name] = True
+                    elif futures[name].done() and name in resent and not futures[name].result().success:
+                        results[name] = False  # refused, and not in the goal state
+                    elif state < 10:  # a primary state other than the goal: the request never arrived
+                        futures.pop(name)  # sent again on the next pass
+                        resent.add(name)
+                elif name in futures and name not in checks and now - sent[name] > RESEND_S \
+                        and probes[name].service_is_ready():
+                    checks[name] = probes[name].call_async(GetState.Request())
+                    sent[name] = now
             if len(results) == len(calls):
                 break
             if time.monotonic() > deadline:
@@ -366,7 +398,7 @@ def lifecycle_calls(node, executor, calls: dict[str, tuple[str, int, subprocess.
             executor.spin_once(timeout_sec=0.02)
         return results
     finally:
-        for client in clients.values():
+        for client in (*clients.values(), *probes.values()):
             node.destroy_client(client)
 
 
