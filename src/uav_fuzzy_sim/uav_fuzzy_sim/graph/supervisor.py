@@ -340,8 +340,15 @@ def _last_error(log: Path) -> str:
 #: request writer, and that request is then lost (a fresh clone's first lockstep bringup: the sim
 #: never configured, yet answered the teardown's requests 180 s later)
 RESEND_S = 3.0
-#: the primary state each transition leads to (lifecycle_msgs/State ids)
-_GOAL = {1: 2, 3: 3, 4: 2, 2: 1}  # configure -> inactive, activate -> active, deactivate -> inactive, cleanup -> unconfigured
+
+
+def _goal_states() -> dict[int, int]:
+    """The primary state each transition leads to (lifecycle_msgs ids)."""
+    from lifecycle_msgs.msg import State, Transition
+    return {Transition.TRANSITION_CONFIGURE: State.PRIMARY_STATE_INACTIVE,
+            Transition.TRANSITION_ACTIVATE: State.PRIMARY_STATE_ACTIVE,
+            Transition.TRANSITION_DEACTIVATE: State.PRIMARY_STATE_INACTIVE,
+            Transition.TRANSITION_CLEANUP: State.PRIMARY_STATE_UNCONFIGURED}
 
 
 def lifecycle_calls(node, executor, calls: dict[str, tuple[str, int, subprocess.Popen | None]],
@@ -351,8 +358,9 @@ def lifecycle_calls(node, executor, calls: dict[str, tuple[str, int, subprocess.
     process is found dead while waiting. Concurrent, so that the nodes configure side by side. A
     request unanswered for ``RESEND_S`` is checked with ``get_state``: already in the goal state,
     it succeeded; still in the state it started from, it is sent again."""
-    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.msg import State, Transition
     from lifecycle_msgs.srv import ChangeState, GetState
+    goal = _goal_states()
 
     clients = {name: node.create_client(ChangeState, service) for name, (service, _, _) in calls.items()}
     probes = {name: node.create_client(GetState, service.rsplit("/", 1)[0] + "/get_state")
@@ -379,11 +387,11 @@ def lifecycle_calls(node, executor, calls: dict[str, tuple[str, int, subprocess.
                         checks[name] = probes[name].call_async(GetState.Request())
                 elif name in checks and checks[name].done():
                     state = checks.pop(name).result().current_state.id
-                    if state == _GOAL.get(transition):
+                    if state == goal.get(transition):
                         results[name] = True
                     elif futures[name].done() and name in resent and not futures[name].result().success:
                         results[name] = False  # refused, and not in the goal state
-                    elif state < 10:  # a primary state other than the goal: the request never arrived
+                    elif state < State.TRANSITION_STATE_CONFIGURING:  # a primary state, not the goal: never arrived
                         futures.pop(name)  # sent again on the next pass
                         resent.add(name)
                 elif name in futures and name not in checks and now - sent[name] > RESEND_S \
