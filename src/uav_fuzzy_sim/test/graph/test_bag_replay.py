@@ -11,6 +11,7 @@ import os
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -86,7 +87,10 @@ def recorded(tmp_path_factory):
     r = run([sys.executable, "-m", "uav_fuzzy_sim.bringup", "--scenario", str(tmp / "s1_short.yaml"),
              "--clock", "lockstep", "--out", str(tmp / "out"), "--record", str(tmp / "out" / "s1.mcap")],
             240.0, str(tmp))  # 11-13 s here, beside two spinners too; see supervisor.LIFECYCLE_TIMEOUT_S
-    assert r.returncode == 0, r.stdout + r.stderr
+    logs = "".join(f"--- {f.name}: {f.read_text(errors='replace')[-600:]}\n" for f in sorted(tmp.glob("**/logs/*.log")))
+    assert r.returncode == 0, r.stdout + r.stderr + logs
+    if "warning:" in r.stderr:  # a lifecycle request asked again (supervisor.RESEND_S): shown in the summary
+        warnings.warn(UserWarning("bringup: " + " | ".join(line for line in r.stderr.splitlines() if "warning:" in line)))
     assert "bag " in r.stdout and f"odometry of all {STEPS} truth steps" in r.stdout, r.stdout
     metrics = json.loads((tmp / "out" / "s1_short" / "metrics.json").read_text())
     assert all(c == 0 for c in metrics["node_exit_codes"].values()), metrics["node_exit_codes"]

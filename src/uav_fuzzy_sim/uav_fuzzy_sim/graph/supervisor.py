@@ -335,10 +335,12 @@ def _last_error(log: Path) -> str:
     return lines[-1].strip() if lines else ""
 
 
-#: a ChangeState request unanswered this long is checked with GetState and sent again if the node
-#: has not begun it: DDS can report the service ready before the server has matched this client's
-#: request writer, and that request is then lost (a fresh clone's first lockstep bringup: the sim
-#: never configured, yet answered the teardown's requests 180 s later)
+#: a lifecycle request (ChangeState or GetState) unanswered this long is given up: its clients are
+#: made again (new DDS endpoints) and the node's state is asked before anything is sent again.
+#: Fresh clones lost the sim's first configure in 4 of 5 runs (at nice 10, beside the real-time
+#: track): the request and then a GetState sent 3 s later were never answered, yet the same node
+#: answered the teardown's new clients at once. DDS had reported the service ready before the
+#: request could reach it (an endpoint of a node not yet running, or not yet matched both ways).
 RESEND_S = 3.0
 
 
@@ -351,53 +353,89 @@ def _goal_states() -> dict[int, int]:
             Transition.TRANSITION_CLEANUP: State.PRIMARY_STATE_UNCONFIGURED}
 
 
+class _Call:
+    """One node's transition in flight: its two clients, the requests sent, what they said."""
+
+    def __init__(self, name: str, node, service: str, transition: int, proc: subprocess.Popen | None):
+        self.name, self.node, self.service, self.transition, self.proc = name, node, service, transition, proc
+        self.changes: list = []  # every ChangeState future sent (an old one may still answer)
+        self.probe = None  # the GetState future in flight
+        self.sent_s = 0.0  # when the request in flight was sent
+        self.want = "change"  # what to send next: "change", "probe" or nothing (None)
+        self.retries = 0
+        self._connect()
+
+    def _connect(self) -> None:
+        from lifecycle_msgs.srv import ChangeState, GetState
+        self.change_client = self.node.create_client(ChangeState, self.service)
+        self.probe_client = self.node.create_client(GetState, self.service.rsplit("/", 1)[0] + "/get_state")
+
+    def close(self) -> None:
+        for client in (self.change_client, self.probe_client):
+            self.node.destroy_client(client)
+
+    def reconnect(self) -> None:
+        """The request in flight is given up; new clients, and the state is asked first."""
+        self.close()
+        self._connect()
+        self.retries += 1
+        self.probe, self.want = None, "probe"
+        print(f"warning: {self.service}: no answer in {RESEND_S:g} s; asking its state again with new "
+              f"clients ({self.retries})", file=sys.stderr)
+
+    def poll(self, now: float, goal: dict[int, int]):
+        """True/False once the transition is known to have succeeded or failed, else None."""
+        from lifecycle_msgs.msg import State, Transition
+        from lifecycle_msgs.srv import ChangeState, GetState
+        if self.proc is not None and self.proc.poll() is not None:
+            return NodeDied(self.name, self.proc.returncode)
+        answers = [bool(f.result().success) for f in self.changes if f.done() and f.result() is not None]
+        if any(answers):
+            return True
+        if answers and len(self.changes) == 1:
+            return False  # refused, the only request sent
+        if self.probe is not None and self.probe.done():
+            state = self.probe.result().current_state.id
+            self.probe = None
+            if state == goal.get(self.transition):
+                return True
+            if state >= State.TRANSITION_STATE_CONFIGURING:
+                self.want = "probe"  # mid-transition: ask again
+            elif answers:
+                return False  # refused, and not in the goal state
+            else:
+                self.want = "change"  # a primary state, not the goal: the request never arrived
+        if self.want == "change" and self.change_client.service_is_ready():
+            self.changes.append(self.change_client.call_async(
+                ChangeState.Request(transition=Transition(id=self.transition))))
+            self.want, self.sent_s = None, now
+        elif self.want == "probe" and self.probe_client.service_is_ready():
+            self.probe = self.probe_client.call_async(GetState.Request())
+            self.want, self.sent_s = None, now
+        elif self.want is None and now - self.sent_s > RESEND_S:
+            self.reconnect()
+        return None
+
+
 def lifecycle_calls(node, executor, calls: dict[str, tuple[str, int, subprocess.Popen | None]],
                     timeout_s: float) -> dict[str, bool | NodeDied]:
     """``lifecycle_msgs/srv/ChangeState`` calls to several nodes at once (name -> (service,
     transition id, process)): True/False per transition's success, or NodeDied for a node whose
     process is found dead while waiting. Concurrent, so that the nodes configure side by side. A
-    request unanswered for ``RESEND_S`` is checked with ``get_state``: already in the goal state,
-    it succeeded; still in the state it started from, it is sent again."""
-    from lifecycle_msgs.msg import State, Transition
-    from lifecycle_msgs.srv import ChangeState, GetState
+    request unanswered for ``RESEND_S`` is given up (``_Call.reconnect``) and the node's state is
+    asked with ``get_state``: in the goal state, the transition succeeded; in another primary
+    state, the request never arrived and is sent again; a request is never sent twice to a node
+    that may have received it."""
     goal = _goal_states()
-
-    clients = {name: node.create_client(ChangeState, service) for name, (service, _, _) in calls.items()}
-    probes = {name: node.create_client(GetState, service.rsplit("/", 1)[0] + "/get_state")
-              for name, (service, _, _) in calls.items()}
+    pending = {name: _Call(name, node, service, transition, proc) for name, (service, transition, proc) in calls.items()}
     results: dict[str, bool | NodeDied] = {}
-    futures, sent, checks, resent = {}, {}, {}, set()
     try:
         deadline = time.monotonic() + timeout_s
         while len(results) < len(calls):
             now = time.monotonic()
-            for name, (service, transition, proc) in calls.items():
-                if name in results:
-                    continue
-                if proc is not None and proc.poll() is not None:
-                    results[name] = NodeDied(name, proc.returncode)
-                elif name not in futures and clients[name].service_is_ready():
-                    futures[name] = clients[name].call_async(ChangeState.Request(transition=Transition(id=transition)))
-                    sent[name] = now
-                elif name in futures and futures[name].done() and name not in checks:
-                    ok = bool(futures[name].result().success)
-                    if ok or name not in resent:
-                        results[name] = ok
-                    else:  # a re-sent request refused: the first may have arrived after all
-                        checks[name] = probes[name].call_async(GetState.Request())
-                elif name in checks and checks[name].done():
-                    state = checks.pop(name).result().current_state.id
-                    if state == goal.get(transition):
-                        results[name] = True
-                    elif futures[name].done() and name in resent and not futures[name].result().success:
-                        results[name] = False  # refused, and not in the goal state
-                    elif state < State.TRANSITION_STATE_CONFIGURING:  # a primary state, not the goal: never arrived
-                        futures.pop(name)  # sent again on the next pass
-                        resent.add(name)
-                elif name in futures and name not in checks and now - sent[name] > RESEND_S \
-                        and probes[name].service_is_ready():
-                    checks[name] = probes[name].call_async(GetState.Request())
-                    sent[name] = now
+            for name, call in pending.items():
+                if name not in results and (result := call.poll(now, goal)) is not None:
+                    results[name] = result
             if len(results) == len(calls):
                 break
             if time.monotonic() > deadline:
@@ -406,8 +444,8 @@ def lifecycle_calls(node, executor, calls: dict[str, tuple[str, int, subprocess.
             executor.spin_once(timeout_sec=0.02)
         return results
     finally:
-        for client in (*clients.values(), *probes.values()):
-            node.destroy_client(client)
+        for call in pending.values():
+            call.close()
 
 
 def lifecycle_call(node, executor, service: str, transition_id: int, timeout_s: float,
