@@ -25,8 +25,9 @@ class LossyLifecycle(Node):
     ``lose_probe`` GetState requests; ``act_then_lose``: the lost ChangeState requests are carried
     out all the same (a lost response); ``refuse``: every transition is refused."""
 
-    def __init__(self, lose_change=0, lose_probe=0, act_then_lose=False, refuse=False):
+    def __init__(self, lose_change=0, lose_probe=0, act_then_lose=False, refuse=False, busy_s=0.0):
         super().__init__("lossy")
+        self.busy_s = busy_s  # a transition takes this long (the state shows it in progress meanwhile)
         self.state, self.applied = State.PRIMARY_STATE_UNCONFIGURED, []
         self.lose = {"change": lose_change, "probe": lose_probe}
         self.act_then_lose, self.refuse = act_then_lose, refuse
@@ -43,6 +44,13 @@ class LossyLifecycle(Node):
         key = (self.state, request.transition.id)
         if lost and not self.act_then_lose:
             await self._never()
+        if self.busy_s:
+            self.state = State.TRANSITION_STATE_CONFIGURING
+            done = Future()
+            timer = self.create_timer(self.busy_s, lambda: done.set_result(True))
+            await done
+            timer.cancel()
+            self.state = key[0]
         response.success = key in NEXT and not self.refuse
         if response.success:
             self.state = NEXT[key]
@@ -99,6 +107,14 @@ def test_a_lost_answer_is_not_sent_again_the_state_shows_it_done(graph):
     server = serve(lose_change=1, act_then_lose=True)
     assert call(Transition.TRANSITION_CONFIGURE) is True
     assert server.applied == [Transition.TRANSITION_CONFIGURE]  # once, not twice
+
+
+def test_a_slow_transition_is_waited_for_not_sent_again(graph, capfd):
+    serve, call = graph
+    server = serve(busy_s=1.6)  # three checks while it configures
+    assert call(Transition.TRANSITION_CONFIGURE) is True
+    assert server.applied == [Transition.TRANSITION_CONFIGURE]
+    assert "warning" not in capfd.readouterr().err
 
 
 def test_a_refusal_is_a_refusal_at_once(graph, capfd):

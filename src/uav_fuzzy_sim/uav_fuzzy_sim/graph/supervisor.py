@@ -335,12 +335,13 @@ def _last_error(log: Path) -> str:
     return lines[-1].strip() if lines else ""
 
 
-#: a lifecycle request (ChangeState or GetState) unanswered this long is given up: its clients are
-#: made again (new DDS endpoints) and the node's state is asked before anything is sent again.
-#: Fresh clones lost the sim's first configure in 4 of 5 runs (at nice 10, beside the real-time
-#: track): the request and then a GetState sent 3 s later were never answered, yet the same node
-#: answered the teardown's new clients at once. DDS had reported the service ready before the
-#: request could reach it (an endpoint of a node not yet running, or not yet matched both ways).
+#: a ChangeState unanswered this long is checked with GetState (the node may be busy configuring:
+#: the check then waits behind it); a GetState unanswered this long is asked again by a new
+#: client. Only a node found in the state it started from is sent the request again, by a new
+#: client. Fresh clones lost the sim's first configure in 4 of 5 runs (at nice 10, beside the
+#: real-time track): the request and the GetState sent 3 s later were never answered, yet the
+#: same node answered the teardown's new clients at once. DDS had reported the service ready
+#: before the request could reach it.
 RESEND_S = 3.0
 
 
@@ -350,38 +351,44 @@ def _goal_states() -> dict[int, int]:
     return {Transition.TRANSITION_CONFIGURE: State.PRIMARY_STATE_INACTIVE,
             Transition.TRANSITION_ACTIVATE: State.PRIMARY_STATE_ACTIVE,
             Transition.TRANSITION_DEACTIVATE: State.PRIMARY_STATE_INACTIVE,
-            Transition.TRANSITION_CLEANUP: State.PRIMARY_STATE_UNCONFIGURED}
+            Transition.TRANSITION_CLEANUP: State.PRIMARY_STATE_UNCONFIGURED,
+            **{t: State.PRIMARY_STATE_FINALIZED for t in (Transition.TRANSITION_UNCONFIGURED_SHUTDOWN,
+                                                          Transition.TRANSITION_INACTIVE_SHUTDOWN,
+                                                          Transition.TRANSITION_ACTIVE_SHUTDOWN)}}
 
 
 class _Call:
-    """One node's transition in flight: its two clients, the requests sent, what they said."""
+    """One node's transition in flight: its clients, every request sent, what they said. A
+    client given up is kept (its request may still be answered) and a new one made beside it."""
 
     def __init__(self, name: str, node, service: str, transition: int, proc: subprocess.Popen | None):
         self.name, self.node, self.service, self.transition, self.proc = name, node, service, transition, proc
-        self.changes: list = []  # every ChangeState future sent (an old one may still answer)
-        self.probe = None  # the GetState future in flight
-        self.sent_s = 0.0  # when the request in flight was sent
-        self.want = "change"  # what to send next: "change", "probe" or nothing (None)
-        self.retries = 0
-        self._connect()
+        self.clients: list = []
+        self.changes: list = []  # every ChangeState future sent
+        self.probes: list = []  # every GetState future sent (kept alive)
+        self.probe = None  # the GetState in flight
+        self.change_client = self._client("change_state")
+        self.probe_client = self._client("get_state")
+        self.sent_s = 0.0  # when the last request was sent
+        self.want = "change"  # what to send next: "change", "probe", or nothing (None: waiting)
 
-    def _connect(self) -> None:
+    def _client(self, kind: str):
         from lifecycle_msgs.srv import ChangeState, GetState
-        self.change_client = self.node.create_client(ChangeState, self.service)
-        self.probe_client = self.node.create_client(GetState, self.service.rsplit("/", 1)[0] + "/get_state")
+        client = self.node.create_client(ChangeState if kind == "change_state" else GetState,
+                                         self.service.rsplit("/", 1)[0] + "/" + kind)
+        self.clients.append(client)
+        return client
 
     def close(self) -> None:
-        for client in (self.change_client, self.probe_client):
+        for client in self.clients:
             self.node.destroy_client(client)
 
-    def reconnect(self) -> None:
-        """The request in flight is given up; new clients, and the state is asked first."""
-        self.close()
-        self._connect()
-        self.retries += 1
-        self.probe, self.want = None, "probe"
-        print(f"warning: {self.service}: no answer in {RESEND_S:g} s; asking its state again with new "
-              f"clients ({self.retries})", file=sys.stderr)
+    def _renew(self, kind: str, why: str) -> None:
+        print(f"warning: {self.service}: {why}; asking again with a new client", file=sys.stderr)
+        if kind == "change_state":
+            self.change_client = self._client(kind)
+        else:
+            self.probe_client = self._client(kind)
 
     def poll(self, now: float, goal: dict[int, int]):
         """True/False once the transition is known to have succeeded or failed, else None."""
@@ -394,26 +401,31 @@ class _Call:
             return True
         if answers and len(self.changes) == 1:
             return False  # refused, the only request sent
-        if self.probe is not None and self.probe.done():
+        if self.probe is not None and self.probe.done() and self.probe.result() is not None:
             state = self.probe.result().current_state.id
             self.probe = None
             if state == goal.get(self.transition):
                 return True
             if state >= State.TRANSITION_STATE_CONFIGURING:
-                self.want = "probe"  # mid-transition: ask again
+                self.want, self.sent_s = None, now  # mid-transition: check again after RESEND_S
             elif answers:
-                return False  # refused, and not in the goal state
-            else:
-                self.want = "change"  # a primary state, not the goal: the request never arrived
+                return False  # a re-sent request refused, and not in the goal state
+            else:  # a primary state, not the goal: the request never arrived
+                self._renew("change_state", "the node never received the request")
+                self.want = "change"
         if self.want == "change" and self.change_client.service_is_ready():
             self.changes.append(self.change_client.call_async(
                 ChangeState.Request(transition=Transition(id=self.transition))))
             self.want, self.sent_s = None, now
         elif self.want == "probe" and self.probe_client.service_is_ready():
             self.probe = self.probe_client.call_async(GetState.Request())
+            self.probes.append(self.probe)
             self.want, self.sent_s = None, now
         elif self.want is None and now - self.sent_s > RESEND_S:
-            self.reconnect()
+            if self.probe is not None:  # the check itself unanswered
+                self._renew("get_state", f"no answer in {RESEND_S:g} s")
+                self.probe = None
+            self.want = "probe"  # a request unanswered: is the node busy with it, or did it never arrive?
         return None
 
 
@@ -422,10 +434,10 @@ def lifecycle_calls(node, executor, calls: dict[str, tuple[str, int, subprocess.
     """``lifecycle_msgs/srv/ChangeState`` calls to several nodes at once (name -> (service,
     transition id, process)): True/False per transition's success, or NodeDied for a node whose
     process is found dead while waiting. Concurrent, so that the nodes configure side by side. A
-    request unanswered for ``RESEND_S`` is given up (``_Call.reconnect``) and the node's state is
-    asked with ``get_state``: in the goal state, the transition succeeded; in another primary
-    state, the request never arrived and is sent again; a request is never sent twice to a node
-    that may have received it."""
+    request unanswered for ``RESEND_S`` is followed by ``get_state`` (asked again by a new client
+    while unanswered): in the goal state, the transition succeeded; mid-transition, it is asked
+    again; in another primary state, the request never arrived and is sent again by a new client.
+    So a request is never sent twice to a node that may have received it."""
     goal = _goal_states()
     pending = {name: _Call(name, node, service, transition, proc) for name, (service, transition, proc) in calls.items()}
     results: dict[str, bool | NodeDied] = {}
