@@ -204,7 +204,17 @@ def run_case(kind: str, clock: str, seconds: float, workdir: Path, rclpy) -> dic
     # a probe that still lags keeps only what it had taken in full on both topics
     t_cut = min(t_end, *probe.last.values())
     odom, cmd = ({k: v for k, v in probe.t[key].items() if v <= t_cut} for key in ("odom", "cmd"))
-    return {"t_odom": odom, "t_cmd": cmd, "memory_early_kib": early, "memory_end_kib": late, "exit_codes": codes}
+    # a process that did not stop cleanly: the end of its log (its stacks, dumped before SIGKILL)
+    unclean = {name: log.read_text(errors="replace")[-3000:] for name, code in codes.items() if code != 0
+               for log in [log_dir / f"{name}.log"] if log.is_file()}
+    return {"t_odom": odom, "t_cmd": cmd, "memory_early_kib": early, "memory_end_kib": late, "exit_codes": codes,
+            **({"unclean_logs": unclean} if unclean else {})}
+
+
+def _unclean(records: dict) -> dict:
+    """The log tails of the processes that did not stop cleanly, by graph (none: {})."""
+    logs = {k: v["unclean_logs"] for k, v in records.items() if v.get("unclean_logs")}
+    return {"unclean_logs": logs} if logs else {}
 
 
 def lockstep_rate(rec: dict, dt: float, skip: int = 20) -> dict:
@@ -287,11 +297,13 @@ def graph_rows(s: dict) -> list[dict]:
             "composed": rate["composed"],
             "composed_ratio_to_reference": rate["composed"]["x_real_time"] / rate["trivial"]["x_real_time"],
             "seconds": s["lockstep_s"], "exit_codes": {k: v["exit_codes"] for k, v in lock.items()},
+            **_unclean(lock),
             "target": ">= 60x real time (floor about 100x)"}
     lat = {k: latency(v, dt) for k, v in real.items()}
     row7 = {"row": 7, "what": f"ROS graph in real time at 20 Hz for {s['realtime_s']:.0f} s: odom -> cmd_vel latency",
             "ours": lat["graph"], "composed": lat["composed"], "reference": lat["trivial"],
             "exit_codes": {k: v["exit_codes"] for k, v in real.items()},
+            **_unclean(real),
             "target": "p50 <= 0.5 ms, p99 <= 2 ms, no missed period in 10 min (--long)"}
     nodes = {}
     for kind in ("graph", "composed", "trivial"):

@@ -31,7 +31,8 @@ def test_bench_smoke_writes_every_row(tmp_path, lease_domain):
         if r["row"] == 12:  # the command ran on a CLI cluster and on the pool, with the same results
             assert all(p["identical"] and p["cluster_s"] > 0 and p["tasks_rerun"] == 0 for p in r["points"])
         if r["row"] in (6, 7):  # both graphs ran, produced steps and commands, and stopped cleanly
-            assert all(c == 0 for codes in r["exit_codes"].values() for c in codes.values()), r["exit_codes"]
+            assert all(c == 0 for codes in r["exit_codes"].values() for c in codes.values()), (
+                r["exit_codes"], r.get("unclean_logs"))
         if r["row"] == 6:
             assert r["ours"]["steps"] > 0 and r["reference"]["steps"] > 0
         if r["row"] == 7:
