@@ -93,3 +93,24 @@ def test_remember_coasts_an_intruder_out_of_view_on_its_last_state_for_the_memor
     _, pe, _, coast = remember(mem2, 3.5, np.array([[False, True, False]]), later, v, 2.0)
     assert coast.tolist() == [[False, False, False]]  # 2.5 s > the 2 s memory
     np.testing.assert_array_equal(pe, later)
+
+
+def test_stationary_points_sample_each_outline_its_ends_and_keep_the_nearest():
+    from uav_fuzzy_nav.perception import stationary_points
+    angles = np.radians(np.linspace(-135, 135, 271))
+    with np.errstate(divide="ignore"):
+        wall = np.where((np.abs(angles) < np.pi / 2) & (np.abs(5 * np.tan(angles)) <= 3), 5 / np.cos(angles), np.inf)
+    p, valid = stationary_points(wall[None], angles, np.zeros((1, 2)), np.zeros(1), 1.0, 24)
+    on = p[0][valid[0]]
+    assert np.allclose(on[:, 0], 5.0)  # every point is on the wall
+    ys = np.sort(on[:, 1])
+    seen = 5 * np.tan(angles[np.isfinite(wall)])
+    assert ys[0] == pytest.approx(seen.min()) and ys[-1] == pytest.approx(seen.max())  # both ends
+    assert np.diff(ys).max() <= 1.0 + 0.1  # one per metre of outline (plus at most a beam's chord)
+    assert 6 <= len(ys) <= 8
+    # the nearest max_objects: three of the wall's, nearest the vehicle (about y = 0)
+    p3, v3 = stationary_points(wall[None], angles, np.zeros((1, 2)), np.zeros(1), 1.0, 3)
+    assert v3.all() and np.abs(p3[0, :, 1]).max() <= 2.0
+    # no return: no point, the slots at the vehicle
+    p0, v0 = stationary_points(np.full((1, 271), np.inf), angles, np.array([[1.0, 2.0]]), np.zeros(1), 1.0, 4)
+    assert not v0.any() and np.all(p0 == [1.0, 2.0])

@@ -90,6 +90,36 @@ def scan_runs(ranges: np.ndarray, angles: np.ndarray, jump_m: float = 0.5) -> np
     return np.where(hit, np.cumsum(brk & hit, axis=1), 0)
 
 
+def stationary_points(ranges: np.ndarray, angles: np.ndarray, position: np.ndarray, psi: np.ndarray,
+                      spacing_m: float, max_objects: int) -> tuple[np.ndarray, np.ndarray]:
+    """The static obstacles in a scan as stationary points: along each obstacle's returns
+    (``scan_runs``) one point per ``spacing_m`` of its outline and its two ends, the nearest
+    ``max_objects`` of them. (positions (B, M, 2) in the map frame, valid (B, M)); unused slots
+    are not valid and lie at the vehicle. Points ``spacing_m`` apart on a wall let no path that
+    keeps d > ``spacing_m`` / 2 from each cross it."""
+    B, K = ranges.shape
+    runs = scan_runs(ranges, angles)
+    pts = scan_points(position, psi, angles, ranges)  # (B, K, 2), NaN without a return
+    same = (runs[:, 1:] == runs[:, :-1]) & (runs[:, 1:] > 0)
+    chord = np.where(same, np.linalg.norm(np.diff(np.nan_to_num(pts), axis=1), axis=-1), 0.0)
+    s = np.concatenate([np.zeros((B, 1)), np.cumsum(chord, axis=1)], axis=1)  # outline length so far
+    start = np.concatenate([np.ones((B, 1), bool), ~same], axis=1)
+    s_run = s - np.maximum.accumulate(np.where(start, s, -np.inf), axis=1)  # along this run
+    bucket = np.floor(s_run / spacing_m)
+    end = np.concatenate([~same, np.ones((B, 1), bool)], axis=1)
+    new_bucket = np.concatenate([np.ones((B, 1), bool), bucket[:, 1:] != bucket[:, :-1]], axis=1)
+    keep = (runs > 0) & (start | end | new_bucket)
+    order = np.argsort(np.where(keep, ranges, np.inf), axis=1, kind="stable")[:, :max_objects]
+    rows = np.arange(B)[:, None]
+    valid = keep[rows, order]
+    p = np.where(valid[..., None], pts[rows, order], position[:, None, :])
+    if p.shape[1] < max_objects:  # fewer beams than slots
+        pad = max_objects - p.shape[1]
+        p = np.concatenate([p, np.repeat(position[:, None, :], pad, axis=1)], axis=1)
+        valid = np.concatenate([valid, np.zeros((B, pad), bool)], axis=1)
+    return p, valid
+
+
 def free_side(ranges: np.ndarray, angles: np.ndarray, k_crit: np.ndarray) -> np.ndarray:
     """Resolution direction for a static obstacle: the shorter way around it.
 

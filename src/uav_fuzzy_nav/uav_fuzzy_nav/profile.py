@@ -55,6 +55,7 @@ INTRUDER_RESOLUTIONS = ("virtual_obstacle", "heading", "manoeuvre")
 #: issue 13's options of the ``manoeuvre`` resolution (docs/evaluation.md "Beating ORCA"), each one named
 RESOLUTION_SPEEDS = ("hold", "when_needed", "always")   #: speed as a resolution dimension
 MANOEUVRE_SENSES = ("rule", "least_cost")     #: which side the manoeuvre may take
+STATIC_RESOLUTIONS = ("oaflc", "manoeuvre")  #: GuidanceConfig.static_resolution
 MANOEUVRE_PREFERENCES = ("current", "waypoint")  #: the free heading nearest which
 RELEASE_RULES = ("d_c", "clear_path")         #: when an intruder conflict is released
 
@@ -134,6 +135,16 @@ class GuidanceConfig:
     #: position is within the sensing range. 0 (the default) is the paper's memoryless detection
     intruder_memory_s: float = field(default=0.0, metadata=bounded(
         0.0, 120.0, doc="how long an intruder out of view stays in play, coasted (s; 0 = off)"))
+    #: how a static obstacle is passed: ``oaflc`` (the paper: the OAFLC on the critical return) or
+    #: ``manoeuvre`` (``resolution/static_manoeuvre.py``; needs ``intruder_resolution: manoeuvre``):
+    #: the scan's returns become stationary points in the manoeuvre stage's candidate check, one per
+    #: ``static_point_spacing_m`` of an obstacle's outline (and its two ends), the nearest
+    #: ``static_points_max`` of them
+    static_resolution: str = "oaflc"
+    static_point_spacing_m: float = field(default=1.0, metadata=bounded(
+        0.05, 10.0, doc="fuzzy_manoeuvre_static: spacing of the stationary points along an obstacle's outline"))
+    static_points_max: int = field(default=24, metadata=bounded(
+        1, 1000, doc="fuzzy_manoeuvre_static: how many stationary points (the nearest)"))
 
     @property
     def sum_widening(self) -> tuple[float, float]:
@@ -153,6 +164,12 @@ class GuidanceConfig:
         if self.intruder_resolution not in INTRUDER_RESOLUTIONS:
             raise ValueError(f"intruder_resolution must be one of {', '.join(INTRUDER_RESOLUTIONS)}, "
                              f"got {self.intruder_resolution!r}")
+        if self.static_resolution not in STATIC_RESOLUTIONS:
+            raise ValueError(f"static_resolution must be one of {', '.join(STATIC_RESOLUTIONS)}, "
+                             f"got {self.static_resolution!r}")
+        if self.static_resolution == "manoeuvre" and self.intruder_resolution != "manoeuvre":
+            raise ValueError("static_resolution: manoeuvre needs intruder_resolution: manoeuvre (the candidate "
+                             f"check it extends), got {self.intruder_resolution!r}")
 
 
 ALERT_LEVELS = ("preventive", "corrective", "warning")  #: the alert levels 1..3, lowest first (alerting.py)

@@ -17,6 +17,9 @@ resolution and control): each has the ``ResolutionStage`` interface (``stage.py`
 * ``fuzzy_manoeuvre``: the cascade with the turn-rate-aware ``manoeuvre`` resolution
   (``manoeuvre.py``) and the parameters the study chose on its training set
   (``<profile>_manoeuvre.yaml``, issue 13).
+* ``fuzzy_manoeuvre_static``: ``fuzzy_manoeuvre`` whose manoeuvre stage also flies its
+  candidates against the scan's returns as stationary points, in place of the OAFLC's static
+  path (``static_manoeuvre.py``; the paper's scenario 4 without a loss of r_a).
 * ``fuzzy_bands``: the tuned cascade (heading mode, the same theta_w gain) steering onto a heading
   read off the kinematic bands (``bands.py``) instead of the eq. 11-13 one (``BandsResolution``).
 
@@ -34,4 +37,5 @@ from .orca import Orca  # noqa: F401
 from .potential_field import PotentialField  # noqa: F401
 from .registry import CONTROLLERS, make_controller  # noqa: F401
 from .stage import ResolutionStage  # noqa: F401
+from .static_manoeuvre import StaticManoeuvre  # noqa: F401
 from .velocity_obstacle import VelocityObstacle  # noqa: F401

@@ -20,14 +20,14 @@ def _tuned(profile: Profile) -> CascadeController:
 MANOEUVRE_SUFFIX = "_manoeuvre"
 
 
-def _manoeuvre(profile: Profile) -> CascadeController:
+def _manoeuvre(profile: Profile, oaflc: str = "oaflc", ptflc: str = "ptflc") -> CascadeController:
     """``fuzzy_manoeuvre``: the cascade with the ``manoeuvre`` resolution and the guidance the study
     chose for this profile (``<name>_manoeuvre.yaml``); a profile that already selects the
     ``manoeuvre`` resolution (or is a ``*_manoeuvre`` profile) is flown as it is. The cruise speed
     and SUM's uncertainties stay the given profile's (the Monte Carlo sets the speed to the
     encounter set's), and so does its blind-sector memory if it sets one."""
     if profile.guidance.intruder_resolution == "manoeuvre" or profile.name.endswith(MANOEUVRE_SUFFIX):
-        return CascadeController.from_config(profile)
+        return CascadeController.from_config(profile, oaflc, ptflc)
     from ..profile import load_profile
     tuned = load_profile(profile.name + MANOEUVRE_SUFFIX)
     # the turn and lag limits and the sensor the guidance was tuned for (the speed range may differ:
@@ -43,4 +43,4 @@ def _manoeuvre(profile: Profile) -> CascadeController:
                        # the blind-sector memory: the given profile's if it sets one, else the tuned one's
                        intruder_memory_s=g.intruder_memory_s or tuned.guidance.intruder_memory_s)
     own = with_cruise_speed(replace(profile, guidance=guidance, alerts=tuned.alerts), g.cruise_speed_m_s)
-    return CascadeController.from_config(own)
+    return CascadeController.from_config(own, oaflc, ptflc)

@@ -12,10 +12,19 @@ from .geometric import GeometricResolution
 from .orca import Orca
 from .potential_field import PotentialField
 from .stage import ResolutionStage
+from .static_manoeuvre import StaticManoeuvre
 from .velocity_obstacle import VelocityObstacle
 
+def cascade_for(profile: Profile, oaflc: str = "oaflc", ptflc: str = "ptflc") -> ResolutionStage:
+    """The profile's cascade as it asks to be flown: with ``static_resolution: manoeuvre`` the
+    ``fuzzy_manoeuvre_static`` stage, else ``CascadeController`` (the nodes and ``fuzzy`` use this)."""
+    if profile.guidance.static_resolution == "manoeuvre":
+        return StaticManoeuvre(profile, oaflc, ptflc)
+    return CascadeController.from_config(profile, oaflc, ptflc)
+
+
 CONTROLLERS: dict[str, Callable[[Profile], ResolutionStage]] = {
-    "fuzzy": lambda p: CascadeController.from_config(p),
+    "fuzzy": cascade_for,
     "fuzzy_tuned": _tuned,
     "none": CruiseOnly,
     "geometric": GeometricResolution,
@@ -23,7 +32,8 @@ CONTROLLERS: dict[str, Callable[[Profile], ResolutionStage]] = {
     "velocity_obstacle": VelocityObstacle,
     "orca": Orca,
     "fuzzy_bands": BandsResolution,
-    "fuzzy_manoeuvre": _manoeuvre,
+    "fuzzy_manoeuvre": lambda p: StaticManoeuvre(p) if p.guidance.static_resolution == "manoeuvre" else _manoeuvre(p),
+    "fuzzy_manoeuvre_static": StaticManoeuvre,
 }
 
 
