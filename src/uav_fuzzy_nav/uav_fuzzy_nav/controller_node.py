@@ -1,8 +1,9 @@
 """``fuzzy_controller``: odometry + conflicts + scan + mission -> ``cmd_vel`` and the navigation mode.
 
 Adapter only: messages -> ``freshness.StepSync`` (one step per odometry stamp, each waiting
-for its conflicts and scan) -> ``mission.advance`` and ``CascadeController.step`` (the same
-calls, in the same order, as the in-process loop) -> Twist (or TwistStamped).
+for its conflicts and scan) -> ``mission.advance`` and the profile's cascade
+(``resolution.registry.cascade_for``; the same calls, in the same order, as the in-process
+loop) -> Twist (or TwistStamped).
 
 In real time a command leaves every control period while the process lives (the policy is
 ``command_policy``, pure and tested on its own; this node gathers the facts and calls it):
@@ -54,8 +55,9 @@ from . import conflict as cf
 from . import mission as ms
 from . import stamps
 from .freshness import InputSpec, StepSync
-from .guidance import INTRUDER, MODE_NAMES, STATIC, CascadeController, GuidanceState
+from .guidance import INTRUDER, MODE_NAMES, STATIC, GuidanceState
 from .perception import detect, relative_altitude, scan_angles, scan_points, with_vertical
+from .resolution.registry import cascade_for
 from .ros import convert, qos
 from .detection_rows import detection_from_rows, top_alert
 from .ros import nav_status
@@ -84,7 +86,7 @@ class FuzzyController(ManagedNode):
         self.add_on_set_parameters_callback(on_set(PARAMS, self._update))
         profile = cfg.profile
         self.lim = profile.vehicle
-        self.core = CascadeController.from_config(profile, cfg.oaflc, cfg.ptflc)
+        self.core = cascade_for(profile, cfg.oaflc, cfg.ptflc)  # the profile's static_resolution chooses
         self.core.warm_up()  # compiled code loaded now, not in the first control period
         self.angles = scan_angles(profile.sensing)
         self.frames = frames_of(self._values)
@@ -346,6 +348,7 @@ class FuzzyController(ManagedNode):
             return self._degraded(d, pos, psi, v, omega, ranges, stale, z, vz)
         det, ids, tracks = detection_from_rows(rows, psi, v)
         state0 = dataclasses.replace(self.gstate, direction=self.latched.directions(tracks))
+        self.core.observe_scan(ranges[None])  # static_resolution: manoeuvre flies against every return
         cmd, self.gstate = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
                                           self.mission.active_waypoint(), self.mission.is_final(), state0)
         self.latched.update(tracks, self.gstate.direction[0])
@@ -378,6 +381,7 @@ class FuzzyController(ManagedNode):
         det = with_vertical(det, dz[None], dvz[None], prof.guidance)
         tracks = meta[:, 2].astype(np.int64)
         state = dataclasses.replace(self.gstate, direction=self.latched_own.directions(tracks))
+        self.core.observe_scan(ranges[None])
         cmd, self.gstate = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
                                           self.mission.active_waypoint(), self.mission.is_final(), state)
         self.latched_own.update(tracks, self.gstate.direction[0])

@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from uav_fuzzy_nav.configio import ConfigError
-from uav_fuzzy_nav.guidance import CascadeController
+from uav_fuzzy_nav.resolution.registry import cascade_for
+from uav_fuzzy_nav.resolution.stage import ResolutionStage
 
 from ..sim.dynamics import UAVState
 from ..sim.loop import closed_loop_step, start_state
@@ -25,12 +26,12 @@ from .metrics import check_expected, step_row  # noqa: F401  (their home is metr
 from ..sim.scenario import Scenario, expand, load_scenario
 
 
-def run_scenario(scenario: Scenario, controller: CascadeController | None = None,
+def run_scenario(scenario: Scenario, controller: ResolutionStage | None = None,
                  seed: int = 0) -> tuple[dict[str, Any], Trace]:
     """Run one scenario in fast time; return (metrics, trace)."""
     wall0 = time.perf_counter()
     prof = scenario.profile
-    controller = controller or CascadeController.from_config(prof)
+    controller = controller or cascade_for(prof)  # the profile's cascade (its static_resolution)
     world = scenario.world
     s = scenario.start
     uav = UAVState.make(s.x_m, s.y_m, np.radians(s.psi_deg), s.v_m_s)
