@@ -35,3 +35,25 @@ def test_the_old_module_name_is_the_registry():
     import uav_fuzzy_nav.baselines as old
     import uav_fuzzy_nav.resolution as new
     assert old is new and old.CONTROLLERS is CONTROLLERS
+
+
+def test_static_resolution_is_chosen_by_the_profile_and_checked_where_it_is_set():
+    from uav_fuzzy_nav.profile import with_guidance
+    from uav_fuzzy_nav.resolution import StaticManoeuvre
+    from uav_fuzzy_nav.resolution.registry import cascade_for
+    static = load_profile("agile_manoeuvre_static")
+    assert isinstance(cascade_for(static), StaticManoeuvre) and isinstance(make_controller("fuzzy", static), StaticManoeuvre)
+    assert isinstance(cascade_for(load_profile("agile_manoeuvre")), CascadeController)
+    with pytest.raises(ValueError, match="static_resolution: manoeuvre needs intruder_resolution: manoeuvre"):
+        with_guidance(load_profile("agile"), static_resolution="manoeuvre")
+    with pytest.raises(ValueError, match="static_resolution must be one of oaflc, manoeuvre"):
+        with_guidance(load_profile("agile"), static_resolution="bands")
+
+
+def test_the_controller_node_refuses_static_resolution_without_its_scan():
+    from uav_fuzzy_nav.ros.controller_params import PARAMS, make_config
+    from uav_fuzzy_nav.ros.params import ParameterError
+    values = {p.name: p.default for p in PARAMS}
+    assert make_config({**values, "profile": "agile_manoeuvre_static"}).profile.guidance.static_resolution == "manoeuvre"
+    with pytest.raises(ParameterError, match=r"parameter sync_inputs: .*needs the scan"):
+        make_config({**values, "profile": "agile_manoeuvre_static", "sync_inputs": ["none"]})

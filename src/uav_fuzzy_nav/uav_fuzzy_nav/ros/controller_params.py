@@ -6,7 +6,7 @@ import dataclasses
 
 from .. import command_policy as policy
 from ..profile import Profile, load_profile
-from .params import ParamSpec, check_topics, frame_specs, timing_specs, track_specs
+from .params import ParameterError, ParamSpec, check_topics, frame_specs, timing_specs, track_specs
 from .spin import executor_spec
 
 PARAMS = [
@@ -59,7 +59,12 @@ class ControllerConfig:
 
 
 def make_config(values: dict) -> ControllerConfig:
-    return ControllerConfig(load_profile(values["profile"]), values["oaflc"], values["ptflc"],
+    profile = load_profile(values["profile"])
+    if profile.guidance.static_resolution == "manoeuvre" and "scan" not in values["sync_inputs"]:
+        # the stage sees static obstacles only in the node's own scan, and the OAFLC's static path is off
+        raise ParameterError(f"parameter sync_inputs: profile {profile.name} passes static obstacles by the scan's returns "
+                         "(static_resolution: manoeuvre); it needs the scan (sync_inputs: [scan])")
+    return ControllerConfig(profile, values["oaflc"], values["ptflc"],
                             values["cmd_vel_stamped"], tuple(values["sync_inputs"]), values["rate_hz"],
                             values["sync_wait_periods"], values["input_deadline_periods"],
                             values["odom_deadline_periods"], values["lockstep"], values["liveness_s"],
