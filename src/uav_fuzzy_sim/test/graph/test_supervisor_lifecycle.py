@@ -25,9 +25,12 @@ class LossyLifecycle(Node):
     ``lose_probe`` GetState requests; ``act_then_lose``: the lost ChangeState requests are carried
     out all the same (a lost response); ``refuse``: every transition is refused."""
 
-    def __init__(self, lose_change=0, lose_probe=0, act_then_lose=False, refuse=False, busy_s=0.0):
+    def __init__(self, lose_change=0, lose_probe=0, act_then_lose=False, refuse=False, busy_s=0.0, fail_to=None):
         super().__init__("lossy")
-        self.busy_s = busy_s  # a transition takes this long (the state shows it in progress meanwhile)
+        self.busy_s = busy_s  # a transition takes this long; a GetState meanwhile waits for it (as rclpy's)
+        self.fail_to = fail_to  # the transition fails into this state
+        self.busy: Future | None = None
+        self.received = 0  # ChangeState requests taken
         self.state, self.applied = State.PRIMARY_STATE_UNCONFIGURED, []
         self.lose = {"change": lose_change, "probe": lose_probe}
         self.act_then_lose, self.refuse = act_then_lose, refuse
@@ -39,27 +42,31 @@ class LossyLifecycle(Node):
         await Future()  # taken, never answered
 
     async def _change(self, request, response):
+        self.received += 1
         lost = self.lose["change"] > 0
         self.lose["change"] -= 1
         key = (self.state, request.transition.id)
         if lost and not self.act_then_lose:
             await self._never()
         if self.busy_s:
-            self.state = State.TRANSITION_STATE_CONFIGURING
-            done = Future()
-            timer = self.create_timer(self.busy_s, lambda: done.set_result(True))
-            await done
+            self.state, self.busy = State.TRANSITION_STATE_CONFIGURING, Future()
+            timer = self.create_timer(self.busy_s, lambda: self.busy.set_result(True))
+            await self.busy
             timer.cancel()
             self.state = key[0]
-        response.success = key in NEXT and not self.refuse
+        response.success = key in NEXT and not self.refuse and self.fail_to is None
         if response.success:
             self.state = NEXT[key]
             self.applied.append(request.transition.id)
+        elif self.fail_to is not None:
+            self.state = self.fail_to
         if lost:
             await self._never()
         return response
 
     async def _probe(self, request, response):
+        if self.busy is not None and not self.busy.done():
+            await self.busy  # one mutually exclusive group: the check waits for the transition
         if self.lose["probe"] > 0:
             self.lose["probe"] -= 1
             await self._never()
@@ -82,8 +89,8 @@ def graph(monkeypatch):
         servers.append(server)
         return server
 
-    def call(transition, timeout_s=20.0):
-        return supervisor.lifecycle_calls(client, executor, {"lossy": ("/lossy/change_state", transition, None)},
+    def call(transition, timeout_s=20.0, proc=None):
+        return supervisor.lifecycle_calls(client, executor, {"lossy": ("/lossy/change_state", transition, proc)},
                                           timeout_s)["lossy"]
 
     yield serve, call
@@ -98,7 +105,9 @@ def test_a_lost_request_and_a_lost_state_query_are_asked_again(graph, capfd):
     server = serve(lose_change=1, lose_probe=1)
     assert call(Transition.TRANSITION_CONFIGURE) is True
     assert server.applied == [Transition.TRANSITION_CONFIGURE] and server.state == State.PRIMARY_STATE_INACTIVE
-    assert "/lossy/change_state: no answer" in capfd.readouterr().err
+    err = capfd.readouterr().err
+    assert "/lossy/get_state: no answer" in err and "/lossy/change_state: the node never received the request" in err
+    assert server.received == 2  # the lost one, and the one sent again
     assert call(Transition.TRANSITION_ACTIVATE) is True and server.state == State.PRIMARY_STATE_ACTIVE
 
 
@@ -106,14 +115,39 @@ def test_a_lost_answer_is_not_sent_again_the_state_shows_it_done(graph):
     serve, call = graph
     server = serve(lose_change=1, act_then_lose=True)
     assert call(Transition.TRANSITION_CONFIGURE) is True
-    assert server.applied == [Transition.TRANSITION_CONFIGURE]  # once, not twice
+    assert server.applied == [Transition.TRANSITION_CONFIGURE] and server.received == 1  # once, not twice
+
+
+def test_a_failure_whose_answer_is_lost_is_a_failure_not_sent_again(graph):
+    serve, call = graph
+    server = serve(lose_change=1, act_then_lose=True, fail_to=State.PRIMARY_STATE_FINALIZED)
+    assert call(Transition.TRANSITION_CONFIGURE) is False
+    assert server.received == 1
+
+
+def test_a_resent_request_refused_is_a_refusal(graph):
+    serve, call = graph
+    server = serve(lose_change=1, refuse=True)  # the first lost, the second refused
+    assert call(Transition.TRANSITION_CONFIGURE) is False
+    assert server.received == 2 and server.state == State.PRIMARY_STATE_UNCONFIGURED
+
+
+def test_a_dead_process_ends_the_call(graph):
+    class Dead:
+        returncode = 3
+
+        def poll(self):
+            return 3
+    _, call = graph  # no server at all: the process is found dead first
+    result = call(Transition.TRANSITION_CONFIGURE, timeout_s=5.0, proc=Dead())
+    assert isinstance(result, supervisor.NodeDied) and result.code == 3 and result.name == "lossy"
 
 
 def test_a_slow_transition_is_waited_for_not_sent_again(graph, capfd):
     serve, call = graph
-    server = serve(busy_s=1.6)  # three checks while it configures
+    server = serve(busy_s=1.2)  # its check waits behind it, and is not given up
     assert call(Transition.TRANSITION_CONFIGURE) is True
-    assert server.applied == [Transition.TRANSITION_CONFIGURE]
+    assert server.applied == [Transition.TRANSITION_CONFIGURE] and server.received == 1
     assert "warning" not in capfd.readouterr().err
 
 

@@ -335,14 +335,27 @@ def _last_error(log: Path) -> str:
     return lines[-1].strip() if lines else ""
 
 
-#: a ChangeState unanswered this long is checked with GetState (the node may be busy configuring:
-#: the check then waits behind it); a GetState unanswered this long is asked again by a new
-#: client. Only a node found in the state it started from is sent the request again, by a new
-#: client. Fresh clones lost the sim's first configure in 4 of 5 runs (at nice 10, beside the
-#: real-time track): the request and the GetState sent 3 s later were never answered, yet the
-#: same node answered the teardown's new clients at once. DDS had reported the service ready
-#: before the request could reach it.
+#: a ChangeState unanswered this long is checked with GetState. rclpy's lifecycle node serves
+#: both in one mutually exclusive group, so a node busy in its transition answers the check only
+#: after it: a check unanswered for 6 s is asked again by a new client, then after 12, 24 s ...
+#: (a transition of up to 9 s never sees it). Only a node found in the state the
+#: transition starts from is sent the request again, by a new client. Fresh clones lost the sim's
+#: first configure in 4 of 5 runs (at nice 10, beside the real-time track): the request and the
+#: GetState sent 3 s later were never answered, yet the same node answered the teardown's new
+#: clients at once (docs/testing.md).
 RESEND_S = 3.0
+
+
+def _start_states() -> dict[int, int]:
+    """The primary state each transition starts from (lifecycle_msgs ids)."""
+    from lifecycle_msgs.msg import State, Transition
+    return {Transition.TRANSITION_CONFIGURE: State.PRIMARY_STATE_UNCONFIGURED,
+            Transition.TRANSITION_ACTIVATE: State.PRIMARY_STATE_INACTIVE,
+            Transition.TRANSITION_DEACTIVATE: State.PRIMARY_STATE_ACTIVE,
+            Transition.TRANSITION_CLEANUP: State.PRIMARY_STATE_INACTIVE,
+            Transition.TRANSITION_UNCONFIGURED_SHUTDOWN: State.PRIMARY_STATE_UNCONFIGURED,
+            Transition.TRANSITION_INACTIVE_SHUTDOWN: State.PRIMARY_STATE_INACTIVE,
+            Transition.TRANSITION_ACTIVE_SHUTDOWN: State.PRIMARY_STATE_ACTIVE}
 
 
 def _goal_states() -> dict[int, int]:
@@ -371,6 +384,7 @@ class _Call:
         self.probe_client = self._client("get_state")
         self.sent_s = 0.0  # when the last request was sent
         self.want = "change"  # what to send next: "change", "probe", or nothing (None: waiting)
+        self.wait_s = 2 * RESEND_S  # how long the check in flight may go unanswered, doubled at each renewal
 
     def _client(self, kind: str):
         from lifecycle_msgs.srv import ChangeState, GetState
@@ -384,13 +398,14 @@ class _Call:
             self.node.destroy_client(client)
 
     def _renew(self, kind: str, why: str) -> None:
-        print(f"warning: {self.service}: {why}; asking again with a new client", file=sys.stderr)
+        service = self.service.rsplit("/", 1)[0] + "/" + kind
+        print(f"warning: {service}: {why}; asking again with a new client", file=sys.stderr)
         if kind == "change_state":
             self.change_client = self._client(kind)
         else:
             self.probe_client = self._client(kind)
 
-    def poll(self, now: float, goal: dict[int, int]):
+    def poll(self, now: float, goal: dict[int, int], start: dict[int, int]):
         """True/False once the transition is known to have succeeded or failed, else None."""
         from lifecycle_msgs.msg import State, Transition
         from lifecycle_msgs.srv import ChangeState, GetState
@@ -403,14 +418,14 @@ class _Call:
             return False  # refused, the only request sent
         if self.probe is not None and self.probe.done() and self.probe.result() is not None:
             state = self.probe.result().current_state.id
-            self.probe = None
+            self.probe, self.wait_s = None, 2 * RESEND_S
             if state == goal.get(self.transition):
                 return True
             if state >= State.TRANSITION_STATE_CONFIGURING:
                 self.want, self.sent_s = None, now  # mid-transition: check again after RESEND_S
-            elif answers:
-                return False  # a re-sent request refused, and not in the goal state
-            else:  # a primary state, not the goal: the request never arrived
+            elif state != start.get(self.transition) or answers:
+                return False  # left its start state, not for the goal (failed); or a re-send refused
+            else:  # still in its start state: the request never arrived
                 self._renew("change_state", "the node never received the request")
                 self.want = "change"
         if self.want == "change" and self.change_client.service_is_ready():
@@ -421,11 +436,11 @@ class _Call:
             self.probe = self.probe_client.call_async(GetState.Request())
             self.probes.append(self.probe)
             self.want, self.sent_s = None, now
-        elif self.want is None and now - self.sent_s > RESEND_S:
-            if self.probe is not None:  # the check itself unanswered
-                self._renew("get_state", f"no answer in {RESEND_S:g} s")
-                self.probe = None
+        elif self.want is None and self.probe is None and now - self.sent_s > RESEND_S:
             self.want = "probe"  # a request unanswered: is the node busy with it, or did it never arrive?
+        elif self.want is None and self.probe is not None and now - self.sent_s > self.wait_s:
+            self._renew("get_state", f"no answer in {self.wait_s:g} s")  # (a busy node answers after its transition)
+            self.probe, self.want, self.wait_s = None, "probe", 2 * self.wait_s
         return None
 
 
@@ -435,10 +450,11 @@ def lifecycle_calls(node, executor, calls: dict[str, tuple[str, int, subprocess.
     transition id, process)): True/False per transition's success, or NodeDied for a node whose
     process is found dead while waiting. Concurrent, so that the nodes configure side by side. A
     request unanswered for ``RESEND_S`` is followed by ``get_state`` (asked again by a new client
-    while unanswered): in the goal state, the transition succeeded; mid-transition, it is asked
-    again; in another primary state, the request never arrived and is sent again by a new client.
-    So a request is never sent twice to a node that may have received it."""
-    goal = _goal_states()
+    while unanswered, after 6, 12, 24 s ...): in the goal state, the transition succeeded;
+    mid-transition, it is asked again; still in the state the transition starts from, the request
+    never arrived (or failed back to it, its answer lost) and is sent again by a new client; in
+    any other primary state it failed."""
+    goal, start = _goal_states(), _start_states()
     pending = {name: _Call(name, node, service, transition, proc) for name, (service, transition, proc) in calls.items()}
     results: dict[str, bool | NodeDied] = {}
     try:
@@ -446,7 +462,7 @@ def lifecycle_calls(node, executor, calls: dict[str, tuple[str, int, subprocess.
         while len(results) < len(calls):
             now = time.monotonic()
             for name, call in pending.items():
-                if name not in results and (result := call.poll(now, goal)) is not None:
+                if name not in results and (result := call.poll(now, goal, start)) is not None:
                     results[name] = result
             if len(results) == len(calls):
                 break
