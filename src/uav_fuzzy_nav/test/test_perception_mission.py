@@ -108,9 +108,42 @@ def test_stationary_points_sample_each_outline_its_ends_and_keep_the_nearest():
     assert ys[0] == pytest.approx(seen.min()) and ys[-1] == pytest.approx(seen.max())  # both ends
     assert np.diff(ys).max() <= 1.0 + 0.1  # one per metre of outline (plus at most a beam's chord)
     assert 6 <= len(ys) <= 8
-    # the nearest max_objects: three of the wall's, nearest the vehicle (about y = 0)
+    # three slots: the wall's nearest return, then its two ends
     p3, v3 = stationary_points(wall[None], angles, np.zeros((1, 2)), np.zeros(1), 1.0, 3)
-    assert v3.all() and np.abs(p3[0, :, 1]).max() <= 2.0
+    assert v3.all() and sorted(np.round(p3[0, :, 1], 6)) == pytest.approx([seen.min(), 0.0, seen.max()], abs=0.1)
     # no return: no point, the slots at the vehicle
     p0, v0 = stationary_points(np.full((1, 271), np.inf), angles, np.array([[1.0, 2.0]]), np.zeros(1), 1.0, 4)
     assert not v0.any() and np.all(p0 == [1.0, 2.0])
+
+
+def test_stationary_points_leave_no_obstacle_out_while_there_are_slots():
+    """A corridor's walls fill the nearest slots by range; a post ahead still gets its nearest
+    return and its ends (each obstacle's nearest first, then ends and corners, then the rest)."""
+    from uav_fuzzy_nav.perception import stationary_points
+    angles = np.radians(np.linspace(-135, 135, 271))
+    d = np.stack([np.cos(angles), np.sin(angles)], -1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k_wall = np.where(np.abs(d[:, 1]) > 1e-9, 4.0 / np.abs(d[:, 1]), np.inf)  # walls y = +-4, x 0..12
+        wall = np.where((k_wall * d[:, 0] >= 0) & (k_wall * d[:, 0] <= 12), k_wall, np.inf)
+        k_post = np.where(d[:, 0] > 1e-9, 8.5 / d[:, 0], np.inf)  # the post's face x = 8.5, |y| <= 0.5
+        post = np.where(np.abs(k_post * d[:, 1]) <= 0.5, k_post, np.inf)
+    ranges = np.minimum(wall, post)
+    ranges = np.where(ranges <= 10.0, ranges, np.inf)[None]
+    p, valid = stationary_points(ranges, angles, np.zeros((1, 2)), np.zeros(1), 1.0, 24)
+    on_post = (np.abs(p[0, :, 0] - 8.5) < 1e-6) & (np.abs(p[0, :, 1]) <= 0.5) & valid[0]
+    assert on_post.sum() >= 3  # its nearest return and both ends
+    # a corner that is neither the nearest return nor an end, between samples 5 m apart: an L of
+    # walls y = 3 and x = 5 seen from inside; the corner (5, 3) is kept
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k_top = np.where(d[:, 1] > 1e-9, 3.0 / d[:, 1], np.inf)
+        top = np.where(k_top * d[:, 0] <= 5.0, k_top, np.inf)
+        k_side = np.where(d[:, 0] > 1e-9, 5.0 / d[:, 0], np.inf)
+        side = np.where((k_side * d[:, 1] <= 3.0) & (k_side * d[:, 1] >= -5.0), k_side, np.inf)
+    el = np.minimum(top, side)
+    el = np.where(el <= 10.0, el, np.inf)[None]
+    p, valid = stationary_points(el, angles, np.zeros((1, 2)), np.zeros(1), 5.0, 24)
+    kept = p[0][valid[0]]
+    assert np.min(np.hypot(kept[:, 0] - 5.0, kept[:, 1] - 3.0)) < 0.1
+    p, valid = stationary_points(el, angles, np.zeros((1, 2)), np.zeros(1), 5.0, 24, corner_deg=180.0)  # no corners
+    kept = p[0][valid[0]]
+    assert np.min(np.hypot(kept[:, 0] - 5.0, kept[:, 1] - 3.0)) > 0.5  # (so the check above can fail)

@@ -57,3 +57,28 @@ def test_the_controller_node_refuses_static_resolution_without_its_scan():
     assert make_config({**values, "profile": "agile_manoeuvre_static"}).profile.guidance.static_resolution == "manoeuvre"
     with pytest.raises(ParameterError, match=r"parameter sync_inputs: .*needs the scan"):
         make_config({**values, "profile": "agile_manoeuvre_static", "sync_inputs": ["none"]})
+
+
+def test_static_manoeuvre_without_a_scan_flies_the_oaflc_and_refuses_a_wrong_one():
+    import numpy as np
+
+    from uav_fuzzy_nav.guidance import GuidanceState
+    from uav_fuzzy_nav.perception import detect, scan_angles
+    from uav_fuzzy_nav.resolution.cascade import _manoeuvre
+    prof = load_profile("agile_manoeuvre_static")
+    angles = scan_angles(prof.sensing)
+    wall = np.where(np.abs(angles) < 0.4, 4.0, np.inf)[None]  # a wall 4 m ahead
+    pos, psi, v = np.zeros((1, 2)), np.zeros(1), np.full(1, 2.0)
+    det = detect(pos, np.array([[2.0, 0.0]]), psi, wall, angles, np.zeros((1, 0, 2)), np.zeros((1, 0, 2)),
+                 prof.sensing, prof.guidance)
+    args = (pos, psi, v, np.zeros(1), np.array([[30.0, 0.0]]), np.zeros(1, bool), GuidanceState.start(1, 0))
+    stage, plain = make_controller("fuzzy", prof), _manoeuvre(prof)
+    stage.observe_scan(None)
+    cmd, _ = stage.step(det, *args)
+    ref, _ = plain.step(det, *args)
+    assert cmd.omega_rad_s[0] == ref.omega_rad_s[0] and cmd.mode[0] == ref.mode[0] != 0  # the OAFLC avoids
+    cmd, _ = stage.step(det, *args)  # no scan observed for this step either: the same
+    assert cmd.omega_rad_s[0] == ref.omega_rad_s[0]
+    stage.observe_scan(np.full((2, len(angles)), np.inf))
+    with pytest.raises(ValueError, match="a scan of shape"):
+        stage.step(det, *args)

@@ -334,6 +334,7 @@ class FuzzyController(ManagedNode):
         pos = np.array([[x, y]])
         if rows is None and ranges is None:
             return (*policy.loiter_command(self.lim, self.config.failsafe_turn_fraction), policy.blind_outcome(stale))
+        scan = None if ranges is None else ranges[None]  # (1, beams), or None: no scan this step
         if ranges is None:
             ranges = np.full(len(self.angles), np.inf)
         points = scan_points(pos, np.array([psi]), self.angles, ranges[None])
@@ -348,7 +349,7 @@ class FuzzyController(ManagedNode):
             return self._degraded(d, pos, psi, v, omega, ranges, stale, z, vz)
         det, ids, tracks = detection_from_rows(rows, psi, v)
         state0 = dataclasses.replace(self.gstate, direction=self.latched.directions(tracks))
-        self.core.observe_scan(ranges[None])  # static_resolution: manoeuvre flies against every return
+        self.core.observe_scan(scan)  # static_resolution: manoeuvre flies against every return (None: the OAFLC's)
         cmd, self.gstate = self.core.step(det, pos, np.array([psi]), np.array([v]), np.array([omega]),
                                           self.mission.active_waypoint(), self.mission.is_final(), state0)
         self.latched.update(tracks, self.gstate.direction[0])

@@ -188,7 +188,7 @@ class CascadeController:
         """(parameter vector, OAFLC tables, scratch, PTFLC tables, scratch) for the fused kernels, or None."""
         return self._kernel
 
-    def observe_scan(self, ranges: np.ndarray) -> None:
+    def observe_scan(self, ranges: np.ndarray | None) -> None:
         """The cascade reads the scan through ``detect`` only: nothing to keep."""
 
     @classmethod

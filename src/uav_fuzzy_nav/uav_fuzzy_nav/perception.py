@@ -91,25 +91,43 @@ def scan_runs(ranges: np.ndarray, angles: np.ndarray, jump_m: float = 0.5) -> np
 
 
 def stationary_points(ranges: np.ndarray, angles: np.ndarray, position: np.ndarray, psi: np.ndarray,
-                      spacing_m: float, max_objects: int) -> tuple[np.ndarray, np.ndarray]:
+                      spacing_m: float, max_objects: int, corner_deg: float = 30.0) -> tuple[np.ndarray, np.ndarray]:
     """The static obstacles in a scan as stationary points: along each obstacle's returns
-    (``scan_runs``) one point per ``spacing_m`` of its outline and its two ends, the nearest
-    ``max_objects`` of them. (positions (B, M, 2) in the map frame, valid (B, M)); unused slots
-    are not valid and lie at the vehicle. Points ``spacing_m`` apart on a wall let no path that
-    keeps d > ``spacing_m`` / 2 from each cross it."""
+    (``scan_runs``) its two ends, its corners (the outline turning by more than ``corner_deg``
+    between neighbouring beams) and one point per ``spacing_m`` of outline. (positions (B, M, 2)
+    in the map frame, valid (B, M)); unused slots are not valid and lie at the vehicle.
+    ``max_objects`` are kept, each obstacle's nearest return first, then the ends and corners,
+    then the rest, each class nearest first: so that no obstacle in view is left out while there
+    are slots. Points ``s`` apart on a straight outline let no path that keeps d from each come
+    nearer the outline than sqrt(d^2 - s^2 / 4)."""
     B, K = ranges.shape
     runs = scan_runs(ranges, angles)
     pts = scan_points(position, psi, angles, ranges)  # (B, K, 2), NaN without a return
-    same = (runs[:, 1:] == runs[:, :-1]) & (runs[:, 1:] > 0)
-    chord = np.where(same, np.linalg.norm(np.diff(np.nan_to_num(pts), axis=1), axis=-1), 0.0)
+    same = (runs[:, 1:] == runs[:, :-1]) & (runs[:, 1:] > 0)  # beam k+1 continues beam k's run
+    step = np.diff(np.nan_to_num(pts), axis=1)  # (B, K-1, 2)
+    chord = np.where(same, np.linalg.norm(step, axis=-1), 0.0)
     s = np.concatenate([np.zeros((B, 1)), np.cumsum(chord, axis=1)], axis=1)  # outline length so far
     start = np.concatenate([np.ones((B, 1), bool), ~same], axis=1)
     s_run = s - np.maximum.accumulate(np.where(start, s, -np.inf), axis=1)  # along this run
     bucket = np.floor(s_run / spacing_m)
     end = np.concatenate([~same, np.ones((B, 1), bool)], axis=1)
     new_bucket = np.concatenate([np.ones((B, 1), bool), bucket[:, 1:] != bucket[:, :-1]], axis=1)
-    keep = (runs > 0) & (start | end | new_bucket)
-    order = np.argsort(np.where(keep, ranges, np.inf), axis=1, kind="stable")[:, :max_objects]
+    # a corner: the chords before and after beam k (both in its run) differ by more than corner_deg
+    with np.errstate(invalid="ignore", divide="ignore"):
+        unit = step / np.linalg.norm(step, axis=-1, keepdims=True)
+    turn = np.einsum("bkc,bkc->bk", unit[:, :-1], unit[:, 1:])  # cos of the turn at beams 1..K-2
+    corner = np.zeros((B, K), bool)
+    corner[:, 1:-1] = same[:, :-1] & same[:, 1:] & (turn < np.cos(np.radians(corner_deg)))
+    hit = runs > 0
+    keep = hit & (start | end | new_bucket | corner)
+    # each run's nearest return (a segmented minimum over the flattened runs)
+    flat_r, flat_start = ranges.reshape(-1), start.reshape(-1)
+    seg = np.flatnonzero(flat_start)
+    seg_min = np.minimum.reduceat(np.where(np.isfinite(flat_r), flat_r, np.inf), seg)
+    nearest = hit & (ranges == np.repeat(seg_min, np.diff(np.append(seg, flat_r.size))).reshape(B, K))
+    keep |= nearest
+    rank = np.where(nearest, 0.0, np.where(start | end | corner, 1.0, 2.0)) * 1e6 + np.nan_to_num(ranges, posinf=0.0)
+    order = np.argsort(np.where(keep, rank, np.inf), axis=1, kind="stable")[:, :max_objects]
     rows = np.arange(B)[:, None]
     valid = keep[rows, order]
     p = np.where(valid[..., None], pts[rows, order], position[:, None, :])

@@ -1,7 +1,7 @@
 # agile_manoeuvre with the static obstacles in the manoeuvre stage's candidate check
 # (resolution/static_manoeuvre.py): the scan's returns as stationary points, one per metre of an
-# obstacle's outline and its two ends, the nearest 24, in place of the OAFLC's static path.
-# The paper's scenario 4 is passed at 1.89 m from the cluster (r_a 1.7 m) instead of 1.04 m
+# obstacle's outline, its ends and corners, 24 kept, in place of the OAFLC's static path.
+# The paper's scenario 4 is passed at 1.99 m from the cluster (r_a 1.7 m) instead of 1.04 m
 # (docs/evaluation.md "Static obstacles in the manoeuvre stage").
 base: agile_manoeuvre
 name: agile_manoeuvre_static

@@ -34,9 +34,10 @@ class ResolutionStage(Protocol):
         stage that has no compiled part."""
         ...
 
-    def observe_scan(self, ranges: np.ndarray) -> None:
+    def observe_scan(self, ranges: np.ndarray | None) -> None:
         """The whole scan of this step (B, beams), before ``step``: for the stages that use every
-        return, not only the critical one ``detect`` picked (a no-op for the others)."""
+        return, not only the critical one ``detect`` picked (a no-op for the others). None: no
+        scan this step."""
         ...
 
     def warm_up(self) -> None:
