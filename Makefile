@@ -78,7 +78,7 @@ test-batch: build
 
 test-packages: build
 	$(ENV) nice -n 10 colcon test --event-handlers console_direct+ --return-code-on-test-failure \
-	    --pytest-args -q -p no:cacheprovider -n $(PYTEST_WORKERS) --dist loadfile
+	    --pytest-args -q -p no:cacheprovider --durations=15 -n $(PYTEST_WORKERS) --dist loadfile
 	$(ENV) colcon test-result --all
 
 test-workspace: build
