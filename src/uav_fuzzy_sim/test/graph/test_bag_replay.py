@@ -89,7 +89,7 @@ def recorded(tmp_path_factory):
             240.0, str(tmp))  # 11-13 s here, beside two spinners too; see supervisor.LIFECYCLE_TIMEOUT_S
     logs = "".join(f"--- {f.name}: {f.read_text(errors='replace')[-600:]}\n" for f in sorted(tmp.glob("**/logs/*.log")))
     assert r.returncode == 0, r.stdout + r.stderr + logs
-    if "warning:" in r.stderr:  # a lifecycle request asked again (supervisor.RESEND_S): shown in the summary
+    if "warning:" in r.stderr:  # a lifecycle request asked again (lifecycle_calls.RESEND_S): shown in the summary
         warnings.warn(UserWarning("bringup: " + " | ".join(line for line in r.stderr.splitlines() if "warning:" in line)))
     assert "bag " in r.stdout and f"odometry of all {STEPS} truth steps" in r.stdout, r.stdout
     metrics = json.loads((tmp / "out" / "s1_short" / "metrics.json").read_text())

@@ -1,4 +1,4 @@
-"""supervisor.lifecycle_calls against a lifecycle server that loses requests and answers.
+"""graph.lifecycle_calls (supervisor.bring_up's transitions) against a lifecycle server that loses requests and answers.
 
 Fresh clones lost the sim's first configure and the GetState sent after it (the node answered
 only the teardown's new clients). The server here is a plain node with ``change_state`` and
@@ -14,7 +14,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 
-from uav_fuzzy_sim.graph import supervisor
+from uav_fuzzy_sim.graph import lifecycle_calls as supervisor  # what bring_up and bring_down call
 
 NEXT = {(State.PRIMARY_STATE_UNCONFIGURED, Transition.TRANSITION_CONFIGURE): State.PRIMARY_STATE_INACTIVE,
         (State.PRIMARY_STATE_INACTIVE, Transition.TRANSITION_ACTIVATE): State.PRIMARY_STATE_ACTIVE}
