@@ -310,16 +310,20 @@ def test_bringup_in_a_namespace(ros, tmp_path):
 @pytest.mark.realtime
 def test_lost_odometry_puts_the_controller_in_failsafe_within_three_periods(ros, tmp_path):
     """Real time at 20 Hz; the sim is killed; the next command must be the loiter command and
-    arrive within three control periods of the last odometry."""
+    arrive within three control periods of the last odometry. Arrival is the middleware's
+    reception time (``received_timestamp``), as the campaign and the bench time it, so that the
+    probe's own callback delay is not counted (beside two spinners here the two agree within
+    4 ms: 128-144 ms in 5 runs)."""
     sc = load_scenario("s2_zigzag")
     prof = tmp_path / "profile.yaml"
     prof.write_text(yaml.safe_dump(profile_to_mapping(sc.profile), sort_keys=False))
     (tmp_path / "logs").mkdir()
     probe = Probe("probe_failsafe", stamped=False)
     times = {"odom": [], "cmd": []}
-    probe.node.create_subscription(Odometry, "odom", lambda m: times["odom"].append(time.monotonic()), qos.STREAM)
-    probe.node.create_subscription(Twist, "cmd_vel", lambda m: times["cmd"].append(
-        (time.monotonic(), m.linear.x, m.angular.z)), qos.STREAM)
+    probe.node.create_subscription(Odometry, "odom", lambda m, info: times["odom"].append(
+        info["received_timestamp"] * 1e-9), qos.STREAM)
+    probe.node.create_subscription(Twist, "cmd_vel", lambda m, info: times["cmd"].append(
+        (info["received_timestamp"] * 1e-9, m.linear.x, m.angular.z)), qos.STREAM)
     graph = Graph("s2_zigzag", prof, "realtime", "", tmp_path / "logs")
     try:
         # the controller commands from its start (WAITING); wait for the sim's steps to be answered

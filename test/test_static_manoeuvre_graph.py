@@ -1,8 +1,9 @@
 """The paper's scenario 4 (a concave cluster, a local minimum) through the ROS graph with
 ``static_resolution: manoeuvre`` (profile ``agile_manoeuvre_static``): the controller node flies
 its manoeuvre stage against its own scan's returns as stationary points, and the simulator's
-truth keeps r_a from every obstacle, in lockstep on a busy machine and in real time under load
-with a foreign reader of ``nav_status``. The paper's cascade (and ``fuzzy_manoeuvre``) comes
+truth keeps r_a from every obstacle, in lockstep (close to the in-process path) and in real time
+on a loaded machine with a foreign reader of ``nav_status``. (That a lockstep result does not
+depend on the load is ``test_determinism.py``'s, for every scenario.) The paper's cascade (and ``fuzzy_manoeuvre``) comes
 within 1.04 m of the cluster here."""
 import csv
 import json
@@ -64,7 +65,7 @@ def bringup(tmp_path, clock: str, spin=None) -> tuple[dict, list[dict]]:
     return json.loads((run / "metrics.json").read_text()), rows(run / "truth.csv")
 
 
-def test_lockstep_graph_passes_the_local_minimum_keeping_r_a_on_a_busy_machine(tmp_path, busy_machine):
+def test_lockstep_graph_passes_the_local_minimum_keeping_r_a(tmp_path):
     metrics, truth = bringup(tmp_path, "lockstep")
     assert metrics["goal_reached"] and not metrics["collided"]
     assert min(float(r["min_separation_m"]) for r in truth) > R_A  # from the sim's truth, every step
