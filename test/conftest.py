@@ -97,3 +97,18 @@ def foreign_rclpy(monkeypatch):
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=ctx)
+
+
+@pytest.fixture
+def foreign_status_reader(foreign_rclpy):
+    """``read(domain) -> (executor, statuses)``: a foreign rclpy node reading ``nav_status``
+    (reliable, depth 500), each message as a dict of its key-values appended to ``statuses``."""
+    def read(domain: int):
+        from diagnostic_msgs.msg import DiagnosticStatus
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        node, executor = foreign_rclpy("foreign_status_reader", domain)
+        statuses: list[dict[str, str]] = []
+        node.create_subscription(DiagnosticStatus, "nav_status", lambda s: statuses.append(
+            {kv.key: kv.value for kv in s.values}), QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE))
+        return executor, statuses
+    return read

@@ -92,13 +92,9 @@ def test_lockstep_graph_equals_the_in_process_runner_on_a_busy_machine(tmp_path,
 
 
 @pytest.mark.realtime
-def test_realtime_under_load_keeps_separation_and_reports_the_manoeuvre(tmp_path, background_load, foreign_rclpy):
-    from diagnostic_msgs.msg import DiagnosticStatus
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    node, executor = foreign_rclpy("foreign_status_reader", DOMAIN)
-    statuses = []
-    node.create_subscription(DiagnosticStatus, "nav_status", lambda s: statuses.append(
-        {kv.key: kv.value for kv in s.values}), QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE))
+def test_realtime_under_load_keeps_separation_and_reports_the_manoeuvre(tmp_path, background_load,
+                                                                        foreign_status_reader):
+    executor, statuses = foreign_status_reader(DOMAIN)
     proc, log, _ = run_bringup(tmp_path, "realtime", DOMAIN)
     kids: set[int] = set()
     try:

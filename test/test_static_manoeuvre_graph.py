@@ -81,13 +81,8 @@ def test_lockstep_graph_passes_the_local_minimum_keeping_r_a(tmp_path):
 
 
 @pytest.mark.realtime
-def test_realtime_under_load_passes_the_local_minimum_keeping_r_a(tmp_path, background_load, foreign_rclpy):
-    from diagnostic_msgs.msg import DiagnosticStatus
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    node, executor = foreign_rclpy("foreign_status_reader", DOMAIN)
-    statuses = []
-    node.create_subscription(DiagnosticStatus, "nav_status", lambda s: statuses.append(
-        {kv.key: kv.value for kv in s.values}), QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE))
+def test_realtime_under_load_passes_the_local_minimum_keeping_r_a(tmp_path, background_load, foreign_status_reader):
+    executor, statuses = foreign_status_reader(DOMAIN)
     metrics, truth = bringup(tmp_path, "realtime", spin=lambda: executor.spin_once(timeout_sec=0.05))
     assert metrics["clock"] == "realtime" and metrics["goal_reached"] and not metrics["collided"]
     assert min(float(r["min_separation_m"]) for r in truth) > R_A

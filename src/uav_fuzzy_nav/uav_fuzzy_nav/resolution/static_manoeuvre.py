@@ -92,7 +92,7 @@ class StaticManoeuvre:
         if self._point_direction is None or self._point_direction.shape != (B, M):
             self._point_direction = np.zeros((B, M), dtype=state.direction.dtype)
         points = np.where((state.mode == CRUISE)[:, None], 0, self._point_direction)
-        return replace(state, direction=np.concatenate([state.direction, points.astype(state.direction.dtype)], axis=1))
+        return replace(state, direction=np.concatenate([state.direction, points], axis=1))
 
     def _split(self, cmd: Command, state: GuidanceState, N: int) -> tuple[Command, GuidanceState]:
         """Back to the caller's N intruders: a point served is reported as the static obstacle."""

@@ -62,7 +62,6 @@ class _Call:
         self.name, self.node, self.service, self.transition, self.proc = name, node, service, transition, proc
         self.clients: list = []
         self.changes: list = []  # every ChangeState future sent
-        self.probes: list = []  # every GetState future sent (kept alive)
         self.probe = None  # the GetState in flight
         self.change_client = self._client("change_state")
         self.probe_client = self._client("get_state")
@@ -118,7 +117,6 @@ class _Call:
             self.want, self.sent_s = None, now
         elif self.want == "probe" and self.probe_client.service_is_ready():
             self.probe = self.probe_client.call_async(GetState.Request())
-            self.probes.append(self.probe)
             self.want, self.sent_s = None, now
         elif self.want is None and self.probe is None and now - self.sent_s > RESEND_S:
             self.want = "probe"  # a request unanswered: is the node busy with it, or did it never arrive?
